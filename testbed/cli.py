@@ -1,0 +1,43 @@
+"""The ``testbed`` console script (also ``python -m testbed``)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from testbed import __version__
+from testbed.errors import UsageError
+from testbed.flows.base import FlowError
+
+COMMAND_MODULES = ("groundtruth",)
+"""Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="testbed",
+        description="Robot teams tracking coherent structures in flows (Hsieh et al., ICRA 2012).",
+    )
+    parser.add_argument("--version", action="version", version=f"lcs-testbed {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"testbed.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (UsageError, FlowError) as err:
+        print(f"testbed {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

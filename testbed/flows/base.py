@@ -1,0 +1,110 @@
+"""The flow contract shared by every velocity field of the testbed.
+
+A flow is the virtual current of DESIGN.md: ``velocity(t, xy)`` for points of
+shape (..., 2) and a time that broadcasts against the points' leading shape.
+Noise is never part of a flow (PAPER-NOTES P9): simulators and probes add it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+__all__ = ["Box", "Flow", "FlowError", "CompiledFlow"]
+
+
+class FlowError(ValueError):
+    """A bad flow parameter or a query outside what a flow can answer."""
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned rectangle [xmin, xmax] x [ymin, ymax]."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+
+    def __post_init__(self) -> None:
+        if not (self.xmin < self.xmax and self.ymin < self.ymax):
+            raise FlowError(f"empty box {self}")
+
+    @property
+    def width(self) -> float:
+        return self.xmax - self.xmin
+
+    @property
+    def height(self) -> float:
+        return self.ymax - self.ymin
+
+    def contains(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Boolean mask of shape (...) for points (..., 2), shrunk by ``margin``."""
+        xy = np.asarray(xy, dtype=float)
+        return (
+            (xy[..., 0] >= self.xmin + margin)
+            & (xy[..., 0] <= self.xmax - margin)
+            & (xy[..., 1] >= self.ymin + margin)
+            & (xy[..., 1] <= self.ymax - margin)
+        )
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        return (self.xmin, self.xmax, self.ymin, self.ymax)
+
+
+@dataclass(frozen=True)
+class CompiledFlow:
+    """A numba-compiled velocity kernel with its packed parameters.
+
+    ``kernel(t, x, y, params) -> (u, v)`` is an ``@numba.njit`` function of
+    scalars and a float64 parameter vector; ground truth and the kinematic
+    integrator call it from compiled loops.
+    """
+
+    kernel: Any
+    params: np.ndarray
+
+
+class Flow(ABC):
+    """A 2-D velocity field u(x, t).
+
+    Subclasses set ``slug`` (the stable CLI name), hold their parameters in a
+    frozen dataclass ``params``, and implement ``velocity``. ``jacobian``
+    defaults to central differences; analytic flows override it.
+    """
+
+    slug: ClassVar[str]
+    params: Any
+
+    @property
+    @abstractmethod
+    def domain(self) -> Box:
+        """Where the flow is defined (for unbounded flows, a useful window)."""
+
+    @property
+    @abstractmethod
+    def steady(self) -> bool:
+        """True when the velocity does not depend on time."""
+
+    @abstractmethod
+    def velocity(self, t: float | np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """Velocity of shape (..., 2) at points ``xy`` (..., 2) and time ``t``."""
+
+    def jacobian(self, t: float | np.ndarray, xy: np.ndarray, h: float | None = None) -> np.ndarray:
+        """du_i/dx_j of shape (..., 2, 2) by second-order central differences."""
+        xy = np.asarray(xy, dtype=float)
+        if h is None:
+            h = 1e-6 * max(self.domain.width, self.domain.height)
+        cols = []
+        for j in range(2):
+            step = np.zeros(2)
+            step[j] = h
+            cols.append((self.velocity(t, xy + step) - self.velocity(t, xy - step)) / (2 * h))
+        return np.stack(cols, axis=-1)
+
+    def compiled(self) -> CompiledFlow | None:
+        """The numba kernel of this flow, or None when it has none."""
+        return None

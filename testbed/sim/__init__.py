@@ -1,0 +1,1 @@
+"""Simulators of the robots' bodies in the flow: kinematic and PyBullet."""
