@@ -1,0 +1,66 @@
+"""``testbed scenarios``, ``testbed run`` and ``testbed demo``."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from testbed.rundir import default_out, execute
+from testbed.scenario import load_scenario, shipped_scenarios
+
+DEMO_SCENARIO = "star"
+
+
+def _scenarios(args) -> int:
+    for name, path in sorted(shipped_scenarios().items()):
+        data = tomllib.loads(path.read_text())
+        print(f"{name:22s} {data.get('backend', 'kinematic'):10s} {data.get('description', '')}")
+    return 0
+
+
+def _report(out: Path, summary: dict) -> None:
+    m = summary["metrics"]
+    print(f"run directory: {out}")
+    print(f"  status {summary['status']}, {len(summary['faults'])} fault(s), "
+          f"{summary['simulated_seconds']:g} simulated s at {summary['realtime_factor']:.0f}x "
+          "real time")
+    if m:
+        print(f"  straddle {100 * m['straddle_fraction']:.1f}%, C error mean "
+              f"{m['c_error_mean']:.4g} ({m['c_error_mean_dmin']:.3f} d_min), p95 "
+              f"{m['c_error_p95']:.4g}, first loss t = {m['first_straddle_loss_t']}")
+    print(f"  summary: {out / 'summary.json'}")
+    print(f"  figure:  {out / 'trajectories.png'}")
+
+
+def _run(args) -> int:
+    scn = load_scenario(args.scenario, args.set or [], args.seed)
+    out = Path(args.out) if args.out else default_out(scn)
+    summary = execute(scn, out, progress=not args.quiet, force=args.force)
+    _report(out, summary)
+    return 0
+
+
+def _demo(args) -> int:
+    scn = load_scenario(DEMO_SCENARIO)
+    out = Path(args.out) if args.out else default_out(scn)
+    _report(out, execute(scn, out, progress=True, force=True))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("scenarios", help="list the shipped scenarios")
+    p.set_defaults(func=_scenarios)
+
+    p = sub.add_parser("run", help="run a scenario and write its run directory")
+    p.add_argument("scenario", help="a shipped scenario name or a TOML file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key, e.g. strategy.d_min=0.4")
+    p.add_argument("--seed", type=int, help="replace the scenario's seed")
+    p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
+    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("demo", help=f"run the default scenario ({DEMO_SCENARIO})")
+    p.add_argument("--out", help="run directory")
+    p.set_defaults(func=_demo)

@@ -1,0 +1,74 @@
+"""Execute a scenario and write its run directory (see ``testbed.recorder``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from testbed.flows import flow_parameters
+from testbed.metrics import compute_metrics
+from testbed.plots import plot_trajectories
+from testbed.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
+from testbed.runner import RunRecord, run_world
+from testbed.scenario import Scenario, resolved_table
+from testbed.world import World, build_world
+
+__all__ = ["execute", "default_out", "provenance"]
+
+PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
+
+
+def provenance() -> dict[str, str]:
+    """Versions of the packages a run's numbers depend on."""
+    found = {}
+    for name in PACKAGES:
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def default_out(scn: Scenario) -> Path:
+    return Path("runs") / f"{scn.name}-seed{scn.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def summarize(world: World, record: RunRecord) -> dict:
+    scn = world.scenario
+    metrics = compute_metrics(record.series, world.truth, world.d_min) \
+        if len(record.series["t"]) else {}
+    simulated = len(record.series["t"]) * scn.control_period
+    return {
+        "scenario": scn.name,
+        "seed": scn.seed,
+        "backend": scn.backend,
+        "strategy": scn.strategy,
+        "status": record.status,
+        "faults": [f.as_dict() for f in record.faults],
+        "metrics": metrics,
+        "simulated_seconds": simulated,
+        "wall_seconds": record.wall_seconds,
+        "realtime_factor": simulated / record.wall_seconds if record.wall_seconds else None,
+    }
+
+
+def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
+            figures: bool = True) -> dict:
+    """Run ``scn`` and write ``out`` atomically; returns the summary."""
+    world = build_world(scn)
+    with atomic_directory(out, force=force) as tmp:
+        record = run_world(world, progress=progress)
+        world.simulator.close()
+        summary = summarize(world, record)
+        params = dataclasses.asdict(world.strategies[0].params)
+        write_toml(tmp / "scenario.toml",
+                   resolved_table(scn, flow_parameters(scn.flow.slug), params, provenance()))
+        write_series(tmp / "run.npz", record.series)
+        write_csv(tmp / "run.csv", record.series)
+        write_json(tmp / "summary.json", summary)
+        if figures:
+            plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
+                              f"{scn.name} ({scn.strategy}, seed {scn.seed})")
+    return summary

@@ -1,0 +1,114 @@
+"""The control loop of one run, the same for every backend.
+
+Each control period (DESIGN.md "Data flow of one control period"): the
+localizer and the flow probe observe the true state, each team's strategy
+turns the observations into (V, theta) commands, the simulator advances one
+period holding them, and everything is recorded. Faults end nothing except a
+robot leaving the flow's domain, which ends the run as ``diverged``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from robots.team import TeamObservation
+from testbed.sim.base import Fault
+from testbed.world import World
+
+__all__ = ["RunRecord", "run_world"]
+
+TEAM_SIZE = 3
+
+
+@dataclass
+class RunRecord:
+    """Time series of shape (T, N, ...) keyed as in ``run.npz``, and the verdict."""
+
+    series: dict[str, np.ndarray]
+    faults: list[Fault]
+    status: str
+    wall_seconds: float
+    extra: dict = field(default_factory=dict)
+
+
+def _fault_onsets(faults: list[Fault], seen: set) -> list[Fault]:
+    """Keep the first fault of each (robot, kind) episode; ``seen`` carries over steps."""
+    fresh = []
+    for f in faults:
+        if (f.robot, f.kind) not in seen:
+            seen.add((f.robot, f.kind))
+            fresh.append(f)
+    return fresh
+
+
+def run_world(world: World, progress: bool = False) -> RunRecord:
+    """Run ``world`` for its scenario's duration; never raises on a fault."""
+    scn = world.scenario
+    n_steps = int(round(scn.duration / scn.control_period))
+    n = len(world.initial_poses)
+    n_teams = n // TEAM_SIZE
+    teams = [slice(TEAM_SIZE * k, TEAM_SIZE * (k + 1)) for k in range(n_teams)]
+    buf = {
+        "t": np.zeros(n_steps),
+        "true_xy": np.zeros((n_steps, n, 2)),
+        "true_heading": np.zeros((n_steps, n)),
+        "measured_xy": np.zeros((n_steps, n, 2)),
+        "measured_uv": np.zeros((n_steps, n, 2)),
+        "command": np.zeros((n_steps, n, 2)),
+        "mode": np.zeros((n_steps, n), dtype=np.int8),
+        "saturated": np.zeros((n_steps, n), dtype=bool),
+        "localizer_fresh": np.zeros((n_steps, n), dtype=bool),
+        "estimate_xy": np.zeros((n_steps, n_teams, 2)),
+    }
+    extra_keys: list[str] = []
+    sim = world.simulator
+    sim.reset(world.initial_poses, 0.0)
+    status, faults, seen = "completed", [], set()
+    started = time.perf_counter()
+    steps = range(n_steps)
+    if progress:
+        steps = tqdm(steps, desc=scn.name, unit="step", leave=False)
+    done = 0
+    for k in steps:
+        t = sim.t
+        true = sim.poses()
+        reading = world.localizer.observe(t, true)
+        flow_uv = world.probe.measure(t, true[:, :2])
+        speed, heading = np.zeros(n), np.zeros(n)
+        for team_index, (team, strategy) in enumerate(zip(teams, world.strategies, strict=True)):
+            obs = TeamObservation(t, reading.pose[team, :2], flow_uv[team], reading.stamp[team])
+            cmd = strategy.step(obs)
+            speed[team], heading[team] = cmd.speed, cmd.heading
+            buf["mode"][k, team] = cmd.mode
+            buf["saturated"][k, team] = cmd.saturated
+            buf["estimate_xy"][k, team_index] = strategy.estimate
+        buf["t"][k] = t
+        buf["true_xy"][k] = true[:, :2]
+        buf["true_heading"][k] = true[:, 2]
+        buf["measured_xy"][k] = reading.pose[:, :2]
+        buf["measured_uv"][k] = flow_uv
+        buf["command"][k, :, 0], buf["command"][k, :, 1] = speed, heading
+        buf["localizer_fresh"][k] = reading.fresh
+        for i in np.flatnonzero(reading.lost):
+            sim.faults.append(Fault(t, int(i), "lost", "localizer lost the robot"))
+        sim.step(speed, heading, reading.pose)
+        for key, value in sim.series().items():
+            if key not in buf:
+                buf[key] = np.zeros((n_steps, *np.shape(value)))
+                extra_keys.append(key)
+            buf[key][k] = value
+        faults += _fault_onsets(sim.faults, seen)
+        sim.faults.clear()
+        done = k + 1
+        if any(f.kind == "left_domain" for f in faults):
+            status = "diverged"
+            break
+    wall = time.perf_counter() - started
+    series = {key: value[:done] for key, value in buf.items()}
+    if n_teams == 1:
+        series["estimate_xy"] = series["estimate_xy"][:, 0]
+    return RunRecord(series, faults, status, wall, {"backend_series": extra_keys})

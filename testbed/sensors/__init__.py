@@ -1,0 +1,1 @@
+"""Sensors between the world and the robots: localizer and flow probe."""
