@@ -9,9 +9,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from testbed.flows.curves import AnalyticCurve
 
 __all__ = ["Box", "Flow", "FlowError", "CompiledFlow"]
 
@@ -107,4 +110,8 @@ class Flow(ABC):
 
     def compiled(self) -> CompiledFlow | None:
         """The numba kernel of this flow, or None when it has none."""
+        return None
+
+    def analytic_boundary(self, stable: bool = True) -> AnalyticCurve | None:
+        """The exact stable (or unstable) manifold as a curve, or None when none is known."""
         return None

@@ -1,0 +1,69 @@
+"""The linear saddle, the flow with exact answers for everything."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from testbed.flows._kernels import KernelFlow
+from testbed.flows._params import POSITIVE, validate
+from testbed.flows.base import Box
+from testbed.flows.curves import AnalyticCurve, LineCurve
+
+__all__ = ["ARENA", "SaddleFlow", "SaddleParams"]
+
+ARENA = Box(0.0, 4.8, 0.0, 5.4)
+"""The paper's 4.8 x 5.4 m workspace (DESIGN.md "Units, frames, rates")."""
+
+
+@dataclass(frozen=True)
+class SaddleParams:
+    """x' = rate (x - x0), y' = -rate (y - y0) (PAPER-NOTES "Arena versions")."""
+
+    rate: float = 0.2
+    x0: float = 2.4
+    y0: float = 2.7
+
+    def __post_init__(self) -> None:
+        validate(self, "saddle", {"rate": POSITIVE})
+
+
+def _saddle_velocity(t, x, y, p):
+    return p[0] * (x - p[1]), -p[0] * (y - p[2])
+
+
+def _saddle_jacobian(t, x, y, p):
+    return p[0], 0.0, 0.0, -p[0]
+
+
+class SaddleFlow(KernelFlow):
+    """A hyperbolic point at (x0, y0): stable manifold x = x0, unstable y = y0.
+
+    Its FTLE is exactly ``rate`` for any integration time.
+    """
+
+    slug = "saddle"
+    Params = SaddleParams
+    velocity_fn = staticmethod(_saddle_velocity)
+    jacobian_fn = staticmethod(_saddle_jacobian)
+
+    def __init__(self, params: SaddleParams | None = None):
+        self.params = params or SaddleParams()
+        self._p = np.array([self.params.rate, self.params.x0, self.params.y0])
+
+    @property
+    def domain(self) -> Box:
+        return ARENA
+
+    @property
+    def steady(self) -> bool:
+        return True
+
+    def packed(self) -> np.ndarray:
+        return self._p
+
+    def analytic_boundary(self, stable: bool = True) -> AnalyticCurve:
+        """Stable: gamma = x - x0 (> 0 right of it); unstable: gamma = y - y0 (> 0 above)."""
+        point = (self.params.x0, self.params.y0)
+        return LineCurve(point, (1.0, 0.0) if stable else (0.0, 1.0), self.domain)
