@@ -44,9 +44,11 @@ class TruthSpec:
 
     ``analytic``: the flow's own curve (gamma = 0, or the saddle's line).
     ``pim``: the manifold of the PIM-triple procedure at the current time,
-    found on segments of half-width ``half_width`` across it inside ``region``,
-    recomputed every ``every`` time units. ``manifold = "unstable"`` runs the
-    team on the time-reversed flow, whose stable manifold is B_U (paper Sec. II).
+    found on horizontal segments of half-width ``half_width`` at ``levels``
+    heights inside ``region`` (D), recomputed every ``every`` time units with
+    escape times capped at ``horizon`` (see ``testbed.truth.ManifoldTruth``).
+    ``manifold = "unstable"`` runs the team on the time-reversed flow, whose
+    stable manifold is B_U (paper Sec. II).
     """
 
     kind: str = "analytic"
@@ -55,6 +57,7 @@ class TruthSpec:
     half_width: float = 0.0
     every: float = 0.0
     horizon: float = 0.0
+    levels: int = 15
 
 
 @dataclass(frozen=True)
@@ -249,10 +252,12 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         truth_t.get("half_width", float, 0.0, nonneg=True),
         truth_t.get("every", float, 0.0, nonneg=True),
         truth_t.get("horizon", float, 0.0, nonneg=True),
+        truth_t.get("levels", int, 15, positive=True),
     )
-    if kind == "pim" and (truth.region is None or truth.half_width <= 0 or truth.every <= 0):
-        raise UsageError(f"{source}: key 'truth': kind 'pim' needs region, half_width > 0 "
-                         "and every > 0")
+    if kind == "pim" and (truth.region is None or truth.half_width <= 0 or truth.every <= 0
+                          or truth.horizon <= 0 or truth.levels < 2):
+        raise UsageError(f"{source}: key 'truth': kind 'pim' needs region, half_width > 0, "
+                         "every > 0, horizon > 0 and levels >= 2")
     truth_t.done()
 
     strat_t = top.table("strategy")

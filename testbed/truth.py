@@ -3,7 +3,7 @@
 ``CurveTruth``: an analytic curve (gamma = 0 of a boundary flow, a line of
 the saddle), static. ``ManifoldTruth``: the stable manifold of a possibly
 time-dependent flow from the PIM-triple procedure, recomputed every
-``every`` time units inside a region (for the double gyre).
+``every`` time units inside a region D (for the double gyre).
 """
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.flows.base import Box, Flow
+from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
-from testbed.groundtruth import closest_on_polyline, manifold_polyline, side_of_polyline
+from testbed.groundtruth.curves import project, side_of_polyline
+from testbed.groundtruth.pim import manifold_point
 from testbed.scenario import Scenario
 
 __all__ = ["Truth", "CurveTruth", "ManifoldTruth", "build_truth"]
@@ -63,19 +64,19 @@ class CurveTruth(Truth):
             if closed else None
 
     def distance(self, t, xy):
-        return closest_on_polyline(xy, self.line).distance
+        return project(self.line, xy).distance
 
     def side(self, t, xy):
         return np.sign(self.curve.gamma(xy))
 
     def arc_position(self, t, xy):
-        return closest_on_polyline(xy, self.line).arc_length
+        return project(self.line, xy).arclength
 
     def polylines(self, t):
         return [self.line]
 
     def anchor(self, point):
-        c = closest_on_polyline(point[None], self.line).point[0]
+        c = project(self.line, point).point
         for _ in range(3):  # Newton steps onto gamma = 0 from the polyline's chord
             g, grad = self.curve.gamma(c), self.curve.grad(c)
             c = c - g * grad / (grad @ grad)
@@ -84,48 +85,72 @@ class CurveTruth(Truth):
 
 
 class ManifoldTruth(Truth):
-    """The PIM-triple stable manifold at times 0, every, 2 every, ... (nearest is used)."""
+    """The PIM-triple stable manifold of a time-dependent flow, as a graph x(y).
 
-    def __init__(self, flow: Flow, region: Box, half_width: float, every: float,
-                 duration: float, horizon: float, window: Box):
+    At times 0, every, 2 every, ... the manifold point is refined on horizontal
+    segments of half-width ``half_width`` at ``levels`` heights spanning the
+    region D, each centred where the manifold crossed that height one step
+    before (it moves, PAPER-NOTES "double gyre"); escape times are capped at
+    ``horizon``. Between those times x(y) is interpolated linearly in time.
+    Valid for a manifold that crosses each height once inside D, like the
+    double gyre's separatrix; a height where the refinement finds no PIM
+    triple (the manifold bends out of D there) is left out of the line.
+    """
+
+    def __init__(self, flow: Flow, region: Box, start_x: float, half_width: float,
+                 every: float, duration: float, horizon: float, levels: int, window: Box):
         self.window, self.every = window, every
         self.times = every * np.arange(int(np.ceil(duration / every)) + 1)
-        reference = None
-        self.lines = []
-        for t in self.times:
-            line = manifold_polyline(flow, float(t), region, half_width, horizon)
-            if reference is None:
-                reference = line[-1] - line[0]
-            elif (line[-1] - line[0]) @ reference < 0:
-                line = line[::-1]
-            self.lines.append(line)
+        margin = 0.02 * region.height
+        self.heights = np.linspace(region.ymin + margin, region.ymax - margin, levels)
+        self.x = np.empty((len(self.times), levels))
+        centre = np.full(levels, float(start_x))
+        for j, t in enumerate(self.times):
+            for k, y in enumerate(self.heights):
+                segment = np.array([[centre[k] - half_width, y], [centre[k] + half_width, y]])
+                try:
+                    self.x[j, k] = manifold_point(flow, segment, float(t), region,
+                                                  t_max=horizon, tol=1e-6 * region.width)[0]
+                    centre[k] = self.x[j, k]
+                except FlowError:
+                    self.x[j, k] = np.nan
+        if np.isfinite(self.x).sum(axis=1).min() < 2:
+            raise FlowError(f"the PIM truth found fewer than 2 manifold points inside {region} "
+                            "at some time; widen the region or half_width")
+
+    def line(self, t: float) -> np.ndarray:
+        """(levels, 2) the manifold at time t, interpolated between computed times."""
+        s = np.clip(t / self.every, 0, len(self.times) - 1)
+        j = min(int(s), len(self.times) - 2) if len(self.times) > 1 else 0
+        w = s - j
+        x = self.x[j] if len(self.times) == 1 else (1 - w) * self.x[j] + w * self.x[j + 1]
+        found = np.isfinite(x)
+        return np.column_stack([x[found], self.heights[found]])
 
     def _each_time(self, t, xy, fn):
-        index = np.clip(np.rint(np.asarray(t) / self.every).astype(int), 0, len(self.times) - 1)
         out = np.empty(xy.shape[:-1])
-        for j in np.unique(index):
-            rows = index == j
-            out[rows] = fn(xy[rows], self.lines[j])
+        for k, tk in enumerate(np.asarray(t, dtype=float)):
+            out[k] = fn(xy[k], self.line(tk))
         return out
 
     def distance(self, t, xy):
-        return self._each_time(t, xy, lambda p, line: closest_on_polyline(p, line).distance)
+        return self._each_time(t, xy, lambda p, line: project(line, p).distance)
 
     def side(self, t, xy):
-        return self._each_time(t, xy, side_of_polyline)
+        return self._each_time(t, xy, lambda p, line: side_of_polyline(line, p))
 
     def arc_position(self, t, xy):
-        return self._each_time(t, xy, lambda p, line: closest_on_polyline(p, line).arc_length)
+        return self._each_time(t, xy, lambda p, line: project(line, p).arclength)
 
     def polylines(self, t):
-        return [self.lines[int(np.clip(round(t / self.every), 0, len(self.lines) - 1))]]
+        return [self.line(t)]
 
     def anchor(self, point):
-        hit = closest_on_polyline(point[None], self.lines[0])
-        line, k = self.lines[0], int(hit.segment[0])
+        line = self.line(0.0)
+        hit = project(line, point)
+        k = int(hit.segment)
         tangent = line[k + 1] - line[k]
-        normal = np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
-        return hit.point[0], normal
+        return hit.point, np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
 
 
 def build_truth(scn: Scenario, flow: Flow) -> Truth:
@@ -138,5 +163,9 @@ def build_truth(scn: Scenario, flow: Flow) -> Truth:
                              "analytic boundary; use kind = \"pim\"")
         return CurveTruth(curve, flow.domain)
     spec = scn.truth
-    return ManifoldTruth(flow, Box(*spec.region), spec.half_width, spec.every, scn.duration,
-                         spec.horizon, flow.domain)
+    start = scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
+    try:
+        return ManifoldTruth(flow, Box(*spec.region), start[0], spec.half_width, spec.every,
+                             scn.duration, spec.horizon, spec.levels, flow.domain)
+    except FlowError as err:
+        raise UsageError(f"{scn.source}: [truth] {err}") from None

@@ -47,6 +47,15 @@ def _demo(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from testbed.reproduce import reproduce
+
+    out = reproduce(Path(args.out), progress=not args.quiet, force=args.force)
+    print(f"figures and report.md in {out}")
+    print((out / "report.md").read_text())
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("scenarios", help="list the shipped scenarios")
     p.set_defaults(func=_scenarios)
@@ -60,6 +69,12 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")
+    p.add_argument("--out", default="runs/reproduce", help="output directory")
+    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("demo", help=f"run the default scenario ({DEMO_SCENARIO})")
     p.add_argument("--out", help="run directory")

@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
-from testbed.flows.base import Flow
+from testbed.flows.base import CompiledFlow, Flow
 
 __all__ = ["FlowProbe"]
+
+
+@numba.njit(cache=True)
+def _sample(kernel, p, t, xy):
+    out = np.empty_like(xy)
+    for i in range(xy.shape[0]):
+        out[i, 0], out[i, 1] = kernel(t, xy[i, 0], xy[i, 1], p)
+    return out
 
 
 @dataclass
@@ -25,9 +34,19 @@ class FlowProbe:
     sigma: float
     period: float
     rng: np.random.Generator
+    _compiled: CompiledFlow | None = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # a handful of robots per call: the compiled kernel beats numpy's per-call overhead
+        self._compiled = self.flow.compiled()
 
     def measure(self, t: float, xy: np.ndarray) -> np.ndarray:
-        uv = self.flow.velocity(t, xy)
+        """(N, 2) measured velocities at the true positions ``xy`` (N, 2)."""
+        if self._compiled is not None:
+            uv = _sample(self._compiled.kernel, self._compiled.params, float(t),
+                         np.ascontiguousarray(xy, dtype=float))
+        else:
+            uv = self.flow.velocity(t, xy)
         if self.sigma > 0:
             uv = uv + self.sigma / np.sqrt(self.period) * self.rng.standard_normal(uv.shape)
         return uv

@@ -66,5 +66,5 @@ class Simulator(ABC):
         """Backend-specific per-step readings to record, e.g. ``wheel_speed`` (N, 2)."""
         return {}
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - most backends hold nothing to release
         """Release what the backend holds (a physics client, for instance)."""

@@ -1,0 +1,42 @@
+"""Kinematic backend speed on `star`: 3 robots, 0.1 s control period, RK4 step 0.02 s, M = 41.
+
+Prints the warm-up (numba compile) time apart, the median wall time of one
+120 s run, the real-time factor, and the time of a batch of 100 seeds run one
+after another. Goal (issue 3): 1000x real time for one run, numerics unchanged.
+
+    .venv/bin/python benchmarks/kinematic_run.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from testbed.runner import run_world
+from testbed.scenario import load_scenario
+from testbed.world import build_world
+
+
+def one_run(seed: int) -> float:
+    world = build_world(load_scenario("star", seed=seed))
+    return run_world(world).wall_seconds
+
+
+def main() -> None:
+    started = time.perf_counter()
+    one_run(0)
+    print(f"warm-up (compile) run: {time.perf_counter() - started:.2f} s")
+    walls = [one_run(0) for _ in range(7)]
+    wall = statistics.median(walls)
+    simulated = load_scenario("star").duration
+    print(f"star, one run of {simulated:g} simulated s: median {wall * 1e3:.1f} ms wall "
+          f"({wall / simulated * 1e3:.2f} ms per simulated s, {simulated / wall:.0f}x real time)")
+    started = time.perf_counter()
+    for seed in range(100):
+        one_run(seed)
+    batch = time.perf_counter() - started
+    print(f"batch of 100 seeds (sequential, loop only, world building included): {batch:.2f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,109 @@
+"""``testbed reproduce``: every figure of the paper the testbed can make, and a report.
+
+Figs. 1a/1b (sine, star), Fig. 4 (phase portrait of the steady gyre), Fig. 5
+(the noisy periodic gyre over FTLE panels), plus the other shipped kinematic
+scenarios, and ``report.md`` with one metrics row per scenario.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from testbed.groundtruth.ftle import Grid, ftle  # noqa: E402
+from testbed.plots import plot_gyre_panels  # noqa: E402
+from testbed.recorder import atomic_directory  # noqa: E402
+from testbed.rundir import execute  # noqa: E402
+from testbed.scenario import load_scenario  # noqa: E402
+from testbed.world import build_flow  # noqa: E402
+
+__all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES"]
+
+PAPER_SCENARIOS = ("sine", "star", "star-strong", "saddle", "saddle-unstable",
+                   "double-gyre-static", "double-gyre")
+FIG5_TIMES = (0.8, 1.4, 1.8, 2.6, 3.0, 3.2, 3.6, 4.0)
+FIG5_FTLE_T = 10.0
+"""Forward FTLE integration time for the Fig. 5 panels, in paper time units (two
+periods of the gyre's oscillation, about three turnovers)."""
+
+
+def _phase_portrait(path: Path) -> None:
+    """Fig. 4: streamlines of the steady wind-driven gyre (A = 10, mu = 0.005, s = 50)."""
+    flow = build_flow(load_scenario("double-gyre-static"))
+    box = flow.domain
+    x = np.linspace(box.xmin, box.xmax, 101)
+    y = np.linspace(box.ymin, box.ymax, 51)
+    grid = np.stack(np.meshgrid(x, y), axis=-1)
+    uv = flow.velocity(0.0, grid)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.streamplot(x, y, uv[..., 0], uv[..., 1], density=1.4, color="k", linewidth=0.7)
+    ax.set_aspect("equal")
+    ax.set_xlim(box.xmin, box.xmax)
+    ax.set_ylim(box.ymin, box.ymax)
+    ax.set_title("Fig. 4: steady wind-driven double gyre (A=10, mu=0.005, eps=0, s=50)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig5(path: Path, run_dir: Path) -> None:
+    scn = load_scenario("double-gyre")
+    flow = build_flow(scn)
+    grid = Grid(flow.domain, 201, 101)
+    series = dict(np.load(run_dir / "run.npz"))
+    fields = [(t, grid.x, grid.y, ftle(flow, grid, t, FIG5_FTLE_T)) for t in FIG5_TIMES]
+    plot_gyre_panels(path, series, fields,
+                     "Fig. 5: team tracking the LCS of the noisy periodic double gyre")
+
+
+def _verdict(m: dict) -> str:
+    if m["straddle_fraction"] == 1.0:
+        return "holds"
+    if m["straddle_fraction"] >= 0.95:
+        return "mostly holds"
+    return "fails"
+
+
+def _report(rows: list[tuple[str, dict]]) -> str:
+    lines = [
+        "# Reproduction of Hsieh et al. (ICRA 2012) on the kinematic model",
+        "",
+        "The paper's literal strategy (`strategy = \"paper\"`, PAPER-NOTES P1-P7), seed 0.",
+        "Errors are C's distance to the true boundary; d_min is the straddlers' distance.",
+        "",
+        "| scenario | status | straddle | first loss t | C error mean | C error mean / d_min "
+        "| C error p95 | arc speed | verdict |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, summary in rows:
+        m = summary["metrics"]
+        first = m["first_straddle_loss_t"]
+        loss = "never" if first is None else f"{first:.2f}"
+        lines.append(
+            f"| {name} | {summary['status']} | {100 * m['straddle_fraction']:.1f}% | {loss} "
+            f"| {m['c_error_mean']:.4g} | {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} "
+            f"| {m['arc_speed']:.3g} | {_verdict(m)} |"
+        )
+    lines += ["", "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
+              "`fig5-double-gyre.png`; every run's directory is beside them.", ""]
+    return "\n".join(lines)
+
+
+def reproduce(out: Path, progress: bool = True, force: bool = False) -> Path:
+    """Run the paper scenarios and write the figures and ``report.md`` into ``out``."""
+    with atomic_directory(out, force=force) as tmp:
+        rows = []
+        for name in PAPER_SCENARIOS:
+            summary = execute(load_scenario(name), tmp / name, progress=progress)
+            rows.append((name, summary))
+        (tmp / "fig1a-sine.png").write_bytes((tmp / "sine" / "trajectories.png").read_bytes())
+        (tmp / "fig1b-star.png").write_bytes((tmp / "star" / "trajectories.png").read_bytes())
+        _phase_portrait(tmp / "fig4-phase-portrait.png")
+        _fig5(tmp / "fig5-double-gyre.png", tmp / "double-gyre")
+        (tmp / "report.md").write_text(_report(rows))
+    return out

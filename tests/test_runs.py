@@ -1,0 +1,121 @@
+"""Whole runs of the paper's strategy on the kinematic model: the paper's claims as properties.
+
+Where the literal strategy holds (PAPER-NOTES "What the literal tracker can and
+cannot do"), the claims are asserted; where it fails, the failure is asserted
+too, so that the testbed keeps showing it.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from testbed.cli import main
+from testbed.rundir import execute
+from testbed.scenario import load_scenario
+
+
+def _run(tmp_path, name, *overrides, seed=None):
+    out = tmp_path / name
+    summary = execute(load_scenario(name, list(overrides), seed), out, figures=False)
+    return summary, out
+
+
+def test_linear_saddle_keeps_the_straddle_with_zero_error(tmp_path):
+    summary, _ = _run(tmp_path, "saddle")
+    m = summary["metrics"]
+    assert summary["status"] == "completed"
+    assert m["straddle_fraction"] == 1.0
+    assert m["c_error_max"] < 1e-9
+
+
+def test_unstable_manifold_of_the_saddle_on_the_reversed_flow(tmp_path):
+    summary, _ = _run(tmp_path, "saddle-unstable")
+    m = summary["metrics"]
+    assert m["straddle_fraction"] == 1.0
+    assert m["c_error_max"] < 1e-9
+
+
+def test_weak_star_keeps_the_straddle_for_a_full_lap(tmp_path):
+    summary, _ = _run(tmp_path, "star")
+    m = summary["metrics"]
+    lap = 2 * np.pi * 1.5 * 1.05  # about the star's perimeter in metres
+    assert m["arc_speed"] * m["duration"] > lap
+    assert m["straddle_fraction"] == 1.0
+    assert m["c_error_mean"] < 0.01
+
+
+def test_strong_star_shows_the_literal_tracker_failing(tmp_path):
+    summary, _ = _run(tmp_path, "star-strong")
+    assert summary["metrics"]["straddle_fraction"] < 0.9
+
+
+def test_noisy_periodic_double_gyre_keeps_the_straddle_until_the_bottom_saddle(tmp_path):
+    """Fig. 5's run: the straddle holds while the team descends the separatrix and is
+    lost near the bottom saddle point (t ~ 3.5), where the flow along the manifold
+    vanishes and the literal tracker, like at the linear saddle's point, has
+    nothing to follow (PAPER-NOTES)."""
+    summary, out = _run(tmp_path, "double-gyre")
+    m = summary["metrics"]
+    assert summary["status"] == "completed"
+    run = np.load(out / "run.npz")
+    assert m["first_straddle_loss_t"] > 3.2
+    assert run["true_xy"][np.searchsorted(run["t"], 3.2), 1, 1] < 10.0  # C near the bottom
+    assert 0.8 < m["straddle_fraction"] < 1.0
+
+
+def test_same_seed_same_run_and_another_seed_another_run(tmp_path):
+    _, a = _run(tmp_path / "a", "star", "duration=10", "noise.environmental=0.005", seed=3)
+    _, b = _run(tmp_path / "b", "star", "duration=10", "noise.environmental=0.005", seed=3)
+    _, c = _run(tmp_path / "c", "star", "duration=10", "noise.environmental=0.005", seed=4)
+    ra, rb, rc = (np.load(d / "run.npz") for d in (a, b, c))
+    assert set(ra.files) == set(rb.files)
+    for key in ra.files:
+        np.testing.assert_array_equal(ra[key], rb[key])
+    assert not np.array_equal(ra["true_xy"], rc["true_xy"])
+
+
+def test_run_directory_holds_the_documented_files(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "star", "--set", "duration=3", "--out", str(out), "--quiet"]) == 0
+    assert {p.name for p in out.iterdir()} == {"scenario.toml", "run.npz", "run.csv",
+                                               "summary.json", "trajectories.png"}
+    run = np.load(out / "run.npz")
+    steps = 30
+    assert run["t"].shape == (steps,)
+    for key in ("true_xy", "measured_xy", "measured_uv", "command"):
+        assert run[key].shape == (steps, 3, 2)
+    assert run["mode"].shape == (steps, 3) and run["estimate_xy"].shape == (steps, 2)
+    metrics = json.loads((out / "summary.json").read_text())["metrics"]
+    for key in ("c_error_mean", "c_error_p95", "c_error_max", "estimate_error_mean",
+                "straddle_fraction", "first_straddle_loss_t", "arc_speed", "active_fraction",
+                "saturation_fraction", "d_min"):
+        assert key in metrics
+    rows = (out / "run.csv").read_text().splitlines()
+    assert len(rows) == 1 + steps * 3
+
+
+def test_the_resolved_scenario_repeats_the_run_bit_for_bit(tmp_path):
+    first = tmp_path / "first"
+    assert main(["run", "sine", "--set", "duration=4", "--set", "noise.measurement=0.01",
+                 "--seed", "11", "--out", str(first), "--quiet"]) == 0
+    again = tmp_path / "again"
+    assert main(["run", str(first / "scenario.toml"), "--out", str(again), "--quiet"]) == 0
+    a, b = np.load(first / "run.npz"), np.load(again / "run.npz")
+    for key in a.files:
+        np.testing.assert_array_equal(a[key], b[key])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "nope"], "unknown scenario"),
+    (["run", "star", "--set", "strategy.qb_rule=sideways"], "qb_rule"),
+    (["run", "star", "--set", "flow.lobes=0"], "lobes"),
+    (["run", "star", "--set", "nonsense"], "expected key=value"),
+])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "never"
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()
+    assert not list(tmp_path.iterdir())
