@@ -61,12 +61,14 @@ def _fig5(path: Path, run_dir: Path) -> None:
                      "Fig. 5: team tracking the LCS of the noisy periodic double gyre")
 
 
-def _verdict(m: dict) -> str:
-    if m["straddle_fraction"] == 1.0:
+def _verdict(summary: dict) -> str:
+    m = summary["metrics"]
+    if summary["status"] != "completed":
+        left = [f for f in summary["faults"] if f["kind"] == "left_domain"]
+        return f"{summary['status']} at t = {left[0]['t']:.2f}" if left else summary["status"]
+    if m["first_straddle_loss_t"] is None:
         return "holds"
-    if m["straddle_fraction"] >= 0.95:
-        return "mostly holds"
-    return "fails"
+    return f"lost at t = {m['first_straddle_loss_t']:.2f}"
 
 
 def _report(rows: list[tuple[str, dict]]) -> str:
@@ -87,7 +89,7 @@ def _report(rows: list[tuple[str, dict]]) -> str:
         lines.append(
             f"| {name} | {summary['status']} | {100 * m['straddle_fraction']:.1f}% | {loss} "
             f"| {m['c_error_mean']:.4g} | {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} "
-            f"| {m['arc_speed']:.3g} | {_verdict(m)} |"
+            f"| {m['arc_speed']:.3g} | {_verdict(summary)} |"
         )
     lines += ["", "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
               "`fig5-double-gyre.png`; every run's directory is beside them.", ""]
