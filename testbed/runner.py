@@ -101,6 +101,10 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
                 buf[key] = np.zeros((n_steps, *np.shape(value)))
                 extra_keys.append(key)
             buf[key][k] = value
+        after = sim.poses()
+        for i in np.flatnonzero(~world.flow.domain.contains(after[:, :2])):
+            sim.faults.append(Fault(sim.t, int(i), "left_domain",
+                                    f"at ({after[i, 0]:.3g}, {after[i, 1]:.3g})"))
         faults += _fault_onsets(sim.faults, seen)
         sim.faults.clear()
         done = k + 1

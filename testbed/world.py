@@ -71,14 +71,32 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, d_min: float) -> np.n
     return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
 
 
-def _simulator(scn: Scenario, flow: Flow, rng: np.random.Generator) -> Simulator:
+ARENA_KEYS = ("physics_rate", "drive_rate", "solver_iterations", "gui")
+"""Settings of the ``[arena]`` table, fields of ``PyBulletSimulator``."""
+
+
+def _simulator(scn: Scenario, flow: Flow, n_robots: int, rng: np.random.Generator
+               ) -> Simulator:
     if scn.backend == "kinematic":
         try:
             return KinematicSimulator(flow, scn.control_period, scn.rk4_step,
                                       scn.noise.environmental, rng)
         except ValueError as err:
             raise UsageError(f"{scn.source}: [kinematic] {err}") from None
-    raise UsageError(f"{scn.source}: backend {scn.backend!r} is not available yet")
+    unknown = sorted(set(scn.arena) - set(ARENA_KEYS))
+    if unknown:
+        raise UsageError(f"{scn.source}: key 'arena.{unknown[0]}': unknown key; allowed keys "
+                         f"here: {', '.join(ARENA_KEYS)}")
+    if scn.noise.environmental > 0:
+        raise UsageError(f"{scn.source}: key 'noise.environmental': the pybullet backend has "
+                         "no environmental noise (the robots emulate the current); use 0")
+    from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
+
+    try:
+        return PyBulletSimulator(flow, n_robots, control_period=scn.control_period,
+                                 **scn.arena)
+    except (ValueError, TypeError) as err:
+        raise UsageError(f"{scn.source}: [arena] {err}") from None
 
 
 def build_world(scn: Scenario) -> World:
@@ -98,5 +116,6 @@ def build_world(scn: Scenario) -> World:
     localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency, loc.dropout,
                                loc.lost_after, streams["localizer"])
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
-    return World(scn, flow, truth, _simulator(scn, flow, streams["environmental"]), localizer,
-                 probe, strategies, initial_poses(scn, truth, flow, d_min), d_min)
+    poses = initial_poses(scn, truth, flow, d_min)
+    simulator = _simulator(scn, flow, len(poses), streams["environmental"])
+    return World(scn, flow, truth, simulator, localizer, probe, strategies, poses, d_min)

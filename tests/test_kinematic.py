@@ -67,14 +67,6 @@ def test_environmental_noise_has_the_euler_maruyama_spread():
     np.testing.assert_allclose(spread, 0.05 * np.sqrt(1.0), rtol=0.05)
 
 
-def test_leaving_the_domain_is_a_fault_not_an_error():
-    flow = make_flow("saddle")
-    sim = _sim(flow)
-    sim.reset(np.array([[4.79, 2.7, 0.0]]), 0.0)
-    sim.step(np.array([0.3]), np.array([0.0]), sim.poses())
-    assert [f.kind for f in sim.faults] == ["left_domain"]
-
-
 def test_control_period_must_be_a_multiple_of_the_step():
     assert substeps(0.1, 0.02) == 5
     with pytest.raises(ValueError, match="integer multiple"):

@@ -119,3 +119,13 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()
     assert not list(tmp_path.iterdir())
+
+
+def test_a_team_that_leaves_the_flow_domain_ends_the_run_with_its_metrics(tmp_path):
+    summary, out = _run(tmp_path, "saddle", "start.kind=\"explicit\"",
+                        "start.positions=[[4.2, 2.0], [4.5, 2.0], [4.7, 2.0]]", "duration=20")
+    assert summary["status"] == "diverged"
+    assert summary["faults"][0]["kind"] == "left_domain"
+    steps = len(np.load(out / "run.npz")["t"])
+    assert 0 < steps < 200
+    assert summary["metrics"]["straddle_fraction"] >= 0.0

@@ -8,7 +8,7 @@ from pathlib import Path
 from testbed.rundir import default_out, execute
 from testbed.scenario import load_scenario, shipped_scenarios
 
-DEMO_SCENARIO = "star"
+DEMO_SCENARIO = "arena-star"
 
 
 def _scenarios(args) -> int:

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from testbed.flows.base import Flow
-from testbed.sim.base import Fault, Simulator
+from testbed.sim.base import Simulator
 
 __all__ = ["KinematicSimulator", "substeps"]
 
@@ -99,10 +99,6 @@ class KinematicSimulator(Simulator):
             _integrate_numpy(self.flow, self._xy, vel, self.t, h, dw)
         self._heading = np.asarray(heading, dtype=float).copy()
         self._steps += 1
-        outside = ~self.flow.domain.contains(self._xy)
-        for i in np.flatnonzero(outside):
-            self.faults.append(Fault(self.t, int(i), "left_domain",
-                                     f"at ({self._xy[i, 0]:.3g}, {self._xy[i, 1]:.3g})"))
 
     @property
     def t(self) -> float:

@@ -1,0 +1,97 @@
+"""Fault episodes of robots in the arena, recorded once at their onset.
+
+A fault is a condition that holds over consecutive control periods (a wall
+contact, a robot stuck against something); it is recorded when it starts
+and again only after it has cleared and started anew (Robotarium-style
+verdicts instead of crashes; STYLE.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from testbed.errors import UsageError
+from testbed.sim.base import Fault
+
+__all__ = ["FaultLimits", "EpisodeTracker", "StuckDetector"]
+
+
+@dataclass(frozen=True)
+class FaultLimits:
+    """Thresholds of the arena's fault checks.
+
+    tip_angle: tilt of the body's up axis from vertical (rad) that counts
+    as tipped. A robot is stuck when for ``stuck_time`` (s) its wheels were
+    commanded at a rim speed of at least ``stuck_min_speed`` (m/s) but its
+    body moved (|dx| + |dtheta| track / 2 per second) at less than
+    ``stuck_ratio`` of that.
+    """
+
+    tip_angle: float = math.radians(30.0)
+    stuck_time: float = 1.0
+    stuck_min_speed: float = 0.02
+    stuck_ratio: float = 0.2
+
+    def __post_init__(self) -> None:
+        checks = {
+            "tip_angle": 0 < self.tip_angle < math.pi,
+            "stuck_time": self.stuck_time > 0,
+            "stuck_min_speed": self.stuck_min_speed > 0,
+            "stuck_ratio": 0 < self.stuck_ratio < 1,
+        }
+        allowed = {"tip_angle": "in (0, pi)", "stuck_ratio": "in (0, 1)"}
+        for key, ok in checks.items():
+            if not ok:
+                raise UsageError(
+                    f"FaultLimits.{key} = {getattr(self, key)!r}: must be {allowed.get(key, '> 0')}"
+                )
+
+
+class EpisodeTracker:
+    """Turns per-period conditions of ``n`` robots into onset-only ``Fault`` records."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self._active: dict[str, np.ndarray] = {}
+
+    def reset(self) -> None:
+        self._active.clear()
+
+    def observe(self, t: float, kind: str, condition: np.ndarray,
+                detail: Callable[[int], str] | None = None) -> list[Fault]:
+        """Faults for the robots where ``condition`` (n,) became true at time ``t``.
+
+        ``detail(i)`` describes robot i's fault; it is called for onsets only.
+        """
+        condition = np.asarray(condition, dtype=bool)
+        active = self._active.setdefault(kind, np.zeros(self.n, dtype=bool))
+        onset = np.flatnonzero(condition & ~active)
+        active[:] = condition
+        return [Fault(t, int(i), kind, detail(int(i)) if detail else "") for i in onset]
+
+
+class StuckDetector:
+    """Per-robot timers of 'commanded to move but not moving' (see ``FaultLimits``)."""
+
+    def __init__(self, n: int, limits: FaultLimits) -> None:
+        self.limits = limits
+        self.timer = np.zeros(n)
+
+    def reset(self) -> None:
+        self.timer[:] = 0.0
+
+    def update(self, commanded: np.ndarray, moved: np.ndarray, dt: float) -> np.ndarray:
+        """(n,) True where the robot has been stuck for ``stuck_time``.
+
+        commanded, moved: (n,) mean commanded rim speed and achieved body
+        speed (m/s) over the last ``dt`` seconds.
+        """
+        lim = self.limits
+        stalled = (commanded >= lim.stuck_min_speed) & (moved < lim.stuck_ratio * commanded)
+        self.timer = np.where(stalled, self.timer + dt, 0.0)
+        # a tolerance so that stuck_time = k * dt trips after exactly k periods
+        return self.timer >= lim.stuck_time - 1e-9 * dt

@@ -1,0 +1,349 @@
+"""The arena backend: mSRV-1 robots on a floor in PyBullet, emulating the current.
+
+As on the paper's hardware, the current is virtual: each control period the
+world evaluates u(x_hat, t) at every robot's localized position and the
+robot's onboard drive (``robots.drive``) turns w = V (cos theta, sin theta)
++ u(x_hat) (eq. kinematics) into wheel speeds, which PyBullet's velocity
+motors track within the motor torque limit.
+
+Rates: physics at ``physics_rate`` (240 Hz); the drive at ``drive_rate``,
+holding u(x_hat) over the control period and steering between localizer
+fixes by its own dead reckoning (``DriveGains.dead_reckoning``); both must
+divide evenly (checked up front). Robot states are read once per control
+period; wall and robot-robot contacts are polled after every drive update.
+
+Every PyBullet call names its physics client, so several simulators live in
+one process; each owns a fresh DIRECT client (GUI only when asked and a
+display exists), and ``reset`` rebuilds the world, so equal inputs give
+bit-identical poses.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import weakref
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pybullet as p
+
+from robots.drive import DiffDrive, DriveGains, ground_velocity
+from robots.msrv1 import MSRV1
+from testbed.arena.assets import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, write_robot_urdf
+from testbed.arena.faults import EpisodeTracker, FaultLimits, StuckDetector
+from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
+from testbed.errors import UsageError
+from testbed.sim.base import Simulator
+from testbed.sim.kinematic import substeps
+
+__all__ = ["PyBulletSimulator"]
+
+GRAVITY = 9.81
+CONTACT_BREAKING = 2e-4
+"""Distance (m) at which PyBullet drops a contact point. The default (2 cm)
+keeps the stale points a rolling sphere wheel leaves behind (10 per robot
+instead of 4 when driving straight) and costs ~40% of the physics time with
+no change in the motion (measured: same unicycle error to 1e-4 %)."""
+
+
+def _whole_steps(slow_period: float, fast_period: float, what: str) -> int:
+    """``substeps`` of the kinematic backend, its error naming the setting at fault."""
+    try:
+        return substeps(slow_period, fast_period)
+    except ValueError as err:
+        raise ValueError(f"{what}: {err}") from None
+
+
+def _release(client: int, tmpdir: tempfile.TemporaryDirectory) -> None:
+    if p.isConnected(physicsClientId=client):
+        p.disconnect(physicsClientId=client)
+    tmpdir.cleanup()
+
+
+def _connect(gui: bool) -> int:
+    if not gui:
+        return p.connect(p.DIRECT)
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("gui = true needs a display (DISPLAY is not set); use gui = false")
+    try:
+        client = p.connect(p.GUI)
+    except p.error as err:
+        raise UsageError(f"gui = true: PyBullet could not open a window ({err})") from err
+    if client < 0:
+        raise UsageError("gui = true: PyBullet could not open a window")
+    return client
+
+
+@dataclass
+class PyBulletSimulator(Simulator):
+    """``n_robots`` mSRV-1 robots in the arena, driven through the onboard drive.
+
+    flow: any object with ``velocity(t, xy)`` in arena metres and seconds.
+    control_period (s), physics_rate and drive_rate (Hz): the period must be
+    a whole number of drive updates and a drive update a whole number of
+    physics steps. solver_iterations: PyBullet's constraint-solver
+    iterations per physics step. With the wheels' lumped motor inertia the
+    solver has converged in driving at 10 (5 doubles the unicycle error,
+    50 leaves it as it is); what is left, ~omega dt / 2 of the distance when
+    turning at omega, is the drift of PyBullet's explicit integrator
+    (benchmarks/pybullet_rtf.py).
+
+    ``drive`` is the team's onboard ``DiffDrive``; ``client`` and ``bodies``
+    name the PyBullet world for renderers that share it.
+    """
+
+    flow: Any
+    n_robots: int
+    robot: MSRV1 = MSRV1()
+    control_period: float = 0.1
+    physics_rate: float = 240.0
+    drive_rate: float = 60.0
+    solver_iterations: int = 10
+    gains: DriveGains = DriveGains()
+    arena: ArenaSpec = ArenaSpec()
+    limits: FaultLimits = FaultLimits()
+    gui: bool = False
+    client: int = field(init=False, default=-1)
+    bodies: list[int] = field(init=False, default_factory=list)
+    arena_bodies: ArenaBodies | None = field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_robots, int) or self.n_robots < 1:
+            raise ValueError(f"n_robots = {self.n_robots!r}: must be an integer >= 1")
+        if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
+            raise ValueError(
+                f"solver_iterations = {self.solver_iterations!r}: must be an integer >= 1"
+            )
+        if not (self.control_period > 0 and self.physics_rate > 0 and self.drive_rate > 0):
+            raise ValueError("control_period, physics_rate and drive_rate must be > 0")
+        self._physics_dt = 1.0 / self.physics_rate
+        self._drive_dt = 1.0 / self.drive_rate
+        self._substeps = _whole_steps(
+            self._drive_dt, self._physics_dt,
+            f"drive_rate = {self.drive_rate} Hz must divide physics_rate = {self.physics_rate} Hz",
+        )
+        self._updates = _whole_steps(
+            self.control_period, self._drive_dt,
+            f"control_period = {self.control_period} s must be a whole number of drive "
+            f"updates at drive_rate = {self.drive_rate} Hz",
+        )
+        # the drive period is rounded to whole physics steps so that time adds up exactly
+        self._drive_dt = self._substeps * self._physics_dt
+        self.drive = DiffDrive(self.robot, self.gains, self.n_robots)
+        self._episodes = EpisodeTracker(self.n_robots)
+        self._stuck = StuckDetector(self.n_robots, self.limits)
+        self._poses = np.zeros((self.n_robots, 3))
+        self._wheel_speed = np.zeros((self.n_robots, 2))
+        self._motor_torque = np.zeros((self.n_robots, 2))
+        self._tilt = np.zeros(self.n_robots)
+        self._t0, self._steps = 0.0, 0
+        self.client = _connect(self.gui)
+        tmpdir = tempfile.TemporaryDirectory(prefix="lcs-arena-")
+        self._finalizer = weakref.finalize(self, _release, self.client, tmpdir)
+        self._urdf = str(write_robot_urdf(self.robot, tmpdir.name))
+
+    # -- world building -------------------------------------------------------------
+
+    def _build(self, poses: np.ndarray) -> None:
+        cid = self.client
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
+        p.setTimeStep(self._physics_dt, physicsClientId=cid)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=self.solver_iterations, numSubSteps=0,
+            deterministicOverlappingPairs=1, contactBreakingThreshold=CONTACT_BREAKING,
+            physicsClientId=cid,
+        )
+        self.arena_bodies = build_arena(self.arena, cid)
+        self.bodies = []
+        for x, y, theta in poses:
+            body = p.loadURDF(
+                self._urdf, [x, y, self.robot.axle_height],
+                p.getQuaternionFromEuler([0, 0, theta]),
+                flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid,
+            )
+            # no hidden drag: the skids' friction is the robot's only resistance
+            for link in range(-1, p.getNumJoints(body, physicsClientId=cid)):
+                p.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
+                                 physicsClientId=cid)
+            self.bodies.append(body)
+        names = {
+            p.getJointInfo(self.bodies[0], j, physicsClientId=cid)[1].decode(): j
+            for j in range(p.getNumJoints(self.bodies[0], physicsClientId=cid))
+        }
+        self._wheel_joints = [names[LEFT_WHEEL_JOINT], names[RIGHT_WHEEL_JOINT]]
+        self._forces = [self.robot.motor_torque] * 2
+        self._body_index = {body: i for i, body in enumerate(self.bodies)}
+        self._apply(np.zeros((self.n_robots, 2)))
+
+    # -- the Simulator contract -----------------------------------------------------
+
+    def reset(self, poses: np.ndarray, t0: float) -> None:
+        """Build a fresh world with the robots standing at ``poses`` (N, 3)."""
+        poses = self._check("poses", poses, (self.n_robots, 3))
+        self._build(poses)
+        self.drive.reset(poses)
+        self._episodes.reset()
+        self._stuck.reset()
+        self.faults.clear()
+        self._t0, self._steps = float(t0), 0
+        self._read_states()
+
+    def step(self, speed: np.ndarray, heading: np.ndarray, localized: np.ndarray) -> None:
+        """One control period of w = V h + u(x_hat, t) through the drive.
+
+        The virtual current is re-evaluated at every drive update at the
+        robot's own estimate of where it is (the localizer fix, dead-reckoned
+        since): held over the whole period instead, the emulated current is a
+        forward-Euler step that drifts off curved streamlines by about
+        kappa (|u| dt)^2 / 2 per period (4 cm over a lap of the star at 10 Hz).
+        """
+        n = self.n_robots
+        speed = self._check("speed", speed, (n,))
+        heading = self._check("heading", heading, (n,))
+        localized = self._check("localized", localized, (n, 3))
+        self.drive.localize(localized)
+        through_water = ground_velocity(speed, heading, np.zeros((n, 2)))
+        start, updates = self.t, iter(range(self._updates))
+
+        def emulate(dt: float) -> np.ndarray:
+            t = start + next(updates) * dt
+            believed = self.drive.odometry if self.gains.dead_reckoning else self.drive.fix
+            current = np.asarray(self.flow.velocity(t, believed[:, :2]), dtype=float)
+            self.drive.set_ground_velocity(t, through_water + current)
+            return self.drive.update(dt)
+
+        self._period(emulate)
+
+    def step_wheels(self, wheels: np.ndarray, localized: np.ndarray | None = None) -> None:
+        """One control period holding wheel-speed targets (N, 2) (through the drive's ramp).
+
+        Bypasses the heading controller and the current: for calibration and
+        the unicycle-tracking checks. ``localized`` restarts the odometry.
+        """
+        wheels = self._check("wheels", wheels, (self.n_robots, 2))
+        if localized is not None:
+            self.drive.localize(self._check("localized", localized, (self.n_robots, 3)))
+        self._period(lambda dt: self.drive.update_wheels(wheels, dt))
+
+    @property
+    def t(self) -> float:
+        return self._t0 + self._steps * self.control_period
+
+    def poses(self) -> np.ndarray:
+        return self._poses.copy()
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Measured ``wheel_speed`` (N, 2) rad/s and applied ``motor_torque`` (N, 2) N m at the
+        end of the period, the drive's ``wheel_command`` (N, 2) and ``drive_saturated`` (N,)."""
+        return {
+            "wheel_speed": self._wheel_speed.copy(),
+            "motor_torque": self._motor_torque.copy(),
+            "wheel_command": self.drive.wheels.copy(),
+            "drive_saturated": self.drive.saturated.copy(),
+        }
+
+    def close(self) -> None:
+        self._finalizer()
+
+    # -- one control period ---------------------------------------------------------
+
+    def _period(self, command) -> None:
+        if not self.bodies:
+            raise ValueError("the arena is empty: call reset(poses, t0) before stepping")
+        n, cid = self.n_robots, self.client
+        start = self._poses.copy()
+        rim = np.zeros(n)
+        walls, touching = np.zeros(n, dtype=bool), [set() for _ in range(n)]
+        pairs = self._near_pairs(start)
+        for _ in range(self._updates):
+            wheels = command(self._drive_dt)
+            rim += self.robot.wheel_radius * np.maximum(np.abs(wheels[:, 0]), np.abs(wheels[:, 1]))
+            self._apply(wheels)
+            for _ in range(self._substeps):
+                p.stepSimulation(physicsClientId=cid)
+            self._poll_contacts(pairs, walls, touching)
+        self._steps += 1
+        self._read_states()
+        self._record_faults(start, rim / self._updates, walls, touching)
+
+    def _apply(self, wheels: np.ndarray) -> None:
+        cid, joints, forces = self.client, self._wheel_joints, self._forces
+        for body, target in zip(self.bodies, wheels.tolist(), strict=True):
+            p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL,
+                                        targetVelocities=target, forces=forces,
+                                        physicsClientId=cid)
+
+    def _poll_contacts(self, pairs: list[tuple[int, int]], walls: np.ndarray,
+                       touching: list[set]) -> None:
+        cid, index = self.client, self._body_index
+        for contact in p.getContactPoints(bodyA=self.arena_bodies.walls, physicsClientId=cid):
+            i = index.get(contact[2])
+            if i is not None:
+                walls[i] = True
+        for i, j in pairs:
+            if p.getContactPoints(bodyA=self.bodies[i], bodyB=self.bodies[j], physicsClientId=cid):
+                touching[i].add(j)
+                touching[j].add(i)
+
+    def _near_pairs(self, start: np.ndarray) -> list[tuple[int, int]]:
+        """Pairs that could touch during a period that began at poses ``start``."""
+        if self.n_robots < 2:
+            return []
+        reach = 2 * self.robot.circumscribed_radius + 2 * self.robot.top_speed * self.control_period
+        xy = start[:, :2]
+        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+        i, j = np.nonzero(np.triu(d < reach, k=1))
+        return list(zip(i.tolist(), j.tolist(), strict=True))
+
+    def _read_states(self) -> None:
+        cid = self.client
+        for i, body in enumerate(self.bodies):
+            (x, y, _), (qx, qy, qz, qw) = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+            self._poses[i] = x, y, math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+            # the world z component of the body's up axis is cos(tilt)
+            self._tilt[i] = math.acos(max(-1.0, min(1.0, 1 - 2 * (qx * qx + qy * qy))))
+            left, right = p.getJointStates(body, self._wheel_joints, physicsClientId=cid)
+            self._wheel_speed[i] = left[1], right[1]
+            self._motor_torque[i] = left[3], right[3]
+
+    def _record_faults(self, start: np.ndarray, rim: np.ndarray, walls: np.ndarray,
+                       touching: list[set]) -> None:
+        t, period, track = self.t, self.control_period, self.robot.track
+        end = self._poses
+        turned = np.abs((end[:, 2] - start[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        moved = (np.linalg.norm(end[:, :2] - start[:, :2], axis=-1) + turned * track / 2) / period
+        stuck = self._stuck.update(rim, moved, period)
+        outside = ~self.arena.box.contains(end[:, :2])
+
+        def at(i: int) -> str:
+            return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"
+
+        ep = self._episodes
+        self.faults += ep.observe(t, "wall_contact", walls, at)
+        self.faults += ep.observe(
+            t, "robot_contact", [bool(s) for s in touching],
+            lambda i: "with " + ", ".join(f"robot {j}" for j in sorted(touching[i])),
+        )
+        self.faults += ep.observe(t, "tipped", self._tilt > self.limits.tip_angle,
+                                  lambda i: f"tilt {math.degrees(self._tilt[i]):.0f} deg")
+        self.faults += ep.observe(
+            t, "stuck", stuck,
+            lambda i: f"moving at {moved[i]:.3f} m/s of {rim[i]:.3f} m/s commanded",
+        )
+        self.faults += ep.observe(
+            t, "left_domain", outside,
+            lambda i: f"left the arena {self.arena.box.as_tuple()} {at(i)}",
+        )
+
+    @staticmethod
+    def _check(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+        value = np.asarray(value, dtype=float)
+        if value.shape != shape:
+            raise ValueError(f"{name} of shape {value.shape}: expected {shape}")
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"{name} has non-finite entries")
+        return value
