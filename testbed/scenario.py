@@ -29,6 +29,7 @@ BACKENDS = ("kinematic", "pybullet")
 TRUTH_KINDS = ("analytic", "pim")
 MANIFOLDS = ("stable", "unstable")
 START_KINDS = ("assumption1", "explicit")
+LOCALIZER_MODES = ("truth", "analytic", "planar", "pybullet")
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,7 @@ class Scenario:
     localizer: LocalizerSpec
     rk4_step: float
     arena: dict[str, Any] = field(default_factory=dict)
+    cameras: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -282,7 +284,7 @@ def parse_scenario(data: dict, source: str) -> Scenario:
 
     loc_t = top.table("localizer")
     localizer = LocalizerSpec(
-        loc_t.get("mode", str, "truth", allowed=("truth",)),
+        loc_t.get("mode", str, "truth", allowed=LOCALIZER_MODES),
         loc_t.get("position_sigma", float, 0.0, nonneg=True),
         loc_t.get("heading_sigma", float, 0.0, nonneg=True),
         loc_t.get("latency", float, 0.0, nonneg=True),
@@ -300,6 +302,9 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     arena_t = top.table("arena")
     arena = dict(arena_t.data)
     arena_t.used |= set(arena)
+    cameras_t = top.table("cameras")
+    cameras = dict(cameras_t.data)
+    cameras_t.used |= set(cameras)
 
     scenario = Scenario(
         name=top.get("name", str),
@@ -317,6 +322,7 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         localizer=localizer,
         rk4_step=rk4_step,
         arena=arena,
+        cameras=cameras,
         source=source,
         raw=data,
     )
@@ -352,5 +358,6 @@ def resolved_table(scn: Scenario, flow_defaults: dict, strategy_params: dict,
         "localizer": dict(vars(scn.localizer)),
         "kinematic": {"rk4_step": scn.rk4_step},
         "arena": dict(scn.arena),
+        "cameras": dict(scn.cameras),
         "provenance": provenance,
     }

@@ -113,6 +113,9 @@ def build_world(scn: Scenario) -> World:
     d_min = strategies[0].params.d_min
     truth = build_truth(scn, flow)
     loc = scn.localizer
+    if loc.mode != "truth":
+        raise UsageError(f"{scn.source}: key 'localizer.mode': {loc.mode!r} is not available "
+                         "yet; use 'truth'")
     localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency, loc.dropout,
                                loc.lost_after, streams["localizer"])
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
