@@ -3,8 +3,9 @@
 Each control period (DESIGN.md "Data flow of one control period"): the
 localizer and the flow probe observe the true state, each team's strategy
 turns the observations into (V, theta) commands, the simulator advances one
-period holding them, and everything is recorded. Faults end nothing except a
-robot leaving the flow's domain, which ends the run as ``diverged``.
+period holding them, and everything is recorded. Faults (each episode's onset)
+end nothing except a robot leaving the flow's domain, which ends the run as
+``diverged``.
 """
 
 from __future__ import annotations
@@ -35,16 +36,6 @@ class RunRecord:
     extra: dict = field(default_factory=dict)
 
 
-def _fault_onsets(faults: list[Fault], seen: set) -> list[Fault]:
-    """Keep the first fault of each (robot, kind) episode; ``seen`` carries over steps."""
-    fresh = []
-    for f in faults:
-        if (f.robot, f.kind) not in seen:
-            seen.add((f.robot, f.kind))
-            fresh.append(f)
-    return fresh
-
-
 def run_world(world: World, progress: bool = False) -> RunRecord:
     """Run ``world`` for its scenario's duration; never raises on a fault."""
     scn = world.scenario
@@ -67,7 +58,8 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
     extra_keys: list[str] = []
     sim = world.simulator
     sim.reset(world.initial_poses, 0.0)
-    status, faults, seen = "completed", [], set()
+    status, faults = "completed", []
+    was_lost = np.zeros(n, dtype=bool)
     started = time.perf_counter()
     steps = range(n_steps)
     if progress:
@@ -93,8 +85,9 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         buf["measured_uv"][k] = flow_uv
         buf["command"][k, :, 0], buf["command"][k, :, 1] = speed, heading
         buf["localizer_fresh"][k] = reading.fresh
-        for i in np.flatnonzero(reading.lost):
+        for i in np.flatnonzero(reading.lost & ~was_lost):  # the onset of each episode
             sim.faults.append(Fault(t, int(i), "lost", "localizer lost the robot"))
+        was_lost = reading.lost
         sim.step(speed, heading, reading.pose)
         for key, value in sim.series().items():
             if key not in buf:
@@ -105,7 +98,7 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         for i in np.flatnonzero(~world.flow.domain.contains(after[:, :2])):
             sim.faults.append(Fault(sim.t, int(i), "left_domain",
                                     f"at ({after[i, 0]:.3g}, {after[i, 1]:.3g})"))
-        faults += _fault_onsets(sim.faults, seen)
+        faults += sim.faults  # backends record each episode's onset once
         sim.faults.clear()
         done = k + 1
         if any(f.kind == "left_domain" for f in faults):
