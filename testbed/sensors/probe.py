@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numba
@@ -12,12 +13,18 @@ from testbed.flows.base import CompiledFlow, Flow
 __all__ = ["FlowProbe"]
 
 
-@numba.njit(cache=True)
-def _sample(kernel, p, t, xy):
-    out = np.empty_like(xy)
-    for i in range(xy.shape[0]):
-        out[i, 0], out[i, 1] = kernel(t, xy[i, 0], xy[i, 1], p)
-    return out
+@functools.cache
+def _sampler(kernel):
+    """The kernel at each of N points (N, 2), compiled once per process for ``kernel``."""
+
+    @numba.njit
+    def sample(p, t, xy):
+        out = np.empty_like(xy)
+        for i in range(xy.shape[0]):
+            out[i, 0], out[i, 1] = kernel(t, xy[i, 0], xy[i, 1], p)
+        return out
+
+    return sample
 
 
 @dataclass
@@ -43,8 +50,8 @@ class FlowProbe:
     def measure(self, t: float, xy: np.ndarray) -> np.ndarray:
         """(N, 2) measured velocities at the true positions ``xy`` (N, 2)."""
         if self._compiled is not None:
-            uv = _sample(self._compiled.kernel, self._compiled.params, float(t),
-                         np.ascontiguousarray(xy, dtype=float))
+            uv = _sampler(self._compiled.kernel)(self._compiled.params, float(t),
+                                                 np.ascontiguousarray(xy, dtype=float))
         else:
             uv = self.flow.velocity(t, xy)
         if self.sigma > 0:

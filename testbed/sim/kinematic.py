@@ -7,6 +7,7 @@ and the environmental noise added by Euler-Maruyama (PAPER-NOTES P9).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numba
@@ -28,25 +29,32 @@ def substeps(control_period: float, step: float) -> int:
     return n
 
 
-@numba.njit(cache=True)
-def _integrate_compiled(kernel, p, xy, vel, t, h, dw):
-    """RK4 drift plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place."""
-    n_sub, n_robots = dw.shape[0], xy.shape[0]
-    for k in range(n_sub):
-        tk = t + k * h
-        for i in range(n_robots):
-            x, y = xy[i, 0], xy[i, 1]
-            vx, vy = vel[i, 0], vel[i, 1]
-            u1, v1 = kernel(tk, x, y, p)
-            u2, v2 = kernel(tk + 0.5 * h, x + 0.5 * h * (u1 + vx), y + 0.5 * h * (v1 + vy), p)
-            u3, v3 = kernel(tk + 0.5 * h, x + 0.5 * h * (u2 + vx), y + 0.5 * h * (v2 + vy), p)
-            u4, v4 = kernel(tk + h, x + h * (u3 + vx), y + h * (v3 + vy), p)
-            xy[i, 0] = x + h * (vx + (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0) + dw[k, i, 0]
-            xy[i, 1] = y + h * (vy + (v1 + 2.0 * v2 + 2.0 * v3 + v4) / 6.0) + dw[k, i, 1]
+@functools.cache
+def _integrator(kernel):
+    """RK4 drift plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place, compiled
+    once per process for ``kernel``: closing over the kernel spares numba the typing of
+    a function argument at every call (a fifth of the loop's time)."""
+
+    @numba.njit
+    def integrate(p, xy, vel, t, h, dw):
+        n_sub, n_robots = dw.shape[0], xy.shape[0]
+        for k in range(n_sub):
+            tk = t + k * h
+            for i in range(n_robots):
+                x, y = xy[i, 0], xy[i, 1]
+                vx, vy = vel[i, 0], vel[i, 1]
+                u1, v1 = kernel(tk, x, y, p)
+                u2, v2 = kernel(tk + 0.5 * h, x + 0.5 * h * (u1 + vx), y + 0.5 * h * (v1 + vy), p)
+                u3, v3 = kernel(tk + 0.5 * h, x + 0.5 * h * (u2 + vx), y + 0.5 * h * (v2 + vy), p)
+                u4, v4 = kernel(tk + h, x + h * (u3 + vx), y + h * (v3 + vy), p)
+                xy[i, 0] = x + h * (vx + (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0) + dw[k, i, 0]
+                xy[i, 1] = y + h * (vy + (v1 + 2.0 * v2 + 2.0 * v3 + v4) / 6.0) + dw[k, i, 1]
+
+    return integrate
 
 
 def _integrate_numpy(flow: Flow, xy, vel, t, h, dw):
-    """The same scheme as ``_integrate_compiled`` for flows without a kernel."""
+    """The same scheme as ``_integrator`` for flows without a kernel."""
     for k in range(dw.shape[0]):
         tk = t + k * h
         k1 = flow.velocity(tk, xy) + vel
@@ -93,8 +101,7 @@ class KinematicSimulator(Simulator):
         if self.environmental_sigma > 0:
             dw = self.environmental_sigma * np.sqrt(h) * self.rng.standard_normal(dw.shape)
         if self._compiled is not None:
-            _integrate_compiled(self._compiled.kernel, self._compiled.params, self._xy, vel,
-                                self.t, h, dw)
+            _integrator(self._compiled.kernel)(self._compiled.params, self._xy, vel, self.t, h, dw)
         else:
             _integrate_numpy(self.flow, self._xy, vel, self.t, h, dw)
         self._heading = np.asarray(heading, dtype=float).copy()
