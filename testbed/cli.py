@@ -14,13 +14,21 @@ COMMAND_MODULES = ("groundtruth", "run")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Argument errors as one line on stderr and exit code 2, like every other CLI error."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="testbed",
         description="Robot teams tracking coherent structures in flows (Hsieh et al., ICRA 2012).",
     )
     parser.add_argument("--version", action="version", version=f"lcs-testbed {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"testbed.commands.{name}").register(sub)
     return parser

@@ -1,0 +1,177 @@
+"""``testbed flows``, ``testbed ftle`` and ``testbed pim``: the ground truth from the shell.
+
+Outputs are written atomically (``testbed.recorder.atomic_directory``):
+``ftle`` writes ``DIR/ftle.npz`` (``x`` (nx), ``y`` (ny), ``ftle`` (ny, nx),
+and the scalars ``t0``, ``T``, ``backward``) and ``DIR/ftle.png``; ``pim``
+writes ``DIR/manifold.npz`` (``points`` (n, 2)) and ``DIR/manifold.png``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from testbed.errors import UsageError
+from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
+from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
+from testbed.groundtruth.figures import plot_ftle, plot_manifold
+from testbed.recorder import atomic_directory
+
+__all__ = ["DEFAULT_T", "register"]
+
+DEFAULT_T = {
+    "double-gyre": 15.0,
+    "wind-double-gyre": 8.0,
+    "saddle": 5.0,
+    "sine": 40.0,
+    "star": 40.0,
+}
+"""FTLE integration time per flow, in its own time unit. The standard gyre: 15, as
+in Shadden et al.; the wind-driven one: 8, the same number of e-foldings of
+its saddle (rate pi^2 A / s = 2 against 1); the saddle: 5 s, so that every
+arena point stays within one arena of it (its FTLE is exactly its rate); the
+boundary flows: 40 s, one to two e-foldings of the default repulsion
+(2 a |grad gamma|^2 with a = 0.01), over which the curve shows as a ridge
+while the particles stay near the arena. Other flows: 10 / their largest rate."""
+
+_GRID = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+
+
+def _params(pairs: list[str] | None) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        key = key.strip()
+        if not sep or not key or not value.strip():
+            raise UsageError(f"--param expects KEY=VALUE, got {pair!r}")
+        if key in out:
+            raise UsageError(f"--param {key} given twice")
+        out[key] = value.strip()
+    return out
+
+
+def _flow(args) -> Flow:
+    return make_flow(args.flow, **_params(args.param))
+
+
+def _floats(text: str, count: int, option: str, form: str) -> list[float]:
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(np.isfinite(values)):
+        raise UsageError(f"{option} expects {count} finite numbers {form}, got {text!r}")
+    return values
+
+
+def _grid(text: str | None, box: Box) -> Grid:
+    if text is None:
+        return Grid.covering(box)
+    match = _GRID.match(text)
+    if not match or min(int(match[1]), int(match[2])) < 3:
+        raise UsageError(f"--grid expects NXxNY with NX, NY >= 3 (e.g. 201x101), got {text!r}")
+    return Grid(box, int(match[1]), int(match[2]))
+
+
+def _region(text: str | None, flow: Flow) -> Box:
+    if text is None:
+        return flow.domain
+    xmin, xmax, ymin, ymax = _floats(text, 4, "--region", "XMIN,XMAX,YMIN,YMAX")
+    if not (xmin < xmax and ymin < ymax):
+        raise UsageError(f"--region needs XMIN < XMAX and YMIN < YMAX, got {text!r}")
+    return Box(xmin, xmax, ymin, ymax)
+
+
+def _default_out(kind: str, args) -> Path:
+    return Path("runs") / f"{kind}-{args.flow}{'-backward' if args.backward else ''}"
+
+
+def _flows_cmd(args) -> int:
+    for slug, cls in FLOWS.items():
+        summary = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+        print(f"{slug}: {summary}")
+        for name, default in flow_parameters(slug).items():
+            print(f"    {name} = {'(required)' if default is None else repr(default)}")
+    return 0
+
+
+def _finite_t0(args) -> None:
+    if not np.isfinite(args.t0):
+        raise UsageError(f"--t0 must be finite, got {args.t0!r}")
+
+
+def _ftle_cmd(args) -> int:
+    _finite_t0(args)
+    flow = _flow(args)
+    if args.T is not None and not args.T > 0:
+        raise UsageError(f"--T must be > 0, got {args.T!r}")
+    T = args.T if args.T is not None else DEFAULT_T.get(args.flow) or \
+        10.0 / max(flow_rate(flow, args.t0, 1.0), 1e-12)
+    grid = _grid(args.grid, flow.domain)
+    out = Path(args.out) if args.out else _default_out("ftle", args)
+    with atomic_directory(out, force=args.force) as tmp:
+        field = ftle(flow, grid, args.t0, T, backward=args.backward)
+        lines = ridges(field, grid.x, grid.y)
+        np.savez_compressed(tmp / "ftle.npz", x=grid.x, y=grid.y, ftle=field, t0=args.t0, T=T,
+                            backward=args.backward)
+        direction = "backward" if args.backward else "forward"
+        plot_ftle(tmp / "ftle.png", grid.x, grid.y, field, lines,
+                  f"{args.flow}: {direction} FTLE, t0 = {args.t0:g}, T = {T:g}")
+    print(f"wrote {out / 'ftle.npz'} and {out / 'ftle.png'} ({grid.nx}x{grid.ny} grid, "
+          f"T = {T:g}, {len(lines)} ridges)")
+    return 0
+
+
+def _pim_cmd(args) -> int:
+    _finite_t0(args)
+    flow = _flow(args)
+    x0, y0, x1, y1 = _floats(args.segment, 4, "--segment", "X0,Y0,X1,Y1")
+    segment = np.array([[x0, y0], [x1, y1]])
+    region = _region(args.region, flow)
+    out = Path(args.out) if args.out else _default_out("pim", args)
+    with atomic_directory(out, force=args.force) as tmp:
+        lines = manifold(flow, segment, region, args.t0, backward=args.backward)
+        points = np.vstack(lines)
+        np.savez_compressed(tmp / "manifold.npz", points=points)
+        curve = flow.analytic_boundary(stable=not args.backward)
+        which = "unstable" if args.backward else "stable"
+        plot_manifold(tmp / "manifold.png", flow, args.t0, region, segment, lines,
+                      None if curve is None else curve.polyline(400),
+                      f"{args.flow}: {which} manifold by PIM triples, t = {args.t0:g}")
+    print(f"wrote {out / 'manifold.npz'} and {out / 'manifold.png'} ({len(points)} points)")
+    return 0
+
+
+def _common(p) -> None:
+    p.add_argument("flow", metavar="FLOW", help=f"one of: {', '.join(FLOWS)}")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE",
+                   help="a flow parameter (repeatable); see 'testbed flows'")
+    p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
+    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("flows", help="list the flows and their parameters with defaults")
+    p.set_defaults(func=_flows_cmd)
+
+    p = sub.add_parser("ftle", help="FTLE field and its ridges (ftle.npz, ftle.png)")
+    _common(p)
+    p.add_argument("--T", type=float, help="integration time |T| (default per flow)")
+    p.add_argument("--grid", metavar="NXxNY", help="grid nodes (default 201 along the long side)")
+    p.add_argument("--backward", action="store_true",
+                   help="integrate from t0 to t0 - T (attracting LCS)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/ftle-FLOW)")
+    p.set_defaults(func=_ftle_cmd)
+
+    p = sub.add_parser("pim", help="a manifold by PIM triples (manifold.npz, manifold.png)")
+    _common(p)
+    p.add_argument("--segment", required=True, metavar="X0,Y0,X1,Y1",
+                   help="a saddle-straddle segment J across the manifold")
+    p.add_argument("--region", metavar="XMIN,XMAX,YMIN,YMAX",
+                   help="the region D of the escape times (default the flow's domain)")
+    p.add_argument("--backward", action="store_true", help="the unstable manifold instead")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/pim-FLOW)")
+    p.set_defaults(func=_pim_cmd)

@@ -1,0 +1,163 @@
+"""Exact point-to-polyline distance and side tests, for scoring against ground truth.
+
+A polyline is an (n, 2) array of vertices; segment i runs from vertex i to
+i + 1. Consecutive duplicate vertices are dropped. A polyline whose last
+vertex equals its first is closed (the star boundary): it has no ends.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from testbed.flows.base import FlowError
+
+__all__ = ["METHODS", "Projection", "distance_to_polyline", "project", "side_of_polyline"]
+
+METHODS = ("auto", "brute", "tree")
+_BRUTE_PAIRS = 2_000_000
+"""Point-segment pairs evaluated per chunk, and the size up to which 'auto' stays brute."""
+
+
+@dataclass(frozen=True)
+class Projection:
+    """The closest points on a polyline of query points (...).
+
+    distance (...); point (..., 2); segment (...) index of the segment holding
+    the closest point; t (...) in [0, 1], its position along that segment;
+    arclength (...) from the polyline's first vertex.
+    """
+
+    distance: np.ndarray
+    point: np.ndarray
+    segment: np.ndarray
+    t: np.ndarray
+    arclength: np.ndarray
+
+
+def _polyline(polyline) -> np.ndarray:
+    line = np.asarray(polyline, dtype=float)
+    if line.ndim != 2 or line.shape[1] != 2 or not np.all(np.isfinite(line)):
+        raise FlowError(f"a polyline must be a finite (n, 2) array, got shape {line.shape}")
+    keep = np.concatenate([[True], np.any(np.diff(line, axis=0) != 0, axis=1)])
+    line = line[keep]
+    if len(line) < 2:
+        raise FlowError("a polyline needs at least two distinct vertices")
+    return line
+
+
+def _queries(points) -> np.ndarray:
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 0 or pts.shape[-1] != 2:
+        raise FlowError(f"query points must have shape (..., 2), got shape {pts.shape}")
+    return pts
+
+
+def _closest_on(a: np.ndarray, d: np.ndarray, p: np.ndarray):
+    """(t, squared distance) of points p to segments a + t d, broadcasting."""
+    length2 = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum((p - a) * d, axis=-1) / length2, 0.0, 1.0)
+    r = p - (a + t[..., None] * d)
+    return t, np.sum(r * r, axis=-1)
+
+
+def _brute(a, d, p):
+    seg = np.empty(len(p), dtype=np.int64)
+    chunk = max(1, _BRUTE_PAIRS // len(a))
+    for start in range(0, len(p), chunk):
+        q = p[start:start + chunk, None, :]
+        _, dist2 = _closest_on(a[None], d[None], q)
+        seg[start:start + chunk] = np.argmin(dist2, axis=1)
+    return seg
+
+
+def _tree(a, d, p):
+    """Exact: a first guess (the segment of the nearest midpoint) bounds the distance r;
+    any closer segment has its midpoint within r + (longest segment) / 2."""
+    mid = a + 0.5 * d
+    tree = cKDTree(mid)
+    _, guess = tree.query(p)
+    _, bound2 = _closest_on(a[guess], d[guess], p)
+    half = 0.5 * float(np.max(np.linalg.norm(d, axis=-1)))
+    lists = tree.query_ball_point(p, np.sqrt(bound2) * (1 + 1e-12) + half + 1e-300)
+    counts = np.fromiter((len(c) for c in lists), dtype=np.int64, count=len(p))
+    cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in lists])
+    owner = np.repeat(np.arange(len(p)), counts)
+    _, dist2 = _closest_on(a[cand], d[cand], p[owner])
+    order = np.lexsort((cand, dist2, owner))
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return cand[order[first]]
+
+
+def project(polyline, points, *, method: str = "auto") -> Projection:
+    """Closest points on ``polyline`` (n, 2) of ``points`` (..., 2), exactly.
+
+    ``method`` ``"brute"`` checks every segment (in chunks); ``"tree"`` preselects
+    segments with a cKDTree of segment midpoints; ``"auto"`` uses the tree when
+    points x segments exceeds a few million. Ties go to the lower segment index.
+    """
+    if method not in METHODS:
+        raise FlowError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    line = _polyline(polyline)
+    pts = _queries(points)
+    flat = pts.reshape(-1, 2)
+    a, d = line[:-1], np.diff(line, axis=0)
+    if flat.shape[0] == 0:
+        seg = np.zeros(0, dtype=np.int64)
+    elif method == "tree" or (method == "auto" and len(flat) * len(a) > _BRUTE_PAIRS):
+        seg = _tree(a, d, flat)
+    else:
+        seg = _brute(a, d, flat)
+    t, dist2 = _closest_on(a[seg], d[seg], flat)
+    closest = a[seg] + t[:, None] * d[seg]
+    lengths = np.linalg.norm(d, axis=-1)
+    start = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+    shape = pts.shape[:-1]
+    return Projection(
+        distance=np.sqrt(dist2).reshape(shape),
+        point=closest.reshape(pts.shape),
+        segment=seg.reshape(shape),
+        t=t.reshape(shape),
+        arclength=(start[seg] + t * lengths[seg]).reshape(shape),
+    )
+
+
+def distance_to_polyline(polyline, points, *, method: str = "auto") -> np.ndarray:
+    """Distance (...) from ``points`` (..., 2) to ``polyline`` (n, 2)."""
+    return project(polyline, points, method=method).distance
+
+
+def side_of_polyline(polyline, points, *, atol: float = 0.0) -> np.ndarray:
+    """+1 left of the oriented ``polyline``, -1 right, 0 within ``atol`` of it; int (...).
+
+    The side is taken at the closest point: across its segment there; at a
+    vertex, against the bisector of the two segments' left normals (the
+    pseudo-normal, correct at convex and reflex corners alike); beyond an end
+    of an open polyline, against the end segment's line extended, so points
+    past the ends keep a meaningful side.
+    """
+    line = _polyline(polyline)
+    pts = _queries(points)
+    proj = project(line, pts)
+    d = np.diff(line, axis=0)
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1) / np.linalg.norm(d, axis=-1)[:, None]
+    closed = np.array_equal(line[0], line[-1])
+    seg, t = proj.segment.reshape(-1), proj.t.reshape(-1)
+    flat = pts.reshape(-1, 2)
+    last = len(d) - 1
+    # Past an open end the closest point is the end vertex and before = after = the end
+    # segment, so the test below is against that segment's line extended.
+    at_start = (t == 0.0) & ((seg > 0) | closed)
+    at_end = (t == 1.0) & ((seg < last) | closed)
+    before = np.where(at_start, (seg - 1) % len(d), seg)
+    after = np.where(at_end, (seg + 1) % len(d), seg)
+    vertex_normal = normal[before] + normal[after]
+    lengths = np.linalg.norm(vertex_normal, axis=-1)
+    # Where the polyline folds back on itself the bisector vanishes: use the segment's own.
+    use = np.where(lengths[:, None] > 1e-12, vertex_normal, normal[seg])
+    value = np.sum(use * (flat - proj.point.reshape(-1, 2)), axis=-1)
+    out = np.sign(value).astype(np.int8)
+    out[proj.distance.reshape(-1) <= atol] = 0
+    return out.reshape(pts.shape[:-1])

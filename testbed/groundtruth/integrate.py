@@ -1,0 +1,298 @@
+"""Particle integration for the ground truth: flow maps and escape times.
+
+One integrator everywhere, classical RK4 with a fixed step chosen per flow
+(``rk4_steps``). The evidence for it: on the double-gyre benchmark
+(``benchmarks/ftle_double_gyre.py``) the FTLE error against DOP853 at
+rtol = 1e-12 falls as h^4 (1.3e-3 at 40 steps over T = 16, 6.9e-5 at 80,
+4e-6 at 160), and a fixed step lets every particle of a grid advance in
+lock-step, which is what makes the compiled loop fast. Flows with a compiled
+kernel run in numba loops (``_kernels``); the others in vectorized numpy.
+
+Leaving the domain (``BOUNDARIES``): ``"stop"`` holds a particle where it
+crosses the domain's edge: gridded data ends there. ``"extend"`` integrates
+the flow's formula beyond the domain, out to the domain grown by ``reach``
+times its width and height on every side, and holds particles there: the
+boundary flows' velocity grows without bound away from their curve, and a
+fixed step that suits the arena cannot follow them (their FTLE turns to
+noise). The step is chosen from the rates sampled over that whole box.
+``"auto"`` stops gridded flows and extends analytic ones, the double gyres
+included: their walls are invariant (mu = 0) or inflowing (mu > 0), so only
+integration error crosses them, and stopping there froze wall-hugging
+particles and made the benchmark's FTLE error 14x larger (1.8e-4 instead of
+1.3e-5 at tol = 1e-4); extended, such a particle just follows the mirrored
+gyre for the O(h^5) it strayed.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numba
+import numpy as np
+
+from testbed.flows import GriddedFlow
+from testbed.flows.base import Box, Flow, FlowError
+from testbed.groundtruth import _kernels
+
+__all__ = [
+    "BOUNDARIES", "ENGINES", "advect", "escape_times", "flow_rate", "integration_box",
+    "rk4_steps", "wall_policy",
+]
+
+BOUNDARIES = ("auto", "extend", "stop")
+ENGINES = ("auto", "numba", "numpy")
+
+_PARALLEL_MIN = 256
+"""Fewest particles for which the escape-time loop runs on several threads."""
+_WALL_MARGIN = 1e-9
+"""Relative to the domain size: particles riding an edge may round off across it."""
+
+
+def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise FlowError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
+    return value
+
+
+def wall_policy(flow: Flow, boundary: str = "auto") -> str:
+    """``"extend"`` or ``"stop"``: ``boundary`` resolved for ``flow`` (module docstring)."""
+    if _choice("boundary", boundary, BOUNDARIES) != "auto":
+        return boundary
+    inner = flow
+    while hasattr(inner, "flow"):
+        inner = inner.flow
+    return "stop" if isinstance(inner, GriddedFlow) else "extend"
+
+
+def integration_box(flow: Flow, boundary: str = "auto", reach: float = 1.0) -> Box:
+    """Where particles are integrated: the domain (``"stop"``) or the domain grown by
+    ``reach`` times its size on every side (``"extend"``)."""
+    box = flow.domain
+    if wall_policy(flow, boundary) == "stop":
+        return box
+    if not (isinstance(reach, int | float) and 0 <= reach < math.inf):
+        raise FlowError(f"reach must be a finite number >= 0, got {reach!r}")
+    dx, dy = reach * box.width, reach * box.height
+    return Box(box.xmin - dx, box.xmax + dx, box.ymin - dy, box.ymax + dy)
+
+
+def flow_rate(flow: Flow, t0: float, T: float, box: Box | None = None) -> float:
+    """Largest spectral norm of the Jacobian (and relative time rate of the velocity)
+    sampled at the cell centres of a 10 x 10 grid of ``box`` (default the domain)
+    at five times of [t0, t0 + T]; cell centres keep off the singular centre of
+    the star flow. Memoized per (flow object, t0, T, box): the PIM refinement
+    asks for the same rate hundreds of times."""
+    return _flow_rate(flow, float(t0), float(T), flow.domain if box is None else box)
+
+
+@functools.lru_cache(maxsize=256)
+def _flow_rate(flow: Flow, t0: float, T: float, box: Box) -> float:
+    centres = (np.arange(10) + 0.5) / 10
+    gx, gy = np.meshgrid(box.xmin + box.width * centres, box.ymin + box.height * centres)
+    xy = np.stack([gx, gy], axis=-1).reshape(-1, 2)
+    times = [t0] if flow.steady else list(t0 + T * np.linspace(0.0, 1.0, 5))
+    rate = 0.0
+    for t in times:
+        rate = max(rate, float(np.max(np.linalg.norm(flow.jacobian(t, xy), ord=2, axis=(-2, -1)))))
+    if not flow.steady:
+        dt = 1e-6 * max(abs(T), 1.0)
+        speed = max(float(np.max(np.linalg.norm(flow.velocity(t, xy), axis=-1))) for t in times)
+        change = max(
+            float(np.max(np.linalg.norm(flow.velocity(t + dt, xy) - flow.velocity(t - dt, xy),
+                                        axis=-1))) / (2 * dt)
+            for t in times
+        )
+        if speed > 0:
+            rate = max(rate, change / speed)
+    if not math.isfinite(rate):
+        raise FlowError(f"{flow.slug}: the velocity gradient is not finite in {box.as_tuple()}")
+    return rate
+
+
+def rk4_steps(flow: Flow, t0: float, T: float, tol: float = 1e-4,
+              box: Box | None = None) -> tuple[int, float]:
+    """(n, h): n RK4 steps of signed length h = T / n covering [t0, t0 + T].
+
+    RK4 on a linear saddle of rate r makes a relative stretching error of
+    (r h)^5 / 120 per step, an FTLE error of r (r h)^4 / 120; h is chosen so
+    that this is ``tol`` at the largest rate sampled in ``box`` (``flow_rate``).
+    """
+    if not (isinstance(tol, int | float) and tol > 0):
+        raise FlowError(f"tol must be a number > 0, got {tol!r}")
+    if not math.isfinite(T):
+        raise FlowError(f"integration time T must be finite, got {T!r}")
+    if T == 0:
+        return 1, 0.0
+    rate = flow_rate(flow, t0, T, box)
+    if rate == 0:
+        return 1, float(T)
+    h = (120.0 * tol / rate) ** 0.25 / rate
+    n = max(1, math.ceil(abs(T) / h))
+    return n, T / n
+
+
+def _points(xy) -> np.ndarray:
+    xy = np.asarray(xy, dtype=float)
+    if xy.ndim == 0 or xy.shape[-1] != 2:
+        raise FlowError(f"points must have shape (..., 2), got shape {xy.shape}")
+    return xy
+
+
+def _compiled(flow: Flow, engine: str):
+    compiled = flow.compiled() if _choice("engine", engine, ENGINES) != "numpy" else None
+    if engine == "numba" and compiled is None:
+        raise FlowError(f"{flow.slug} has no compiled kernel; use engine 'auto' or 'numpy'")
+    return compiled
+
+
+def _rk4_numpy(flow: Flow, t: float, xy: np.ndarray, h) -> np.ndarray:
+    """One RK4 step of points (N, 2); ``h`` is a scalar or one step per point (N,)."""
+    h = np.asarray(h, dtype=float)
+    hx = h[:, None] if h.ndim else h
+    k1 = flow.velocity(t, xy)
+    k2 = flow.velocity(t + 0.5 * h, xy + 0.5 * hx * k1)
+    k3 = flow.velocity(t + 0.5 * h, xy + 0.5 * hx * k2)
+    k4 = flow.velocity(t + h, xy + hx * k3)
+    return xy + hx / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _exit_wall_numpy(old: np.ndarray, new: np.ndarray, box: Box, margin: float) -> np.ndarray:
+    """Vectorized ``_kernels.exit_wall`` for steps old -> new (N, 2): wall or -1 per step."""
+    bounds = np.array([box.xmin - margin, box.xmax + margin, box.ymin - margin, box.ymax + margin])
+    axis = np.array([0, 0, 1, 1])
+    start, end = old[:, axis], new[:, axis]
+    outside = np.where([True, False, True, False], end < bounds, end > bounds)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(outside, (bounds - start) / (end - start), np.inf)
+    wall = np.argmin(frac, axis=1)
+    return np.where(np.isfinite(frac[np.arange(len(frac)), wall]), wall, -1)
+
+
+def _wall_step_numpy(flow: Flow, t: float, old: np.ndarray, h: float, walls: np.ndarray,
+                     box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorized ``_kernels.wall_step`` for points ``old`` (N, 2) leaving by ``walls`` (N,)."""
+    bound = np.array(box.as_tuple())[walls]
+    axis = walls // 2
+    rows = np.arange(len(old))
+    g_lo = old[rows, axis] - bound
+    end = _rk4_numpy(flow, t, old, h)
+    g_hi = end[rows, axis] - bound
+    lo, hi = np.zeros(len(old)), np.ones(len(old))
+    f, point = np.ones(len(old)), end
+    side = np.zeros(len(old), dtype=int)
+    active = (g_lo != 0) & (g_lo * g_hi < 0)
+    scale = np.abs(bound) + np.abs(g_hi - g_lo)
+    for _ in range(30):
+        if not active.any():
+            break
+        f = np.where(active, hi - g_hi * (hi - lo) / np.where(active, g_hi - g_lo, 1.0), f)
+        point = np.where(active[:, None], _rk4_numpy(flow, t, old, f * h), point)
+        g = point[rows, axis] - bound
+        active &= np.abs(g) > 1e-14 * scale
+        low = active & (g * g_lo > 0)
+        high = active & ~low
+        g_hi = np.where(low & (side == -1), 0.5 * g_hi, g_hi)
+        g_lo = np.where(high & (side == 1), 0.5 * g_lo, g_lo)
+        lo, g_lo = np.where(low, f, lo), np.where(low, g, g_lo)
+        hi, g_hi = np.where(high, f, hi), np.where(high, g, g_hi)
+        side = np.where(low, -1, np.where(high, 1, side))
+    start = (g_lo == 0) | (g_lo * g_hi > 0)
+    f = np.where(start, 0.0, f)
+    point = np.where(start[:, None], old, point)
+    point[rows, axis] = np.where(start, point[rows, axis], bound)
+    return f, point
+
+
+def advect(
+    flow: Flow,
+    xy,
+    t0: float,
+    T: float,
+    *,
+    tol: float = 1e-4,
+    boundary: str = "auto",
+    reach: float = 1.0,
+    engine: str = "auto",
+) -> np.ndarray:
+    """The flow map Phi_{t0}^{t0+T}(xy) of points (..., 2); T < 0 integrates backward.
+
+    RK4 with the step of ``rk4_steps``; particles are held where they leave
+    ``integration_box(flow, boundary, reach)`` (and never move if they start
+    outside it); non-finite velocities propagate as NaN.
+    """
+    xy = _points(xy)
+    box = integration_box(flow, boundary, reach)
+    n, h = rk4_steps(flow, t0, T, tol, box)
+    margin = _WALL_MARGIN * max(box.width, box.height)
+    flat = xy.reshape(-1, 2)
+    compiled = _compiled(flow, engine)
+    if compiled is not None:
+        x, y = _kernels.flow_map(
+            compiled.kernel, compiled.params, flat[:, 0].copy(), flat[:, 1].copy(),
+            float(t0), float(h), int(n), np.array(box.as_tuple()), margin,
+            4 * numba.get_num_threads(),
+        )
+        return np.stack([x, y], axis=-1).reshape(xy.shape)
+    out = flat.copy()
+    alive = box.contains(out)
+    for k in range(n):
+        idx = np.flatnonzero(alive)
+        old = out[idx]
+        new = _rk4_numpy(flow, t0 + k * h, old, h)
+        wall = _exit_wall_numpy(old, new, box, margin)
+        left = wall >= 0
+        if left.any():
+            _, new[left] = _wall_step_numpy(flow, t0 + k * h, old[left], h, wall[left], box)
+            alive[idx[left]] = False
+        out[idx] = new
+    return out.reshape(xy.shape)
+
+
+def escape_times(
+    flow: Flow,
+    xy,
+    t0: float,
+    region: Box,
+    t_max: float,
+    *,
+    backward: bool = False,
+    tol: float = 1e-4,
+    engine: str = "auto",
+) -> tuple[np.ndarray, np.ndarray]:
+    """(T_E, wall) for points (..., 2): the escape time from the closed ``region`` D
+    (paper Sec. III-A), capped at ``t_max``, and the wall crossed (0 xmin, 1 xmax,
+    2 ymin, 3 ymax; -1 still inside at the cap). ``backward`` integrates toward
+    t0 - t_max, i.e. escape under the time-reversed flow.
+    """
+    xy = _points(xy)
+    if not (t_max > 0 and math.isfinite(t_max)):
+        raise FlowError(f"t_max must be a finite number > 0, got {t_max!r}")
+    sign = -1.0 if backward else 1.0
+    n, h = rk4_steps(flow, t0, sign * t_max, tol, region)
+    flat = xy.reshape(-1, 2)
+    compiled = _compiled(flow, engine)
+    if compiled is not None:
+        loop = _kernels.escape if len(flat) >= _PARALLEL_MIN else _kernels.escape_serial
+        times, walls = loop(
+            compiled.kernel, compiled.params, flat[:, 0].copy(), flat[:, 1].copy(),
+            float(t0), float(h), int(n), np.array(region.as_tuple()),
+        )
+        return times.reshape(xy.shape[:-1]), walls.reshape(xy.shape[:-1])
+    centre = np.array([[(region.xmin + region.xmax) / 2, (region.ymin + region.ymax) / 2]])
+    walls = _exit_wall_numpy(np.repeat(centre, len(flat), axis=0), flat, region, 0.0)
+    times = np.where(walls >= 0, 0.0, float(n * abs(h)))
+    pos = flat.copy()
+    for k in range(n):
+        idx = np.flatnonzero(walls < 0)
+        if idx.size == 0:
+            break
+        new = _rk4_numpy(flow, t0 + k * h, pos[idx], h)
+        wall = _exit_wall_numpy(pos[idx], new, region, 0.0)
+        left = wall >= 0
+        if left.any():
+            frac, _ = _wall_step_numpy(flow, t0 + k * h, pos[idx[left]], h, wall[left], region)
+            times[idx[left]] = (k + frac) * abs(h)
+            walls[idx[left]] = wall[left]
+        pos[idx] = new
+    return times.reshape(xy.shape[:-1]), walls.reshape(xy.shape[:-1])
