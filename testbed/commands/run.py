@@ -35,8 +35,10 @@ def _report(out: Path, summary: dict) -> None:
 def _run(args) -> int:
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     out = Path(args.out) if args.out else default_out(scn)
-    summary = execute(scn, out, progress=not args.quiet, force=args.force)
+    summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
     _report(out, summary)
+    if args.video:
+        print(f"  video:   {out / 'video.mp4'}")
     return 0
 
 
@@ -68,6 +70,8 @@ def register(sub) -> None:
     p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
     p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--video", action="store_true",
+                   help="also write video.mp4 (camera mosaic, or a top-down map)")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")

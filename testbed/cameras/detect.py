@@ -1,0 +1,180 @@
+"""Marker detection and pose recovery (issue 5, section 4).
+
+``MarkerDetector`` finds the markers of a frame with ``cv2.aruco.ArucoDetector``;
+``recover`` maps a marker's corners through the inverse ground-plane homography
+at the marker's height to the floor and reads the pose off them; ``fuse``
+combines the cameras that saw one robot, each weighted by the marker's area in
+its image (position variance from pixel noise goes as (metres per pixel)^2,
+so the area in pixels is its inverse: near, square-on views count most).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from testbed.cameras.markers import MarkerSpec, dictionary, pose_from_corners
+from testbed.cameras.model import Camera
+
+__all__ = ["MarkerDetector", "Sightings", "recover", "fuse", "polygon_area"]
+
+SEARCH_RADIUS = 0.15
+"""Half-width (m) of the window searched again about a missed marker's last fix."""
+ZOOM = 2
+WINDOW = 1.8
+"""Half-width of a marker's magnified window, in units of its centre-to-corner distance
+(room for the white plate around it)."""
+
+
+def _parameters() -> cv2.aruco.DetectorParameters:
+    params = cv2.aruco.DetectorParameters()
+    # the floor is a fraction of the frame's larger side: 0.03 (the default) rejects markers
+    # under 5 px a side in 640 px frames and 19 px ones in 2560 px frames; 0.01 leaves
+    # the size to the layout's check (cameras.min_marker_pixels)
+    params.minMarkerPerimeterRate = 0.01
+    # markers in the overlap of two views often lie within 3 px (the default) of an edge
+    params.minDistanceToBorder = 1
+    # windows of 5 and 15 px bracket a 15-25 px marker; the default 3 passes cost 50% more
+    params.adaptiveThreshWinSizeMin = 5
+    params.adaptiveThreshWinSizeMax = 15
+    params.adaptiveThreshWinSizeStep = 10
+    # line fits to the contour: on 15 px markers a quarter of the heading scatter of the
+    # sub-pixel corner search (0.4 vs 1.8 deg mean) and a third of its position error
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR
+    # 8 samples per bit (default 4) read markers near 45 deg: misses 2 instead of 13 in 240
+    params.perspectiveRemovePixelPerCell = 8
+    return params
+
+
+@dataclass(frozen=True)
+class Sightings:
+    """Markers seen in frames: ``ids`` (M,), ``corners`` (M, 4, 2) px in ArUco order, and
+    ``camera`` (M,) the camera that saw each."""
+
+    ids: np.ndarray
+    corners: np.ndarray
+    camera: np.ndarray
+
+    @classmethod
+    def empty(cls) -> Sightings:
+        return cls(np.zeros(0, dtype=int), np.zeros((0, 4, 2)), np.zeros(0, dtype=int))
+
+    @classmethod
+    def concat(cls, parts: list[Sightings]) -> Sightings:
+        if not parts:
+            return cls.empty()
+        return cls(np.concatenate([p.ids for p in parts]),
+                   np.concatenate([p.corners for p in parts]),
+                   np.concatenate([p.camera for p in parts]))
+
+
+class MarkerDetector:
+    """ArUco detection of DICT_4X4_50 markers with ids 0..n_robots - 1; other ids, and ids
+    seen twice in one frame, are rejected.
+
+    Each marker found in the whole frame is detected again in a window about it magnified
+    ``ZOOM`` times, whose finer contour halves the heading bias of a 15 px marker (a
+    pixel-grid effect that depends on the heading modulo 90 deg, up to 0.5 deg in the whole
+    frame, 0.2 deg magnified) and its scatter (benchmarks/localizer.py)."""
+
+    def __init__(self, n_robots: int):
+        self.n_robots = n_robots
+        self._detector = cv2.aruco.ArucoDetector(dictionary(), _parameters())
+        plain = _parameters()
+        plain.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+        self._plain = cv2.aruco.ArucoDetector(dictionary(), plain)
+
+    def _find(self, grey: np.ndarray, camera: int) -> Sightings:
+        try:
+            corners, ids, _ = self._detector.detectMarkers(grey)
+        except cv2.error:
+            # OpenCV 5.1's contour refinement asserts on a degenerate contour (seen once in
+            # a magnified window); the unrefined corners are still a detection
+            corners, ids, _ = self._plain.detectMarkers(grey)
+        if ids is None or not len(ids):
+            return Sightings.empty()
+        ids = ids.ravel().astype(int)
+        counts = np.bincount(ids, minlength=1)
+        keep = (ids < self.n_robots) & (counts[ids] == 1)
+        ids = ids[keep]
+        return Sightings(ids, np.array(corners, dtype=float).reshape(-1, 4, 2)[keep],
+                         np.full(len(ids), camera))
+
+    def _zoomed(self, grey: np.ndarray, camera: int, marker_id: int, centre: np.ndarray,
+                half: int) -> Sightings:
+        """Marker ``marker_id`` found in the window of ``half`` px about ``centre`` (u, v),
+        magnified; empty if it is not found there exactly once."""
+        u, v = np.round(centre).astype(int)
+        x0, y0 = max(u - half, 0), max(v - half, 0)
+        window = grey[y0:max(v + half + 1, 0), x0:max(u + half + 1, 0)]
+        if min(window.shape) < 8:
+            return Sightings.empty()
+        hit = self._find(cv2.resize(window, None, fx=ZOOM, fy=ZOOM,
+                                    interpolation=cv2.INTER_LINEAR), camera)
+        keep = hit.ids == marker_id
+        if keep.sum() != 1:
+            return Sightings.empty()
+        # pixel centres: a magnified pixel j sits at (j + 1/2) / ZOOM - 1/2 in the window
+        corners = (hit.corners[keep] + 0.5) / ZOOM - 0.5 + np.array([x0, y0])
+        return Sightings(hit.ids[keep], corners, hit.camera[keep])
+
+    def detect(self, image: np.ndarray, camera: int = 0) -> Sightings:
+        grey = _grey(image)
+        found = self._find(grey, camera)
+        for j, (marker_id, corners) in enumerate(zip(found.ids, found.corners, strict=True)):
+            centre = corners.mean(axis=0)
+            reach = np.linalg.norm(corners - centre, axis=1).max()
+            fine = self._zoomed(grey, camera, int(marker_id), centre,
+                                int(np.ceil(WINDOW * reach)) + 2)
+            if len(fine.ids):
+                found.corners[j] = fine.corners[0]
+        return found
+
+    def detect_near(self, image: np.ndarray, index: int, camera: Camera, robots: np.ndarray,
+                    prior: np.ndarray, marker: MarkerSpec) -> Sightings:
+        """Markers of ``robots`` searched for, magnified, in windows of ``SEARCH_RADIUS``
+        about their ``prior`` poses (N, 3): at 15 px a marker seen near 45 deg is missed
+        ~1% of the time in the whole frame, and found in the magnified window."""
+        grey, found = _grey(image), []
+        for i in robots:
+            centre = np.array([[*prior[i, :2], marker.height],
+                               [prior[i, 0] + SEARCH_RADIUS, prior[i, 1], marker.height]])
+            px, front = camera.project(centre)
+            if front.all() and camera.inside(px[0]):
+                half = int(np.ceil(np.linalg.norm(px[1] - px[0])))
+                found.append(self._zoomed(grey, index, int(i), px[0], half))
+        return Sightings.concat(found)
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+
+
+def polygon_area(px: np.ndarray) -> np.ndarray:
+    """Areas (...) of polygons (..., K, 2) by the shoelace formula."""
+    x, y = px[..., 0], px[..., 1]
+    return 0.5 * np.abs(np.sum(x * np.roll(y, -1, -1) - np.roll(x, -1, -1) * y, axis=-1))
+
+
+def recover(camera: Camera, corners: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (M, 3) and fusion weights (M,) of markers at ``height`` from their corners
+    (M, 4, 2) in ``camera``'s image."""
+    floor = camera.to_plane(corners, height)
+    return pose_from_corners(floor), polygon_area(corners)
+
+
+def fuse(n_robots: int, ids: np.ndarray, poses: np.ndarray, weights: np.ndarray
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-robot poses (N, 3) as weighted means (headings on the circle) of the per-camera
+    poses (M, 3) of robots ``ids`` (M,), and views (N,) the number of cameras fused."""
+    views = np.bincount(ids, minlength=n_robots)
+    total = np.bincount(ids, weights, minlength=n_robots)
+    safe = np.where(total > 0, total, 1.0)
+    fused = np.zeros((n_robots, 3))
+    for k in range(2):
+        fused[:, k] = np.bincount(ids, weights * poses[:, k], minlength=n_robots) / safe
+    fused[:, 2] = np.arctan2(np.bincount(ids, weights * np.sin(poses[:, 2]), minlength=n_robots),
+                             np.bincount(ids, weights * np.cos(poses[:, 2]), minlength=n_robots))
+    return fused, views

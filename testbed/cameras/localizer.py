@@ -1,0 +1,177 @@
+"""The camera localizer: frames, detections, fusion, latency, drops and loss (issue 5, §4).
+
+The network is triggered at ``rate`` Hz from the first call; frame k is
+captured at t0 + k / rate and reaches the robots ``latency`` seconds later,
+unless a camera drops it (probability ``dropout`` per camera and frame). At
+each call the newest sighting of each robot among the frames that arrived is
+its fix (fused over the cameras of that frame); a robot that no arrived frame
+shows keeps its last fix and its age, and is lost once that age exceeds
+``lost_after``. Before any frame has arrived the robots' start poses, placed
+by hand as in the lab, are the fix.
+
+The world is sampled once per control period; a frame between two samples
+sees the robots linearly interpolated between them (exact for straight
+motion, ~ a dt^2 / 8 off for an acceleration a). Frames that cannot change
+the reading (older than a newer sighting of every robot) are not drawn.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections import deque
+
+import numpy as np
+
+from testbed.cameras.config import CameraSetup
+from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
+from testbed.cameras.markers import marker_corners
+from testbed.cameras.render import Renderer
+from testbed.sensors.localizer import Localizer, LocalizerReading
+
+__all__ = ["CameraLocalizer", "FrameSource", "AnalyticSource", "RenderedSource"]
+
+BORDER_PX = 1.0
+
+
+class FrameSource(ABC):
+    """Markers seen by some cameras of a network at one instant."""
+
+    setup: CameraSetup
+
+    @abstractmethod
+    def sightings(self, poses: np.ndarray, cameras: list[int], prior: np.ndarray,
+                  wanted: np.ndarray) -> Sightings:
+        """What ``cameras`` see with the robots at true ``poses`` (N, 3); ``prior`` (N, 3)
+        are the localizer's own last fixes (where to look again for a missed marker) and
+        ``wanted`` (N,) the robots whose sightings the localizer still needs."""
+
+    def close(self) -> None:  # noqa: B027 - sources without a renderer hold nothing
+        """Release what the source holds."""
+
+
+class AnalyticSource(FrameSource):
+    """No image: the marker corners projected through the camera model, N(0, pixel_noise^2)
+    added to each coordinate; a marker counts as seen when its corners are in the image."""
+
+    def __init__(self, setup: CameraSetup, rng: np.random.Generator):
+        self.setup, self.rng = setup, rng
+
+    def sightings(self, poses, cameras, prior, wanted):
+        world = marker_corners(poses, self.setup.marker)
+        parts = []
+        for k in cameras:
+            camera = self.setup.cameras[k]
+            px, front = camera.project(world)
+            if self.setup.pixel_noise > 0:
+                px = px + self.setup.pixel_noise * self.rng.standard_normal(px.shape)
+            seen = np.flatnonzero(np.all(front & camera.inside(px, BORDER_PX), axis=1))
+            parts.append(Sightings(seen, px[seen], np.full(len(seen), k)))
+        return Sightings.concat(parts)
+
+
+class RenderedSource(FrameSource):
+    """Frames drawn by ``renderer`` and searched by a ``MarkerDetector``; a wanted marker
+    the whole frame misses is searched for again, magnified, about the localizer's last
+    fix. Cameras that see no wanted marker's centre are not drawn (a marker is only found
+    whole). ``frames`` holds the last call's images by camera."""
+
+    def __init__(self, setup: CameraSetup, renderer: Renderer, n_robots: int):
+        self.setup, self.renderer = setup, renderer
+        self.detector = MarkerDetector(n_robots)
+        self.frames: dict[int, np.ndarray] = {}
+
+    def sightings(self, poses, cameras, prior, wanted):
+        # a marker is found only whole, so only cameras that see a wanted marker's centre can
+        centres = np.column_stack([poses[wanted, :2],
+                                   np.full(int(np.sum(wanted)), self.setup.marker.height)])
+        parts, self.frames = [], {}
+        for k in cameras:
+            camera = self.setup.cameras[k]
+            if not np.any(camera.sees(centres)):
+                continue
+            image = self.renderer.render(k, poses)
+            self.frames[k] = image
+            found = self.detector.detect(image, k)
+            missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
+            parts += [found, self.detector.detect_near(image, k, camera, missed, prior,
+                                                       self.setup.marker)]
+        return Sightings.concat(parts)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+class CameraLocalizer(Localizer):
+    """Poses of ``n_robots`` robots from a camera network (see the module docstring)."""
+
+    def __init__(self, source: FrameSource, n_robots: int, latency: float, dropout: float,
+                 lost_after: float, rng: np.random.Generator):
+        self.source, self.setup, self.n = source, source.setup, n_robots
+        self.latency, self.dropout, self.lost_after, self.rng = latency, dropout, lost_after, rng
+        self.rate = self.setup.network.rate
+        self._history: deque[tuple[float, np.ndarray]] = deque()
+        self._next_frame = 0
+        self._t0: float | None = None
+        # each robot's current fix, the capture time of its frame, and how many cameras
+        # were fused into it
+        self.fix, self.stamp = np.zeros((n_robots, 3)), np.zeros(n_robots)
+        self.views = np.zeros(n_robots, dtype=int)
+
+    def _frame_time(self, k: int) -> float:
+        return self._t0 + k / self.rate
+
+    def _poses_at(self, t: float) -> np.ndarray:
+        times = [h[0] for h in self._history]
+        j = int(np.searchsorted(times, t, side="right")) - 1
+        j = min(max(j, 0), len(times) - 1)
+        t_a, a = self._history[j]
+        if j + 1 >= len(times) or t <= t_a:
+            return a
+        t_b, b = self._history[j + 1]
+        w = (t - t_a) / (t_b - t_a)
+        turn = (b[:, 2] - a[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return np.column_stack([a[:, :2] + w * (b[:, :2] - a[:, :2]), a[:, 2] + w * turn])
+
+    def observe(self, t: float, true_poses: np.ndarray) -> LocalizerReading:
+        true_poses = np.array(true_poses, dtype=float)
+        if self._t0 is None:
+            self._t0 = float(t)
+            self.fix, self.stamp = true_poses.copy(), np.full(self.n, float(t))
+        self._history.append((float(t), true_poses))
+        arrived = []
+        while self._frame_time(self._next_frame) + self.latency <= t + 1e-9:
+            arrived.append(self._next_frame)
+            self._next_frame += 1
+        drops = self.rng.random((len(arrived), len(self.setup.cameras))) < self.dropout
+        fresh = np.zeros(self.n, dtype=bool)
+        for k, dropped in zip(reversed(arrived), reversed(drops), strict=True):
+            cameras = [c for c in range(len(self.setup.cameras)) if not dropped[c]]
+            found, fused, views = self._sight(self._poses_at(self._frame_time(k)), cameras,
+                                              ~fresh)
+            new = found & ~fresh
+            self.fix[new], self.views[new] = fused[new], views[new]
+            self.stamp[new] = self._frame_time(k)
+            fresh |= new
+            if fresh.all():
+                break
+        # keep the samples that frames still to arrive fall between
+        oldest = self._frame_time(self._next_frame) - 1e-9
+        while len(self._history) > 1 and self._history[1][0] <= oldest:
+            self._history.popleft()
+        return LocalizerReading(self.fix.copy(), self.stamp.copy(), fresh,
+                                t - self.stamp > self.lost_after)
+
+    def _sight(self, poses: np.ndarray, cameras: list[int], wanted: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Robots seen (N,), their fused poses (N, 3) and views (N,) in one frame."""
+        seen = self.source.sightings(poses, cameras, self.fix, wanted)
+        estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
+        for k in np.unique(seen.camera):
+            rows = seen.camera == k
+            estimates[rows], weights[rows] = recover(self.setup.cameras[k], seen.corners[rows],
+                                                     self.setup.marker.height)
+        fused, views = fuse(self.n, seen.ids, estimates, weights)
+        return views > 0, fused, views
+
+    def close(self) -> None:
+        self.source.close()

@@ -1,0 +1,113 @@
+"""``testbed frames``, ``testbed video`` and ``testbed localization-study`` (issue 5)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from testbed.errors import UsageError
+from testbed.scenario import LOCALIZER_MODES, load_scenario
+
+
+def _frames(args) -> int:
+    import cv2
+
+    from testbed.cameras import RENDERED_MODES, make_renderer, scenario_setup
+    from testbed.runner import run_world
+    from testbed.world import build_world
+
+    if args.t < 0:
+        raise UsageError(f"--t {args.t}: must be >= 0 s")
+    overrides = list(args.set or [])
+    if args.t > 0:
+        overrides.append(f"duration={args.t}")
+    scn = load_scenario(args.scenario, overrides)
+    renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
+                                      RENDERED_MODES else "planar")
+    setup = scenario_setup(scn)
+    world = build_world(scn)
+    if args.t > 0:
+        run_world(world)
+        poses, t = world.simulator.poses(), world.simulator.t
+    else:
+        poses, t = world.initial_poses, 0.0
+    world.simulator.close()
+    out = Path(args.out or f"frames/{scn.name}-t{args.t:g}")
+    out.mkdir(parents=True, exist_ok=True)
+    renderer = make_renderer(renderer_mode, setup, len(poses), np.random.default_rng(scn.seed))
+    for k, camera in enumerate(setup.cameras):
+        image = renderer.render(k, poses)
+        path = out / f"{camera.name}.png"
+        cv2.imwrite(str(path), image[..., ::-1] if image.ndim == 3 else image)
+        print(f"{path}  ({camera.width} x {camera.height}, {renderer_mode}, t = {t:g} s)")
+    renderer.close()
+    return 0
+
+
+def _video(args) -> int:
+    from testbed.scenario import parse_scenario
+    from testbed.video import write_video
+
+    run = Path(args.run)
+    if not (run / "run.npz").is_file() or not (run / "scenario.toml").is_file():
+        raise UsageError(f"{run}: not a run directory (needs run.npz and scenario.toml)")
+    data = tomllib.loads((run / "scenario.toml").read_text())
+    scn = parse_scenario(data, str(run / "scenario.toml"))
+    with np.load(run / "run.npz") as npz:
+        series = {key: npz[key] for key in npz.files}
+    out = Path(args.out) if args.out else run / "video.mp4"
+    try:
+        write_video(out, scn, series, view=args.view, progress=not args.quiet)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+    print(f"video: {out} ({len(series['t'])} frames)")
+    return 0
+
+
+def _study(args) -> int:
+    from testbed.localization_study import default_cases, run_study
+
+    modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else LOCALIZER_MODES
+    unknown = sorted(set(modes) - set(LOCALIZER_MODES))
+    if unknown:
+        raise UsageError(f"--modes: {unknown[0]!r} is not one of {', '.join(LOCALIZER_MODES)}")
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration {args.duration}: must be > 0 s")
+    out = Path(args.out)
+    rows = run_study(out, args.scenario, default_cases(modes), args.duration,
+                     progress=not args.quiet)
+    print((out / "study.md").read_text())
+    print(f"table {out / 'study.csv'}, plots {out / 'study.png'} ({len(rows)} runs)")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("frames", help="write one PNG per camera of a scenario at time T")
+    p.add_argument("scenario", help="a shipped scenario name or a TOML file")
+    p.add_argument("--t", type=float, required=True, help="time (s): the run is simulated to T")
+    p.add_argument("--out", help="output directory (default frames/NAME-tT)")
+    p.add_argument("--renderer", choices=("planar", "pybullet"),
+                   help="default: the scenario's rendered mode, else planar")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key")
+    p.set_defaults(func=_frames)
+
+    p = sub.add_parser("video", help="write the MP4 of a run directory")
+    p.add_argument("run", help="a run directory written by 'testbed run'")
+    p.add_argument("--view", default="auto",
+                   help="mosaic (the cameras), topdown (a map) or auto (the mosaic for runs "
+                   "localized by cameras)")
+    p.add_argument("--out", help="output file (default RUN/video.mp4)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_video)
+
+    p = sub.add_parser("localization-study",
+                       help="tracking vs localizer mode, pixel noise and latency")
+    p.add_argument("--scenario", default="arena-star", help="scenario to study")
+    p.add_argument("--out", default="runs/localization-study", help="output directory")
+    p.add_argument("--duration", type=float, help="override each run's duration (s)")
+    p.add_argument("--modes", help="comma-separated subset of truth,analytic,planar,pybullet")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_study)
