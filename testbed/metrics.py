@@ -15,10 +15,16 @@ from testbed.truth import Truth
 __all__ = ["compute_metrics", "team_indices"]
 
 
-def team_indices(n_robots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Indices of every team's L, C and R robots (teams of three, ordered L, C, R)."""
-    base = np.arange(0, n_robots, 3)
-    return base, base + 1, base + 2
+def team_indices(n_robots: int, team_size: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of every triple's two straddlers and tracker C, as (left, centre, right).
+
+    Teams of ``team_size`` robots sit in a row, each ordered L, C, R (three) or
+    as a straddle chain S, C, S, ..., S (``robots.chain_strategy``), whose
+    triples share their straddlers.
+    """
+    base = np.arange(0, n_robots, team_size)
+    centre = (base[:, None] + np.arange(1, team_size, 2)).ravel()
+    return centre - 1, centre, centre + 1
 
 
 def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
@@ -31,10 +37,12 @@ def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
     return float(np.mean(np.abs(steps.sum(axis=0))) / (t[-1] - t[0]))
 
 
-def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float) -> dict:
-    """The metrics of ``summary.json`` (means over teams where there are several)."""
+def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
+                    team_size: int = 3) -> dict:
+    """The metrics of ``summary.json`` (means over teams, or triples of a chain, where
+    there are several)."""
     t, xy = series["t"], series["true_xy"]
-    left, centre, right = team_indices(xy.shape[1])
+    left, centre, right = team_indices(xy.shape[1], team_size)
     estimate = series["estimate_xy"]
     if estimate.ndim == 2:
         estimate = estimate[:, None, :]
@@ -42,7 +50,7 @@ def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float) -
     estimate_error = truth.distance(t, estimate)
     straddle = truth.side(t, xy[:, left]) * truth.side(t, xy[:, right]) < 0
     lost = np.flatnonzero(~straddle.all(axis=1))
-    straddlers = np.concatenate([left, right])
+    straddlers = np.unique(np.concatenate([left, right]))
     metrics = {
         "d_min": d_min,
         "c_error_mean": float(c_error.mean()),

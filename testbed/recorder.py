@@ -57,6 +57,8 @@ def write_csv(path: Path, series: dict[str, np.ndarray]) -> None:
     estimate = series["estimate_xy"]
     if estimate.ndim == 2:
         estimate = estimate[:, None, :]
+    size = n // estimate.shape[1]
+    roles = ROLES if size == 3 else ("S", "C")  # a straddle chain alternates S, C, ..., S
     columns = ["t", "robot", "team", "role", "true_x", "true_y", "measured_x", "measured_y",
                "measured_u", "measured_v", "V", "theta", "mode", "saturated",
                "estimate_x", "estimate_y"]
@@ -65,9 +67,9 @@ def write_csv(path: Path, series: dict[str, np.ndarray]) -> None:
         writer.writerow(columns)
         for k in range(len(t)):
             for i in range(n):
-                team = i // 3
+                team = i // size
                 writer.writerow([
-                    f"{t[k]:.6g}", i, team, ROLES[i % 3],
+                    f"{t[k]:.6g}", i, team, roles[i % size % len(roles)],
                     *(f"{v:.9g}" for v in series["true_xy"][k, i]),
                     *(f"{v:.9g}" for v in series["measured_xy"][k, i]),
                     *(f"{v:.9g}" for v in series["measured_uv"][k, i]),

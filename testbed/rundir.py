@@ -8,11 +8,13 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from testbed.flows import flow_parameters
+from testbed.map_metrics import MAPPING_STRATEGIES, map_metrics
 from testbed.metrics import compute_metrics
 from testbed.plots import plot_trajectories
 from testbed.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.runner import RunRecord, run_world
 from testbed.scenario import Scenario, resolved_table
+from testbed.sensors.radio import radio_metrics
 from testbed.world import World, build_world
 
 __all__ = ["execute", "default_out", "provenance"]
@@ -37,8 +39,13 @@ def default_out(scn: Scenario) -> Path:
 
 def summarize(world: World, record: RunRecord) -> dict:
     scn = world.scenario
-    metrics = compute_metrics(record.series, world.truth, world.d_min) \
+    size = len(world.initial_poses) // len(world.strategies)
+    metrics = compute_metrics(record.series, world.truth, world.d_min, size) \
         if len(record.series["t"]) else {}
+    if metrics and (size > 3 or scn.strategy in MAPPING_STRATEGIES):
+        metrics.update(map_metrics(record.series, world.truth, world.d_min, size))
+    if metrics:
+        metrics.update(radio_metrics(world.strategies))
     simulated = len(record.series["t"]) * scn.control_period
     return {
         "scenario": scn.name,
@@ -55,8 +62,9 @@ def summarize(world: World, record: RunRecord) -> dict:
 
 
 def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
-            figures: bool = True) -> dict:
-    """Run ``scn`` and write ``out`` atomically; returns the summary."""
+            figures: bool = True, video: bool = False) -> dict:
+    """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
+    ``video.mp4`` (``testbed.video``)."""
     world = build_world(scn)
     with atomic_directory(out, force=force) as tmp:
         record = run_world(world, progress=progress)
@@ -71,4 +79,8 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
         if figures:
             plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
                               f"{scn.name} ({scn.strategy}, seed {scn.seed})")
+        if video and len(record.series["t"]):
+            from testbed.video import write_video  # cv2 only when asked for
+
+            write_video(tmp / "video.mp4", scn, record.series, progress=progress)
     return summary

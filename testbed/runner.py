@@ -22,8 +22,6 @@ from testbed.world import World
 
 __all__ = ["RunRecord", "run_world"]
 
-TEAM_SIZE = 3
-
 
 @dataclass
 class RunRecord:
@@ -41,8 +39,9 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
     scn = world.scenario
     n_steps = int(round(scn.duration / scn.control_period))
     n = len(world.initial_poses)
-    n_teams = n // TEAM_SIZE
-    teams = [slice(TEAM_SIZE * k, TEAM_SIZE * (k + 1)) for k in range(n_teams)]
+    n_teams = len(world.strategies)
+    size = n // n_teams
+    teams = [slice(size * k, size * (k + 1)) for k in range(n_teams)]
     buf = {
         "t": np.zeros(n_steps),
         "true_xy": np.zeros((n_steps, n, 2)),

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from typing import Any
 from testbed.errors import UsageError
 from testbed.flows import ArenaTransform
 from testbed.flows.base import FlowError
+from testbed.sensors.radio import RadioSpec
 
 __all__ = [
     "Scenario", "FlowSpec", "TruthSpec", "StartSpec", "NoiseSpec",
@@ -107,6 +108,7 @@ class Scenario:
     rk4_step: float
     arena: dict[str, Any] = field(default_factory=dict)
     cameras: dict[str, Any] = field(default_factory=dict)
+    radio: RadioSpec = field(default_factory=RadioSpec)
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -305,6 +307,13 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     cameras_t = top.table("cameras")
     cameras = dict(cameras_t.data)
     cameras_t.used |= set(cameras)
+    radio_t = top.table("radio")
+    try:
+        radio = RadioSpec(**{f.name: radio_t.get(f.name, type(f.default), f.default)
+                             for f in fields(RadioSpec)})
+    except ValueError as err:
+        raise UsageError(f"{source}: [radio] {err}") from None
+    radio_t.done()
 
     scenario = Scenario(
         name=top.get("name", str),
@@ -323,6 +332,7 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         rk4_step=rk4_step,
         arena=arena,
         cameras=cameras,
+        radio=radio,
         source=source,
         raw=data,
     )
@@ -359,5 +369,6 @@ def resolved_table(scn: Scenario, flow_defaults: dict, strategy_params: dict,
         "kinematic": {"rk4_step": scn.rk4_step},
         "arena": dict(scn.arena),
         "cameras": dict(scn.cameras),
+        "radio": dict(vars(scn.radio)),
         "provenance": provenance,
     }

@@ -1,7 +1,7 @@
 """A scenario made concrete: flow, ground truth, simulator, sensors and teams.
 
 Seeds: one ``numpy.random.SeedSequence(seed)`` is split into one stream per
-consumer (environmental noise, measurement noise, localizer), so a run is
+consumer (environmental noise, measurement noise, localizer, radio), so a run is
 repeatable bit for bit and changing one noise does not reshuffle another.
 """
 
@@ -13,19 +13,21 @@ import numpy as np
 
 from robots.strategies import make_strategy
 from robots.team import TeamStrategy
+from testbed.chain import chain_poses
 from testbed.errors import UsageError
 from testbed.flows import ScaledFlow, TimeReversed, make_flow
 from testbed.flows.base import Flow, FlowError
 from testbed.scenario import Scenario
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
+from testbed.sensors.radio import link_teams
 from testbed.sim.base import Simulator
 from testbed.sim.kinematic import KinematicSimulator
 from testbed.truth import Truth, build_truth
 
 __all__ = ["World", "build_flow", "build_world", "initial_poses"]
 
-STREAMS = ("environmental", "measurement", "localizer")
+STREAMS = ("environmental", "measurement", "localizer", "radio")
 
 
 @dataclass
@@ -113,12 +115,19 @@ def build_world(scn: Scenario) -> World:
     d_min = strategies[0].params.d_min
     truth = build_truth(scn, flow)
     loc = scn.localizer
-    if loc.mode != "truth":
-        raise UsageError(f"{scn.source}: key 'localizer.mode': {loc.mode!r} is not available "
-                         "yet; use 'truth'")
-    localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency, loc.dropout,
-                               loc.lost_after, streams["localizer"])
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
-    poses = initial_poses(scn, truth, flow, d_min)
+    team_size = getattr(strategies[0], "team_size", 3)
+    poses = initial_poses(scn, truth, flow, d_min) if team_size == 3 else \
+        chain_poses(scn, truth, flow, strategies[0].params)
+    if loc.mode == "truth":
+        localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency,
+                                   loc.dropout, loc.lost_after, streams["localizer"])
+    else:
+        from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
+
+        localizer = make_camera_localizer(scn, len(poses), streams["localizer"])
     simulator = _simulator(scn, flow, len(poses), streams["environmental"])
+    if not scn.radio.perfect:
+        strategies = link_teams(scn.radio, lambda: make_strategy(scn.strategy, scn.strategy_params),
+                                len(strategies), team_size, streams["radio"], simulator)
     return World(scn, flow, truth, simulator, localizer, probe, strategies, poses, d_min)

@@ -1,0 +1,66 @@
+"""The start formation of a straddle chain: Assumption 1 for N = 2k + 1 robots.
+
+The paper's Assumption 1 puts C on the boundary and L, R at d_min on either
+side along its normal. A chain (``robots.chain_strategy``) puts its k
+trackers on the boundary at ``spacing`` apart in arc length, centred on the
+point of the boundary nearest the start point; its end straddlers across
+from the end trackers and every shared straddler across from the arc
+midpoint between its two trackers, each at d_min on its side (S_0 on the
+negative side, as L). With N = 3 this is the paper's start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robots.chain_strategy import ChainParams, straddler_side
+from testbed.errors import UsageError
+from testbed.flows.base import Flow
+from testbed.groundtruth.curves import project
+from testbed.scenario import Scenario
+from testbed.truth import Truth
+
+__all__ = ["chain_arcs", "chain_positions", "chain_poses"]
+
+
+def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
+    """(N,) arc positions of S_0, C_1, ..., S_{N-1} about a centre tracker arc ``centre``."""
+    k = (robots - 1) // 2
+    trackers = centre + spacing * (np.arange(k) - (k - 1) / 2)
+    inner = 0.5 * (trackers[:-1] + trackers[1:])
+    straddlers = np.concatenate([trackers[:1], inner, trackers[-1:]])
+    arcs = np.empty(robots)
+    arcs[0::2], arcs[1::2] = straddlers, trackers
+    return arcs
+
+
+def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float,
+                    d_min: float) -> np.ndarray:
+    """(N, 2) start positions of one chain centred on the boundary point nearest ``point``."""
+    line = truth.polylines(0.0)[0]
+    lengths = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+    centre = float(project(line, truth.anchor(np.asarray(point, dtype=float))[0]).arclength)
+    arcs = chain_arcs(centre, robots, spacing)
+    if truth.period:
+        arcs = arcs % truth.period
+    elif arcs.min() < 0 or arcs.max() > lengths[-1]:
+        raise UsageError(f"a chain of {robots} robots at spacing {spacing} does not fit on the "
+                         f"boundary ({lengths[-1]:.4g} long) about {tuple(point)}")
+    on_line = np.column_stack([np.interp(arcs, lengths, line[:, 0]),
+                               np.interp(arcs, lengths, line[:, 1])])
+    xy = np.empty((robots, 2))
+    for i, p in enumerate(on_line):
+        c, normal = truth.anchor(p)
+        xy[i] = c if i % 2 else c + straddler_side(i) * d_min * normal
+    return xy
+
+
+def chain_poses(scn: Scenario, truth: Truth, flow: Flow, params: ChainParams) -> np.ndarray:
+    """(N x teams, 3) start poses, one chain per start point; headings along the local flow."""
+    if scn.start.kind != "assumption1":
+        raise UsageError(f"{scn.source}: key 'start.kind': a chain starts by 'assumption1' "
+                         "(one start point per chain)")
+    xy = np.concatenate([chain_positions(truth, p, params.robots, params.spacing, params.d_min)
+                         for p in scn.start.points])
+    uv = flow.velocity(0.0, xy)
+    return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])

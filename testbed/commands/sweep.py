@@ -1,0 +1,43 @@
+"""``testbed sweep``: a grid or random sample of runs on a Dask cluster (``testbed.sweep``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from testbed.errors import UsageError
+from testbed.sweep import load_spec, run_sweep
+
+
+def _sweep(args) -> int:
+    spec = load_spec(args.spec)
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1 (got {args.workers})")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers sizes the embedded cluster; with --scheduler start workers "
+                         "with 'dask worker'")
+    out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
+    result = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                       resume=args.resume, progress=not args.quiet)
+    done = ", ".join(f"{n} {status}" for status, n in sorted(result.statuses.items())) or "none"
+    rate = result.ran / result.wall_seconds if result.ran and result.wall_seconds else 0.0
+    print(f"sweep {spec.name}: {result.total} points, {result.skipped} already done, "
+          f"{result.ran} run in {result.wall_seconds:.1f} s ({rate:.2f} runs/s): {done}")
+    print(f"  table:   {result.table}")
+    for path in result.figures:
+        print(f"  figure:  {path}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a parameter sweep on Dask (grid or random, x seeds)")
+    p.add_argument("spec", help="a sweep spec TOML file or a shipped sweep name")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: an "
+                        "embedded LocalCluster)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes of the embedded cluster (default: one per CPU)")
+    p.add_argument("--out", help="sweep directory (default runs/sweep-NAME)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish a sweep in --out: skip every point already in its table")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)

@@ -1,0 +1,234 @@
+"""Parameter sweeps on Dask: a grid or a random sample over scenario fields, times seeds.
+
+A sweep spec is a TOML file (shipped ones in ``testbed/sweeps/``)::
+
+    name = "radio"
+    seeds = [0, 1]                 # or a count: seeds = 3 means 0, 1, 2
+    metrics = ["straddle_fraction", "c_error_mean_dmin"]   # the summary figures
+    [[block]]                      # one base scenario and what varies on it
+    scenario = "star"              # a shipped name, or a path relative to the spec
+    label = "star"                 # the block's name in the table (default: scenario)
+    set = ["duration=40"]          # fixed --set overrides
+    [block.grid]                   # every combination ...
+    "radio.latency" = [0.0, 1.0]
+    [block.random]                 # ... or a seeded random sample
+    samples = 8
+    seed = 0
+    params = { "radio.drop" = { low = 0.0, high = 0.9 } }   # or log, integer, choices
+
+Without ``[[block]]``, the top-level ``scenario``, ``set``, ``grid`` and
+``random`` make the one block. Each point (block, swept values, seed) runs
+on a Dask worker; its row (the point's id, block, swept values, seed,
+status, error, wall time and every metric) is appended to ``results.csv``
+and fsynced as soon as it completes, so a crash loses nothing finished and
+``resume`` skips every point already in the table. A point that fails is
+recorded with status ``error`` and the sweep goes on; a worker that dies
+has its tasks rescheduled by the Dask scheduler, and the table takes each
+point once.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from testbed.errors import UsageError
+from testbed.rundir import execute, summarize
+from testbed.runner import run_world
+from testbed.scenario import load_scenario
+from testbed.sweep_plots import plot_summary
+from testbed.sweep_spec import SweepPoint, SweepSpec, load_spec, shipped_sweeps
+from testbed.world import build_world
+
+__all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
+           "load_spec", "run_point", "run_sweep", "plot_summary"]
+
+LEADING = ("point_id", "block")
+TRAILING = ("seed", "status", "error", "wall_seconds")
+"""The table's first and last fixed columns; the swept parameters go between, the metrics after."""
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What ``run_sweep`` did: points in the spec, skipped as already done, run now,
+    statuses of the rows run now, wall time, and the files written."""
+
+    total: int
+    skipped: int
+    ran: int
+    statuses: dict[str, int]
+    wall_seconds: float
+    table: Path
+    figures: tuple[Path, ...]
+
+
+def run_point(point: SweepPoint, runs_dir: str | None = None) -> dict[str, Any]:
+    """Run one point (on a worker) and return its table row; never raises for a bad point.
+
+    With ``runs_dir`` the run directory is written there under the point's id.
+    """
+    row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
+                           "seed": point.seed}
+    started = time.perf_counter()
+    try:
+        scn = load_scenario(point.scenario, list(point.overrides), point.seed)
+        if runs_dir:
+            summary = execute(scn, Path(runs_dir) / point.point_id, force=True, figures=False)
+        else:
+            world = build_world(scn)
+            record = run_world(world)
+            world.simulator.close()
+            summary = summarize(world, record)
+        row.update(status=summary["status"], error="")
+        metrics = summary["metrics"]
+    except Exception as err:  # a failing point is recorded and the sweep goes on
+        row.update(status="error", error=f"{type(err).__name__}: {err}")
+        metrics = {}
+    row["wall_seconds"] = time.perf_counter() - started
+    row.update(metrics)
+    return row
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+class ResultsTable:
+    """The sweep's tidy CSV, one row per finished point, in the order they finished.
+
+    ``append`` adds a line and fsyncs it; a row with a column the header lacks
+    rewrites the file with the wider header (to a temporary file, renamed into
+    place). Reading an existing table drops a torn last line, so an
+    interrupted sweep resumes from every complete row.
+    """
+
+    def __init__(self, path: Path, columns: list[str]) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.rows: list[dict[str, str]] = []
+        if self.path.exists():
+            with open(self.path, newline="") as fh:
+                reader = csv.reader(fh)
+                header = next(reader, [])
+                lines = list(reader)
+            complete = [r for r in lines if len(r) == len(header) and r[header.index("status")]] \
+                if "status" in header else []
+            self.rows = [dict(zip(header, r, strict=True)) for r in complete]
+            self.columns = header + [c for c in self.columns if c not in header]
+            if len(complete) != len(lines) or self.columns != header:
+                self._rewrite()
+        self.done = {r["point_id"] for r in self.rows}
+
+    def append(self, row: dict[str, Any]) -> bool:
+        """Add ``row`` unless its point is in the table already; True if it was added."""
+        if row["point_id"] in self.done:
+            return False
+        cells = {k: _cell(v) for k, v in row.items()}
+        self.rows.append(cells)
+        self.done.add(row["point_id"])
+        new = [k for k in cells if k not in self.columns]
+        if new or not self.path.exists():
+            self.columns += new
+            self._rewrite()
+            return True
+        with open(self.path, "a", newline="") as fh:
+            csv.writer(fh).writerow([cells.get(c, "") for c in self.columns])
+            fh.flush()
+            os.fsync(fh.fileno())
+        return True
+
+    def _rewrite(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
+        with os.fdopen(fd, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(self.columns)
+            writer.writerows([r.get(c, "") for c in self.columns] for r in self.rows)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path)
+
+
+def _client(scheduler: str | None, workers: int | None):
+    """A Dask client on ``scheduler``, or on an embedded LocalCluster of ``workers`` processes
+    (one thread each, loopback only); returns (client, cluster or None)."""
+    # imported here, not at the top: it would cost every other command a second at start-up
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except OSError as err:
+            raise UsageError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address="127.0.0.1:0")
+    return Client(cluster), cluster
+
+
+def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
+              workers: int | None = None, resume: bool = False, progress: bool = True,
+              figures: bool = True, on_row: Callable[[dict], None] | None = None
+              ) -> SweepResult:
+    """Run every point of ``spec`` not yet in ``out/results.csv`` on Dask.
+
+    ``scheduler``: the address of an existing Dask scheduler (tcp://HOST:PORT);
+    otherwise an embedded LocalCluster of ``workers`` processes (default: one
+    per CPU). ``on_row`` is called with each new row as it is written.
+    """
+    out = Path(out)
+    table_path = out / "results.csv"
+    if table_path.exists() and not resume:
+        raise UsageError(f"{table_path} exists: use --resume to finish that sweep, or another "
+                         "--out")
+    table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
+    todo = [p for p in spec.points if p.point_id not in table.done]
+    statuses: dict[str, int] = {}
+    started = time.perf_counter()
+    if todo:
+        from dask.distributed import as_completed
+
+        runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
+        client, cluster = _client(scheduler, workers)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "spec.toml").write_text(Path(spec.source).read_text())
+            futures = {client.submit(run_point, p, runs_dir, key=f"sweep-{p.point_id}",
+                                     pure=False): p for p in todo}
+            bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
+            for future, result in as_completed(futures, with_results=True, raise_errors=False):
+                row = result if future.status == "finished" else _error_row(futures[future],
+                                                                              result)
+                if table.append(row):
+                    statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                    bar.update()
+                    if on_row is not None:
+                        on_row(row)
+            bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    wall = time.perf_counter() - started
+    paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
+    return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), statuses,
+                       wall, table_path, paths)
+
+
+def _error_row(point: SweepPoint, error: BaseException) -> dict[str, Any]:
+    """The row of a point whose task itself failed (its worker died too often, say)."""
+    return {"point_id": point.point_id, "block": point.block, **dict(point.params),
+            "seed": point.seed, "status": "error",
+            "error": f"{type(error).__name__}: {error}", "wall_seconds": None}

@@ -1,0 +1,149 @@
+"""The straddle chain (robots.chain_strategy), its start (testbed.chain) and its map metrics."""
+
+import numpy as np
+import pytest
+
+from robots.chain_strategy import ChainParams, StraddleChainStrategy, straddler_side
+from robots.paper_params import StrategyParameterError
+from robots.strategies import make_strategy
+from robots.team import ACTIVE, PASSIVE, TRACKER
+from testbed.chain import chain_arcs
+from testbed.cli import main
+from testbed.map_metrics import MAP_BIN, map_metrics
+from testbed.metrics import team_indices
+from testbed.rundir import summarize
+from testbed.runner import run_world
+from testbed.scenario import load_scenario
+from testbed.sensors.radio import RadioLink, RadioSpec, link_teams
+from testbed.world import build_world
+
+CHAIN = 'strategy.name="chain"'
+
+
+def _chain(robots, *extra):
+    return build_world(load_scenario("star", [CHAIN, f"strategy.robots={robots}", *extra]))
+
+
+def test_chain_parameters_are_validated_by_name():
+    assert ChainParams(robots=7).robots == 7
+    with pytest.raises(StrategyParameterError, match=r"ChainParams\.robots must be an odd"):
+        ChainParams(robots=4)
+    with pytest.raises(StrategyParameterError, match=r"ChainParams\.robots"):
+        ChainParams(robots=1)
+    with pytest.raises(StrategyParameterError, match=r"ChainParams\.spacing"):
+        ChainParams(spacing=0.0)
+
+
+def test_an_even_team_from_the_command_line_exits_2_naming_the_key(capsys, tmp_path):
+    assert main(["run", "star", "--set", CHAIN, "--set", "strategy.robots=6",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "robots" in capsys.readouterr().err
+
+
+def test_team_indices_of_triples_and_chains():
+    left, centre, right = team_indices(6)
+    assert (left.tolist(), centre.tolist(), right.tolist()) == ([0, 3], [1, 4], [2, 5])
+    left, centre, right = team_indices(10, 5)
+    assert centre.tolist() == [1, 3, 6, 8]
+    assert left.tolist() == [0, 2, 5, 7] and right.tolist() == [2, 4, 7, 9]
+
+
+def test_chain_arcs_and_sides_alternate_as_documented():
+    arcs = chain_arcs(10.0, 7, 1.0)
+    np.testing.assert_allclose(arcs, [9.0, 9.0, 9.5, 10.0, 10.5, 11.0, 11.0])
+    assert [straddler_side(i) for i in (0, 2, 4, 6)] == [-1, 1, -1, 1]
+    chain = StraddleChainStrategy(ChainParams(robots=7))
+    assert chain.trackers == (1, 3, 5) and chain.estimator_robot == 3
+
+
+def test_the_start_puts_trackers_on_the_boundary_spacing_apart_and_straddlers_across():
+    world = _chain(7, "strategy.spacing=0.8")
+    truth, xy = world.truth, world.initial_poses[None, :, :2]
+    t = np.zeros(1)
+    distance, side = truth.distance(t, xy)[0], truth.side(t, xy)[0]
+    assert distance[1::2].max() < 1e-6
+    np.testing.assert_allclose(distance[0::2], 0.3, atol=1e-3)
+    assert side[0::2].tolist() == [-1, 1, -1, 1]
+    arcs = truth.arc_position(t, xy)[0]  # the start straddles the star's arc origin
+    np.testing.assert_allclose(np.diff(arcs[1::2]) % truth.period, 0.8, atol=1e-3)
+
+
+def test_a_chain_of_three_is_the_paper_strategy_command_for_command():
+    paper = build_world(load_scenario("star", ["duration=30", "noise.measurement=0.01"]))
+    chain = _chain(3, "duration=30", "noise.measurement=0.01")
+    chain.initial_poses = paper.initial_poses
+    a, b = run_world(paper).series, run_world(chain).series
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_a_chain_straddles_with_every_triple_and_maps_a_longer_arc():
+    """Weak star: each triple holds its straddle like the paper's (Theorem 1's regime), and
+    k trackers spaced s apart map (k - 1) s more of the boundary than one tracker."""
+    results = {}
+    for robots in (3, 7):
+        world = _chain(robots, "duration=40")
+        record = run_world(world)
+        assert record.status == "completed"
+        results[robots] = summarize(world, record)["metrics"]
+        modes = record.series["mode"]
+        assert (modes[:, 1::2] == TRACKER).all()
+        assert np.isin(modes[:, 0::2], [PASSIVE, ACTIVE]).all()
+    three, seven = results[3], results[7]
+    assert three["straddle_fraction"] == seven["straddle_fraction"] == 1.0
+    assert seven["map_span_mean"] == pytest.approx(2.0, rel=0.05)
+    assert three["map_span_mean"] == 0.0
+    gained = seven["map_length"] - three["map_length"]
+    assert gained == pytest.approx(2.0, abs=4 * MAP_BIN * 0.3)
+    assert seven["map_error_mean_dmin"] < 0.05
+
+
+def test_map_metrics_of_points_laid_on_the_boundary_are_exact():
+    """Trackers placed on the truth's own polyline: the mapped length is the arc they
+    cover (to a bin), their error zero; moved 2 d_min off, they map nothing."""
+    world = _chain(5)
+    line = world.truth.polylines(0.0)[0]
+    lengths = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+    t = np.linspace(0.0, 10.0, 101)
+    arcs = np.stack([0.5 + 0.2 * t, 2.5 + 0.2 * t], axis=1)  # (T, 2) two trackers, 2 m apart
+    xy = np.zeros((len(t), 5, 2))
+    for j, tracker in enumerate((1, 3)):
+        xy[:, tracker] = np.column_stack([np.interp(arcs[:, j], lengths, line[:, 0]),
+                                          np.interp(arcs[:, j], lengths, line[:, 1])])
+    m = map_metrics({"t": t, "measured_xy": xy}, world.truth, 0.3, 5)
+    width = MAP_BIN * 0.3
+    assert m["map_length"] == pytest.approx(2 * 2.0, abs=2 * width)
+    assert m["map_rate"] == pytest.approx(m["map_length"] / 10.0)
+    assert m["map_error_mean"] < 1e-9 and m["map_good_fraction"] == 1.0
+    assert m["map_span_mean"] == pytest.approx(2.0, abs=1e-6)
+    centre = np.array([2.4, 2.7])
+    off = centre + (xy - centre) * 1.4  # pushed radially 0.6 m or more off the star
+    m_off = map_metrics({"t": t, "measured_xy": off}, world.truth, 0.3, 5)
+    assert m_off["map_length"] == 0.0 and m_off["map_good_fraction"] == 0.0
+
+
+def test_a_chain_behind_a_radio_runs_and_its_perfect_radio_changes_nothing():
+    plain = _chain(5, "duration=10")
+    linked = _chain(5, "duration=10", "radio.latency=0.3")
+    assert isinstance(linked.strategies[0], RadioLink)
+    record = run_world(linked)
+    metrics = summarize(linked, record)["metrics"]
+    assert metrics["radio_teammate_age_max"] == pytest.approx(0.3)
+    assert metrics["straddle_fraction"] == 1.0
+    perfect = _chain(5, "duration=10")
+    perfect.strategies = link_teams(RadioSpec(), lambda: make_strategy(
+        "chain", {"robots": 5}), 1, 5, np.random.default_rng(0), perfect.simulator)
+    a, b = run_world(plain).series, run_world(perfect).series
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_a_chain_run_directory_names_its_roles(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "star", "--set", CHAIN, "--set", "strategy.robots=5",
+                 "--set", "duration=2", "--out", str(out), "--quiet"]) == 0
+    run = np.load(out / "run.npz")
+    assert run["true_xy"].shape == (20, 5, 2) and run["estimate_xy"].shape == (20, 2)
+    rows = (out / "run.csv").read_text().splitlines()
+    assert len(rows) == 1 + 20 * 5
+    assert [r.split(",")[3] for r in rows[1:6]] == ["S", "C", "S", "C", "S"]

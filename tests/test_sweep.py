@@ -1,0 +1,227 @@
+"""Sweeps on Dask (testbed.sweep): specs, the results table, and runs on real clusters.
+
+The cluster tests run tiny scenarios (2-3 simulated seconds) on a LocalCluster of
+two worker processes, or on a scheduler and a worker started here on loopback;
+they check that every point lands in the table exactly once, whatever happens.
+"""
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from dask.distributed import Client, LocalCluster
+
+from testbed.cli import main
+from testbed.errors import UsageError
+from testbed.scenario import parse_value
+from testbed.sweep import ResultsTable, load_spec, run_sweep, shipped_sweeps
+
+TINY = """
+name = "tiny"
+seeds = {seeds}
+metrics = ["straddle_fraction", "c_error_mean"]
+scenario = "star"
+set = ["duration={duration}"]
+[grid]
+"radio.latency" = [0.0, 0.3]
+"strategy.d_min" = {d_min}
+"""
+
+
+def _spec(tmp_path, seeds=2, duration=2, d_min="[0.3, 0.25]", name="tiny.toml"):
+    path = tmp_path / name
+    path.write_text(TINY.format(seeds=seeds, duration=duration, d_min=d_min))
+    return path
+
+
+def _rows(out):
+    with open(out / "results.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _assert_each_point_once(spec_path, out):
+    spec = load_spec(str(spec_path))
+    ids = [r["point_id"] for r in _rows(out)]
+    assert sorted(ids) == sorted(p.point_id for p in spec.points)
+
+
+def test_a_grid_times_seeds_gives_every_combination_once(tmp_path):
+    spec = load_spec(str(_spec(tmp_path, seeds=3)))
+    assert len(spec.points) == 2 * 2 * 3
+    assert spec.parameters == ("radio.latency", "strategy.d_min")
+    combos = {(p.params, p.seed) for p in spec.points}
+    assert len(combos) == 12 and len({p.point_id for p in spec.points}) == 12
+    point = spec.points[-1]
+    assert point.overrides[0] == "duration=2"
+    swept = dict(o.split("=", 1) for o in point.overrides[1:])
+    assert {k: parse_value(v) for k, v in swept.items()} == dict(point.params)
+    assert load_spec(str(_spec(tmp_path, seeds=3))).points == spec.points  # ids are stable
+
+
+def test_a_random_sample_is_seeded_and_within_its_laws(tmp_path):
+    path = tmp_path / "random.toml"
+    path.write_text("""
+seeds = [4]
+[[block]]
+scenario = "star"
+[block.random]
+samples = 50
+seed = 2
+[block.random.params]
+"radio.drop" = { low = 0.1, high = 0.5 }
+"radio.latency" = { low = 0.01, high = 10.0, log = true }
+"strategy.segment_points" = { low = 3, high = 9, integer = true }
+"strategy.qb_rule" = { choices = ["cosine", "dot"] }
+""")
+    a, b = load_spec(str(path)), load_spec(str(path))
+    assert a.points == b.points and len(a.points) == 50
+    values = [dict(p.params) for p in a.points]
+    assert all(0.1 <= v["radio.drop"] <= 0.5 for v in values)
+    latency = [v["radio.latency"] for v in values]
+    assert min(latency) >= 0.01 and max(latency) <= 10 and min(latency) < 0.1 < 1 < max(latency)
+    assert {type(v["strategy.segment_points"]) for v in values} == {int}
+    assert {v["strategy.qb_rule"] for v in values} == {"cosine", "dot"}
+
+
+@pytest.mark.parametrize("text, key", [
+    ('scenario = "star"\nbogus = 1', "bogus"),
+    ('scenario = "star"\nseeds = []', "seeds"),
+    ('scenario = "star"\n[grid]\nx = 1', "grid"),
+    ('scenario = "star"\n[grid]\nx = [1]\n[random]\nsamples = 2', "grid"),
+    ('[[block]]\nlabel = "x"', "block[0].scenario"),
+    ('scenario = "star"\n[random]\nsamples = 2\nparams = { x = { low = 1, high = 0 } }',
+     "random.params.x"),
+])
+def test_a_bad_spec_names_the_key(tmp_path, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(UsageError, match=re.escape(f"key '{key}'")):
+        load_spec(str(path))
+
+
+def test_the_shipped_sweeps_load():
+    assert {"radio", "team-size", "scaling"} <= set(shipped_sweeps())
+    for name in shipped_sweeps():
+        assert load_spec(name).points
+
+
+def test_the_table_widens_its_header_skips_duplicates_and_drops_a_torn_line(tmp_path):
+    path = tmp_path / "results.csv"
+    table = ResultsTable(path, ["point_id", "block", "seed", "status"])
+    assert table.append({"point_id": "a", "block": "b", "seed": 0, "status": "completed",
+                         "m": 0.5})
+    assert not table.append({"point_id": "a", "block": "b", "seed": 0, "status": "completed"})
+    table.append({"point_id": "b", "block": "b", "seed": 1, "status": "error", "n": None})
+    with open(path, "a") as fh:
+        fh.write("c,b,2,compl")  # a write cut short by a crash
+    again = ResultsTable(path, ["point_id"])
+    assert again.done == {"a", "b"}
+    assert _rows(tmp_path) == [
+        {"point_id": "a", "block": "b", "seed": "0", "status": "completed", "m": "0.5", "n": ""},
+        {"point_id": "b", "block": "b", "seed": "1", "status": "error", "m": "", "n": ""},
+    ]
+
+
+def test_a_small_sweep_on_two_local_workers_records_every_point_and_the_failures(tmp_path):
+    spec_path = _spec(tmp_path, d_min="[0.3, -1.0]")  # d_min = -1 is rejected by the strategy
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec_path), "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    _assert_each_point_once(spec_path, out)
+    rows = _rows(out)
+    bad = [r for r in rows if r["strategy.d_min"] == "-1.0"]
+    good = [r for r in rows if r["strategy.d_min"] == "0.3"]
+    assert len(bad) == len(good) == 4
+    assert all(r["status"] == "error" and "d_min" in r["error"] for r in bad)
+    assert all(r["status"] == "completed" and float(r["straddle_fraction"]) == 1.0
+               for r in good)
+    assert (out / "sweep-radio_latency.png").stat().st_size > 0
+    assert (out / "sweep-strategy_d_min.png").exists()
+    assert main(["sweep", str(spec_path), "--out", str(out)]) == 2  # no silent overwrite
+
+
+class Interrupted(Exception):
+    """Stands for a crash or a Ctrl-C in the middle of a sweep."""
+
+
+def test_resume_after_an_interrupted_sweep_runs_only_the_missing_points(tmp_path):
+    spec_path = _spec(tmp_path, seeds=3)
+    spec, out = load_spec(str(spec_path)), tmp_path / "out"
+    seen = []
+
+    def interrupt(row):
+        seen.append(row["point_id"])
+        if len(seen) == 3:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        run_sweep(spec, out, workers=2, progress=False, figures=False, on_row=interrupt)
+    assert [r["point_id"] for r in _rows(out)] == seen
+    result = run_sweep(spec, out, workers=2, resume=True, progress=False, figures=False)
+    assert (result.skipped, result.ran) == (3, len(spec.points) - 3)
+    assert result.statuses == {"completed": len(spec.points) - 3}
+    _assert_each_point_once(spec_path, out)
+
+
+def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_point(tmp_path):
+    spec_path = _spec(tmp_path, seeds=3, duration=3)
+    spec, out = load_spec(str(spec_path)), tmp_path / "out"
+    killed = []
+    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        def kill_a_busy_worker(row):
+            if killed:
+                return
+            busy = [w for w, keys in client.processing().items() if keys]
+            if busy:
+                pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                os.kill(pid, signal.SIGKILL)
+                killed.append((busy[0], len(client.processing()[busy[0]])))
+
+        result = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False,
+                           figures=False, on_row=kill_a_busy_worker)
+    assert killed and killed[0][1] >= 1  # the worker died holding work
+    assert result.ran == len(spec.points) and result.statuses == {"completed": result.ran}
+    _assert_each_point_once(spec_path, out)
+
+
+def _start(args, log):
+    return subprocess.Popen([sys.executable, "-m", *args], stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def test_a_sweep_through_a_scheduler_and_worker_started_on_loopback(tmp_path):
+    scheduler_file = tmp_path / "scheduler.json"
+    log = open(tmp_path / "dask.log", "w")
+    procs = [_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                     "--no-dashboard", "--scheduler-file", str(scheduler_file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(_start(["distributed.cli.dask_worker", address, "--nworkers", "1",
+                             "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], log))
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+        spec_path, out = _spec(tmp_path, seeds=1), tmp_path / "out"
+        assert main(["sweep", str(spec_path), "--scheduler", address, "--out", str(out),
+                     "--quiet"]) == 0
+        _assert_each_point_once(spec_path, out)
+        assert {r["status"] for r in _rows(out)} == {"completed"}
+    finally:
+        for proc in reversed(procs):
+            os.killpg(proc.pid, signal.SIGTERM)
+        for proc in procs:
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        log.close()
