@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
+from robots.chain_strategy import ChainParams, StraddleChainStrategy
 from robots.paper_params import SaddleStraddleParams, StrategyParameterError
 from robots.paper_strategy import SaddleStraddleStrategy
 from robots.team import TeamStrategy
@@ -27,6 +28,11 @@ STRATEGIES: dict[str, StrategySpec] = {
         params=SaddleStraddleParams,
         build=SaddleStraddleStrategy,
         summary="the paper's literal saddle straddle (Sec. III-B, PAPER-NOTES P1-P7)",
+    ),
+    "chain": StrategySpec(
+        params=ChainParams,
+        build=StraddleChainStrategy,
+        summary="N = 2k + 1 robots: k paper triples sharing straddlers along the boundary",
     ),
 }
 """Strategies by the name a scenario's strategy field uses."""
