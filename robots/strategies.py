@@ -6,9 +6,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
+from robots.affine_tracker import build_affine
 from robots.chain_strategy import ChainParams, StraddleChainStrategy
+from robots.drifter import DrifterParams, build_drifter
+from robots.hybrid import HybridParams, build_hybrid
+from robots.normal_tracker import build_normal
 from robots.paper_params import SaddleStraddleParams, StrategyParameterError
 from robots.paper_strategy import SaddleStraddleStrategy
+from robots.pim_tracker import LocalPimParams, build_local_pim
+from robots.restoring import RestoringParams
 from robots.team import TeamStrategy
 
 __all__ = ["StrategySpec", "STRATEGIES", "make_strategy"]
@@ -33,6 +39,33 @@ STRATEGIES: dict[str, StrategySpec] = {
         params=ChainParams,
         build=StraddleChainStrategy,
         summary="N = 2k + 1 robots: k paper triples sharing straddlers along the boundary",
+    ),
+    "drifter": StrategySpec(
+        params=DrifterParams,
+        build=build_drifter,
+        summary="C drifts with the current and steers its measured kicks back (robots/drifter.py)",
+    ),
+    "normal": StrategySpec(
+        params=RestoringParams,
+        build=build_normal,
+        summary="C drifts, pulled to the gradient-normal zero (robots/normal_tracker.py)",
+    ),
+    "affine": StrategySpec(
+        params=RestoringParams,
+        build=build_affine,
+        summary="C drifts, pulled to a local affine fit's invariant line "
+                "(robots/affine_tracker.py)",
+    ),
+    "local-pim": StrategySpec(
+        params=LocalPimParams,
+        build=build_local_pim,
+        summary="C drifts, pulled to a local PIM split in an affine fit (robots/pim_tracker.py)",
+    ),
+    "hybrid": StrategySpec(
+        params=HybridParams,
+        build=build_hybrid,
+        summary="drifter where the repulsion is weak, gradient-normal pull where it is strong "
+                "(robots/hybrid.py)",
     ),
 }
 """Strategies by the name a scenario's strategy field uses."""
