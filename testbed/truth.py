@@ -101,7 +101,9 @@ class ManifoldTruth(Truth):
                  every: float, duration: float, horizon: float, levels: int, window: Box):
         self.window, self.every = window, every
         self.times = every * np.arange(int(np.ceil(duration / every)) + 1)
-        margin = 0.02 * region.height
+        # close to the walls: the separatrix meets the bottom one at the saddle point,
+        # where the team ends up, and points beyond the last level are scored to its end
+        margin = 0.001 * region.height
         self.heights = np.linspace(region.ymin + margin, region.ymax - margin, levels)
         self.x = np.empty((len(self.times), levels))
         centre = np.full(levels, float(start_x))
