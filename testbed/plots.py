@@ -18,19 +18,28 @@ __all__ = ["plot_trajectories", "plot_gyre_panels", "draw_tracks"]
 ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange"}
 
 
-def draw_tracks(ax, xy: np.ndarray, colours=ROLE_COLOURS, until: int | None = None) -> None:
+def _role(i: int, team_size: int) -> str:
+    """L, C or R in a team of three; in a straddle chain S, C, S, ... the straddlers
+    alternate sides (drawn as L and R)."""
+    k = i % team_size
+    return "C" if k % 2 else "LR"[(k // 2) % 2]
+
+
+def draw_tracks(ax, xy: np.ndarray, colours=ROLE_COLOURS, until: int | None = None,
+                team_size: int = 3) -> None:
     """Tracks of every robot (T, N, 2) to sample ``until``: starts as triangles, ends as circles."""
     xy = xy[:until] if until else xy
     for i in range(xy.shape[1]):
-        role = "LCR"[i % 3]
+        role = _role(i, team_size)
         colour = colours[role]
-        label = role if i < 3 else None
+        label = role if i < min(3, team_size) else None
         ax.plot(xy[:, i, 0], xy[:, i, 1], "-", color=colour, lw=1.0, label=label)
         ax.plot(*xy[0, i], "^", color=colour, ms=7, mec="k")
         ax.plot(*xy[-1, i], "o", color=colour, ms=7, mec="k")
 
 
-def plot_trajectories(path: Path, series: dict, truth: Truth, title: str) -> None:
+def plot_trajectories(path: Path, series: dict, truth: Truth, title: str,
+                      team_size: int = 3) -> None:
     """The true boundary in black, the estimate red dashed, the three tracks (Figs. 1-2)."""
     fig, ax = plt.subplots(figsize=(6, 6))
     t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
@@ -42,7 +51,7 @@ def plot_trajectories(path: Path, series: dict, truth: Truth, title: str) -> Non
     for k in range(estimate.shape[1]):
         ax.plot(estimate[:, k, 0], estimate[:, k, 1], "r--", lw=1.5,
                 label="estimate" if k == 0 else None)
-    draw_tracks(ax, series["true_xy"])
+    draw_tracks(ax, series["true_xy"], team_size=team_size)
     box = truth.window
     ax.set_xlim(box.xmin, box.xmax)
     ax.set_ylim(box.ymin, box.ymax)

@@ -78,7 +78,8 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
         write_json(tmp / "summary.json", summary)
         if figures:
             plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                              f"{scn.name} ({scn.strategy}, seed {scn.seed})")
+                              f"{scn.name} ({scn.strategy}, seed {scn.seed})",
+                              len(world.initial_poses) // len(world.strategies))
         if video and len(record.series["t"]):
             from testbed.video import write_video  # cv2 only when asked for
 
