@@ -93,7 +93,6 @@ class StraddleChainStrategy(TeamStrategy):
         self._filter = LowPass(p.filter_tau)
         self._band = (p.d_min, p.d_max, p.arrive_tol)
         self._active = {s: False for s in self.straddlers}
-        self._ready = False
         self._targets = np.full((n, 2), np.nan)
 
     @property
@@ -123,12 +122,7 @@ class StraddleChainStrategy(TeamStrategy):
             raise ValueError(f"a chain of {n} needs position, flow and stamp of shapes "
                              f"({n}, 2), ({n}, 2), ({n},) (got {shapes})")
         samples = self._samples
-        samples.update(obs.position, obs.flow, obs.stamp)
-        if not self._ready:
-            self._ready = samples.filled
-            if not self._ready:
-                missing = np.flatnonzero(~np.isfinite(samples.stamp[0])).tolist()
-                raise ValueError(f"no finite sample received yet from robots {missing}")
+        samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
 
         targets = np.empty((n, 2))

@@ -41,6 +41,7 @@ class SampleHistory:
         self.stamp = np.full((depth, robots), -np.inf)
         self.sample_position = self.position.reshape(-1, 2)
         self.sample_flow = self.flow.reshape(-1, 2)
+        self._heard_all = False
 
     @property
     def filled(self) -> bool:
@@ -67,6 +68,17 @@ class SampleHistory:
             self.position[0, fresh] = position[fresh]
             self.flow[0, fresh] = flow[fresh]
             self.stamp[0, fresh] = stamp[fresh]
+        return fresh
+
+    def receive(self, position: np.ndarray, flow: np.ndarray, stamp: np.ndarray) -> np.ndarray:
+        """``update``, for a strategy that needs every robot's sample: ValueError naming
+        the robots that have not delivered a finite sample yet."""
+        fresh = self.update(position, flow, stamp)
+        if not self._heard_all:
+            self._heard_all = self.filled
+            if not self._heard_all:
+                missing = np.flatnonzero(~np.isfinite(self.stamp[0])).tolist()
+                raise ValueError(f"no finite sample received yet from robots {missing}")
         return fresh
 
     def _push(self, robots: slice | np.ndarray) -> None:

@@ -67,7 +67,6 @@ class SaddleStraddleStrategy(TeamStrategy):
         self._filter = LowPass(p.filter_tau)
         self._band = (p.d_min, p.d_max, p.arrive_tol)
         self._active = [False, False]
-        self._ready = False
         self._targets = np.full((_TEAM, 2), np.nan)
         self._q_b = np.full(2, np.nan)
 
@@ -101,12 +100,7 @@ class SaddleStraddleStrategy(TeamStrategy):
                 f"(3, 2), (3, 2), (3,) (got {shapes})"
             )
         samples = self._samples
-        samples.update(obs.position, obs.flow, obs.stamp)
-        if not self._ready:
-            self._ready = samples.filled
-            if not self._ready:
-                missing = np.flatnonzero(~np.isfinite(samples.stamp[0])).tolist()
-                raise ValueError(f"no finite sample received yet from robots {missing}")
+        samples.receive(obs.position, obs.flow, obs.stamp)
         x = samples.position[0]
         u = samples.flow[0]
 

@@ -149,7 +149,6 @@ class StraddleTeam(TeamStrategy):
         self._samples = SampleHistory(_TEAM, p.history, p.history_period)
         self._filter = LowPass(p.filter_tau)
         self._active = [False, False]
-        self._ready = False
         self._targets = np.full((_TEAM, 2), np.nan)
         self._held = np.zeros(2)
         self._commanded = np.zeros(2)
@@ -204,12 +203,7 @@ class StraddleTeam(TeamStrategy):
             self._commanded += self._held * (obs.t - self._last_t)
         self._last_t = obs.t
         samples = self._samples
-        fresh = samples.update(obs.position, obs.flow, obs.stamp)
-        if not self._ready:
-            self._ready = samples.filled
-            if not self._ready:
-                missing = np.flatnonzero(~np.isfinite(samples.stamp[0])).tolist()
-                raise ValueError(f"no finite sample received yet from robots {missing}")
+        fresh = samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
         by_flow, normal = self._normals(x, u)
         view = TeamView(float(samples.stamp[0, C]), x, u, samples.stamp[0], samples, by_flow,
