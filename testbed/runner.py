@@ -64,9 +64,9 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
     if progress:
         steps = tqdm(steps, desc=scn.name, unit="step", leave=False)
     done = 0
+    true = sim.poses()
     for k in steps:
         t = sim.t
-        true = sim.poses()
         reading = world.localizer.observe(t, true)
         flow_uv = world.probe.measure(t, true[:, :2])
         speed, heading = np.zeros(n), np.zeros(n)
@@ -84,8 +84,9 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         buf["measured_uv"][k] = flow_uv
         buf["command"][k, :, 0], buf["command"][k, :, 1] = speed, heading
         buf["localizer_fresh"][k] = reading.fresh
-        for i in np.flatnonzero(reading.lost & ~was_lost):  # the onset of each episode
-            sim.faults.append(Fault(t, int(i), "lost", "localizer lost the robot"))
+        if reading.lost.any():
+            for i in np.flatnonzero(reading.lost & ~was_lost):  # the onset of each episode
+                sim.faults.append(Fault(t, int(i), "lost", "localizer lost the robot"))
         was_lost = reading.lost
         sim.step(speed, heading, reading.pose)
         for key, value in sim.series().items():
@@ -93,14 +94,15 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
                 buf[key] = np.zeros((n_steps, *np.shape(value)))
                 extra_keys.append(key)
             buf[key][k] = value
-        after = sim.poses()
-        for i in np.flatnonzero(~world.flow.domain.contains(after[:, :2])):
+        true = sim.poses()
+        outside = np.flatnonzero(~world.flow.domain.contains(true[:, :2]))
+        for i in outside:
             sim.faults.append(Fault(sim.t, int(i), "left_domain",
-                                    f"at ({after[i, 0]:.3g}, {after[i, 1]:.3g})"))
+                                    f"at ({true[i, 0]:.3g}, {true[i, 1]:.3g})"))
         faults += sim.faults  # backends record each episode's onset once
         sim.faults.clear()
         done = k + 1
-        if any(f.kind == "left_domain" for f in faults):
+        if len(outside):
             status = "diverged"
             break
     wall = time.perf_counter() - started

@@ -55,19 +55,22 @@ class TruthLocalizer(Localizer):
     def observe(self, t: float, true_poses: np.ndarray) -> LocalizerReading:
         n = len(true_poses)
         noisy = np.array(true_poses, dtype=float)
-        noisy[:, :2] += self.position_sigma * self.rng.standard_normal((n, 2))
-        noisy[:, 2] += self.heading_sigma * self.rng.standard_normal(n)
+        # random numbers are drawn only for the effects that are on: the control loop
+        # calls this every period, and a noise-free localizer costs nothing then
+        if self.position_sigma > 0:
+            noisy[:, :2] += self.position_sigma * self.rng.standard_normal((n, 2))
+        if self.heading_sigma > 0:
+            noisy[:, 2] += self.heading_sigma * self.rng.standard_normal(n)
         self._pending.append((t, noisy))
         while len(self._pending) > 1 and self._pending[1][0] <= t - self.latency + 1e-12:
             self._pending.popleft()
         stamp_t, delivered = self._pending[0]
-        dropped = self.rng.random(n) < self.dropout
-        if self._held is None:
-            dropped[:] = False
-            held_pose, held_stamp = delivered, np.full(n, stamp_t)
+        if self._held is None or self.dropout == 0:
+            dropped = np.zeros(n, dtype=bool)
+            pose, stamp = delivered, np.full(n, stamp_t)
         else:
-            held_pose, held_stamp = self._held.pose, self._held.stamp
-        pose = np.where(dropped[:, None], held_pose, delivered)
-        stamp = np.where(dropped, held_stamp, stamp_t)
+            dropped = self.rng.random(n) < self.dropout
+            pose = np.where(dropped[:, None], self._held.pose, delivered)
+            stamp = np.where(dropped, self._held.stamp, stamp_t)
         self._held = LocalizerReading(pose, stamp, ~dropped, t - stamp > self.lost_after)
         return self._held
