@@ -17,7 +17,7 @@ from testbed.scenario import Scenario, resolved_table
 from testbed.sensors.radio import radio_metrics
 from testbed.world import World, build_world
 
-__all__ = ["execute", "default_out", "provenance"]
+__all__ = ["execute", "simulate", "summarize", "default_out", "provenance"]
 
 PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
 
@@ -61,15 +61,22 @@ def summarize(world: World, record: RunRecord) -> dict:
     }
 
 
+def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:
+    """Run ``world`` to its end and score it; the simulator is released either way."""
+    try:
+        record = run_world(world, progress=progress)
+    finally:
+        world.simulator.close()
+    return record, summarize(world, record)
+
+
 def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
             figures: bool = True, video: bool = False) -> dict:
     """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
     ``video.mp4`` (``testbed.video``)."""
     world = build_world(scn)
     with atomic_directory(out, force=force) as tmp:
-        record = run_world(world, progress=progress)
-        world.simulator.close()
-        summary = summarize(world, record)
+        record, summary = simulate(world, progress)
         params = dataclasses.asdict(world.strategies[0].params)
         write_toml(tmp / "scenario.toml",
                    resolved_table(scn, flow_parameters(scn.flow.slug), params, provenance()))

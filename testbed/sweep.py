@@ -41,8 +41,7 @@ from typing import Any
 from tqdm import tqdm
 
 from testbed.errors import UsageError
-from testbed.rundir import execute, summarize
-from testbed.runner import run_world
+from testbed.rundir import execute, simulate
 from testbed.scenario import load_scenario
 from testbed.sweep_plots import plot_summary
 from testbed.sweep_spec import SweepPoint, SweepSpec, load_spec, shipped_sweeps
@@ -83,10 +82,7 @@ def run_point(point: SweepPoint, runs_dir: str | None = None) -> dict[str, Any]:
         if runs_dir:
             summary = execute(scn, Path(runs_dir) / point.point_id, force=True, figures=False)
         else:
-            world = build_world(scn)
-            record = run_world(world)
-            world.simulator.close()
-            summary = summarize(world, record)
+            _, summary = simulate(build_world(scn))
         row.update(status=summary["status"], error="")
         metrics = summary["metrics"]
     except Exception as err:  # a failing point is recorded and the sweep goes on
