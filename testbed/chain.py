@@ -15,12 +15,11 @@ import numpy as np
 
 from robots.chain_strategy import ChainParams, straddler_side
 from testbed.errors import UsageError
-from testbed.flows.base import Flow
 from testbed.groundtruth.curves import project
 from testbed.scenario import Scenario
 from testbed.truth import Truth
 
-__all__ = ["chain_arcs", "chain_positions", "chain_poses"]
+__all__ = ["chain_arcs", "chain_positions", "chain_start"]
 
 
 def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
@@ -55,12 +54,10 @@ def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float
     return xy
 
 
-def chain_poses(scn: Scenario, truth: Truth, flow: Flow, params: ChainParams) -> np.ndarray:
-    """(N x teams, 3) start poses, one chain per start point; headings along the local flow."""
+def chain_start(scn: Scenario, truth: Truth, params: ChainParams) -> np.ndarray:
+    """(N x teams, 2) start positions, one chain per start point."""
     if scn.start.kind != "assumption1":
         raise UsageError(f"{scn.source}: key 'start.kind': a chain starts by 'assumption1' "
                          "(one start point per chain)")
-    xy = np.concatenate([chain_positions(truth, p, params.robots, params.spacing, params.d_min)
-                         for p in scn.start.points])
-    uv = flow.velocity(0.0, xy)
-    return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
+    return np.concatenate([chain_positions(truth, p, params.robots, params.spacing, params.d_min)
+                           for p in scn.start.points])

@@ -13,7 +13,7 @@ import numpy as np
 
 from robots.strategies import make_strategy
 from robots.team import TeamStrategy
-from testbed.chain import chain_poses
+from testbed.chain import chain_start
 from testbed.errors import UsageError
 from testbed.flows import ScaledFlow, TimeReversed, make_flow
 from testbed.flows.base import Flow, FlowError
@@ -55,13 +55,18 @@ def build_flow(scn: Scenario) -> Flow:
     return TimeReversed(flow) if scn.truth.manifold == "unstable" else flow
 
 
-def initial_poses(scn: Scenario, truth: Truth, flow: Flow, d_min: float) -> np.ndarray:
+def initial_poses(scn: Scenario, truth: Truth, flow: Flow, strategy: TeamStrategy
+                  ) -> np.ndarray:
     """(N, 3) start poses, teams ordered L, C, R; headings along the local flow.
 
     Assumption 1: C at the point of the truth nearest each start point, L and
-    R at d_min on either side along its normal (L on the negative side).
+    R at d_min on either side along its normal (L on the negative side); a
+    straddle chain spreads its trackers along the truth (``testbed.chain``).
     """
-    if scn.start.kind == "explicit":
+    d_min = strategy.params.d_min
+    if getattr(strategy, "team_size", 3) != 3:
+        xy = chain_start(scn, truth, strategy.params)
+    elif scn.start.kind == "explicit":
         xy = np.array(scn.start.positions, dtype=float)
     else:
         rows = []
@@ -117,8 +122,7 @@ def build_world(scn: Scenario) -> World:
     loc = scn.localizer
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
     team_size = getattr(strategies[0], "team_size", 3)
-    poses = initial_poses(scn, truth, flow, d_min) if team_size == 3 else \
-        chain_poses(scn, truth, flow, strategies[0].params)
+    poses = initial_poses(scn, truth, flow, strategies[0])
     if loc.mode == "truth":
         localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency,
                                    loc.dropout, loc.lost_after, streams["localizer"])
