@@ -11,7 +11,7 @@ end nothing except a robot leaving the flow's domain, which ends the run as
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
@@ -31,7 +31,6 @@ class RunRecord:
     faults: list[Fault]
     status: str
     wall_seconds: float
-    extra: dict = field(default_factory=dict)
 
 
 def run_world(world: World, progress: bool = False) -> RunRecord:
@@ -54,7 +53,6 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         "localizer_fresh": np.zeros((n_steps, n), dtype=bool),
         "estimate_xy": np.zeros((n_steps, n_teams, 2)),
     }
-    extra_keys: list[str] = []
     sim = world.simulator
     sim.reset(world.initial_poses, 0.0)
     status, faults = "completed", []
@@ -92,7 +90,6 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         for key, value in sim.series().items():
             if key not in buf:
                 buf[key] = np.zeros((n_steps, *np.shape(value)))
-                extra_keys.append(key)
             buf[key][k] = value
         true = sim.poses()
         outside = np.flatnonzero(~world.flow.domain.contains(true[:, :2]))
@@ -109,4 +106,4 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
     series = {key: value[:done] for key, value in buf.items()}
     if n_teams == 1:
         series["estimate_xy"] = series["estimate_xy"][:, 0]
-    return RunRecord(series, faults, status, wall, {"backend_series": extra_keys})
+    return RunRecord(series, faults, status, wall)

@@ -110,7 +110,6 @@ class Scenario:
     cameras: dict[str, Any] = field(default_factory=dict)
     radio: RadioSpec = field(default_factory=RadioSpec)
     source: str = ""
-    raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
 
 class _Table:
@@ -334,7 +333,6 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         cameras=cameras,
         radio=radio,
         source=source,
-        raw=data,
     )
     top.used.add("provenance")
     top.done()
