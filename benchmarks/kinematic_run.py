@@ -12,9 +12,9 @@ from __future__ import annotations
 import statistics
 import time
 
-from testbed.runner import run_world
-from testbed.scenario import load_scenario
-from testbed.world import build_world
+from testbed.run.runner import run_world
+from testbed.settings.scenario import load_scenario
+from testbed.run.world import build_world
 
 
 def one_run(seed: int) -> float:

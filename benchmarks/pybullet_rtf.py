@@ -19,7 +19,7 @@ Figures per configuration:
   About omega dt / 2 when turning at omega: PyBullet's explicit integrator
   drifts a turning body outward by (v dt)^2 / (2 R) per physics step.
 
-Last, the whole loop of ``testbed.runner`` (localizer, strategy, drive,
+Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive,
 physics, recorder) on ``arena-star`` with 1, 3 and 10 teams of three, for the
 issue's goal of 30x real time for one team and cost linear in the robots.
 """
@@ -33,10 +33,10 @@ import numpy as np
 import pybullet as p
 
 from testbed.flows import make_flow
-from testbed.runner import run_world
-from testbed.scenario import load_scenario
+from testbed.run.runner import run_world
+from testbed.settings.scenario import load_scenario
 from testbed.sim.pybullet_sim import PyBulletSimulator
-from testbed.world import build_world
+from testbed.run.world import build_world
 
 ANCHOR = "anchor, bare PyBullet, 3 robots: 16-38x (50 iterations), 45-71x (10)"
 

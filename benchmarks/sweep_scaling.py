@@ -25,7 +25,7 @@ from pathlib import Path
 
 from dask.distributed import Client, LocalCluster
 
-from testbed.sweep import load_spec, run_point, run_sweep
+from testbed.studies.sweep import load_spec, run_point, run_sweep
 
 REPEATS = 3
 

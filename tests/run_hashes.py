@@ -28,8 +28,8 @@ def array_hashes(npz: Path) -> dict[str, str]:
 
 def scenario_hashes(name: str) -> dict[str, str]:
     """Run shipped scenario ``name`` at seed 0 into a temporary directory; hash its arrays."""
-    from testbed.rundir import execute
-    from testbed.scenario import load_scenario
+    from testbed.run.rundir import execute
+    from testbed.settings.scenario import load_scenario
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
@@ -38,7 +38,7 @@ def scenario_hashes(name: str) -> dict[str, str]:
 
 
 def main(names: list[str]) -> None:
-    from testbed.scenario import shipped_scenarios
+    from testbed.settings.scenario import shipped_scenarios
 
     names = names or sorted(shipped_scenarios())
     print(json.dumps({name: scenario_hashes(name) for name in names}, indent=1, sort_keys=True))

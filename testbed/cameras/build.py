@@ -1,7 +1,7 @@
 """The camera localizers a scenario names, behind the one ``Localizer`` interface (§4).
 
 Modes besides ``truth`` (the true pose plus Gaussian noise, built by
-``testbed.world``): ``analytic`` (marker corners projected through the camera model with pixel
+``testbed.run.world``): ``analytic`` (marker corners projected through the camera model with pixel
 noise, no image), ``planar`` and ``pybullet`` (frames rendered by
 ``PlanarRenderer`` or ``PyBulletRenderer`` and searched with ArUco). The
 camera modes share the network, the pose recovery, the fusion and the
@@ -17,7 +17,7 @@ from testbed.cameras.localizer import AnalyticSource, CameraLocalizer, RenderedS
 from testbed.cameras.markers import MAX_MARKERS
 from testbed.cameras.render import Renderer
 from testbed.errors import UsageError
-from testbed.scenario import Scenario
+from testbed.settings.scenario import Scenario
 
 __all__ = ["CAMERA_MODES", "RENDERED_MODES", "make_camera_localizer", "make_renderer",
            "scenario_setup"]
@@ -47,7 +47,7 @@ def make_renderer(mode: str, setup: CameraSetup, n_robots: int, rng: np.random.G
 def make_camera_localizer(scn: Scenario, n_robots: int, rng: np.random.Generator
                           ) -> CameraLocalizer:
     """The localizer of a camera mode of ``scn.localizer`` for ``n_robots`` robots, drawing
-    from ``rng`` (``testbed.world`` builds the ``truth`` mode's ``TruthLocalizer``)."""
+    from ``rng`` (``testbed.run.world`` builds the ``truth`` mode's ``TruthLocalizer``)."""
     loc = scn.localizer
     if loc.mode not in CAMERA_MODES:
         raise UsageError(f"{scn.source}: key 'localizer.mode': {loc.mode!r} is not a camera "

@@ -29,7 +29,7 @@ from testbed.arena.world import ArenaSpec
 from testbed.cameras.markers import MarkerSpec
 from testbed.cameras.model import Camera, CameraError, CameraNetwork
 from testbed.errors import UsageError
-from testbed.scenario import _Table
+from testbed.settings.scenario import _Table
 
 __all__ = ["CameraSetup", "camera_setup", "ROBOT", "ARENA"]
 

@@ -8,15 +8,15 @@ from pathlib import Path
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.scenario import LOCALIZER_MODES, load_scenario
+from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
 
 
 def _frames(args) -> int:
     import cv2
 
     from testbed.cameras import RENDERED_MODES, make_renderer, scenario_setup
-    from testbed.runner import run_world
-    from testbed.world import build_world
+    from testbed.run.runner import run_world
+    from testbed.run.world import build_world
 
     if args.t < 0:
         raise UsageError(f"--t {args.t}: must be >= 0 s")
@@ -47,8 +47,8 @@ def _frames(args) -> int:
 
 
 def _video(args) -> int:
-    from testbed.scenario import parse_scenario
-    from testbed.video import write_video
+    from testbed.settings.scenario import parse_scenario
+    from testbed.figures.video import write_video
 
     run = Path(args.run)
     if not (run / "run.npz").is_file() or not (run / "scenario.toml").is_file():
@@ -67,7 +67,7 @@ def _video(args) -> int:
 
 
 def _study(args) -> int:
-    from testbed.localization_study import default_cases, run_study
+    from testbed.studies.localization_study import default_cases, run_study
 
     modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else LOCALIZER_MODES
     unknown = sorted(set(modes) - set(LOCALIZER_MODES))

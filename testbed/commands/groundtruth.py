@@ -1,6 +1,6 @@
 """``testbed flows``, ``testbed ftle`` and ``testbed pim``: the ground truth from the shell.
 
-Outputs are written atomically (``testbed.recorder.atomic_directory``):
+Outputs are written atomically (``testbed.run.recorder.atomic_directory``):
 ``ftle`` writes ``DIR/ftle.npz`` (``x`` (nx), ``y`` (ny), ``ftle`` (ny, nx),
 and the scalars ``t0``, ``T``, ``backward``) and ``DIR/ftle.png``; ``pim``
 writes ``DIR/manifold.npz`` (``points`` (n, 2)) and ``DIR/manifold.png``.
@@ -16,8 +16,8 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
 from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
-from testbed.groundtruth.figures import plot_ftle, plot_manifold
-from testbed.recorder import atomic_directory
+from testbed.figures.groundtruth import plot_ftle, plot_manifold
+from testbed.run.recorder import atomic_directory
 
 __all__ = ["DEFAULT_T", "register"]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from testbed.rundir import default_out, execute
-from testbed.scenario import load_scenario, shipped_scenarios
+from testbed.run.rundir import default_out, execute
+from testbed.settings.scenario import load_scenario, shipped_scenarios
 
 DEMO_SCENARIO = "arena-star"
 
@@ -50,7 +50,7 @@ def _demo(args) -> int:
 
 
 def _reproduce(args) -> int:
-    from testbed.reproduce import reproduce
+    from testbed.studies.reproduce import reproduce
 
     out = reproduce(Path(args.out), progress=not args.quiet, force=args.force)
     print(f"figures and report.md in {out}")

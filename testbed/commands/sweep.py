@@ -1,11 +1,11 @@
-"""``testbed sweep``: a grid or random sample of runs on a Dask cluster (``testbed.sweep``)."""
+"""``testbed sweep``: a grid or random sample of runs on a Dask cluster (``testbed.studies.sweep``)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from testbed.errors import UsageError
-from testbed.sweep import load_spec, run_sweep
+from testbed.studies.sweep import load_spec, run_sweep
 
 
 def _sweep(args) -> int:

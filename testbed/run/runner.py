@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from robots.team import TeamObservation
 from testbed.sim.base import Fault
-from testbed.world import World
+from testbed.run.world import World
 
 __all__ = ["RunRecord", "run_world"]
 

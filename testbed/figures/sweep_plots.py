@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from testbed.sweep_spec import SweepSpec, toml_literal  # noqa: E402
+from testbed.studies.sweep_spec import SweepSpec, toml_literal  # noqa: E402
 
 __all__ = ["plot_summary"]
 

@@ -1,4 +1,4 @@
-"""Execute a scenario and write its run directory (see ``testbed.recorder``)."""
+"""Execute a scenario and write its run directory (see ``testbed.run.recorder``)."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from testbed.flows import flow_parameters
-from testbed.map_metrics import MAPPING_STRATEGIES, map_metrics
-from testbed.metrics import compute_metrics
-from testbed.plots import plot_trajectories
-from testbed.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
-from testbed.runner import RunRecord, run_world
-from testbed.scenario import Scenario, resolved_table
+from testbed.scoring.map_metrics import MAPPING_STRATEGIES, map_metrics
+from testbed.scoring.metrics import compute_metrics
+from testbed.figures.plots import plot_trajectories
+from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
+from testbed.run.runner import RunRecord, run_world
+from testbed.settings.scenario import Scenario, resolved_table
 from testbed.sensors.radio import radio_metrics
-from testbed.world import World, build_world
+from testbed.run.world import World, build_world
 
 __all__ = ["execute", "simulate", "summarize", "default_out", "provenance"]
 
@@ -73,7 +73,7 @@ def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:
 def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
             figures: bool = True, video: bool = False) -> dict:
     """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
-    ``video.mp4`` (``testbed.video``)."""
+    ``video.mp4`` (``testbed.figures.video``)."""
     world = build_world(scn)
     with atomic_directory(out, force=force) as tmp:
         record, summary = simulate(world, progress)
@@ -88,7 +88,7 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
                               f"{scn.name} ({scn.strategy}, seed {scn.seed})",
                               len(world.initial_poses) // len(world.strategies))
         if video and len(record.series["t"]):
-            from testbed.video import write_video  # cv2 only when asked for
+            from testbed.figures.video import write_video  # cv2 only when asked for
 
             write_video(tmp / "video.mp4", scn, record.series, progress=progress)
     return summary

@@ -3,7 +3,7 @@
 import pytest
 
 from testbed.errors import UsageError
-from testbed.scenario import load_scenario, parse_value, shipped_scenarios
+from testbed.settings.scenario import load_scenario, parse_value, shipped_scenarios
 
 REQUIRED = {"saddle", "sine", "star", "star-strong", "double-gyre-static", "double-gyre",
             "saddle-unstable"}

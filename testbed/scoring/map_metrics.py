@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from testbed.metrics import team_indices
-from testbed.truth import Truth
+from testbed.scoring.metrics import team_indices
+from testbed.scoring.truth import Truth
 
 __all__ = ["MAP_BIN", "MAPPING_STRATEGIES", "map_metrics"]
 

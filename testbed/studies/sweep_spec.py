@@ -1,6 +1,6 @@
 """Sweep specs: TOML files naming base scenarios, what varies on them, and the seeds.
 
-See ``testbed.sweep`` for the format. A spec becomes a tuple of ``SweepPoint``:
+See ``testbed.studies.sweep`` for the format. A spec becomes a tuple of ``SweepPoint``:
 one per block, swept values and seed, each with a stable id (a hash of its
 base scenario, fixed overrides, swept values and seed) that the results table
 and ``--resume`` key on.
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.scenario import shipped_scenarios
+from testbed.settings.scenario import shipped_scenarios
 
 __all__ = ["SweepPoint", "SweepSpec", "shipped_sweeps", "load_spec", "toml_literal"]
 

@@ -17,7 +17,7 @@ from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
 from testbed.groundtruth.curves import project, side_of_polyline
 from testbed.groundtruth.pim import manifold_point
-from testbed.scenario import Scenario
+from testbed.settings.scenario import Scenario
 
 __all__ = ["Truth", "CurveTruth", "ManifoldTruth", "build_truth"]
 

@@ -1,4 +1,4 @@
-"""Sweeps on Dask (testbed.sweep): specs, the results table, and runs on real clusters.
+"""Sweeps on Dask (testbed.studies.sweep): specs, the results table, and runs on real clusters.
 
 The cluster tests run tiny scenarios (2-3 simulated seconds) on a LocalCluster of
 two worker processes, or on a scheduler and a worker started here on loopback;
@@ -19,8 +19,8 @@ from dask.distributed import Client, LocalCluster
 
 from testbed.cli import main
 from testbed.errors import UsageError
-from testbed.scenario import parse_value
-from testbed.sweep import ResultsTable, load_spec, run_sweep, shipped_sweeps
+from testbed.settings.scenario import parse_value
+from testbed.studies.sweep import ResultsTable, load_spec, run_sweep, shipped_sweeps
 
 TINY = """
 name = "tiny"

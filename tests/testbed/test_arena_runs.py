@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from testbed.rundir import execute
-from testbed.scenario import load_scenario
+from testbed.run.rundir import execute
+from testbed.settings.scenario import load_scenario
 
 
 def _run(tmp_path, name, *overrides, figures=False):

@@ -48,7 +48,7 @@ class TruthSpec:
     ``pim``: the manifold of the PIM-triple procedure at the current time,
     found on horizontal segments of half-width ``half_width`` at ``levels``
     heights inside ``region`` (D), recomputed every ``every`` time units with
-    escape times capped at ``horizon`` (see ``testbed.truth.ManifoldTruth``).
+    escape times capped at ``horizon`` (see ``testbed.scoring.truth.ManifoldTruth``).
     ``manifold = "unstable"`` runs the team on the time-reversed flow, whose
     stable manifold is B_U (paper Sec. II).
     """

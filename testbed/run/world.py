@@ -13,17 +13,17 @@ import numpy as np
 
 from robots.strategies import make_strategy
 from robots.team import TeamStrategy
-from testbed.chain import chain_start
+from testbed.run.start import chain_start
 from testbed.errors import UsageError
 from testbed.flows import ScaledFlow, TimeReversed, make_flow
 from testbed.flows.base import Flow, FlowError
-from testbed.scenario import Scenario
+from testbed.settings.scenario import Scenario
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
 from testbed.sensors.radio import link_teams
 from testbed.sim.base import Simulator
 from testbed.sim.kinematic import KinematicSimulator
-from testbed.truth import Truth, build_truth
+from testbed.scoring.truth import Truth, build_truth
 
 __all__ = ["World", "build_flow", "build_world", "initial_poses"]
 
@@ -61,7 +61,7 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, strategy: TeamStrateg
 
     Assumption 1: C at the point of the truth nearest each start point, L and
     R at d_min on either side along its normal (L on the negative side); a
-    straddle chain spreads its trackers along the truth (``testbed.chain``).
+    straddle chain spreads its trackers along the truth (``testbed.run.start``).
     """
     d_min = strategy.params.d_min
     if getattr(strategy, "team_size", 3) != 3:

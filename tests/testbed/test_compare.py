@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from testbed.cli import main
-from testbed.compare import (
+from testbed.studies.compare import (
     GOAL_ERROR,
     SUITES,
     Case,
@@ -21,7 +21,7 @@ from testbed.compare import (
     run_suite,
     write_tables,
 )
-from testbed.scenario import load_scenario
+from testbed.settings.scenario import load_scenario
 
 TINY = Suite("tiny", "two short cases", (
     Case("saddle-5s", "saddle", ("duration=5.0",)),

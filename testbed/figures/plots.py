@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from testbed.metrics import team_indices  # noqa: E402
-from testbed.truth import Truth  # noqa: E402
+from testbed.scoring.metrics import team_indices  # noqa: E402
+from testbed.scoring.truth import Truth  # noqa: E402
 
 __all__ = ["plot_trajectories", "plot_gyre_panels", "draw_tracks"]
 

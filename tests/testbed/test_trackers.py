@@ -16,10 +16,10 @@ from robots.paper_params import StrategyParameterError
 from robots.straddle_team import C, L, R, StraddleTeam, TeamParams, Tracker, TrackerCommand
 from robots.strategies import STRATEGIES, make_strategy
 from robots.team import ACTIVE, PASSIVE, TeamObservation
-from testbed.rundir import execute
-from testbed.runner import run_world
-from testbed.scenario import load_scenario
-from testbed.world import build_world
+from testbed.run.rundir import execute
+from testbed.run.runner import run_world
+from testbed.settings.scenario import load_scenario
+from testbed.run.world import build_world
 
 RNG_SEED = 20120514
 NEW = ("drifter", "normal", "affine", "local-pim", "hybrid")

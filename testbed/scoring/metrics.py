@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from robots.team import ACTIVE
-from testbed.truth import Truth
+from testbed.scoring.truth import Truth
 
 __all__ = ["compute_metrics", "team_indices"]
 

@@ -31,11 +31,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from testbed.errors import UsageError  # noqa: E402
-from testbed.plots import draw_tracks  # noqa: E402
-from testbed.rundir import execute  # noqa: E402
-from testbed.scenario import load_scenario  # noqa: E402
-from testbed.truth import build_truth  # noqa: E402
-from testbed.world import build_flow  # noqa: E402
+from testbed.figures.plots import draw_tracks  # noqa: E402
+from testbed.run.rundir import execute  # noqa: E402
+from testbed.settings.scenario import load_scenario  # noqa: E402
+from testbed.scoring.truth import build_truth  # noqa: E402
+from testbed.run.world import build_flow  # noqa: E402
 
 __all__ = ["Case", "Suite", "SUITES", "RunSpec", "RunResult", "Row", "GOAL_ERROR",
            "NOISE_SIGMA", "run_one", "run_suite", "aggregate", "write_tables", "plot_grid",
@@ -128,7 +128,7 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class RunResult:
-    """The summary of a run (``testbed.rundir.execute``), or the error it raised."""
+    """The summary of a run (``testbed.run.rundir.execute``), or the error it raised."""
 
     spec: RunSpec
     summary: dict | None

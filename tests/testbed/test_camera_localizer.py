@@ -17,10 +17,10 @@ from testbed.cameras import (
 )
 from testbed.cli import main
 from testbed.errors import UsageError
-from testbed.localization_study import StudyCase, run_case
-from testbed.rundir import execute
-from testbed.scenario import load_scenario
-from testbed.world import build_world
+from testbed.studies.localization_study import StudyCase, run_case
+from testbed.run.rundir import execute
+from testbed.settings.scenario import load_scenario
+from testbed.run.world import build_world
 
 DEFAULT = camera_setup({}, "test.toml")
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
-from testbed.rundir import execute
-from testbed.scenario import load_scenario
+from testbed.run.rundir import execute
+from testbed.settings.scenario import load_scenario
 
 
 def _run(tmp_path, name, *overrides, seed=None):

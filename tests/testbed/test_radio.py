@@ -15,11 +15,11 @@ from robots.strategies import make_strategy
 from robots.team import TeamCommand, TeamObservation, TeamStrategy
 from testbed.cli import main
 from testbed.errors import UsageError
-from testbed.rundir import summarize
-from testbed.runner import run_world
-from testbed.scenario import load_scenario
+from testbed.run.rundir import summarize
+from testbed.run.runner import run_world
+from testbed.settings.scenario import load_scenario
 from testbed.sensors.radio import RadioChannel, RadioLink, RadioSpec, link_teams
-from testbed.world import build_world
+from testbed.run.world import build_world
 
 PERIOD = 0.1
 

@@ -1,4 +1,4 @@
-"""The straddle chain (robots.chain_strategy), its start (testbed.chain) and its map metrics."""
+"""The straddle chain (robots.chain_strategy), its start (testbed.run.start) and its map metrics."""
 
 import numpy as np
 import pytest
@@ -7,15 +7,15 @@ from robots.chain_strategy import ChainParams, StraddleChainStrategy, straddler_
 from robots.paper_params import StrategyParameterError
 from robots.strategies import make_strategy
 from robots.team import ACTIVE, PASSIVE, TRACKER
-from testbed.chain import chain_arcs
+from testbed.run.start import chain_arcs
 from testbed.cli import main
-from testbed.map_metrics import MAP_BIN, map_metrics
-from testbed.metrics import team_indices
-from testbed.rundir import summarize
-from testbed.runner import run_world
-from testbed.scenario import load_scenario
+from testbed.scoring.map_metrics import MAP_BIN, map_metrics
+from testbed.scoring.metrics import team_indices
+from testbed.run.rundir import summarize
+from testbed.run.runner import run_world
+from testbed.settings.scenario import load_scenario
 from testbed.sensors.radio import RadioLink, RadioSpec, link_teams
-from testbed.world import build_world
+from testbed.run.world import build_world
 
 CHAIN = 'strategy.name="chain"'
 

@@ -1,0 +1,1 @@
+"""Figures and video of runs, sweeps and ground truth."""

@@ -1,0 +1,1 @@
+"""Running one scenario: the world it builds, the control loop, the run directory."""
