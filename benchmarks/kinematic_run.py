@@ -13,8 +13,8 @@ import statistics
 import time
 
 from testbed.run.runner import run_world
-from testbed.settings.scenario import load_scenario
 from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
 
 
 def one_run(seed: int) -> float:

@@ -25,10 +25,10 @@ from testbed.cameras import AnalyticSource, CameraLocalizer, camera_setup, make_
 from testbed.cameras.detect import MarkerDetector, recover
 from testbed.cameras.localizer import RenderedSource
 from testbed.cameras.markers import marker_corners
-from testbed.scoring.metrics import compute_metrics
 from testbed.run.runner import run_world
-from testbed.settings.scenario import load_scenario
 from testbed.run.world import build_world
+from testbed.scoring.metrics import compute_metrics
+from testbed.settings.scenario import load_scenario
 
 ANCHOR = ("anchor: TinyRenderer 640 x 480 frame ~45 ms, detection a few ms, analytic "
           "localization ~45 us per robot")

@@ -34,9 +34,9 @@ import pybullet as p
 
 from testbed.flows import make_flow
 from testbed.run.runner import run_world
+from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
 from testbed.sim.pybullet_sim import PyBulletSimulator
-from testbed.run.world import build_world
 
 ANCHOR = "anchor, bare PyBullet, 3 robots: 16-38x (50 iterations), 45-71x (10)"
 

@@ -47,8 +47,8 @@ def _frames(args) -> int:
 
 
 def _video(args) -> int:
-    from testbed.settings.scenario import parse_scenario
     from testbed.figures.video import write_video
+    from testbed.settings.scenario import parse_scenario
 
     run = Path(args.run)
     if not (run / "run.npz").is_file() or not (run / "scenario.toml").is_file():

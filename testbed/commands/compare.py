@@ -8,9 +8,9 @@ from pathlib import Path
 from tqdm import tqdm
 
 from robots.strategies import STRATEGIES
-from testbed.studies.compare import SUITES, compare
 from testbed.errors import UsageError
 from testbed.settings.scenario import BACKENDS
+from testbed.studies.compare import SUITES, compare
 
 DEFAULT_STRATEGIES = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from testbed.errors import UsageError
+from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
 from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
-from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.run.recorder import atomic_directory
 
 __all__ = ["DEFAULT_T", "register"]

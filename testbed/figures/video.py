@@ -18,9 +18,9 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from testbed.settings.scenario import Scenario
-from testbed.scoring.truth import Truth, build_truth
 from testbed.run.world import build_flow
+from testbed.scoring.truth import Truth, build_truth
+from testbed.settings.scenario import Scenario
 
 __all__ = ["VIEWS", "write_video"]
 

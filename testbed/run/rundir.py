@@ -7,15 +7,15 @@ import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from testbed.flows import flow_parameters
-from testbed.scoring.map_metrics import MAPPING_STRATEGIES, map_metrics
-from testbed.scoring.metrics import compute_metrics
 from testbed.figures.plots import plot_trajectories
+from testbed.flows import flow_parameters
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, run_world
-from testbed.settings.scenario import Scenario, resolved_table
-from testbed.sensors.radio import radio_metrics
 from testbed.run.world import World, build_world
+from testbed.scoring.map_metrics import MAPPING_STRATEGIES, map_metrics
+from testbed.scoring.metrics import compute_metrics
+from testbed.sensors.radio import radio_metrics
+from testbed.settings.scenario import Scenario, resolved_table
 
 __all__ = ["execute", "simulate", "summarize", "default_out", "provenance"]
 

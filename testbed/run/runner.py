@@ -17,8 +17,8 @@ import numpy as np
 from tqdm import tqdm
 
 from robots.team import TeamObservation
-from testbed.sim.base import Fault
 from testbed.run.world import World
+from testbed.sim.base import Fault
 
 __all__ = ["RunRecord", "run_world"]
 

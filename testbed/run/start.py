@@ -16,8 +16,8 @@ import numpy as np
 from robots.chain_strategy import ChainParams, straddler_side
 from testbed.errors import UsageError
 from testbed.groundtruth.curves import project
-from testbed.settings.scenario import Scenario
 from testbed.scoring.truth import Truth
+from testbed.settings.scenario import Scenario
 
 __all__ = ["chain_arcs", "chain_positions", "chain_start"]
 

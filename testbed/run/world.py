@@ -13,17 +13,17 @@ import numpy as np
 
 from robots.strategies import make_strategy
 from robots.team import TeamStrategy
-from testbed.run.start import chain_start
 from testbed.errors import UsageError
 from testbed.flows import ScaledFlow, TimeReversed, make_flow
 from testbed.flows.base import Flow, FlowError
-from testbed.settings.scenario import Scenario
+from testbed.run.start import chain_start
+from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
 from testbed.sensors.radio import link_teams
+from testbed.settings.scenario import Scenario
 from testbed.sim.base import Simulator
 from testbed.sim.kinematic import KinematicSimulator
-from testbed.scoring.truth import Truth, build_truth
 
 __all__ = ["World", "build_flow", "build_world", "initial_poses"]
 

@@ -23,11 +23,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from testbed.scoring.metrics import compute_metrics  # noqa: E402
 from testbed.run.runner import run_world  # noqa: E402
-from testbed.settings.scenario import load_scenario  # noqa: E402
-from testbed.sensors.localizer import Localizer, LocalizerReading  # noqa: E402
 from testbed.run.world import build_world  # noqa: E402
+from testbed.scoring.metrics import compute_metrics  # noqa: E402
+from testbed.sensors.localizer import Localizer, LocalizerReading  # noqa: E402
+from testbed.settings.scenario import load_scenario  # noqa: E402
 
 __all__ = ["StudyCase", "default_cases", "run_study", "COLUMNS"]
 

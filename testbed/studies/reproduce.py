@@ -15,12 +15,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from testbed.groundtruth.ftle import Grid, ftle  # noqa: E402
 from testbed.figures.plots import plot_gyre_panels  # noqa: E402
+from testbed.groundtruth.ftle import Grid, ftle  # noqa: E402
 from testbed.run.recorder import atomic_directory  # noqa: E402
 from testbed.run.rundir import execute  # noqa: E402
-from testbed.settings.scenario import load_scenario  # noqa: E402
 from testbed.run.world import build_flow  # noqa: E402
+from testbed.settings.scenario import load_scenario  # noqa: E402
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES"]
 

@@ -41,11 +41,11 @@ from typing import Any
 from tqdm import tqdm
 
 from testbed.errors import UsageError
-from testbed.run.rundir import execute, simulate
-from testbed.settings.scenario import load_scenario
 from testbed.figures.sweep_plots import plot_summary
-from testbed.studies.sweep_spec import SweepPoint, SweepSpec, load_spec, shipped_sweeps
+from testbed.run.rundir import execute, simulate
 from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+from testbed.studies.sweep_spec import SweepPoint, SweepSpec, load_spec, shipped_sweeps
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
            "load_spec", "run_point", "run_sweep", "plot_summary"]

@@ -17,10 +17,10 @@ from testbed.cameras import (
 )
 from testbed.cli import main
 from testbed.errors import UsageError
-from testbed.studies.localization_study import StudyCase, run_case
 from testbed.run.rundir import execute
-from testbed.settings.scenario import load_scenario
 from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+from testbed.studies.localization_study import StudyCase, run_case
 
 DEFAULT = camera_setup({}, "test.toml")
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from testbed.cli import main
+from testbed.settings.scenario import load_scenario
 from testbed.studies.compare import (
     GOAL_ERROR,
     SUITES,
@@ -21,7 +22,6 @@ from testbed.studies.compare import (
     run_suite,
     write_tables,
 )
-from testbed.settings.scenario import load_scenario
 
 TINY = Suite("tiny", "two short cases", (
     Case("saddle-5s", "saddle", ("duration=5.0",)),

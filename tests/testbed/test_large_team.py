@@ -7,15 +7,15 @@ from robots.chain_strategy import ChainParams, StraddleChainStrategy, straddler_
 from robots.paper_params import StrategyParameterError
 from robots.strategies import make_strategy
 from robots.team import ACTIVE, PASSIVE, TRACKER
-from testbed.run.start import chain_arcs
 from testbed.cli import main
-from testbed.scoring.map_metrics import MAP_BIN, map_metrics
-from testbed.scoring.metrics import team_indices
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
-from testbed.settings.scenario import load_scenario
-from testbed.sensors.radio import RadioLink, RadioSpec, link_teams
+from testbed.run.start import chain_arcs
 from testbed.run.world import build_world
+from testbed.scoring.map_metrics import MAP_BIN, map_metrics
+from testbed.scoring.metrics import team_indices
+from testbed.sensors.radio import RadioLink, RadioSpec, link_teams
+from testbed.settings.scenario import load_scenario
 
 CHAIN = 'strategy.name="chain"'
 

@@ -17,9 +17,9 @@ from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
-from testbed.settings.scenario import load_scenario
-from testbed.sensors.radio import RadioChannel, RadioLink, RadioSpec, link_teams
 from testbed.run.world import build_world
+from testbed.sensors.radio import RadioChannel, RadioLink, RadioSpec, link_teams
+from testbed.settings.scenario import load_scenario
 
 PERIOD = 0.1
 

@@ -18,8 +18,8 @@ from robots.strategies import STRATEGIES, make_strategy
 from robots.team import ACTIVE, PASSIVE, TeamObservation
 from testbed.run.rundir import execute
 from testbed.run.runner import run_world
-from testbed.settings.scenario import load_scenario
 from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
 
 RNG_SEED = 20120514
 NEW = ("drifter", "normal", "affine", "local-pim", "hybrid")
