@@ -4,18 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from testbed.scoring.metrics import team_indices  # noqa: E402
-from testbed.scoring.truth import Truth  # noqa: E402
+from testbed.figures.style import ESTIMATE_COLOUR, ROLE_COLOURS, TRUTH_COLOUR, plt
+from testbed.scoring.metrics import team_indices
+from testbed.scoring.truth import Truth
 
 __all__ = ["plot_trajectories", "plot_gyre_panels", "draw_tracks"]
-
-ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange"}
 
 
 def _role(i: int, team_size: int) -> str:
@@ -44,12 +39,13 @@ def plot_trajectories(path: Path, series: dict, truth: Truth, title: str,
     fig, ax = plt.subplots(figsize=(6, 6))
     t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
     for k, line in enumerate(truth.polylines(t_end)):
-        ax.plot(line[:, 0], line[:, 1], "k-", lw=1.5, label="boundary" if k == 0 else None)
+        ax.plot(line[:, 0], line[:, 1], "-", color=TRUTH_COLOUR, lw=1.5,
+                label="boundary" if k == 0 else None)
     estimate = series["estimate_xy"]
     if estimate.ndim == 2:
         estimate = estimate[:, None, :]
     for k in range(estimate.shape[1]):
-        ax.plot(estimate[:, k, 0], estimate[:, k, 1], "r--", lw=1.5,
+        ax.plot(estimate[:, k, 0], estimate[:, k, 1], "--", color=ESTIMATE_COLOUR, lw=1.5,
                 label="estimate" if k == 0 else None)
     draw_tracks(ax, series["true_xy"], team_size=team_size)
     box = truth.window

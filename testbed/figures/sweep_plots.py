@@ -6,13 +6,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from testbed.studies.sweep_spec import SweepSpec, toml_literal  # noqa: E402
+from testbed.figures.style import plt
+from testbed.studies.sweep_spec import SweepSpec, toml_literal
 
 __all__ = ["plot_summary"]
 

@@ -24,18 +24,15 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from testbed.errors import UsageError  # noqa: E402
-from testbed.figures.plots import draw_tracks  # noqa: E402
-from testbed.run.rundir import execute  # noqa: E402
-from testbed.run.world import build_flow  # noqa: E402
-from testbed.scoring.truth import build_truth  # noqa: E402
-from testbed.settings.scenario import load_scenario  # noqa: E402
+from testbed.errors import UsageError
+from testbed.figures.plots import draw_tracks
+from testbed.figures.style import plt
+from testbed.run.rundir import execute
+from testbed.run.world import build_flow
+from testbed.scoring.truth import build_truth
+from testbed.settings.scenario import load_scenario
 
 __all__ = ["Case", "Suite", "SUITES", "RunSpec", "RunResult", "Row", "GOAL_ERROR",
            "NOISE_SIGMA", "run_one", "run_suite", "aggregate", "write_tables", "plot_grid",

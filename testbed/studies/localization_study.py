@@ -16,18 +16,15 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from tqdm import tqdm
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from tqdm import tqdm  # noqa: E402
-
-from testbed.run.runner import run_world  # noqa: E402
-from testbed.run.world import build_world  # noqa: E402
-from testbed.scoring.metrics import compute_metrics  # noqa: E402
-from testbed.sensors.localizer import Localizer, LocalizerReading  # noqa: E402
-from testbed.settings.scenario import load_scenario  # noqa: E402
+from testbed.figures.style import plt
+from testbed.run.runner import run_world
+from testbed.run.world import build_world
+from testbed.scoring.metrics import compute_metrics
+from testbed.sensors.localizer import Localizer, LocalizerReading
+from testbed.settings.scenario import load_scenario
 
 __all__ = ["StudyCase", "default_cases", "run_study", "COLUMNS"]
 

@@ -9,18 +9,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from testbed.figures.plots import plot_gyre_panels  # noqa: E402
-from testbed.groundtruth.ftle import Grid, ftle  # noqa: E402
-from testbed.run.recorder import atomic_directory  # noqa: E402
-from testbed.run.rundir import execute  # noqa: E402
-from testbed.run.world import build_flow  # noqa: E402
-from testbed.settings.scenario import load_scenario  # noqa: E402
+from testbed.figures.plots import plot_gyre_panels
+from testbed.figures.style import plt
+from testbed.groundtruth.ftle import Grid, ftle
+from testbed.run.recorder import atomic_directory
+from testbed.run.rundir import execute
+from testbed.run.world import build_flow
+from testbed.settings.scenario import load_scenario
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES"]
 
