@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
 from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
 from testbed.run.recorder import atomic_directory
+from testbed.settings.scenario import parse_value
 
 __all__ = ["DEFAULT_T", "register"]
 
@@ -39,8 +41,9 @@ while the particles stay near the arena. Other flows: 10 / their largest rate.""
 _GRID = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
 
-def _params(pairs: list[str] | None) -> dict[str, str]:
-    out: dict[str, str] = {}
+def _params(pairs: list[str] | None) -> dict[str, Any]:
+    """``--param KEY=VALUE`` pairs, each value read as TOML (like ``--set``)."""
+    out: dict[str, Any] = {}
     for pair in pairs or []:
         key, sep, value = pair.partition("=")
         key = key.strip()
@@ -48,7 +51,7 @@ def _params(pairs: list[str] | None) -> dict[str, str]:
             raise UsageError(f"--param expects KEY=VALUE, got {pair!r}")
         if key in out:
             raise UsageError(f"--param {key} given twice")
-        out[key] = value.strip()
+        out[key] = parse_value(value.strip())
     return out
 
 

@@ -31,6 +31,7 @@ from testbed.flows.gyres import (
 )
 from testbed.flows.saddle import ARENA, SaddleFlow, SaddleParams
 from testbed.flows.transforms import ArenaTransform, MappedCurve, ScaledFlow, TimeReversed
+from testbed.validation import Origins, build
 
 __all__ = [
     "ARENA",
@@ -91,18 +92,9 @@ def flow_parameters(slug: str) -> dict[str, Any]:
 def make_flow(slug: str, **params: Any) -> Flow:
     """The registered flow ``slug`` with ``params`` overriding its defaults.
 
-    Unknown slug or parameter names, missing required ones and bad values raise
-    FlowError naming the offender and what is allowed.
+    Parameters are validated by their declared constraints (``testbed.validation``); an unknown
+    slug or parameter, a missing required one or a bad value raises UsageError naming it and
+    what is allowed.
     """
     cls = _flow_class(slug)
-    names = [f.name for f in dataclasses.fields(cls.Params)]
-    unknown = sorted(set(params) - set(names))
-    if unknown:
-        raise FlowError(
-            f"{slug}: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(names)}"
-        )
-    missing = [name for name, default in flow_parameters(slug).items()
-               if default is None and name not in params]
-    if missing:
-        raise FlowError(f"{slug}: missing required parameter(s) {', '.join(missing)}")
-    return cls(cls.Params(**params))
+    return cls(build(cls.Params, params, "", Origins(f"flow {slug!r}")))

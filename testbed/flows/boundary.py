@@ -9,13 +9,12 @@ boundary B_S.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points, jit, leading_shape, stack_matrix, stack_vector
-from testbed.flows._params import NONNEGATIVE, POSITIVE, validate
 from testbed.flows.base import Box, CompiledFlow, Flow
 from testbed.flows.curves import AnalyticCurve, SineCurve, StarCurve
 from testbed.flows.saddle import ARENA
@@ -31,11 +30,8 @@ def _boundary_velocity(a, b, g, gx, gy):
 class BoundaryParams:
     """Repulsion gain ``a`` (>= 0) and circulation gain ``b`` of P10."""
 
-    a: float = 0.01
+    a: float = field(default=0.01, metadata={"ge": 0})
     b: float = 0.1
-
-    def __post_init__(self) -> None:
-        validate(self, "boundary", {"a": NONNEGATIVE})
 
 
 class BoundaryFlow(Flow):
@@ -118,17 +114,12 @@ def _boundary_kernel(terms_fn):
 class SineParams:
     """gamma = (y - y0) - amplitude sin(2 pi (x - x_phase) / wavelength) (P10, "Arena versions")."""
 
-    a: float = 0.01
+    a: float = field(default=0.01, metadata={"ge": 0})
     b: float = 0.1
-    amplitude: float = 0.5
-    wavelength: float = 2.4
+    amplitude: float = field(default=0.5, metadata={"ge": 0})
+    wavelength: float = field(default=2.4, metadata={"gt": 0})
     y0: float = 2.7
     x_phase: float = 0.0
-
-    def __post_init__(self) -> None:
-        validate(
-            self, "sine", {"a": NONNEGATIVE, "amplitude": NONNEGATIVE, "wavelength": POSITIVE}
-        )
 
 
 class SineFlow(BoundaryFlow):
@@ -146,25 +137,13 @@ class SineFlow(BoundaryFlow):
 class StarParams:
     """gamma = r - radius (1 + amplitude cos(lobes theta)) about (cx, cy) (P10)."""
 
-    a: float = 0.01
+    a: float = field(default=0.01, metadata={"ge": 0})
     b: float = 0.1
-    radius: float = 1.5
-    amplitude: float = 0.1
-    lobes: int = 5
+    radius: float = field(default=1.5, metadata={"gt": 0})
+    amplitude: float = field(default=0.1, metadata={"ge": 0, "lt": 1, "doc": "< 1 so that r > 0"})
+    lobes: int = field(default=5, metadata={"ge": 1})
     cx: float = 2.4
     cy: float = 2.7
-
-    def __post_init__(self) -> None:
-        validate(
-            self,
-            "star",
-            {
-                "a": NONNEGATIVE,
-                "radius": POSITIVE,
-                "amplitude": (lambda v: 0 <= v < 1, "in [0, 1) so that r(theta) > 0"),
-                "lobes": (lambda v: v >= 1, ">= 1"),
-            },
-        )
 
 
 class StarFlow(BoundaryFlow):

@@ -19,20 +19,22 @@ and it returns NaN for NaN inputs.
 from __future__ import annotations
 
 import os
+import typing
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points, leading_shape, stack_matrix, stack_vector
-from testbed.flows._params import validate
 from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
 
 __all__ = ["EXTRAPOLATE", "GriddedFlow", "GriddedParams", "sample_grid"]
 
-EXTRAPOLATE = ("error", "clamp")
+Extrapolate = Literal["error", "clamp"]
+EXTRAPOLATE = typing.get_args(Extrapolate)
 """What the Python API does outside the grid."""
 
 _HEADER = 9
@@ -48,14 +50,7 @@ class GriddedParams:
     """``path`` of the .npz file and the ``extrapolate`` policy (one of EXTRAPOLATE)."""
 
     path: str
-    extrapolate: str = "error"
-
-    def __post_init__(self) -> None:
-        validate(
-            self,
-            "gridded",
-            {"extrapolate": (lambda v: v in EXTRAPOLATE, f"one of {', '.join(EXTRAPOLATE)}")},
-        )
+    extrapolate: Extrapolate = "error"
 
 
 @numba.njit(cache=True)

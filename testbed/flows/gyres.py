@@ -10,17 +10,16 @@ the flow (P9).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from testbed.flows._kernels import KernelFlow
-from testbed.flows._params import NONNEGATIVE, POSITIVE, Rule, validate
 from testbed.flows.base import Box
 
 __all__ = ["DoubleGyreFlow", "DoubleGyreParams", "WindDoubleGyreFlow", "WindDoubleGyreParams"]
 
-_SMALL_EPS: Rule = (lambda v: abs(v) < 0.5, "in (-0.5, 0.5) so that f stays monotone in x")
+_SMALL_EPS = {"gt": -0.5, "lt": 0.5, "doc": "|eps| < 0.5 so that f stays monotone in x"}
 
 
 def _gyre_velocity(t, x, y, p):
@@ -69,18 +68,12 @@ class _GyreFlow(KernelFlow):
 class WindDoubleGyreParams:
     """The paper's eq. (doubleGyre) in paper units (PAPER-NOTES P8, "Arena versions")."""
 
-    A: float = 10.0
-    mu: float = 0.005
-    eps: float = 0.1
+    A: float = field(default=10.0, metadata={"gt": 0})
+    mu: float = field(default=0.005, metadata={"ge": 0})
+    eps: float = field(default=0.1, metadata=_SMALL_EPS)
     omega: float = 2 * np.pi / 10
     psi: float = 0.0
-    s: float = 50.0
-
-    def __post_init__(self) -> None:
-        validate(
-            self, "wind-double-gyre",
-            {"A": POSITIVE, "mu": NONNEGATIVE, "eps": _SMALL_EPS, "s": POSITIVE},
-        )
+    s: float = field(default=50.0, metadata={"gt": 0})
 
 
 class WindDoubleGyreFlow(_GyreFlow):
@@ -106,12 +99,9 @@ class WindDoubleGyreFlow(_GyreFlow):
 class DoubleGyreParams:
     """The benchmark double gyre of Shadden, Lekien, Marsden (2005), on [0, 2] x [0, 1]."""
 
-    A: float = 0.1
-    eps: float = 0.25
+    A: float = field(default=0.1, metadata={"gt": 0})
+    eps: float = field(default=0.25, metadata=_SMALL_EPS)
     omega: float = 2 * np.pi / 10
-
-    def __post_init__(self) -> None:
-        validate(self, "double-gyre", {"A": POSITIVE, "eps": _SMALL_EPS})
 
 
 class DoubleGyreFlow(_GyreFlow):

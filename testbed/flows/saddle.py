@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from testbed.flows._kernels import KernelFlow
-from testbed.flows._params import POSITIVE, validate
 from testbed.flows.base import Box
 from testbed.flows.curves import AnalyticCurve, LineCurve
 
@@ -21,12 +20,9 @@ ARENA = Box(0.0, 4.8, 0.0, 5.4)
 class SaddleParams:
     """x' = rate (x - x0), y' = -rate (y - y0) (PAPER-NOTES "Arena versions")."""
 
-    rate: float = 0.2
+    rate: float = field(default=0.2, metadata={"gt": 0})
     x0: float = 2.4
     y0: float = 2.7
-
-    def __post_init__(self) -> None:
-        validate(self, "saddle", {"rate": POSITIVE})
 
 
 def _saddle_velocity(t, x, y, p):

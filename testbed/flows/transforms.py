@@ -10,48 +10,26 @@ T arena time per flow time unit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from numbers import Real
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points
-from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
+from testbed.flows.base import Box, CompiledFlow, Flow
 from testbed.flows.curves import AnalyticCurve
 
 __all__ = ["ArenaTransform", "MappedCurve", "ScaledFlow", "TimeReversed"]
-
-
-def _finite(value) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
 class ArenaTransform:
     """X = offset + length_scale R(angle) x, tau = time_scale t (angle in radians, CCW)."""
 
-    length_scale: float = 1.0
-    time_scale: float = 1.0
+    length_scale: float = field(default=1.0, metadata={"gt": 0})
+    time_scale: float = field(default=1.0, metadata={"gt": 0})
     offset: tuple[float, float] = (0.0, 0.0)
     angle: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("length_scale", "time_scale"):
-            if not _finite(getattr(self, name)) or getattr(self, name) <= 0:
-                raise FlowError(f"transform: parameter '{name}' must be a finite number > 0, "
-                                f"got {getattr(self, name)!r}")
-        if not _finite(self.angle):
-            raise FlowError(f"transform: parameter 'angle' must be a finite number, "
-                            f"got {self.angle!r}")
-        offset = tuple(np.ravel(np.asarray(self.offset, dtype=object)))
-        if len(offset) != 2 or not all(map(_finite, offset)):
-            raise FlowError(f"transform: parameter 'offset' must be two finite numbers, "
-                            f"got {self.offset!r}")
-        object.__setattr__(self, "offset", tuple(float(v) for v in offset))
-        object.__setattr__(self, "length_scale", float(self.length_scale))
-        object.__setattr__(self, "time_scale", float(self.time_scale))
-        object.__setattr__(self, "angle", float(self.angle))
 
     @classmethod
     def fit(cls, source: Box, target: Box, time_scale: float = 1.0) -> ArenaTransform:
@@ -59,7 +37,7 @@ class ArenaTransform:
         scale = min(target.width / source.width, target.height / source.height)
         centre_s = np.array([source.xmin + source.xmax, source.ymin + source.ymax]) / 2
         centre_t = np.array([target.xmin + target.xmax, target.ymin + target.ymax]) / 2
-        return cls(scale, time_scale, tuple(centre_t - scale * centre_s))
+        return cls(scale, time_scale, tuple(float(v) for v in centre_t - scale * centre_s))
 
     @property
     def rotation(self) -> np.ndarray:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from testbed.errors import UsageError
 from testbed.flows import (
     ARENA,
     FLOWS,
@@ -34,6 +35,7 @@ from testbed.flows import (
     make_flow,
     sample_grid,
 )
+from testbed.validation import Origins, build
 
 RNG_SEED = 20120514
 
@@ -344,7 +346,7 @@ def test_registry_builds_every_registered_flow_with_defaults(tmp_path):
         assert list(defaults) == [f for f in vars(flow.params)]
     assert flow_parameters("star")["lobes"] == 5
     assert flow_parameters("gridded") == {"path": None, "extrapolate": "error"}
-    assert make_flow("sine", a="0.1").params.a == 0.1
+    assert make_flow("sine", a=1).params.a == 1.0
 
 
 # --- gridded flows ---------------------------------------------------------------------------
@@ -516,15 +518,15 @@ def test_fit_places_the_paper_gyre_in_the_arena():
     assert (box.ymin + box.ymax) / 2 == pytest.approx(2.7)
 
 
-def test_bad_transforms_are_refused():
-    with pytest.raises(FlowError, match="'length_scale' must be a finite number > 0"):
-        ArenaTransform(length_scale=0.0)
-    with pytest.raises(FlowError, match="'time_scale'"):
-        ArenaTransform(time_scale=float("inf"))
-    with pytest.raises(FlowError, match="'offset' must be two finite numbers"):
-        ArenaTransform(offset=(1.0, 2.0, 3.0))
-    with pytest.raises(FlowError, match="'angle'"):
-        ArenaTransform(angle="north")
+@pytest.mark.parametrize(("table", "message"), [
+    ({"length_scale": 0.0}, "key 'transform.length_scale' must be greater than 0"),
+    ({"time_scale": float("inf")}, "key 'transform.time_scale' must be a finite number"),
+    ({"offset": [1.0, 2.0, 3.0]}, "key 'transform.offset' must be a list of 2 values"),
+    ({"angle": "north"}, "key 'transform.angle' must be a valid number"),
+])
+def test_bad_transforms_are_refused(table, message):
+    with pytest.raises(UsageError, match=message):
+        build(ArenaTransform, table, "transform", Origins("t.toml"))
 
 
 def test_time_reversal_negates_and_reverses_time():
@@ -559,23 +561,26 @@ def test_time_reversal_swaps_the_saddle_manifolds():
     ("slug", "params", "message"),
     [
         ("vortex", {}, "unknown flow 'vortex'; allowed: saddle, sine, star"),
-        ("saddle", {"lam": 0.2}, r"saddle: unknown parameter\(s\) lam; allowed: rate, x0, y0"),
-        ("saddle", {"rate": 0.0}, "saddle: parameter 'rate' must be > 0"),
-        ("sine", {"wavelength": -1}, "sine: parameter 'wavelength' must be > 0"),
-        ("sine", {"a": "fast"}, "sine: parameter 'a' must be a number"),
-        ("star", {"amplitude": 1.0}, r"star: parameter 'amplitude' must be in \[0, 1\)"),
-        ("star", {"lobes": 2.5}, "star: parameter 'lobes' must be an integer"),
-        ("star", {"b": float("nan")}, "star: parameter 'b' must be finite"),
-        ("wind-double-gyre", {"mu": -0.1}, "parameter 'mu' must be >= 0"),
-        ("double-gyre", {"eps": 0.5}, r"parameter 'eps' must be in \(-0\.5, 0\.5\)"),
-        ("double-gyre", {"A": True}, "parameter 'A' must be a number"),
-        ("gridded", {}, r"gridded: missing required parameter\(s\) path"),
+        ("saddle", {"lam": 0.2}, "flow 'saddle': key 'lam' is not a setting; allowed keys: rate, "
+                                 "x0, y0$"),
+        ("saddle", {"rat": 0.2}, "key 'rat' is not a setting.*; did you mean 'rate'[?]$"),
+        ("saddle", {"rate": 0.0}, r"flow 'saddle': key 'rate' must be greater than 0 \(got 0.0\)"),
+        ("sine", {"wavelength": -1}, "key 'wavelength' must be greater than 0 \\(got -1\\)"),
+        ("sine", {"a": "fast"}, "key 'a' must be a valid number \\(got 'fast'\\)"),
+        ("sine", {"a": "0.1"}, "key 'a' must be a valid number \\(got '0.1'\\)"),
+        ("star", {"amplitude": 1.0}, "key 'amplitude' must be less than 1 \\(got 1.0\\)"),
+        ("star", {"lobes": 2.5}, "key 'lobes' must be a valid integer \\(got 2.5\\)"),
+        ("star", {"b": float("nan")}, "key 'b' must be a finite number \\(got nan\\)"),
+        ("wind-double-gyre", {"mu": -0.1}, "key 'mu' must be greater than or equal to 0"),
+        ("double-gyre", {"eps": 0.5}, "key 'eps' must be less than 0.5"),
+        ("double-gyre", {"A": True}, "key 'A' must be a valid number \\(got True\\)"),
+        ("gridded", {}, "flow 'gridded': key 'path' is required"),
         ("gridded", {"path": "x.npz", "extrapolate": "wrap"},
-         "parameter 'extrapolate' must be one of error, clamp"),
+         "key 'extrapolate' 'wrap' is not one of 'error' or 'clamp'"),
     ],
 )
 def test_bad_flow_requests_give_clear_errors(slug, params, message):
-    with pytest.raises(FlowError, match=message):
+    with pytest.raises((FlowError, UsageError), match=message):
         make_flow(slug, **params)
 
 
