@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.interpolate import RegularGridInterpolator
 
 from testbed.errors import UsageError
 from testbed.flows import (
@@ -326,15 +327,115 @@ def test_analytic_jacobian_matches_central_differences(any_flow):
     np.testing.assert_allclose(analytic, numeric, rtol=0, atol=1e-6 * scale)
 
 
-def test_compiled_kernel_matches_velocity(any_flow):
-    compiled = any_flow.compiled()
+# Closed forms written out here, independently of testbed.flows, at the factories' parameters:
+# P10 for the boundary flows, the paper's eq. (doubleGyre) with the corrected f of P8
+# (docs/paper-readings.md), Shadden et al. (2005, eq. 13) for the benchmark gyre, and the
+# DESIGN.md scaling X = offset + L R x, tau = T t, U = (L / T) R u for the wrapped flows.
+
+
+def _saddle(t, x, y):
+    return 0.2 * (x - 2.4), -0.2 * (y - 2.7)
+
+
+def _p10(a, b, g, gx, gy):
+    """u = 2 a gamma grad gamma + b (-gamma_y, gamma_x)."""
+    return 2 * a * g * gx - b * gy, 2 * a * g * gy + b * gx
+
+
+def _sine(t, x, y):
+    """gamma = (y - 2.7) - 0.5 sin(2 pi x / 2.4), a = 0.1, b = 0.1."""
+    k = 2 * np.pi / 2.4
+    g = (y - 2.7) - 0.5 * np.sin(k * x)
+    return _p10(0.1, 0.1, g, -0.5 * k * np.cos(k * x), 1.0)
+
+
+def _star(t, x, y, a=0.1):
+    """gamma = r - 1.5 (1 + 0.1 cos 5 theta) about (2.4, 2.7), b = 0.1; grad gamma in
+    Cartesian form: d r / dx = dx / r, d theta / dx = -dy / r^2 (and d / dy likewise)."""
+    dx, dy = x - 2.4, y - 2.7
+    r2 = dx * dx + dy * dy
+    r, theta = np.sqrt(r2), np.arctan2(dy, dx)
+    g = r - 1.5 * (1 + 0.1 * np.cos(5 * theta))
+    lobe = 1.5 * 0.1 * 5 * np.sin(5 * theta)
+    return _p10(a, 0.1, g, dx / r - lobe * dy / r2, dy / r + lobe * dx / r2)
+
+
+def _wind_gyre(t, x, y):
+    """A = 10, mu = 0.005, eps = 0.1, omega = 2 pi / 10, psi = 0, s = 50."""
+    e = 0.1 * np.sin(2 * np.pi / 10 * t)
+    f = e * x**2 / 50 + (1 - 2 * e) * x
+    dfdx = 2 * e * x / 50 + 1 - 2 * e
+    u = -np.pi * 10 * np.sin(np.pi * f / 50) * np.cos(np.pi * y / 50) - 0.005 * x
+    v = np.pi * 10 * np.cos(np.pi * f / 50) * np.sin(np.pi * y / 50) * dfdx - 0.005 * y
+    return u, v
+
+
+def _shadden_gyre(t, x, y):
+    """psi = A sin(pi f) sin(pi y), u = -dpsi/dy, v = dpsi/dx; A = 0.1, eps = 0.25,
+    omega = 2 pi / 10."""
+    e = 0.25 * np.sin(2 * np.pi / 10 * t)
+    f = e * x**2 + (1 - 2 * e) * x
+    u = -np.pi * 0.1 * np.sin(np.pi * f) * np.cos(np.pi * y)
+    v = np.pi * 0.1 * np.cos(np.pi * f) * np.sin(np.pi * y) * (2 * e * x + 1 - 2 * e)
+    return u, v
+
+
+def _scaled(inner, length, time, offset, angle):
+    c, s = math.cos(angle), math.sin(angle)
+
+    def velocity(t, x, y):
+        dx, dy = x - offset[0], y - offset[1]
+        u, v = inner(t / time, (c * dx + s * dy) / length, (-s * dx + c * dy) / length)
+        return length / time * (c * u - s * v), length / time * (s * u + c * v)
+
+    return velocity
+
+
+def _reversed(inner):
+    def velocity(t, x, y):
+        u, v = inner(-t, x, y)
+        return -u, -v
+
+    return velocity
+
+
+def _sampled_shadden_gyre(flow: GriddedFlow):
+    """The benchmark gyre at the grid's nodes, interpolated linearly in (t, y, x) by scipy."""
+    tt, yy, xx = np.meshgrid(flow.t, flow.y, flow.x, indexing="ij")
+    nodes = (flow.t, flow.y, flow.x)
+    u, v = (RegularGridInterpolator(nodes, c) for c in _shadden_gyre(tt, xx, yy))
+    return lambda t, x, y: (u(np.stack([t, y, x], axis=-1)), v(np.stack([t, y, x], axis=-1)))
+
+
+CLOSED_FORMS = {
+    "saddle": lambda _: _saddle,
+    "sine": lambda _: _sine,
+    "star": lambda _: _star,
+    "wind-double-gyre": lambda _: _wind_gyre,
+    "double-gyre": lambda _: _shadden_gyre,
+    "gridded": _sampled_shadden_gyre,
+    "scaled-gyre": lambda _: _scaled(_wind_gyre, 0.04, 2.0, (0.4, 1.7), 0.3),
+    "reversed-star": lambda _: _reversed(lambda t, x, y: _star(t, x, y, a=0.01)),
+    "scaled-reversed-gyre": lambda _: _scaled(_reversed(_shadden_gyre), 2.0, 5.0, (0.4, 1.7),
+                                              -1.0),
+}
+"""Flow factory name -> (flow -> its velocity (t, x, y) -> (u, v))."""
+
+
+@pytest.mark.parametrize("name", list(FLOW_FACTORIES))
+def test_velocity_and_compiled_kernel_are_the_closed_form(name, tmp_path_factory):
+    flow = FLOW_FACTORIES[name](tmp_path_factory)
+    xy = random_points(flow.domain, 100)
+    t = np.random.default_rng(RNG_SEED).uniform(0.5, 4.5, len(xy))
+    u, v = CLOSED_FORMS[name](flow)(t, xy[:, 0], xy[:, 1])
+    expected = np.stack(np.broadcast_arrays(u, v), axis=-1)
+    compiled = flow.compiled()
     assert compiled is not None and compiled.params.dtype == np.float64
-    xy = random_points(any_flow.domain, 100)
-    t = np.linspace(0.5, 4.5, len(xy))
-    expected = any_flow.velocity(t, xy)
-    got = np.array([compiled.kernel(t[i], xy[i, 0], xy[i, 1], compiled.params)
-                    for i in range(len(xy))])
-    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    kernel = np.array([compiled.kernel(t[i], xy[i, 0], xy[i, 1], compiled.params)
+                       for i in range(len(xy))])
+    atol = 1e-12 * np.abs(expected).max()
+    np.testing.assert_allclose(flow.velocity(t, xy), expected, rtol=1e-12, atol=atol)
+    np.testing.assert_allclose(kernel, expected, rtol=1e-12, atol=atol)
 
 
 def test_registry_builds_every_registered_flow_with_defaults(tmp_path):
