@@ -12,7 +12,7 @@ What a copy does with stale teammates (``StaleHandling``):
 
 - ``coping = "as_sent"`` (the paper strategy as it is): a teammate's sample
   is used with the position and flow it was sent with. The sample buffer
-  (``robots.history``) takes a sample only when its stamp is newer, so a
+  (``robots.estimators.history``) takes a sample only when its stamp is newer, so a
   missing message leaves the last one in place and a robot whose last
   message is old is steered from where it was when it sent it.
 - ``coping = "extrapolate"``: a teammate's position is dead-reckoned to the

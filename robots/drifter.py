@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robots.kick_meter import KickMeter, RunningMean
+from robots.estimators.kick_meter import KickMeter, RunningMean
 from robots.straddle_team import (
     C,
     StraddleTeam,

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.normal_flow import normal_flow_zero
+from robots.estimators.normal_flow import normal_flow_zero
 from robots.restoring import RestoringParams, RestoringTracker
 from robots.straddle_team import C, StraddleTeam, TeamView
 

@@ -24,10 +24,10 @@ import math
 
 import numpy as np
 
+from robots.estimators.history import SampleHistory
+from robots.estimators.idw import idw_interpolate
+from robots.estimators.lowpass import LowPass
 from robots.goto import goto_velocity, saturate
-from robots.history import SampleHistory
-from robots.idw import idw_interpolate
-from robots.lowpass import LowPass
 from robots.paper_params import SaddleStraddleParams
 from robots.segment import (
     discretize,

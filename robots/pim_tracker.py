@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.local_pim import split_point
+from robots.estimators.split_point import split_point
 from robots.restoring import RestoringParams, RestoringTracker
 from robots.straddle_team import C, L, R, StraddleTeam, TeamView
 

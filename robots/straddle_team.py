@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.flow_fit import AffineFlow, fit_affine
+from robots.estimators.flow_fit import AffineFlow, fit_affine
+from robots.estimators.history import SampleHistory
+from robots.estimators.lowpass import LowPass
 from robots.goto import goto_velocity, saturate
-from robots.history import SampleHistory
-from robots.lowpass import LowPass
 from robots.paper_params import SaddleStraddleParams
 from robots.straddler import SWITCHING
 from robots.team import ACTIVE, PASSIVE, TRACKER, TeamCommand, TeamObservation, TeamStrategy

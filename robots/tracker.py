@@ -11,7 +11,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from robots.history import SampleHistory
+from robots.estimators.history import SampleHistory
 
 __all__ = ["TrackerRule", "AlignmentRule", "CosineRule", "DotRule", "TRACKER_RULES"]
 

@@ -1,4 +1,4 @@
-"""The robot's URDF, generated from ``robots.msrv1.MSRV1`` so the two never disagree.
+"""The robot's URDF, generated from ``robots.drive.msrv1.MSRV1`` so the two never disagree.
 
 Links: ``chassis`` (the base: a box and two spherical skids), ``left_wheel``
 and ``right_wheel`` (continuous joints about the body y axis, so a positive
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 
 __all__ = [
     "LEFT_WHEEL_JOINT",

@@ -22,7 +22,7 @@ import weakref
 import numpy as np
 import pybullet as p
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import write_robot_urdf
 from testbed.arena.world import ArenaSpec, build_arena
 from testbed.cameras.config import ARENA, ROBOT, CameraSetup

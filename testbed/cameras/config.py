@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 from testbed.arena.world import ArenaSpec
 from testbed.cameras.markers import MarkerSpec
 from testbed.cameras.model import Camera, CameraError, CameraNetwork

@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 
 __all__ = ["MarkerSpec", "MAX_MARKERS", "dictionary", "plate_texture", "write_marker_assets",
            "marker_corners", "pose_from_corners", "MARKER_LIFT"]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 from testbed.arena.world import ArenaSpec
 from testbed.cameras.config import ARENA, ROBOT, CameraSetup
 from testbed.cameras.markers import plate_texture

@@ -184,7 +184,7 @@ def write_video(path: Path, scn: Scenario, series: dict, view: str = "auto",
         def frame(k):
             return _mosaic(overlay, k, setup, renderer, detector)
     else:
-        from robots.msrv1 import MSRV1
+        from robots.drive.msrv1 import MSRV1
 
         robot = MSRV1()
         to_map = _Map(truth.window)

@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
-from robots.drive import DiffDrive, DriveGains, ground_velocity
-from robots.msrv1 import MSRV1
+from robots.drive.diff_drive import DiffDrive, DriveGains, ground_velocity
+from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, write_robot_urdf
 from testbed.arena.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena

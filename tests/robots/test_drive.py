@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from robots.drive import (
+from robots.drive.diff_drive import (
     DiffDrive,
     DriveGains,
     ground_velocity,
@@ -16,7 +16,7 @@ from robots.drive import (
     unicycle_from_wheels,
     wheels_from_unicycle,
 )
-from robots.msrv1 import MSRV1, RobotParamsError
+from robots.drive.msrv1 import MSRV1, RobotParamsError
 
 R, L = 0.02, 0.09
 

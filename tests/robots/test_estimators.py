@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from robots.estimators.history import SampleHistory
+from robots.estimators.idw import idw_interpolate
+from robots.estimators.lowpass import LowPass
 from robots.goto import goto_velocity, saturate
-from robots.history import SampleHistory
-from robots.idw import idw_interpolate
-from robots.lowpass import LowPass
 from robots.segment import discretize, lookahead_target, projected_normal, segment_fractions
 from robots.tracker import CosineRule, DotRule
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from robots.estimators.idw import idw_interpolate
 from robots.goto import goto_velocity
-from robots.idw import idw_interpolate
 from robots.paper_params import SaddleStraddleParams, StrategyParameterError
 from robots.paper_strategy import C, L, R, SaddleStraddleStrategy
 from robots.strategies import STRATEGIES, make_strategy

@@ -6,7 +6,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from robots.msrv1 import MSRV1
+from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import PLATE_LINK
 from testbed.arena.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.errors import UsageError

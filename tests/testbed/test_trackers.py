@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from robots.flow_fit import AffineFlow, fit_affine
+from robots.estimators.flow_fit import AffineFlow, fit_affine
+from robots.estimators.kick_meter import KickMeter, RunningMean
+from robots.estimators.normal_flow import normal_flow_zero
+from robots.estimators.split_point import split_point
 from robots.hybrid import HybridParams, HybridTracker
-from robots.kick_meter import KickMeter, RunningMean
-from robots.local_pim import split_point
-from robots.normal_flow import normal_flow_zero
 from robots.paper_params import StrategyParameterError
 from robots.straddle_team import C, L, R, StraddleTeam, TeamParams, Tracker, TrackerCommand
 from robots.strategies import STRATEGIES, make_strategy

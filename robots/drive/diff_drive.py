@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.msrv1 import MSRV1, RobotParamsError
+from robots.drive.msrv1 import MSRV1, RobotParamsError
 
 __all__ = [
     "DriveGains",
