@@ -122,10 +122,34 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
 
 
 def test_a_team_that_leaves_the_flow_domain_ends_the_run_with_its_metrics(tmp_path):
+    """All three robots start right of the saddle's stable manifold x = x0, so the straddle
+    never holds. Over a control period h each robot holds its command (V, theta) and moves by
+    x' = lam (x - x0) + V cos theta, y' = -lam (y - y0) + V sin theta, solved exactly:
+    x(h) = x0 - c / lam + (x - x0 + c / lam) e^(lam h) with c = V cos theta, and y likewise
+    with -lam. The run ends after the first period whose exact end leaves the 4.8 x 5.4 m
+    domain, with one left_domain fault per robot outside, and is scored up to there."""
     summary, out = _run(tmp_path, "saddle", "start.kind=\"explicit\"",
                         "start.positions=[[4.2, 2.0], [4.5, 2.0], [4.7, 2.0]]", "duration=20")
+    run = np.load(out / "run.npz")
+    lam, x0, y0, h = 0.2, 2.4, 2.7, 0.1
+    x, y = run["true_xy"][..., 0], run["true_xy"][..., 1]
+    speed, heading = run["command"][..., 0], run["command"][..., 1]
+    cx, cy = speed * np.cos(heading), speed * np.sin(heading)
+    end_x = x0 - cx / lam + (x - x0 + cx / lam) * np.exp(lam * h)
+    end_y = y0 + cy / lam + (y - y0 - cy / lam) * np.exp(-lam * h)
+    np.testing.assert_allclose(x[1:], end_x[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(y[1:], end_y[:-1], rtol=0, atol=1e-12)
+    inside = (end_x >= 0) & (end_x <= 4.8) & (end_y >= 0) & (end_y <= 5.4)
+    assert inside[:-1].all() and not inside[-1].all()
+    steps = len(run["t"])
     assert summary["status"] == "diverged"
-    assert summary["faults"][0]["kind"] == "left_domain"
-    steps = len(np.load(out / "run.npz")["t"])
-    assert 0 < steps < 200
-    assert summary["metrics"]["straddle_fraction"] >= 0.0
+    assert [(f["kind"], f["robot"]) for f in summary["faults"]] == \
+        [("left_domain", int(i)) for i in np.flatnonzero(~inside[-1])]
+    assert summary["faults"][0]["t"] == pytest.approx(steps * h)
+    m = summary["metrics"]
+    straddle = np.sign(x[:, 0] - x0) != np.sign(x[:, 2] - x0)
+    assert m["straddle_fraction"] == straddle.mean() == 0.0
+    assert m["first_straddle_loss_t"] == 0.0
+    assert m["c_error_mean"] == pytest.approx(np.abs(x[:, 1] - x0).mean(), rel=1e-9)
+    assert m["c_error_max"] == pytest.approx(np.abs(x[:, 1] - x0).max(), rel=1e-9)
+    assert m["duration"] == pytest.approx((steps - 1) * h)
