@@ -6,6 +6,7 @@ they check that every point lands in the table exactly once, whatever happens.
 """
 
 import csv
+import itertools
 import json
 import os
 import re
@@ -13,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 
 import pytest
 from dask.distributed import Client, LocalCluster
@@ -105,10 +107,38 @@ def test_a_bad_spec_names_the_key(tmp_path, text, key):
         load_spec(str(path))
 
 
-def test_the_shipped_sweeps_load():
-    assert {"radio", "team-size", "scaling"} <= set(shipped_sweeps())
-    for name in shipped_sweeps():
-        assert load_spec(name).points
+def _grid_points(path) -> list[tuple]:
+    """(label, scenario, fixed overrides, swept values, seed) of every point of a grid spec,
+    read from its TOML: each block's grid's cartesian product, times the seeds."""
+    data = tomllib.loads(path.read_text())
+    seeds = data.get("seeds", [0])
+    seeds = list(range(seeds)) if isinstance(seeds, int) else seeds
+    points = []
+    for block in data.get("block", [data]):
+        keys, values = zip(*block["grid"].items(), strict=True)
+        for combo in itertools.product(*values):
+            points += [(block.get("label", block["scenario"]), block["scenario"],
+                        tuple(block.get("set", [])), dict(zip(keys, combo, strict=True)), seed)
+                       for seed in seeds]
+    return points
+
+
+@pytest.mark.parametrize("name", ["radio", "scaling", "team-size"])
+def test_a_shipped_sweep_has_the_points_of_its_spec(name):
+    path = shipped_sweeps()[name]
+    spec, expected = load_spec(name), _grid_points(path)
+    got = []
+    for p in spec.points:
+        fixed = p.overrides[:len(p.overrides) - len(p.params)]
+        swept = dict(o.split("=", 1) for o in p.overrides[len(fixed):])
+        assert {k: tomllib.loads(f"v = {v}")["v"] for k, v in swept.items()} == dict(p.params)
+        got.append((p.block, p.scenario, fixed, dict(p.params), p.seed))
+    key = repr
+    assert sorted(map(key, got)) == sorted(map(key, expected))
+    assert len({p.point_id for p in spec.points}) == len(spec.points)
+    assert spec.parameters == tuple(dict.fromkeys(k for point in expected for k in point[3]))
+    stated = re.search(r"(\d+) (?:short runs|points)", spec.description)
+    assert stated is None or int(stated.group(1)) == len(spec.points)  # the text's own count
 
 
 def test_the_table_widens_its_header_skips_duplicates_and_drops_a_torn_line(tmp_path):
