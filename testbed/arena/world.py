@@ -1,7 +1,7 @@
-"""The arena of the paper's hardware testbed: a 4.8 x 5.4 m floor with walls.
+"""The arena of the paper's hardware testbed: the floor ``testbed.flows.saddle.ARENA`` with walls.
 
 The floor spans [0, width] x [0, height] with x right, y up, z out of the
-floor (DESIGN.md "Units, frames, rates"). Floor and walls are two separate
+floor (docs/design.md "Units, frames, rates"). Floor and walls are two separate
 static bodies so that a wall contact is one ``getContactPoints`` query.
 """
 
@@ -14,6 +14,7 @@ import pybullet as p
 
 from testbed.errors import UsageError
 from testbed.flows.base import Box
+from testbed.flows.saddle import ARENA
 
 __all__ = ["ArenaSpec", "ArenaBodies", "build_arena"]
 
@@ -26,8 +27,8 @@ class ArenaSpec:
     ``MSRV1.wheel_friction`` times ``floor_friction`` is the tyre's.
     """
 
-    width: float = 4.8
-    height: float = 5.4
+    width: float = ARENA.width
+    height: float = ARENA.height
     wall_height: float = 0.15
     wall_thickness: float = 0.05
     floor_friction: float = 1.0

@@ -13,7 +13,9 @@ from testbed.flows.curves import AnalyticCurve, LineCurve
 __all__ = ["ARENA", "SaddleFlow", "SaddleParams"]
 
 ARENA = Box(0.0, 4.8, 0.0, 5.4)
-"""The paper's 4.8 x 5.4 m workspace (DESIGN.md "Units, frames, rates")."""
+"""The floor of the paper's hardware testbed (m), the one definition of the arena's size: the
+arena flows' domain, and the floor that ``testbed.arena.ArenaSpec``, the camera grid and the
+figures take (docs/design.md "Units, frames, rates")."""
 
 
 @dataclass(frozen=True)
