@@ -3,15 +3,15 @@
 Case: A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on [0, 2] x [0, 1],
 t0 = 0, T = 16 (forward). Prints the compile/warm-up time apart from the
 median of several runs, at the default accuracy (tol = 1e-4), at tol = 1e-3
-and at tol = 5e-3 (the error model is about 8x conservative, so this one
-still meets the issue's 1e-3 bound), and the largest FTLE difference from a
-reference: scipy solve_ivp DOP853 at rtol = atol = 1e-12 of the nodes that
-the grid differences of every 10th node (both axes, edges included) use,
-with the same difference formula. If numbacs is importable its time on the
-same case is printed beside ours (anchor: 0.21 s per field on this 2-core
-machine). The machine is shared: the fastest run is printed beside the
-median, as the median of a run next to other jobs can be 2-4x the quiet
-figure.
+and at tol = 5e-3 (the error model is about 8x conservative, so this one still
+meets the 1e-3 error bound of docs/design.md "Performance"), and the largest
+FTLE difference from a reference: scipy solve_ivp DOP853 at rtol = atol =
+1e-12 of the nodes that the grid differences of every 10th node (both axes,
+edges included) use, with the same difference formula. If numbacs is
+importable its time on the same case is printed beside ours (anchor: 0.21 s
+per field on this 2-core machine). The machine is shared: the fastest run is
+printed beside the median, as the median of a run next to other jobs can be
+2-4x the quiet figure.
 """
 
 from __future__ import annotations

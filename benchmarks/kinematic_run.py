@@ -2,7 +2,7 @@
 
 Prints the warm-up (numba compile) time apart, the median wall time of one
 120 s run, the real-time factor, and the time of a batch of 100 seeds run one
-after another. Goal (issue 3): 1000x real time for one run, numerics unchanged.
+after another. Goal (docs/design.md "Performance"): 1000x real time for one run, numerics unchanged.
 
     .venv/bin/python benchmarks/kinematic_run.py
 """

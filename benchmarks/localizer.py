@@ -1,4 +1,4 @@
-"""Cost and accuracy of the camera localizer's modes (issue 5, section 8).
+"""Cost and accuracy of the camera localizer's modes (docs/cameras.md "Speed").
 
 Figures:
 - per camera frame (640 x 480, 12 robots in view): render time of the planar

@@ -21,7 +21,8 @@ Figures per configuration:
 
 Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive,
 physics, recorder) on ``arena-star`` with 1, 3 and 10 teams of three, for the
-issue's goal of 30x real time for one team and cost linear in the robots.
+goal of 30x real time for one team and cost linear in the robots (docs/design.md
+"Performance").
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 A fault is a condition that holds over consecutive control periods (a wall
 contact, a robot stuck against something); it is recorded when it starts
-and again only after it has cleared and started anew (Robotarium-style
-verdicts instead of crashes; STYLE.md).
+and again only after it has cleared and started anew: a verdict instead of
+a crash (docs/design.md "Faults and statuses").
 """
 
 from __future__ import annotations

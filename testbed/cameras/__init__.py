@@ -1,4 +1,4 @@
-"""The overhead camera network and the marker localizer (issue 5).
+"""The overhead camera network and the marker localizer (docs/cameras.md).
 
 - ``model``: pinhole cameras with radial distortion, the network and its coverage;
 - ``config``: the scenario's ``[cameras]`` table, validated into a ``CameraSetup``;

@@ -1,4 +1,5 @@
-"""The camera localizers a scenario names, behind the one ``Localizer`` interface (§4).
+"""The camera localizers a scenario names, behind the one ``Localizer`` interface
+(docs/cameras.md "The localizer").
 
 Modes besides ``truth`` (the true pose plus Gaussian noise, built by
 ``testbed.run.world``): ``analytic`` (marker corners projected through the camera model with pixel

@@ -1,4 +1,4 @@
-"""Full 3-D frames from PyBullet's ``getCameraImage`` (issue 5, section 3).
+"""Full 3-D frames from PyBullet's ``getCameraImage`` (docs/cameras.md "Rendering").
 
 The renderer owns a DIRECT client of its own holding a copy of the arena
 (floor, walls) and of every robot (the simulator's URDF) with its marker quad

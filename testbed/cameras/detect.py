@@ -1,4 +1,4 @@
-"""Marker detection and pose recovery (issue 5, section 4).
+"""Marker detection and pose recovery (docs/cameras.md "The localizer").
 
 ``MarkerDetector`` finds the markers of a frame with ``cv2.aruco.ArucoDetector``;
 ``recover`` maps a marker's corners through the inverse ground-plane homography

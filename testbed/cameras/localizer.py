@@ -1,4 +1,4 @@
-"""The camera localizer: frames, detections, fusion, latency, drops and loss (issue 5, §4).
+"""The camera localizer: frames, detections, fusion, latency, drops and loss (docs/cameras.md).
 
 The network is triggered at ``rate`` Hz from the first call; frame k is
 captured at t0 + k / rate and reaches the robots ``latency`` seconds later,

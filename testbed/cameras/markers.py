@@ -1,4 +1,4 @@
-"""ArUco markers on the robots' top plates and the pose they encode (issue 5, section 2).
+"""ArUco markers on the robots' top plates and the pose they encode (docs/cameras.md "Markers").
 
 Robot i carries marker id i of ``cv2.aruco.DICT_4X4_50``, centred on its top
 plate, the marker's top edge facing the robot's heading (body +x) and its

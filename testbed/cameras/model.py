@@ -1,4 +1,4 @@
-"""Calibrated overhead pinhole cameras and the network they form (issue 5, section 1).
+"""Calibrated overhead pinhole cameras and the network they form (docs/cameras.md "Cameras").
 
 Frames: the world is the arena's (x right, y up, z out of the floor, metres);
 a camera's frame is OpenCV's (x along image columns, y along image rows, z

@@ -2,9 +2,9 @@
 
 Every surface the cameras look at is a horizontal plane: the floor (z = 0),
 each robot's chassis top and its marker plate. Each is drawn into the canvas
-through the ground-plane homography at its own height (issue 5, section 3);
-marker textures come from a pyramid so that a warp never shrinks one by more
-than 2x (bilinear sampling would alias). Walls are drawn flat and nothing
+through the ground-plane homography at its own height (docs/cameras.md
+"Rendering"); marker textures come from a pyramid so that a warp never shrinks
+one by more than 2x (bilinear sampling would alias). Walls are drawn flat and nothing
 casts shadows; ``PyBulletRenderer`` draws the full 3-D scene.
 """
 

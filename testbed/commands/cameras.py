@@ -1,4 +1,4 @@
-"""``testbed frames``, ``testbed video`` and ``testbed localization-study`` (issue 5)."""
+"""``testbed frames``, ``testbed video`` and ``testbed localization-study`` (docs/cameras.md)."""
 
 from __future__ import annotations
 

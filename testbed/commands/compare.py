@@ -1,4 +1,4 @@
-"""``testbed compare``: every strategy on every case of a suite over seeds (issue 6)."""
+"""``testbed compare``: every strategy on every case of a suite over seeds (docs/trackers.md)."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """The flow contract shared by every velocity field of the testbed.
 
-A flow is the virtual current of DESIGN.md: ``velocity(t, xy)`` for points of
+A flow is the virtual current of docs/design.md: ``velocity(t, xy)`` for points of
 shape (..., 2) and a time that broadcasts against the points' leading shape.
-Noise is never part of a flow (PAPER-NOTES P9): simulators and probes add it.
+Noise is never part of a flow (docs/paper-readings.md P9): simulators and probes add it.
 """
 
 from __future__ import annotations

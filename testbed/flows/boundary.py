@@ -1,4 +1,4 @@
-"""Boundary flows built around a chosen curve gamma = 0 (PAPER-NOTES P10).
+"""Boundary flows built around a chosen curve gamma = 0 (docs/paper-readings.md P10).
 
 u = -a grad(phi) - b curl(psi) with phi = -gamma^2 and psi = (0, 0, gamma):
 u = 2 a gamma grad(gamma) + b (-gamma_y, gamma_x). The curve is invariant and

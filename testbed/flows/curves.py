@@ -1,8 +1,8 @@
 """Analytic boundaries: signed functions gamma whose zero set is a flow's manifold.
 
 An ``AnalyticCurve`` is the exact ground truth of a flow that has one (the
-saddle's lines, the boundary flows' gamma of PAPER-NOTES P10), and the
-"gamma object" a ``BoundaryFlow`` is built from. Sign conventions are stated
+saddle's lines, the boundary flows' gamma of docs/paper-readings.md P10), and
+the "gamma object" a ``BoundaryFlow`` is built from. Sign conventions are stated
 per curve; ``polyline`` samples the curve inside its window, in order along it.
 """
 
@@ -135,7 +135,7 @@ def _sine_terms(x, y, p):
 
 
 class SineCurve(KernelCurve):
-    """gamma = (y - y0) - A sin(2 pi (x - x_phase) / wavelength) (PAPER-NOTES P10).
+    """gamma = (y - y0) - A sin(2 pi (x - x_phase) / wavelength) (docs/paper-readings.md P10).
 
     gamma > 0 above the curve. ``polyline`` spans the window's x range.
     """
@@ -176,7 +176,7 @@ def _star_terms(x, y, p):
 
 
 class StarCurve(KernelCurve):
-    """gamma = r - R (1 + c cos(n theta)) about (cx, cy) (PAPER-NOTES P10).
+    """gamma = r - R (1 + c cos(n theta)) about (cx, cy) (docs/paper-readings.md P10).
 
     gamma > 0 outside the star. The polar gradient has a 1/r singularity at the
     centre: within ``core`` (default 1e-6 R) of it the 1/r factors are held at

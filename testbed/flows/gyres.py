@@ -66,7 +66,7 @@ class _GyreFlow(KernelFlow):
 
 @dataclass(frozen=True)
 class WindDoubleGyreParams:
-    """The paper's eq. (doubleGyre) in paper units (PAPER-NOTES P8, "Arena versions")."""
+    """The paper's eq. (doubleGyre) in paper units (docs/paper-readings.md P8)."""
 
     A: float = field(default=10.0, metadata={"gt": 0})
     mu: float = field(default=0.005, metadata={"ge": 0})
@@ -77,7 +77,7 @@ class WindDoubleGyreParams:
 
 
 class WindDoubleGyreFlow(_GyreFlow):
-    """The wind-driven double gyre with dissipation mu, corrected as in PAPER-NOTES P8.
+    """The wind-driven double gyre with dissipation mu, corrected as in docs/paper-readings.md P8.
 
     f(0) = 0 and f(2s) = 2s for all t, so with mu = 0 no flow crosses the walls;
     mu > 0 adds the paper's -mu (x, y) drift toward the origin.

@@ -20,7 +20,7 @@ figures take (docs/design.md "Units, frames, rates")."""
 
 @dataclass(frozen=True)
 class SaddleParams:
-    """x' = rate (x - x0), y' = -rate (y - y0) (PAPER-NOTES "Arena versions")."""
+    """x' = rate (x - x0), y' = -rate (y - y0) (docs/paper-readings.md "Arena versions")."""
 
     rate: float = field(default=0.2, metadata={"gt": 0})
     x0: float = 2.4

@@ -1,6 +1,6 @@
 """Wrappers that change a flow's frame: units and placement, and the direction of time.
 
-``ArenaTransform`` fixes one convention (DESIGN.md "Scaling"): a flow point x
+``ArenaTransform`` fixes one convention (docs/design.md "Scaling"): a flow point x
 at flow time t maps to the arena point X = offset + L R(angle) x at arena time
 tau = T t, so the arena velocity is U(X, tau) = (L / T) R u(x, t) and the
 arena Jacobian is (1 / T) R J R^T. L is arena length per flow length unit,

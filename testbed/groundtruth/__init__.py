@@ -1,7 +1,7 @@
 """Ground truth: flow maps, FTLE fields and ridges, PIM-triple manifolds, curve distances.
 
 Everything returns plain arrays (or small frozen results holding arrays);
-nothing here is visible to the robots (DESIGN.md "The one rule of the layout").
+nothing here is visible to the robots (docs/design.md "The one rule of the layout").
 """
 
 from testbed.groundtruth.curves import Projection, distance_to_polyline, project, side_of_polyline

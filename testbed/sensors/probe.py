@@ -29,7 +29,7 @@ def _sampler(kernel):
 
 @dataclass
 class FlowProbe:
-    """Measured velocity u(x_i, t) + measurement noise (PAPER-NOTES P9).
+    """Measured velocity u(x_i, t) + measurement noise (docs/paper-readings.md P9).
 
     sigma is the intensity (units / sqrt(time)) of a white noise averaged over
     one sampling period, so each sample's standard deviation is

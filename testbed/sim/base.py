@@ -1,8 +1,8 @@
 """The simulator contract shared by the kinematic and PyBullet backends.
 
 One call of ``step`` advances the world by one control period with the
-robots' through-water commands held (paper eq. kinematics; DESIGN.md "Data
-flow of one control period"). The backend decides how a command becomes
+robots' through-water commands held (paper eq. kinematics; docs/design.md
+"Data flow of one control period"). The backend decides how a command becomes
 motion: the kinematic model adds the true current to V (cos theta, sin theta);
 the arena turns it into wheel speeds with the onboard drive code.
 """

@@ -2,7 +2,7 @@
 
 x_i' = V_i (cos theta_i, sin theta_i) + u(x_i, t) + sigma dW_i: the commands
 are held over each control period; the drift is integrated by fixed-step RK4
-and the environmental noise added by Euler-Maruyama (PAPER-NOTES P9).
+and the environmental noise added by Euler-Maruyama (docs/paper-readings.md P9).
 """
 
 from __future__ import annotations

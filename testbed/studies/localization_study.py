@@ -1,4 +1,4 @@
-"""The localization-noise study (issue 5, section 6).
+"""The localization-noise study (docs/cameras.md "The localization study").
 
 One scenario (``arena-star`` by default) is run once per case: each localizer
 mode at its scenario defaults, the analytic mode over a range of corner pixel

@@ -72,7 +72,8 @@ def _report(rows: list[tuple[str, dict]]) -> str:
     lines = [
         "# Reproduction of Hsieh et al. (ICRA 2012) on the kinematic model",
         "",
-        "The paper's literal strategy (`strategy = \"paper\"`, PAPER-NOTES P1-P7), seed 0.",
+        "The paper's literal strategy (`strategy = \"paper\"`, docs/paper-readings.md P1-P7), "
+        "seed 0.",
         "Errors are C's distance to the true boundary; d_min is the straddlers' distance.",
         "",
         "| scenario | status | straddle | first loss t | C error mean | C error mean / d_min "

@@ -115,7 +115,7 @@ def _rule_on_segment(rule, samples, points=41):
 
 
 def test_cosine_rule_returns_the_tracker_whenever_its_sample_is_on_the_segment():
-    """PAPER-NOTES "What the literal tracker can and cannot do", as a property."""
+    """docs/paper-readings.md, "What the literal tracker can and cannot do", as a property."""
     rng = np.random.default_rng(RNG_SEED)
     fractions = segment_fractions(41)
     for _ in range(200):

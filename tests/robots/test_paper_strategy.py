@@ -154,7 +154,8 @@ def test_the_tracker_rule_is_pluggable():
 
 
 def test_the_segment_through_the_tracker_holds_its_sample_so_cosine_picks_c():
-    """PAPER-NOTES: along J through C the flow most parallel to C's own is C's own."""
+    """Along J through C the flow most parallel to C's own is C's own (docs/paper-readings.md,
+    "What the literal tracker can and cannot do")."""
     x = np.array([[-0.3, 0.05], [0.0, 0.0], [0.3, -0.02]])
     flow = np.array([[0.0, 1.0], [0.1, 1.0], [0.3, 1.0]])
     strategy = make_strategy("paper", {})
@@ -290,7 +291,7 @@ def test_the_team_straddles_the_stable_manifold_of_a_saddle(switching):
 @pytest.mark.parametrize("offset", [-0.02, 0.01, 0.05])
 def test_hysteresis_keeps_the_straddle_from_an_eps_close_start_under_weak_repulsion(offset):
     """Assumption 1 with d(x_C, B_S) = eps, repulsion 0.02: the regime where the literal
-    tracker works (PAPER-NOTES, "What the literal tracker can and cannot do")."""
+    tracker works (docs/paper-readings.md, "What the literal tracker can and cannot do")."""
     trajectory = _saddle_run({"switching": "hysteresis"}, offset=offset, lam=0.02, height=10.0)
     assert np.all(np.sign(trajectory[:, L, 0]) != np.sign(trajectory[:, R, 0]))
     assert np.abs(trajectory[:, C, 0]).max() < 0.5 * 0.3

@@ -1,5 +1,5 @@
 """The camera localizer: exact recovery, fusion, loss, latency, drops; runs, CLI and video
-(issue 5, sections 4-7)."""
+(docs/cameras.md)."""
 
 import math
 

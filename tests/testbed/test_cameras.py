@@ -1,4 +1,4 @@
-"""Cameras, markers, renderers and detection (issue 5, sections 1-3 and 7)."""
+"""Cameras, markers, renderers and detection (docs/cameras.md)."""
 
 import math
 

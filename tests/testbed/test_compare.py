@@ -42,7 +42,7 @@ def _result(strategy, case, seed, metrics=None, simulated=30.0, error=None):
     return RunResult(spec, summary, error, scheduled=30.0)
 
 
-def test_the_default_suite_holds_the_cases_of_the_issue_and_their_noisy_twins():
+def test_the_default_suite_holds_the_protocols_cases_and_their_noisy_twins():
     labels = [c.label for c in SUITES["default"].cases]
     base = ["saddle", "sine", "sine-strong", "star", "star-strong", "star-sharp",
             "double-gyre-static", "double-gyre"]

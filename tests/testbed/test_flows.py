@@ -104,7 +104,7 @@ def test_velocity_broadcasts_time_against_points():
         flow.velocity(0.0, np.zeros((4, 3)))
 
 
-# --- boundary flows (PAPER-NOTES P10) -----------------------------------------------------
+# --- boundary flows (docs/paper-readings.md P10) ------------------------------------------
 
 BOUNDARY_CASES = [
     pytest.param(SineFlow, SineParams, id="sine"),
@@ -330,7 +330,8 @@ def test_analytic_jacobian_matches_central_differences(any_flow):
 # Closed forms written out here, independently of testbed.flows, at the factories' parameters:
 # P10 for the boundary flows, the paper's eq. (doubleGyre) with the corrected f of P8
 # (docs/paper-readings.md), Shadden et al. (2005, eq. 13) for the benchmark gyre, and the
-# DESIGN.md scaling X = offset + L R x, tau = T t, U = (L / T) R u for the wrapped flows.
+# scaling X = offset + L R x, tau = T t, U = (L / T) R u of docs/design.md "Scaling" for the
+# wrapped flows.
 
 
 def _saddle(t, x, y):

@@ -213,8 +213,8 @@ def test_a_perfect_radio_through_the_copies_repeats_the_run_bit_for_bit():
 
 
 def test_the_literal_tracker_moves_as_without_a_radio_and_its_straddlers_do_not():
-    """PAPER-NOTES: the cosine rule on the segment through C returns q_B = x_C (up to
-    ties at rounding level with a neighbouring node), so C steers by its own sample and
+    """docs/paper-readings.md P6: the cosine rule on the segment through C returns q_B = x_C
+    (up to ties at rounding level with a neighbouring node), so C steers by its own sample and
     delays and loss move the straddlers, not C."""
     _, plain = _series(["duration=30"])
     world, lossy = _series(["duration=30", "radio.latency=2.0", "radio.drop=0.5"])

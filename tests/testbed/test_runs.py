@@ -1,7 +1,7 @@
 """Whole runs of the paper's strategy on the kinematic model: the paper's claims as properties.
 
-Where the literal strategy holds (PAPER-NOTES "What the literal tracker can and
-cannot do"), the claims are asserted; where it fails, the failure is asserted
+Where the literal strategy holds (docs/paper-readings.md, "What the literal tracker
+can and cannot do"), the claims are asserted; where it fails, the failure is asserted
 too, so that the testbed keeps showing it.
 """
 
@@ -54,7 +54,7 @@ def test_noisy_periodic_double_gyre_keeps_the_straddle_until_the_bottom_saddle(t
     """Fig. 5's run: the straddle holds while the team descends the separatrix and is
     lost near the bottom saddle point (t ~ 3.5), where the flow along the manifold
     vanishes and the literal tracker, like at the linear saddle's point, has
-    nothing to follow (PAPER-NOTES)."""
+    nothing to follow (docs/paper-readings.md, "What the literal tracker can and cannot do")."""
     summary, out = _run(tmp_path, "double-gyre")
     m = summary["metrics"]
     assert summary["status"] == "completed"

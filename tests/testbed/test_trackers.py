@@ -1,4 +1,5 @@
-"""The issue-6 trackers: their estimators on exact inputs, the team around them, whole runs."""
+"""The trackers of docs/trackers.md: their estimators on exact inputs, the team around them,
+whole runs."""
 
 from __future__ import annotations
 
@@ -131,7 +132,7 @@ def test_gradient_normal_zero_is_exact_on_a_linear_saddle():
 
 def test_gradient_normal_zero_on_a_sheared_boundary_is_off_by_the_predicted_bias():
     """u = (-b + sigma y, lam y): the zero sits at y = b sigma / (sigma^2 + lam^2), the
-    u_t sigma / lam^2 of PAPER-NOTES for small shear, and exactly 0 without shear."""
+    u_t sigma / lam^2 of docs/paper-readings.md for small shear, and exactly 0 without shear."""
     b, lam = 0.1, 0.2
     for sigma in (0.0, 0.05, 0.1):
         # the straddlers on the estimate's own normal, (sigma, lam) / |(sigma, lam)|
@@ -262,7 +263,7 @@ def test_the_drifter_follows_a_weak_boundary_exactly_without_noise(tmp_path):
 
 def test_hybrid_keeps_the_straddle_where_the_literal_tracker_loses_it(tmp_path):
     """star-strong: the literal tracker leaves the curve at 38 s; the hybrid holds,
-    within the gradient-normal estimate's bias (a few cm, PAPER-NOTES)."""
+    within the gradient-normal estimate's bias (a few cm; docs/trackers.md "normal")."""
     paper = _metrics(tmp_path, "star-strong", "paper", "duration=60.0")["metrics"]
     hybrid = _metrics(tmp_path, "star-strong", "hybrid", "duration=60.0")["metrics"]
     assert paper["straddle_fraction"] < 1.0
