@@ -120,7 +120,7 @@ def realtime_factor(mode: str, duration: float, repeats: int) -> tuple[float, fl
         walls.append(record.wall_seconds)
     s = record.series
     error = np.linalg.norm(s["measured_xy"] - s["true_xy"], axis=-1).mean()
-    m = compute_metrics(s, world.truth, world.d_min)
+    m = compute_metrics(s, world.truth, world.d_min, world.triples)
     return duration / min(walls), m["straddle_fraction"], 1e3 * error
 
 

@@ -1,4 +1,5 @@
-"""Time the paper strategy's ``step`` (robots/paper_strategy.py) on a 120 s run.
+"""Time the team's ``step`` (robots/team/engine.py) on a 120 s run: the paper tracker in a
+chain of 3 (robots/trackers/paper.py), and the hybrid tracker for comparison.
 
 A kinematic run calls ``step`` 1200 times (control period 0.1 s); the goal is
 the whole run in about 0.12 s, so ``step`` should stay well under 100 us. The
@@ -12,8 +13,8 @@ import time
 
 import numpy as np
 
-from robots.strategies import make_strategy
-from robots.team import TeamObservation
+from robots.team import TeamObservation, TeamSettings
+from robots.trackers import TRACKERS, make_team
 
 STEPS, PERIOD, LAM = 1200, 0.1, 0.04
 
@@ -22,10 +23,12 @@ def _flow(x: np.ndarray) -> np.ndarray:
     return np.stack([LAM * x[:, 0], -LAM * x[:, 1]], axis=-1)
 
 
-def run(params: dict) -> tuple[float, float]:
-    """(microseconds per step, seconds per run) of one 120 s run."""
-    strategy = make_strategy("paper", params)
-    d = strategy.params.d_min
+def run(tracker: str, team: dict, settings: dict) -> tuple[float, float]:
+    """(microseconds per step, seconds per run) of one 120 s run of a chain of 3."""
+    spec = TRACKERS[tracker]
+    strategy = make_team(tracker, TeamSettings(**{**spec.team_defaults, **team}),
+                         spec.settings(**settings))
+    d = strategy.settings.d_min
     x = np.array([[-d, 7.0], [0.0, 7.0], [d, 7.0]])
     stamps = np.empty(3)
     spent = 0.0
@@ -43,14 +46,15 @@ def run(params: dict) -> tuple[float, float]:
 
 def main() -> None:
     cases = [
-        ("M=41 h=1 (goal: well under 100 us)", {}),
-        ("M=41 h=1 memoryless", {"switching": "memoryless"}),
-        ("M=41 h=3", {"history": 3}),
-        ("M=81 h=5", {"segment_points": 81, "history": 5}),
+        ("paper", "M=41 h=1 (goal: well under 100 us)", {}, {}),
+        ("paper", "M=41 h=1 memoryless", {"switching": "memoryless"}, {}),
+        ("paper", "M=41 h=3", {"history": 3}, {}),
+        ("paper", "M=81 h=5", {"history": 5}, {"segment_points": 81}),
+        ("hybrid", "h=8 (its default)", {}, {}),
     ]
-    for name, params in cases:
-        best = min(run(params) for _ in range(5))
-        print(f"paper strategy step, {name:36s} {best[0]:6.1f} us/step  {best[1]:.3f} s/run")
+    for tracker, name, team, settings in cases:
+        best = min(run(tracker, team, settings) for _ in range(5))
+        print(f"{tracker} tracker step, {name:36s} {best[0]:6.1f} us/step  {best[1]:.3f} s/run")
 
 
 if __name__ == "__main__":

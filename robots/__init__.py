@@ -1,5 +1,5 @@
 """Onboard software of the robots: what would run on the real vehicles.
 
 Never imports ``testbed``, pybullet or cv2, and never sees ground truth
-(DESIGN.md, "The one rule of the layout").
+(docs/design.md, "The one rule of the layout").
 """

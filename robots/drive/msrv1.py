@@ -2,7 +2,7 @@
 
 Every physical number of the robot (body, wheels, skids, top plate, limits)
 lives in ``MSRV1``; the arena's URDF is generated from it and the drive
-reads its limits from it (DESIGN.md "Units, frames, rates": body about
+reads its limits from it (docs/design.md "Units, frames, rates": body about
 0.12 x 0.10 m, r about 0.08 m, wheel radius 0.02 m, track 0.09 m, top
 speed 0.3 m/s).
 

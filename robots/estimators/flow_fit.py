@@ -1,8 +1,9 @@
-"""A local affine model of the flow, fitted onboard to the team's samples (issue 6, sec. 2).
+"""A local affine model of the flow, fitted onboard to the team's samples (docs/trackers.md
+"The local affine model").
 
 u(x) ~ u0 + J (x - centre), fitted by weighted, ridge-regularized least squares
 to velocity samples. The ridge shrinks J toward zero along directions the
-samples do not span (three robots on one line, PAPER-NOTES "What local
+samples do not span (three robots on one line, docs/paper-readings.md "What local
 samples can and cannot tell"), in proportion to the samples' own spread, so
 it is scale-free. For the fitted field the closed forms of an affine flow
 apply: its flow map (a matrix exponential, also where J is singular) and,
@@ -10,7 +11,7 @@ when J is a saddle, its stable invariant line, the model's boundary B_S.
 
 What such a model cannot give: the offset of the true boundary from a nearby
 streamline (it reads a curved boundary as a straight one, biased by about
-kappa / mu^2; PAPER-NOTES).
+kappa / mu^2; docs/paper-readings.md "What local samples can and cannot tell").
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The team's buffer of velocity samples, keyed on their time stamps (PAPER-NOTES P5).
+"""The team's buffer of velocity samples, keyed on their time stamps (docs/paper-readings.md
+P5).
 
 Samples arrive over a radio, so a robot's latest sample may be old, repeated
 or missing. The buffer keeps, per robot, its newest sample (slot 0) and up to

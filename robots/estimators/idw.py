@@ -1,4 +1,5 @@
-"""Inverse-distance-weighted interpolation of the team's velocity samples (PAPER-NOTES P5).
+"""Inverse-distance-weighted interpolation of the team's velocity samples (docs/paper-readings.md
+P5).
 
 u(q_k) = sum_ij w_ij u_i(j) / sum_ij w_ij with w_ij = ||x_i(j) - q_k||^-2 (the
 paper's ``q_i`` read as ``q_k``); the sums run over whatever samples the caller

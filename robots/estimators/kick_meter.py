@@ -1,4 +1,5 @@
-"""How far the tracker was pushed across its own streamline, measured onboard (issue 6).
+"""How far the tracker was pushed across its own streamline, measured onboard
+(docs/trackers.md "The kick meter").
 
 A tracker that drifts with the current (through-water velocity V = 0) is a
 particle: on an invariant boundary it stays on it (paper Sec. II). What moves

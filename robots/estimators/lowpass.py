@@ -1,4 +1,4 @@
-"""The first-order low-pass filter of the boundary estimate (PAPER-NOTES P7)."""
+"""The first-order low-pass filter of the boundary estimate (docs/paper-readings.md P7)."""
 
 from __future__ import annotations
 

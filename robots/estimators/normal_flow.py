@@ -1,4 +1,5 @@
-"""The gradient-normal estimate of the boundary on the straddle segment (issue 6, sec. 2).
+"""The gradient-normal estimate of the boundary on the straddle segment (docs/trackers.md
+"normal").
 
 Across a repelling boundary the flow's normal component changes sign:
 u_n = lam n to first order, n the offset. With no shear (the along-boundary
@@ -9,7 +10,7 @@ u . n_hat, fitted linearly along n_hat through the team's samples, is zero.
 
 Exact for a linear saddle and for straight, unsheared boundaries. A shear
 sigma across the boundary turns u_R - u_L by atan(sigma / lam) off the
-normal and moves the zero by about u_t sigma / lam^2 (PAPER-NOTES "What
+normal and moves the zero by about u_t sigma / lam^2 (docs/paper-readings.md "What
 local samples can and cannot tell"): small where the repulsion is strong,
 metres where it is weak.
 """

@@ -1,4 +1,5 @@
-"""A local PIM: bisect the straddle segment for the point whose neighbours part (issue 6).
+"""A local PIM: bisect the straddle segment for the point whose neighbours part
+(docs/trackers.md "local-pim").
 
 The paper finds B_S with PIM triples (Sec. III-A): points of a segment across
 the boundary escape to opposite sides, and bisection keeps the pair that
@@ -10,8 +11,8 @@ offset n is n (e^(lam T) - 1) and the split point is the boundary for any
 horizon; in a linear saddle it converges to the stable manifold as e^(-lam T)
 for a segment that crosses it obliquely. Through an affine model fitted to
 local samples the split inherits the model's straight-boundary bias (about
-kappa / mu^2, PAPER-NOTES), and the along-track drift over the horizon adds a
-curvature term that grows with it.
+kappa / mu^2, docs/paper-readings.md "What local samples can and cannot tell"), and the
+along-track drift over the horizon adds a curvature term that grows with it.
 """
 
 from __future__ import annotations

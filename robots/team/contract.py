@@ -1,21 +1,38 @@
-"""The team-strategy interface: observations in, (V, theta) commands out.
+"""The team's contract with the world: observations in, (V, theta) commands out, and what the
+team is (docs/design.md "The team says what it is").
 
-Robots of a team of three are ordered (L, C, R): straddler L, tracker C,
-straddler R (paper Sec. III-B). A strategy sees only what the robots measured
-and what arrived over the radio; it never sees ground truth.
+A strategy sees only what the robots measured and what arrived over the radio; it never sees
+ground truth. It says its settings, its size, the role of each robot, which robots are trackers
+and straddlers, its PIM triples and whose estimate is the team's, so that nothing outside it
+guesses them from names or indices.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PASSIVE", "ACTIVE", "TRACKER", "TeamObservation", "TeamCommand", "TeamStrategy"]
+from robots.team.formation import Formation, chain
+from robots.team.settings import TeamSettings
 
-PASSIVE, ACTIVE, TRACKER = 0, 1, 2
-"""Mode codes: straddler in U_P, straddler in U_A, the tracker."""
+__all__ = ["Mode", "TeamObservation", "TeamCommand", "TeamStrategy"]
+
+
+class Mode(IntEnum):
+    """What a robot does this period; the values are those ``run.npz`` records."""
+
+    PASSIVE = 0
+    """A straddler in U_P: it drifts with the current (P2)."""
+    ACTIVE = 1
+    """A straddler in U_A: it goes to its target p_i (P1, P2)."""
+    TRACKER = 2
+    """A tracker C."""
+    HOLD = 3
+    """A robot holding station for want of news from a teammate (``robots.team.decentralized``)."""
 
 
 @dataclass(frozen=True)
@@ -38,9 +55,8 @@ class TeamObservation:
 class TeamCommand:
     """Through-water commands of eq. (kinematics), one per robot.
 
-    speed: (N,) V_i >= 0; heading: (N,) theta_i in radians;
-    mode: (N,) PASSIVE, ACTIVE or TRACKER; saturated: (N,) True where the
-    command was cut to the top speed.
+    speed: (N,) V_i >= 0; heading: (N,) theta_i in radians; mode: (N,) ``Mode`` values (int8);
+    saturated: (N,) True where the command was cut to the top speed.
     """
 
     speed: np.ndarray
@@ -55,13 +71,63 @@ class TeamCommand:
 
 
 class TeamStrategy(ABC):
-    """A pluggable team controller; it keeps its own state between steps."""
+    """One team's onboard software: it keeps its own state between steps and says what it is.
 
+    The team is a chain (``robots.team.formation``) of ``settings.robots`` robots; its shape
+    (``size``, ``roles``, ``trackers``, ``straddlers``, ``triples``, ``estimator``) follows from
+    that. Robot indices are the team's own, 0 ... size - 1, in the order of the observations.
+    """
+
+    @property
     @abstractmethod
-    def step(self, obs: TeamObservation) -> TeamCommand:
-        """Commands for the next control period from the latest observations."""
+    def settings(self) -> TeamSettings:
+        """The team's settings."""
+
+    @property
+    @abstractmethod
+    def tracker_settings(self) -> Any:
+        """The settings of the team's tracker (a dataclass of ``robots.trackers``)."""
+
+    @property
+    def formation(self) -> Formation:
+        """The chain this team is."""
+        return chain(self.settings.robots)
+
+    @property
+    def size(self) -> int:
+        """N, the team's robots."""
+        return self.formation.size
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """Per robot: "C" (a tracker), "L" or "R" (a straddler on the negative or positive side)."""
+        return self.formation.roles
+
+    @property
+    def trackers(self) -> tuple[int, ...]:
+        """The trackers' indices."""
+        return self.formation.trackers
+
+    @property
+    def straddlers(self) -> tuple[int, ...]:
+        """The straddlers' indices."""
+        return self.formation.straddlers
+
+    @property
+    def triples(self) -> tuple[tuple[int, int, int], ...]:
+        """(left, tracker, right) per tracker, left on the negative side."""
+        return self.formation.triples
+
+    @property
+    def estimator(self) -> int:
+        """The robot whose filtered position is the team's estimate: the middle tracker."""
+        return self.formation.estimator
 
     @property
     @abstractmethod
     def estimate(self) -> np.ndarray:
-        """(2,) the team's current estimate of a point on the boundary."""
+        """(2,) the team's current estimate of a point on the boundary (P7)."""
+
+    @abstractmethod
+    def step(self, obs: TeamObservation) -> TeamCommand:
+        """Commands for the next control period from the latest observations."""

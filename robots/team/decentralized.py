@@ -1,4 +1,5 @@
-"""Every robot runs its own copy of the team strategy on what it has heard over the radio.
+"""Every robot runs its own copy of the team strategy on what it has heard over the radio
+(docs/design.md "Data flow of one control period").
 
 The paper's tracker C computes the team's targets from the samples its
 straddlers send it (Sec. III-B); with a real radio those samples arrive late
@@ -28,55 +29,51 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from robots.goto import saturate
-from robots.team import TeamCommand, TeamObservation, TeamStrategy
+from robots.team.contract import Mode, TeamCommand, TeamObservation, TeamStrategy
+from robots.team.goto import saturate
+from robots.team.settings import TeamSettings
 
-__all__ = ["HOLD", "COPINGS", "StaleHandling", "DecentralizedTeam"]
+__all__ = ["Coping", "COPINGS", "StaleHandling", "DecentralizedTeam"]
 
-HOLD = 3
-"""Mode code of a robot holding station for want of news from a teammate."""
-
-COPINGS = ("as_sent", "extrapolate")
+Coping = Literal["as_sent", "extrapolate"]
 """How a robot's copy uses a teammate's last sample: as sent, or dead-reckoned to now."""
+COPINGS = get_args(Coping)
+"""The ``Coping`` values, for the radio's settings."""
 
 
 @dataclass(frozen=True)
 class StaleHandling:
-    """coping: one of ``COPINGS``; hold_after: > 0, the age of a teammate's newest
-    sample beyond which a robot holds station (inf: never)."""
+    """What the copies do with stale teammates (module docstring).
 
-    coping: str = "as_sent"
-    hold_after: float = math.inf
+    coping: "as_sent" or "extrapolate".
+    hold_after: the age of a teammate's newest sample beyond which a robot holds station, in
+        the scenario's time unit; > 0, inf = never.
+    """
 
-    def __post_init__(self) -> None:
-        if self.coping not in COPINGS:
-            raise ValueError(f"StaleHandling.coping must be one of "
-                             f"{', '.join(map(repr, COPINGS))} (got {self.coping!r})")
-        if not self.hold_after > 0:
-            raise ValueError(f"StaleHandling.hold_after must be > 0 (got {self.hold_after!r})")
+    coping: Coping = "as_sent"
+    hold_after: float = field(default=math.inf, metadata={"gt": 0, "inf": True})
 
 
 class DecentralizedTeam(TeamStrategy):
-    """``robots`` copies of the strategy made by ``build``, robot i obeying copy i.
+    """One copy of the strategy made by ``build`` per robot, robot i obeying copy i.
 
-    ``estimate`` is the estimate of the copy run by the strategy's
-    ``estimator_robot`` if it names one, else robot 1 (the tracker C of a
-    triple); until that copy has run (it waits to hear from every teammate)
-    it is that robot's own position, where the copy's low-pass filter starts
-    (P7). The hold command is capped at the strategy's ``params.top_speed``.
+    The team is what its copies are (settings, size, roles, ...). ``estimate`` is the
+    estimate of the copy run by the team's ``estimator``; until that copy has run (it waits
+    to hear from every teammate) it is that robot's own position, where the copy's low-pass
+    filter starts (P7). The hold command is capped at the team's top speed.
     """
 
-    def __init__(self, build: Callable[[], TeamStrategy], robots: int,
+    def __init__(self, build: Callable[[], TeamStrategy],
                  handling: StaleHandling | None = None) -> None:
-        self.copies = [build() for _ in range(robots)]
+        first = build()
+        robots = first.size
+        self.copies = [first] + [build() for _ in range(robots - 1)]
         self.handling = handling if handling is not None else StaleHandling()
-        self.robots = robots
-        self._estimator = getattr(self.copies[0], "estimator_robot", 1)
-        self._top_speed = self.copies[0].params.top_speed
         # per [receiver, sender]: the newest and the previous distinct sample heard
         self._last_xy = np.full((robots, robots, 2), np.nan)
         self._last_stamp = np.full((robots, robots), -np.inf)
@@ -87,18 +84,22 @@ class DecentralizedTeam(TeamStrategy):
         self._own_xy = np.full(2, np.nan)
 
     @property
-    def params(self):
-        return self.copies[0].params
+    def settings(self) -> TeamSettings:
+        return self.copies[0].settings
+
+    @property
+    def tracker_settings(self) -> Any:
+        return self.copies[0].tracker_settings
 
     @property
     def estimate(self) -> np.ndarray:
-        if self._started[self._estimator]:
-            return self.copies[self._estimator].estimate
+        if self._started[self.estimator]:
+            return self.copies[self.estimator].estimate
         return self._own_xy.copy()
 
     def step(self, obs: TeamObservation) -> TeamCommand:
         """Every robot hears everything at once (a perfect radio)."""
-        n = self.robots
+        n = self.size
         return self.step_views(obs.t, np.broadcast_to(obs.position, (n, n, 2)),
                                np.broadcast_to(obs.flow, (n, n, 2)),
                                np.broadcast_to(obs.stamp, (n, n)))
@@ -106,9 +107,10 @@ class DecentralizedTeam(TeamStrategy):
     def step_views(self, t: float, position: np.ndarray, flow: np.ndarray,
                    stamp: np.ndarray) -> TeamCommand:
         """Commands from every robot's own view: position, flow (N, N, 2) and stamp (N, N)
-        indexed [receiver, sender], as ``testbed.sensors.radio.RadioChannel`` gives them."""
-        n = self.robots
-        self._own_xy = np.array(position[self._estimator, self._estimator], dtype=float)
+        indexed [receiver, sender], as the testbed's radio channel gives them."""
+        n = self.size
+        e = self.estimator
+        self._own_xy = np.array(position[e, e], dtype=float)
         newer = stamp > self._last_stamp
         self._prev_xy[newer], self._prev_stamp[newer] = self._last_xy[newer], \
             self._last_stamp[newer]
@@ -128,8 +130,8 @@ class DecentralizedTeam(TeamStrategy):
                 speed[i], heading[i] = cmd.speed[i], cmd.heading[i]
                 mode[i], saturated[i] = cmd.mode[i], cmd.saturated[i]
             else:
-                s, h, sat = saturate(-flow[i, i], self._top_speed)
-                speed[i], heading[i], saturated[i], mode[i] = s, h, sat, HOLD
+                s, h, sat = saturate(-flow[i, i], self.settings.top_speed)
+                speed[i], heading[i], saturated[i], mode[i] = s, h, sat, Mode.HOLD
         return TeamCommand(speed=speed, heading=heading, mode=mode, saturated=saturated)
 
     def _extrapolated(self, t, position, stamp):

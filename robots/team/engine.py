@@ -1,164 +1,160 @@
-"""A straddle chain: N = 2k + 1 robots map k points of the boundary at once.
+"""The one straddle engine: a chain of N = 2k + 1 robots around k pluggable trackers
+(docs/design.md "One formation, pluggable trackers"; the paper's Sec. III-B, eqs. 3-4, read
+per docs/paper-readings.md P1-P7).
 
-The paper's strategy is for "a team of N >= 3 robots" but describes three;
-its future work asks how it scales. Here the robots are ordered
-S_0, C_1, S_2, C_3, ..., S_{N-1} along the boundary: the k trackers C (odd
-indices) sit on it, the k + 1 straddlers S (even indices) alternate sides,
-and every straddler between two trackers is shared by both. Each tracker
-with its two neighbours is a paper triple (Sec. III-B, PAPER-NOTES P1-P7):
-it lays J_t from its left neighbour through itself to its right one,
-interpolates the triple's samples on it by IDW (P5), picks q_B by its
-tracker rule (P6) and steers to p_C = q_B + b u_B/||u_B|| (P3); its J_hat
-gives its straddlers the targets p_C -/+ d_min n (P4). A shared straddler
-goes to the mean of the two targets its trackers give it and measures its
-switching band (P2) from the midpoint of those trackers; an end straddler
-has one tracker, exactly as in the paper. With N = 3 the chain is the
-paper's strategy, command for command.
+Each control period:
 
-The trackers' spacing along the boundary is set by the start formation
-(``spacing``) and is not regulated: each tracker follows its own rule.
+1. the newest samples enter the team's buffer, keyed on their stamps (P5);
+2. each tracker C gets the view of its triple (left, C, right) and answers its through-water
+   velocity, the J_hat midpoint p_C and the J_hat normal n (``robots.team.tracker``); its
+   straddlers' targets are p_C -/+ d_min n (P4). A shared straddler goes to the mean of the two
+   targets its trackers give it and measures its band from the midpoint of those trackers; an
+   end straddler has one tracker, exactly as in the paper;
+3. the straddlers switch between U_P and U_A (P2, with the optional return guard); every active
+   straddler gets the go-to command v = k (p - x) - u, and every command is scaled down to the
+   top speed (P1);
+4. the middle tracker's position feeds the low-pass boundary estimate (P7).
+
+All positions and flows are used as sampled, with their stamps: a robot whose last message is
+old is steered from where it was when it sent it. The trackers' spacing along the boundary is
+set by the start formation and is not regulated: each tracker follows its own rule. With N = 3
+and the paper tracker this is the paper's strategy, command for command.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from robots.estimators.history import SampleHistory
-from robots.estimators.idw import idw_interpolate
 from robots.estimators.lowpass import LowPass
-from robots.goto import goto_velocity, saturate
-from robots.paper_params import SaddleStraddleParams
-from robots.segment import (
-    discretize,
-    discretize_through,
-    lookahead_target,
-    projected_normal,
-    segment_fractions,
-    through_fractions,
-)
-from robots.straddler import SWITCHING
-from robots.team import ACTIVE, PASSIVE, TRACKER, TeamCommand, TeamObservation, TeamStrategy
-from robots.tracker import TRACKER_RULES
+from robots.team.contract import Mode, TeamCommand, TeamObservation, TeamStrategy
+from robots.team.formation import Formation, chain
+from robots.team.goto import goto_velocity, saturate
+from robots.team.settings import TeamSettings
+from robots.team.straddler import SWITCHING, outrun
+from robots.team.tracker import Tracker, TripleView
 
-__all__ = ["ChainParams", "StraddleChainStrategy", "straddler_side"]
+__all__ = ["StraddleChain"]
+
+_ACTIVE, _PASSIVE = int(Mode.ACTIVE), int(Mode.PASSIVE)
 
 
-def straddler_side(index: int) -> int:
-    """-1 or +1: the side of the boundary straddler ``index`` (even) keeps, S_0 on -1."""
-    return -1 if index % 4 == 0 else 1
+class StraddleChain(TeamStrategy):
+    """The chain of ``settings.robots`` robots, one ``Tracker`` per tracker robot made by
+    ``build(tracker_settings, settings)``."""
 
-
-@dataclass(frozen=True)
-class ChainParams(SaddleStraddleParams):
-    """The paper's team settings (``SaddleStraddleParams``) and the chain's shape.
-
-    robots: N, an odd integer >= 3 (k = (N - 1) / 2 trackers).
-    spacing: the arc length between neighbouring trackers in the start
-        formation (the world lays it out; the strategy does not hold it); > 0.
-    """
-
-    robots: int = 5
-    spacing: float = 1.0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self._integer("robots", 3)
-        if self.robots % 2 == 0:
-            self._fail("robots", "an odd integer >= 3 (straddler, tracker, ..., straddler)")
-        self._number("spacing", 0, strict=True)
-
-
-class StraddleChainStrategy(TeamStrategy):
-    """k trackers and k + 1 straddlers in one chain; robots ordered S_0, C_1, ..., S_{N-1}."""
-
-    def __init__(self, params: ChainParams | None = None) -> None:
-        self.params = p = params if params is not None else ChainParams()
-        n = p.robots
-        self.trackers = tuple(range(1, n, 2))
-        self.straddlers = tuple(range(0, n, 2))
-        self._triples = []
-        for j in self.trackers:
-            a, b = j - 1, j + 1
-            self._triples.append((a, j, b) if straddler_side(a) < 0 else (b, j, a))
-        # each straddler's trackers, in chain order
-        self._served = {s: [j for j in self.trackers if abs(j - s) == 1] for s in self.straddlers}
-        self.rule = TRACKER_RULES[p.qb_rule]()
-        self._switch = SWITCHING[p.switching]
-        self._fractions = segment_fractions(p.segment_points)
-        self._through = through_fractions(p.segment_points)
-        self._samples = SampleHistory(n, p.history, p.history_period)
-        self._filter = LowPass(p.filter_tau)
-        self._band = (p.d_min, p.d_max, p.arrive_tol)
-        self._active = {s: False for s in self.straddlers}
-        self._targets = np.full((n, 2), np.nan)
+    def __init__(self, settings: TeamSettings, tracker_settings: Any,
+                 build: Callable[[Any, TeamSettings], Tracker]) -> None:
+        self._settings = settings
+        self._tracker_settings = tracker_settings
+        self._formation = f = chain(settings.robots)
+        self.tracker_for: dict[int, Tracker] = {c: build(tracker_settings, settings)
+                                                for c in f.trackers}
+        """Each tracker robot's ``Tracker``, by robot index."""
+        self._switch = SWITCHING[settings.switching]
+        self._samples = SampleHistory(f.size, settings.history, settings.history_period)
+        self._filter = LowPass(settings.filter_tau)
+        self._active = [False] * len(f.straddlers)
+        self._modes = np.full(f.size, Mode.TRACKER, dtype=np.int8)
+        self._ends = np.array([[-settings.d_min], [settings.d_min]])
+        self._targets = np.full((f.size, 2), np.nan)
+        # per tracker: its last command as a velocity, and the displacement commanded since
+        # its last sample (what the view's ``commanded`` reports)
+        self._held = np.zeros((len(f.trackers), 2))
+        self._commanded = np.zeros((len(f.trackers), 2))
+        self._last_t: float | None = None
 
     @property
-    def team_size(self) -> int:
-        """N, the robots of one chain."""
-        return self.params.robots
+    def settings(self) -> TeamSettings:
+        return self._settings
 
     @property
-    def estimator_robot(self) -> int:
-        """The middle tracker, whose low-pass filtered position is the team's estimate (P7)."""
-        return self.trackers[(len(self.trackers) - 1) // 2]
+    def formation(self) -> Formation:
+        return self._formation
 
     @property
-    def estimate(self) -> np.ndarray:
-        return self._filter.value
+    def tracker_settings(self) -> Any:
+        return self._tracker_settings
+
+    @property
+    def samples(self) -> SampleHistory:
+        """The team's sample buffer (read only)."""
+        return self._samples
 
     @property
     def targets(self) -> np.ndarray:
-        """(N, 2) the last period's targets of every robot."""
+        """(N, 2) the last period's targets of every robot (p_C of each tracker, the J_hat
+        ends given to each straddler)."""
         return self._targets.copy()
 
+    @property
+    def estimate(self) -> np.ndarray:
+        """(2,) the low-pass filtered position of the middle tracker (P7)."""
+        return self._filter.value
+
     def step(self, obs: TeamObservation) -> TeamCommand:
-        """Commands for the next control period (eqs. 3-4 per P1-P6, triple by triple)."""
-        p, n = self.params, self.params.robots
+        """Commands for the next control period (module docstring)."""
+        s, f = self._settings, self._formation
+        n = f.size
         shapes = (obs.position.shape, obs.flow.shape, obs.stamp.shape)
         if shapes != ((n, 2), (n, 2), (n,)):
             raise ValueError(f"a chain of {n} needs position, flow and stamp of shapes "
                              f"({n}, 2), ({n}, 2), ({n},) (got {shapes})")
+        if self._last_t is not None:
+            self._commanded += self._held * (obs.t - self._last_t)
+        self._last_t = obs.t
         samples = self._samples
-        samples.receive(obs.position, obs.flow, obs.stamp)
+        fresh = samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
 
         targets = np.empty((n, 2))
-        given = {s: [] for s in self.straddlers}
-        for left, c, right in self._triples:
-            if p.segment_path == "through_tracker":
-                segment = discretize_through(x[left], x[c], x[right], self._through)
-            else:
-                segment = discretize(x[left], x[right], self._fractions)
-            triple = [left, c, right] if left < right else [right, c, left]
-            segment_flow = idw_interpolate(segment, samples.position[:, triple].reshape(-1, 2),
-                                           samples.flow[:, triple].reshape(-1, 2))
-            q_b, u_b = self.rule.select(segment, segment_flow, samples, c)
-            p_c = lookahead_target(q_b, u_b, p.lookahead)
-            normal = projected_normal(u[c], x[left], x[right])
-            targets[c] = p_c
-            given[left].append(p_c - p.d_min * normal)
-            given[right].append(p_c + p.d_min * normal)
+        given: dict[int, list[np.ndarray]] = {i: [] for i in f.straddlers}
+        moves = []
+        for j, (left, c, right) in enumerate(f.triples):
+            view = TripleView(samples, (left, c, right), self._commanded[j].copy())
+            if fresh[c]:
+                self._commanded[j] = 0.0
+            command = self.tracker_for[c].command(view)
+            targets[c] = command.centre
+            # p_C -/+ d_min n (P4)
+            ends = command.centre + self._ends * command.normal
+            given[left].append(ends[0])
+            given[right].append(ends[1])
+            moves.append(command.velocity)
+        for i in f.straddlers:
+            ends = given[i]
+            targets[i] = ends[0] if len(ends) == 1 else 0.5 * (ends[0] + ends[1])
 
-        for s in self.straddlers:
-            targets[s] = given[s][0] if len(given[s]) == 1 else 0.5 * (given[s][0] + given[s][1])
-        velocity = goto_velocity(targets, x, u, p.gain)
-        mode = np.full(n, TRACKER, dtype=np.int8)
-        for s in self.straddlers:
-            served = self._served[s]
-            xc, yc = (x[served[0]] if len(served) == 1 else
-                      0.5 * (x[served[0]] + x[served[1]])).tolist()
-            (xi, yi), (pi, qi) = x[s].tolist(), targets[s].tolist()
+        velocity = goto_velocity(targets, x, u, s.gain)
+        for c, move in zip(f.trackers, moves, strict=True):
+            velocity[c] = move
+        mode = self._modes.copy()
+        here, there = x.tolist(), targets.tolist()
+        for k, (i, served) in enumerate(zip(f.straddlers, f.served, strict=True)):
+            if len(served) == 1:
+                xc, yc = here[served[0]]
+            else:  # the midpoint of its two trackers
+                (xa, ya), (xb, yb) = here[served[0]], here[served[1]]
+                xc, yc = 0.5 * (xa + xb), 0.5 * (ya + yb)
+            (xi, yi), (pi, qi) = here[i], there[i]
             to_tracker, to_target = math.hypot(xi - xc, yi - yc), math.hypot(pi - xi, qi - yi)
-            self._active[s] = self._switch(self._active[s], to_tracker, to_target, *self._band)
-            if not self._active[s]:
-                velocity[s] = 0.0
-            mode[s] = ACTIVE if self._active[s] else PASSIVE
-        speed, heading, saturated = saturate(velocity, p.top_speed)
+            active = self._switch(self._active[k], to_tracker, to_target, s.d_min, s.d_max,
+                                  s.arrive_tol)
+            self._active[k] = active = active or outrun(velocity[i], s.return_margin,
+                                                        s.top_speed)
+            if not active:
+                velocity[i] = 0.0
+            mode[i] = _ACTIVE if active else _PASSIVE
+        speed, heading, saturated = saturate(velocity, s.top_speed)
 
-        c = self.estimator_robot
-        self._filter.update(samples.stamp[0, c], x[c])
+        for j, c in enumerate(f.trackers):
+            v, theta = float(speed[c]), float(heading[c])
+            self._held[j, 0], self._held[j, 1] = v * math.cos(theta), v * math.sin(theta)
+        e = f.estimator
+        self._filter.update(samples.stamp[0, e], x[e])
         self._targets = targets
         return TeamCommand(speed=speed, heading=heading, mode=mode, saturated=saturated)

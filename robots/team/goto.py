@@ -1,4 +1,5 @@
-"""The go-to-point command shared by the straddlers and the tracker (PAPER-NOTES P1, P3)."""
+"""The go-to-point command and its saturation, shared by every robot of the team
+(docs/paper-readings.md P1, P3)."""
 
 from __future__ import annotations
 

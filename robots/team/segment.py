@@ -1,4 +1,5 @@
-"""The straddle segment J_t and the projected segment J_hat (paper Sec. III-B, PAPER-NOTES P4).
+"""The straddle segment J_t and the projected segment J_hat (paper Sec. III-B,
+docs/paper-readings.md P3, P4, P6).
 
 J_t runs from straddler L to straddler R; the tracker samples it at M points
 q_1 = x_L ... q_M = x_R. J_hat has midpoint p_C (the tracker's target) and is
@@ -9,15 +10,15 @@ ends p_L, p_R = p_C -/+ d_min n.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 __all__ = ["SEGMENT_PATHS", "segment_fractions", "discretize", "discretize_through",
            "through_fractions", "projected_normal", "lookahead_target"]
 
-SEGMENT_PATHS = ("through_tracker", "straddlers")
-"""How J_t is laid: the PIM triple's segment through its interior point x_C
-(L -> C -> R, C one of the q_k), or the straight chord from x_L to x_R."""
+Layer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""Lays J_t as (M, 2) points from x_L, x_C, x_R (each (2,))."""
 
 
 def segment_fractions(points: int) -> np.ndarray:
@@ -46,6 +47,25 @@ def discretize_through(x_l: np.ndarray, x_c: np.ndarray, x_r: np.ndarray,
     left, right = fractions
     # x_C itself, not x_L + 1 (x_C - x_L), so that C's own sample is met exactly
     return np.concatenate([x_l + left * (x_c - x_l), x_c[None], x_c + right * (x_r - x_c)])
+
+
+def _through_tracker(points: int) -> Layer:
+    fractions = through_fractions(points)
+    return lambda x_l, x_c, x_r: discretize_through(x_l, x_c, x_r, fractions)
+
+
+def _straddlers(points: int) -> Layer:
+    fractions = segment_fractions(points)
+    return lambda x_l, x_c, x_r: discretize(x_l, x_r, fractions)
+
+
+SEGMENT_PATHS: dict[str, Callable[[int], Layer]] = {
+    "through_tracker": _through_tracker,
+    "straddlers": _straddlers,
+}
+"""How J_t is laid, by the paper tracker's ``segment_path``: the PIM triple's segment through
+its interior point x_C (L -> C -> R, C one of the q_k), or the straight chord x_L -> x_R
+(P6). Each takes M and returns the ``Layer``."""
 
 
 def lookahead_target(q_b: np.ndarray, u_b: np.ndarray, lookahead: float) -> np.ndarray:

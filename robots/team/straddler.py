@@ -1,4 +1,5 @@
-"""Straddler switching between U_P (drift) and U_A (go to p_i) (paper eq. 3, PAPER-NOTES P2).
+"""Straddler switching between U_P (drift) and U_A (go to p_i) (paper eq. 3,
+docs/paper-readings.md P2).
 
 Both readings take one straddler's current mode and distances and return
 its next mode as ``active`` (True = U_A, False = U_P):
@@ -16,9 +17,12 @@ band, so the first period turns them active.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
-__all__ = ["hysteresis", "memoryless", "SWITCHING"]
+import numpy as np
+
+__all__ = ["hysteresis", "memoryless", "SWITCHING", "outrun"]
 
 
 EDGE_TOL = 1e-9
@@ -63,4 +67,13 @@ def memoryless(
 Switching = Callable[[bool, float, float, float, float, float], bool]
 
 SWITCHING: dict[str, Switching] = {"hysteresis": hysteresis, "memoryless": memoryless}
-"""Switching readings by the name a scenario's ``switching`` field uses."""
+"""Switching readings by ``TeamSettings.switching``."""
+
+
+def outrun(command: np.ndarray, return_margin: float, top_speed: float) -> bool:
+    """The return guard (docs/trackers.md): True when a straddler's return command (2,)
+    v = k (p_i - x_i) - u_i needs more than ``return_margin`` of the top speed, so that it
+    turns active while the current cannot yet outrun it. Where the repulsion is strong the flow
+    at d_max outruns the robot (measured: the sine at a = 0.1 carried a straddler out of the
+    arena). ``return_margin = 0`` is no guard (the paper's straddlers)."""
+    return return_margin > 0.0 and math.hypot(*command) > return_margin * top_speed

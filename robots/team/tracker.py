@@ -1,78 +1,151 @@
-"""Tracker rules: how robot C picks q_B on the straddle segment (paper Sec. III-B, P6).
+"""How a tracker plugs into the team (docs/trackers.md): what it sees of its PIM triple each
+period, what it answers, and how it is registered.
 
-A rule sees the discretized segment J_t, the flow interpolated on it and the
-team's sample buffer, and returns (q_B, u_B). Strategies take any rule, so a
-better tracker replaces the paper's one without touching the straddlers.
+Each tracker robot C of a chain has its own ``Tracker`` (it keeps its own state). Each period
+the engine (``robots.team.engine``) hands it a ``TripleView`` of its triple (left, C, right),
+left on the negative side, and takes back C's through-water velocity, the midpoint p_C of J_hat
+and the J_hat normal n; the triple's straddlers are sent to p_C -/+ d_min n (P4).
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from robots.estimators.flow_fit import AffineFlow, fit_affine
 from robots.estimators.history import SampleHistory
+from robots.team.settings import TeamSettings
 
-__all__ = ["TrackerRule", "AlignmentRule", "CosineRule", "DotRule", "TRACKER_RULES"]
-
-
-class TrackerRule(ABC):
-    """Chooses the segment point the tracker steers by."""
-
-    @abstractmethod
-    def select(
-        self,
-        segment: np.ndarray,
-        segment_flow: np.ndarray,
-        samples: SampleHistory,
-        tracker: int,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(q_B, u_B), each (2,), from ``segment`` (M, 2) and ``segment_flow`` (M, 2).
-
-        ``samples`` is the team's buffer (read only); ``tracker`` is C's
-        index in it, so ``samples.position[0, tracker]`` and
-        ``samples.flow[0, tracker]`` are C's newest position and flow.
-        """
+__all__ = ["TripleView", "TrackerCommand", "Tracker", "TrackerSpec", "flow_normal"]
 
 
-class AlignmentRule(TrackerRule):
-    """q_B = argmax_k score(u(q_k), u_C) (P6); u_B = u(q_B).
+def _oriented(vector: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+    """``vector`` normalized and turned to point along ``across``; None if zero."""
+    size = math.hypot(vector[0], vector[1])
+    if size == 0.0:
+        return None
+    unit = vector / size
+    return -unit if unit @ across < 0.0 else unit
 
-    Where C measures no flow every score ties and the rule has no answer;
-    the tracker then holds its position (q_B = x_C, u_B = 0).
+
+def flow_normal(flow: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+    """(2,) unit normal of ``flow`` oriented along ``across`` (P4); None where flow = 0."""
+    return _oriented(np.array([-flow[1], flow[0]]), across)
+
+
+class TripleView:
+    """What one tracker sees of its triple (left, C, right) this period, as sampled.
+
+    t: the stamp of C's newest sample. position, flow: (3, 2) the newest samples of left, C,
+    right; stamp: (3,). sample_position, sample_flow: (h * 3, 2), sample_stamp: (h * 3,) every
+    buffered sample of the triple's robots, slot by slot in robot order (unfilled slots
+    infinitely far, stamped -inf; ``SampleHistory``). commanded: (2,) the through-water
+    displacement C was commanded since its previous sample. The normals and the local affine
+    model are computed when first asked for. The arrays are the buffer's own: read only.
     """
 
+    def __init__(self, samples: SampleHistory, triple: tuple[int, int, int],
+                 commanded: np.ndarray) -> None:
+        left, c, right = triple
+        # neighbours in the chain, so slices (views of the buffer, no copies) pick the triple
+        rows = (slice(left, right + 1) if left < right else
+                slice(left, right - 1 if right else None, -1))
+        columns = slice(min(left, right), max(left, right) + 1)
+        self.t = float(samples.stamp[0, c])
+        self.position = samples.position[0, rows]
+        self.flow = samples.flow[0, rows]
+        self.stamp = samples.stamp[0, rows]
+        self.sample_position = samples.position[:, columns].reshape(-1, 2)
+        self.sample_flow = samples.flow[:, columns].reshape(-1, 2)
+        self.sample_stamp = samples.stamp[:, columns].reshape(-1)
+        self.commanded = commanded
+        self._normals: tuple[np.ndarray, np.ndarray] | None = None
+        self._models: dict[float, AffineFlow | None] = {}
+
+    def _normal_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._normals is None:
+            self._normals = _triple_normals(self.position, self.flow)
+        return self._normals
+
+    @property
+    def flow_normal(self) -> np.ndarray:
+        """(2,) the unit normal of C's flow oriented from left to right (P4); the direction
+        from left to right where C measures no flow."""
+        return self._normal_pair()[0]
+
+    @property
+    def blended_normal(self) -> np.ndarray:
+        """(2,) C's flow normal blended with the direction of the straddlers' velocity
+        difference u_right - u_left, weighted by |u_C|^2 and (|u_right - u_left| / 2)^2, oriented
+        from left to right (docs/trackers.md): near a stagnation point C's flow direction is no
+        longer the boundary's, while the velocity difference across the straddle still points
+        across it."""
+        return self._normal_pair()[1]
+
+    def model(self, ridge: float) -> AffineFlow | None:
+        """The local affine model of the flow around x_C fitted to the triple's buffered samples
+        (``fit_affine`` with ``ridge``), or None where they do not determine one."""
+        if ridge not in self._models:
+            weights = np.isfinite(self.sample_stamp).astype(float)
+            try:
+                self._models[ridge] = fit_affine(self.sample_position, self.sample_flow,
+                                                 weights, self.position[1], ridge)
+            except ValueError:
+                self._models[ridge] = None
+        return self._models[ridge]
+
+
+def _triple_normals(position: np.ndarray, flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(C's flow normal, the blended normal) of a triple's newest samples (``TripleView``)."""
+    across = position[2] - position[0]
+    if not across.any():
+        raise ValueError("degenerate formation: the straddlers coincide")
+    by_flow = flow_normal(flow[1], across)
+    difference = flow[2] - flow[0]
+    by_difference = _oriented(difference, across)
+    chord = across / math.hypot(across[0], across[1])
+    if by_flow is None:
+        return chord, chord if by_difference is None else by_difference
+    if by_difference is None:
+        return by_flow, by_flow
+    blend = (flow[1] @ flow[1]) * by_flow + 0.25 * (difference @ difference) * by_difference
+    return by_flow, _oriented(blend, across) if blend.any() else by_flow
+
+
+class TrackerCommand(NamedTuple):
+    """C's through-water ``velocity`` (2,), the J_hat midpoint ``centre`` p_C (2,) and the unit
+    J_hat ``normal`` n (2,) oriented from left to right, along which the straddlers go (P4)."""
+
+    velocity: np.ndarray
+    centre: np.ndarray
+    normal: np.ndarray
+
+
+class Tracker(ABC):
+    """How one tracker robot C moves; it keeps its own state between periods."""
+
     @abstractmethod
-    def score(self, segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
-        """(M,) how well each interpolated flow matches C's flow."""
-
-    def select(self, segment, segment_flow, samples, tracker):
-        u_c = samples.flow[0, tracker]
-        if not u_c.any():
-            return samples.position[0, tracker].copy(), np.zeros(2)
-        best = int(self.score(segment_flow, u_c).argmax())
-        return segment[best], segment_flow[best]
+    def command(self, view: TripleView) -> TrackerCommand:
+        """C's command for the next period."""
 
 
-class CosineRule(AlignmentRule):
-    """P6 normalized: the cosine of the angle between u(q_k) and u_C.
+@dataclass(frozen=True)
+class TrackerSpec:
+    """A registered tracker (``robots.trackers``).
 
-    IDW reproduces C's own sample where the segment passes through C, so
-    there this rule returns q_B = x_C (PAPER-NOTES, "What the literal tracker
-    can and cannot do"). A point with no interpolated flow scores 0.
+    settings: its settings dataclass (only the fields it reads; docs/design.md "Settings").
+    build: ``build(settings, team)`` makes one ``Tracker`` for one tracker robot.
+    summary: one line for listings.
+    team_defaults: the ``TeamSettings`` defaults this tracker changes, by field name.
     """
 
-    def score(self, segment_flow, u_c):
-        speed = np.hypot(segment_flow[:, 0], segment_flow[:, 1])
-        return (segment_flow @ u_c) / np.maximum(speed, np.finfo(float).tiny)
-
-
-class DotRule(AlignmentRule):
-    """P6 as printed: the raw dot product u(q_k)^T u_C; favours faster aligned flow."""
-
-    def score(self, segment_flow, u_c):
-        return segment_flow @ u_c
-
-
-TRACKER_RULES: dict[str, type[TrackerRule]] = {"cosine": CosineRule, "dot": DotRule}
-"""Rules by the name a scenario's ``qb_rule`` field uses."""
+    settings: type
+    build: Callable[[Any, TeamSettings], Tracker]
+    summary: str
+    team_defaults: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))

@@ -1,92 +1,74 @@
-"""Team strategies by name, so scenarios pick one and set its parameters by field name."""
+"""Trackers by name, and the team built around one (docs/trackers.md).
+
+A tracker is one module that defines its settings dataclass, its ``Tracker`` and a
+``SPEC = TrackerSpec(...)``, plus one line in ``TRACKERS`` below; it then runs in chains of
+any odd N. A tracker from another package registers the same ``TrackerSpec`` under the entry
+point group ``lcs_testbed.trackers`` (``name = "package.module:SPEC"``), and
+``available_trackers`` finds it.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, fields
+from importlib.metadata import entry_points
 from typing import Any
 
-from robots.affine_tracker import build_affine
-from robots.chain_strategy import ChainParams, StraddleChainStrategy
-from robots.drifter import DrifterParams, build_drifter
-from robots.hybrid import HybridParams, build_hybrid
-from robots.normal_tracker import build_normal
-from robots.paper_params import SaddleStraddleParams, StrategyParameterError
-from robots.paper_strategy import SaddleStraddleStrategy
-from robots.pim_tracker import LocalPimParams, build_local_pim
-from robots.restoring import RestoringParams
-from robots.team import TeamStrategy
+from robots.team.contract import TeamStrategy
+from robots.team.engine import StraddleChain
+from robots.team.settings import TeamSettings
+from robots.team.tracker import TrackerSpec
+from robots.trackers import affine, drifter, hybrid, local_pim, normal, paper
 
-__all__ = ["StrategySpec", "STRATEGIES", "make_strategy"]
+__all__ = ["ENTRY_POINTS", "TrackerSpec", "TRACKERS", "available_trackers", "make_team"]
 
+ENTRY_POINTS = "lcs_testbed.trackers"
+"""The entry point group of trackers that other packages provide."""
 
-@dataclass(frozen=True)
-class StrategySpec:
-    """A registered strategy: its parameter dataclass (frozen, validating) and its builder."""
-
-    params: type
-    build: Callable[[Any], TeamStrategy]
-    summary: str
-
-
-STRATEGIES: dict[str, StrategySpec] = {
-    "paper": StrategySpec(
-        params=SaddleStraddleParams,
-        build=SaddleStraddleStrategy,
-        summary="the paper's literal saddle straddle (Sec. III-B, PAPER-NOTES P1-P7)",
-    ),
-    "chain": StrategySpec(
-        params=ChainParams,
-        build=StraddleChainStrategy,
-        summary="N = 2k + 1 robots: k paper triples sharing straddlers along the boundary",
-    ),
-    "drifter": StrategySpec(
-        params=DrifterParams,
-        build=build_drifter,
-        summary="C drifts with the current and steers its measured kicks back (robots/drifter.py)",
-    ),
-    "normal": StrategySpec(
-        params=RestoringParams,
-        build=build_normal,
-        summary="C drifts, pulled to the gradient-normal zero (robots/normal_tracker.py)",
-    ),
-    "affine": StrategySpec(
-        params=RestoringParams,
-        build=build_affine,
-        summary="C drifts, pulled to a local affine fit's invariant line "
-                "(robots/affine_tracker.py)",
-    ),
-    "local-pim": StrategySpec(
-        params=LocalPimParams,
-        build=build_local_pim,
-        summary="C drifts, pulled to a local PIM split in an affine fit (robots/pim_tracker.py)",
-    ),
-    "hybrid": StrategySpec(
-        params=HybridParams,
-        build=build_hybrid,
-        summary="drifter where the repulsion is weak, gradient-normal pull where it is strong "
-                "(robots/hybrid.py)",
-    ),
+TRACKERS: dict[str, TrackerSpec] = {
+    "paper": paper.SPEC,
+    "drifter": drifter.SPEC,
+    "normal": normal.SPEC,
+    "affine": affine.SPEC,
+    "local-pim": local_pim.SPEC,
+    "hybrid": hybrid.SPEC,
 }
-"""Strategies by the name a scenario's strategy field uses."""
+"""The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 
 
-def make_strategy(name: str, params: dict[str, Any] | None = None) -> TeamStrategy:
-    """A fresh strategy ``name`` with ``params`` overriding its defaults field by field.
+def available_trackers() -> dict[str, TrackerSpec]:
+    """The built-in trackers and those registered under ``ENTRY_POINTS``; ValueError when a
+    plug-in's name is taken, TypeError when its entry point is not a ``TrackerSpec``."""
+    found = dict(TRACKERS)
+    for entry in entry_points(group=ENTRY_POINTS):
+        if entry.name in found:
+            raise ValueError(f"tracker {entry.name!r} of entry point {entry.value!r} clashes "
+                             f"with a tracker of that name already registered")
+        spec = entry.load()
+        if not isinstance(spec, TrackerSpec):
+            raise TypeError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
+                            f"TrackerSpec (got {type(spec).__name__})")
+        found[entry.name] = spec
+    return found
 
-    Raises StrategyParameterError (a ValueError) for an unknown name or key,
-    listing the allowed ones, and for a value out of range.
+
+def make_team(name: str, team: TeamSettings | None = None,
+              tracker_settings: Any | None = None) -> TeamStrategy:
+    """A fresh chain of ``team.robots`` robots around tracker ``name``.
+
+    ``team`` defaults to ``TeamSettings`` with the tracker's ``team_defaults``,
+    ``tracker_settings`` to the tracker's default settings. ValueError for an unknown name or
+    settings whose fields break a relation (their ``violations()``).
     """
-    spec = STRATEGIES.get(name)
+    trackers = available_trackers()
+    spec = trackers.get(name)
     if spec is None:
-        allowed = ", ".join(repr(k) for k in STRATEGIES)
-        raise StrategyParameterError(f"unknown strategy {name!r}; allowed: {allowed}")
-    params = dict(params or {})
-    known = [f.name for f in fields(spec.params)]
-    unknown = sorted(set(params) - set(known))
-    if unknown:
-        raise StrategyParameterError(
-            f"unknown parameter(s) {', '.join(unknown)} for strategy {name!r}; "
-            f"allowed: {', '.join(known)}"
-        )
-    return spec.build(spec.params(**params))
+        raise ValueError(f"unknown tracker {name!r}; allowed: {', '.join(trackers)}")
+    team = TeamSettings(**spec.team_defaults) if team is None else team
+    tracker_settings = spec.settings() if tracker_settings is None else tracker_settings
+    if not isinstance(tracker_settings, spec.settings):
+        raise TypeError(f"tracker {name!r} takes {spec.settings.__name__} "
+                        f"(got {type(tracker_settings).__name__})")
+    broken = [f"{field} {message}" for settings in (team, tracker_settings)
+              for field, message in getattr(settings, "violations", list)()]
+    if broken:
+        raise ValueError(f"tracker {name!r}: " + "; ".join(broken))
+    return StraddleChain(team, tracker_settings, spec.build)

@@ -1,43 +1,55 @@
-"""Strategy "affine": the tracker is pulled to the invariant line of a local affine model
-(issue 6).
+"""Tracker "affine": C is pulled to the invariant line of a local affine model
+(docs/trackers.md).
 
-Principle. The team's local affine model of the flow (``StraddleTeam``: a
-weighted, ridge-regularized least-squares fit to the buffered samples of all
-robots) has, where its Jacobian is a saddle, a stable invariant line in
-closed form (``AffineFlow.saddle``): the model's own B_S. C drifts and is
-pulled to where that line crosses the J_hat line through it
+Principle. The triple's local affine model of the flow (``TripleView.model``: a weighted,
+ridge-regularized least-squares fit to the buffered samples of its robots) has, where its
+Jacobian is a saddle, a stable invariant line in closed form (``AffineFlow.saddle``): the
+model's own B_S. C drifts and is pulled to where that line crosses the J_hat line through it
 (``RestoringTracker``).
 
 Assumptions. The flow is affine over the samples' extent (a few d_min) and
 steady over the buffer's time span, with a saddle-type Jacobian there.
 
 Where it should fail. The model reads a curved boundary as a straight one:
-its line is off by about kappa / mu^2, mu = lam / u_t (PAPER-NOTES), metres
-at weak repulsion; where the boundary's rotation dominates its strain the
-Jacobian has complex eigenvalues and there is no line at all; and the
-samples lie mostly along the straddle segment, so the fit leans on its
-ridge across it (the issue measured it losing the straddle within seconds).
-Exact on the linear saddle.
+its line is off by about kappa / mu^2, mu = lam / u_t (docs/paper-readings.md "What local
+samples can and cannot tell"), metres at weak repulsion; where the boundary's rotation
+dominates its strain the Jacobian has complex eigenvalues and there is no line at all; and the
+samples lie mostly along the straddle segment, so the fit leans on its ridge across it
+(measured: it loses the straddle within seconds). Exact on the linear saddle.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from robots.restoring import RestoringParams, RestoringTracker
-from robots.straddle_team import C, StraddleTeam, TeamView
+from robots.team.tracker import TrackerSpec, TripleView
+from robots.trackers.restoring import (
+    MODEL_TEAM,
+    LocalModelSettings,
+    RestoringSettings,
+    RestoringTracker,
+)
 
-__all__ = ["AffineTracker", "build_affine"]
+__all__ = ["AffineSettings", "AffineTracker", "SPEC"]
+
+
+@dataclass(frozen=True)
+class AffineSettings(RestoringSettings, LocalModelSettings):
+    """The pull ``restore`` (``RestoringSettings``) and the model's ``ridge``
+    (``LocalModelSettings``)."""
 
 
 class AffineTracker(RestoringTracker):
     """Pulled toward the local affine model's stable invariant line."""
 
-    def boundary_point(self, view: TeamView) -> np.ndarray | None:
-        saddle = None if view.model is None else view.model.saddle()
+    def boundary_point(self, view: TripleView) -> np.ndarray | None:
+        model = view.model(self.settings.ridge)
+        saddle = None if model is None else model.saddle()
         if saddle is None:
             return None
-        x, n = view.position[C], view.normal
+        x, n = view.position[1], view.blended_normal
         # x + s n on the line: its offset along the unstable direction is linear in s
         start = saddle.offset(x)
         slope = saddle.offset(x + n) - start
@@ -46,6 +58,6 @@ class AffineTracker(RestoringTracker):
         return x - (start / slope) * n
 
 
-def build_affine(params: RestoringParams) -> StraddleTeam:
-    """The "affine" team."""
-    return StraddleTeam(params, AffineTracker(params))
+SPEC = TrackerSpec(AffineSettings, AffineTracker,
+                   "C drifts, pulled to a local affine fit's invariant line "
+                   "(robots/trackers/affine.py)", MODEL_TEAM)

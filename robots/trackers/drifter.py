@@ -1,4 +1,4 @@
-"""Strategy "drifter": the tracker drifts with the current and cancels its kicks (issue 6).
+"""Tracker "drifter": C drifts with the current and cancels its kicks (docs/trackers.md).
 
 Principle. The boundary B_S is invariant: a particle on it stays on it (paper
 Sec. II). The tracker C therefore does not fight the current (through-water
@@ -8,9 +8,8 @@ manifold is a material curve). What pushes it off (environmental noise, the
 drive) is measured each period by the ``KickMeter`` and steered back across
 the stream: the dead-reckoned offset e from C's own starting streamline grows
 with the repulsion rate lam (the fitted normal strain, ``RepulsionRate``),
-e <- e (1 + lam dt) + de, and C commands v = -k e n, n its flow normal. The
-straddlers are the team's (``StraddleTeam``), around p_C = x_C + u_C / k
-(``drift_centre``).
+e <- e (1 + lam dt) + de, and C commands v = -k e n, n its flow normal. Its
+straddlers aim around p_C = x_C + u_C / k (``drift_centre``) along the blended J_hat normal.
 
 Assumptions. C starts on the boundary (Assumption 1); the flow samples are
 good enough to tell the kicks from the measurement noise (the Wiener gain of
@@ -26,42 +25,34 @@ stagnation point, where C stays put while the noise accumulates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from robots.estimators.flow_fit import AffineFlow
 from robots.estimators.kick_meter import KickMeter, RunningMean
-from robots.straddle_team import (
-    C,
-    StraddleTeam,
-    TeamParams,
-    TeamView,
-    Tracker,
-    TrackerCommand,
-    drift_centre,
-)
+from robots.team.settings import TeamSettings
+from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
+from robots.trackers.restoring import MODEL_TEAM, LocalModelSettings, drift_centre
 
-__all__ = ["DrifterParams", "DrifterTracker", "RepulsionRate", "build_drifter"]
+__all__ = ["DrifterSettings", "DrifterTracker", "RepulsionRate", "SPEC"]
 
 
 @dataclass(frozen=True)
-class DrifterParams(TeamParams):
-    """``TeamParams`` plus the drifter's memories (in control periods).
+class DrifterSettings(LocalModelSettings):
+    """The model's ``ridge`` (``LocalModelSettings``, for the repulsion rate) and the drifter's
+    memories, in control periods.
 
-    noise_memory: periods over which ``KickMeter`` averages its noise
-        statistics; >= 2.
+    noise_memory: periods over which ``KickMeter`` averages its noise statistics; >= 2.
     rate_memory: periods over which the repulsion rate is averaged; >= 2.
     """
 
-    noise_memory: float = 50.0
-    rate_memory: float = 200.0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("noise_memory", "rate_memory"):
-            self._number(name, 2, strict=False)
+    noise_memory: float = field(default=50.0, metadata={"ge": 2})
+    rate_memory: float = field(default=200.0, metadata={"ge": 2})
 
 
 class RepulsionRate:
-    """lam, the normal strain n^T J n along C's flow normal n in the team's local
+    """lam, the normal strain n^T J n along C's flow normal n in the triple's local
     model, averaged over the ``memory`` last periods that had a model; 0 before.
 
     From the model, not the straddlers' velocity difference: the straddlers are
@@ -78,35 +69,35 @@ class RepulsionRate:
     def __init__(self, memory: float) -> None:
         self._mean = RunningMean(memory)
 
-    def update(self, view: TeamView) -> float:
-        if view.model is not None:
-            n = view.flow_normal
-            self._mean.add(float(n @ view.model.jacobian @ n))
+    def update(self, normal: np.ndarray, model: AffineFlow | None) -> float:
+        """Take this period's flow ``normal`` (2,) and local ``model``; return lam."""
+        if model is not None:
+            self._mean.add(float(normal @ model.jacobian @ normal))
         return self._mean.value
 
 
 class DrifterTracker(Tracker):
     """C drifts with the flow and steers its measured kicks back across the stream."""
 
-    def __init__(self, params: DrifterParams) -> None:
-        self.params = params
-        self._meter = KickMeter(params.noise_memory)
-        self._rate = RepulsionRate(params.rate_memory)
+    def __init__(self, settings: DrifterSettings, team: TeamSettings) -> None:
+        self.settings, self.team = settings, team
+        self._meter = KickMeter(settings.noise_memory)
+        self._rate = RepulsionRate(settings.rate_memory)
         self.offset = 0.0
         """C's dead-reckoned offset from its starting streamline, along its flow normal."""
         self.rate = 0.0
         """The repulsion rate lam of the last period (``RepulsionRate``)."""
 
-    def command(self, view: TeamView) -> TrackerCommand:
-        x, u, n = view.position[C], view.flow[C], view.flow_normal
-        self.rate = self._rate.update(view)
+    def command(self, view: TripleView) -> TrackerCommand:
+        x, u, n = view.position[1], view.flow[1], view.flow_normal
+        self.rate = self._rate.update(n, view.model(self.settings.ridge))
         step = self._meter.update(view.t, x, u, n, view.commanded)
         if step is not None:
             self.offset = self.offset * (1.0 + self.rate * step.dt) + step.increment
-        velocity = -self.params.gain * self.offset * n
-        return TrackerCommand(velocity, drift_centre(view, self.params.gain))
+        velocity = -self.team.gain * self.offset * n
+        return TrackerCommand(velocity, drift_centre(view, self.team.gain), view.blended_normal)
 
 
-def build_drifter(params: DrifterParams) -> StraddleTeam:
-    """The "drifter" team."""
-    return StraddleTeam(params, DrifterTracker(params))
+SPEC = TrackerSpec(DrifterSettings, DrifterTracker,
+                   "C drifts with the current and steers its measured kicks back "
+                   "(robots/trackers/drifter.py)", MODEL_TEAM)

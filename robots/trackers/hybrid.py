@@ -1,7 +1,8 @@
-"""Strategy "hybrid": drift where the repulsion is weak, restore where it is strong (issue 6).
+"""Tracker "hybrid": drift where the repulsion is weak, restore where it is strong
+(docs/trackers.md).
 
-Principle. The two trackers fail in opposite regimes (PAPER-NOTES "What
-local samples can and cannot tell"):
+Principle. The two trackers fail in opposite regimes (docs/paper-readings.md
+"What local samples can and cannot tell"):
 
 - the "drifter" (C a particle that cancels its measured kicks) is exact at
   the start and degrades as e^(lam t) from what it cannot measure;
@@ -38,50 +39,47 @@ strongly repelling boundaries it is worse than the drifter over short runs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from robots.drifter import DrifterParams, DrifterTracker
-from robots.normal_tracker import NormalTracker
-from robots.restoring import RestoringParams
-from robots.straddle_team import C, StraddleTeam, TeamView, Tracker, TrackerCommand
+from robots.team.settings import TeamSettings
+from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
+from robots.trackers.drifter import DrifterSettings, DrifterTracker
+from robots.trackers.normal import NormalTracker
+from robots.trackers.restoring import MODEL_TEAM, RestoringSettings
 
-__all__ = ["HybridParams", "HybridTracker", "build_hybrid", "LEAVE_FRACTION"]
+__all__ = ["HybridSettings", "HybridTracker", "LEAVE_FRACTION", "SPEC"]
 
 LEAVE_FRACTION = 0.75
 """C goes back to drifting when Pi falls below this fraction of restore_above."""
 
 
 @dataclass(frozen=True)
-class HybridParams(DrifterParams, RestoringParams):
-    """``DrifterParams`` and ``RestoringParams`` (the pull of "normal") plus the switch:
-    ``restore_above``, the Pi = lam d_min / |u_C| above which C is pulled to the
-    gradient-normal zero; > 0."""
+class HybridSettings(DrifterSettings, RestoringSettings):
+    """The drifter's settings (``DrifterSettings``), the pull of "normal"
+    (``RestoringSettings``) and the switch: ``restore_above``, the Pi = lam d_min / |u_C|
+    above which C is pulled to the gradient-normal zero; > 0."""
 
-    restore_above: float = 0.3
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self._number("restore_above", 0, strict=True)
+    restore_above: float = field(default=0.3, metadata={"gt": 0})
 
 
 class HybridTracker(Tracker):
     """A drifter and a gradient-normal tracker, switched on Pi = lam d_min / |u_C|."""
 
-    def __init__(self, params: HybridParams) -> None:
-        self.params = params
-        self._drifter = DrifterTracker(params)
-        self._normal = NormalTracker(params)
+    def __init__(self, settings: HybridSettings, team: TeamSettings) -> None:
+        self.settings, self.team = settings, team
+        self._drifter = DrifterTracker(settings, team)
+        self._normal = NormalTracker(settings, team)
         self.restoring = False
         """True while C is pulled to the gradient-normal zero."""
         self.turn = 0.0
         """Pi of the last period."""
 
-    def command(self, view: TeamView) -> TrackerCommand:
+    def command(self, view: TripleView) -> TrackerCommand:
         drifting = self._drifter.command(view)
-        speed = math.hypot(*view.flow[C])
-        lam_d = self._drifter.rate * self.params.d_min
+        speed = math.hypot(*view.flow[1])
+        lam_d = self._drifter.rate * self.team.d_min
         self.turn = pi = math.inf if speed == 0.0 else lam_d / speed
-        threshold = self.params.restore_above
+        threshold = self.settings.restore_above
         if self.restoring and pi < LEAVE_FRACTION * threshold:
             self.restoring = False
             self._drifter.offset = 0.0
@@ -90,6 +88,6 @@ class HybridTracker(Tracker):
         return self._normal.command(view) if self.restoring else drifting
 
 
-def build_hybrid(params: HybridParams) -> StraddleTeam:
-    """The "hybrid" team."""
-    return StraddleTeam(params, HybridTracker(params))
+SPEC = TrackerSpec(HybridSettings, HybridTracker,
+                   "drifter where the repulsion is weak, gradient-normal pull where it is strong "
+                   "(robots/trackers/hybrid.py)", MODEL_TEAM)

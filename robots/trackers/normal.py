@@ -1,16 +1,17 @@
-"""Strategy "normal": the tracker is pulled to the gradient-normal zero (issue 6).
+"""Tracker "normal": C is pulled to the gradient-normal zero (docs/trackers.md).
 
 Principle. The boundary is where the flow's normal component changes sign;
 with no shear the normal is the direction of the straddlers' velocity
-difference (``normal_flow_zero``, the gradient-normal rule of the issue). C
-drifts and is pulled toward that zero (``RestoringTracker``).
+difference (``normal_flow_zero``, the gradient-normal rule). C drifts and is
+pulled toward that zero (``RestoringTracker``).
 
 Assumptions. An unsheared boundary, or a repulsion rate lam large enough
 that the shear's bias u_t sigma / lam^2 is small against d_min.
 
 Where it should fail. Everywhere the bias is not small: weak repulsion (the
-bias is metres, PAPER-NOTES), sheared boundaries (the sine, the sharp star)
-and the time-dependent gyre; it is exact on the linear saddle.
+bias is metres, docs/paper-readings.md "What local samples can and cannot tell"), sheared
+boundaries (the sine, the sharp star) and the time-dependent gyre; it is exact on the linear
+saddle.
 """
 
 from __future__ import annotations
@@ -18,20 +19,20 @@ from __future__ import annotations
 import numpy as np
 
 from robots.estimators.normal_flow import normal_flow_zero
-from robots.restoring import RestoringParams, RestoringTracker
-from robots.straddle_team import C, StraddleTeam, TeamView
+from robots.team.tracker import TrackerSpec, TripleView
+from robots.trackers.restoring import MODEL_TEAM, RestoringSettings, RestoringTracker
 
-__all__ = ["NormalTracker", "build_normal"]
+__all__ = ["NormalTracker", "SPEC"]
 
 
 class NormalTracker(RestoringTracker):
-    """Pulled toward the gradient-normal zero of the team's newest samples."""
+    """Pulled toward the gradient-normal zero of the triple's newest samples."""
 
-    def boundary_point(self, view: TeamView) -> np.ndarray | None:
-        estimate = normal_flow_zero(view.position, view.flow, view.position[C])
+    def boundary_point(self, view: TripleView) -> np.ndarray | None:
+        estimate = normal_flow_zero(view.position, view.flow, view.position[1])
         return None if estimate is None else estimate.point
 
 
-def build_normal(params: RestoringParams) -> StraddleTeam:
-    """The "normal" team."""
-    return StraddleTeam(params, NormalTracker(params))
+SPEC = TrackerSpec(RestoringSettings, NormalTracker,
+                   "C drifts, pulled to the gradient-normal zero (robots/trackers/normal.py)",
+                   MODEL_TEAM)

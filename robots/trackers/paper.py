@@ -1,132 +1,105 @@
-"""The paper's saddle-straddle team strategy (Sec. III-B, eqs. 3-4), read per PAPER-NOTES P1-P7.
+"""Tracker "paper": the paper's literal rule (Sec. III-B, eqs. 3-4, read per
+docs/paper-readings.md P3, P4, P5, P6).
 
-Team order (L, C, R) = robot indices (0, 1, 2). Each control period:
+Each period C lays J_t from its left straddler to its right one (through x_C or straight,
+``segment_path``), interpolates its triple's samples on the M points by IDW (P5), picks
+(q_B, u_B) by its q_B rule (P6) and steers to p_C = q_B + b u_B / ||u_B|| (P3) with the go-to
+command (P1). p_C is the midpoint of J_hat, whose normal n is C's measured flow turned by 90
+degrees and oriented from left to right (P4).
 
-1. the newest samples enter the buffer (keyed on their stamps, P5);
-2. the tracker C discretizes J_t from x_L to x_R into M points (through x_C or
-   straight, ``segment_path``), interpolates
-   the team's samples on them by IDW (P5) and picks (q_B, u_B) with its
-   tracker rule (P6);
-3. C's target is p_C = q_B + b u_B/||u_B|| (P3), the midpoint of J_hat, whose
-   normal n is C's measured flow turned by 90 degrees and oriented from L to
-   R (P4); the straddlers' targets are p_L, p_R = p_C -/+ d_min n;
-4. the straddlers switch between U_P and U_A (P2); every moving robot gets
-   the go-to command v = k (p - x) - u, scaled down to the top speed (P1);
-5. C's position feeds the low-pass boundary estimate (P7).
-
-All positions and flows are used as sampled, with their stamps: a robot
-whose last message is old is steered from where it was when it sent it.
+Laid through C, J_t holds C's own sample, so the cosine rule returns q_B = x_C: C follows its
+own flow direction and nothing pulls it back to the boundary (docs/paper-readings.md "What the
+literal tracker can and cannot do").
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from robots.estimators.history import SampleHistory
 from robots.estimators.idw import idw_interpolate
-from robots.estimators.lowpass import LowPass
-from robots.goto import goto_velocity, saturate
-from robots.paper_params import SaddleStraddleParams
-from robots.segment import (
-    discretize,
-    discretize_through,
-    lookahead_target,
-    projected_normal,
-    segment_fractions,
-    through_fractions,
-)
-from robots.straddler import SWITCHING
-from robots.team import ACTIVE, PASSIVE, TRACKER, TeamCommand, TeamObservation, TeamStrategy
-from robots.tracker import TRACKER_RULES, TrackerRule
+from robots.team.goto import goto_velocity
+from robots.team.segment import SEGMENT_PATHS, lookahead_target, projected_normal
+from robots.team.settings import TeamSettings
+from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
 
-__all__ = ["L", "C", "R", "SaddleStraddleStrategy"]
-
-L, C, R = 0, 1, 2
-"""Robot indices of straddler L, tracker C and straddler R."""
-
-_TEAM = 3
-_MODE = {False: PASSIVE, True: ACTIVE}
+__all__ = ["PaperSettings", "PaperTracker", "QB_RULES", "select_q_b", "SPEC"]
 
 
-class SaddleStraddleStrategy(TeamStrategy):
-    """Straddlers L, R and tracker C of the paper; ``rule`` overrides ``params.qb_rule``."""
+@dataclass(frozen=True)
+class PaperSettings:
+    """The paper tracker's settings.
 
-    def __init__(
-        self, params: SaddleStraddleParams | None = None, rule: TrackerRule | None = None
-    ) -> None:
-        self.params = params if params is not None else SaddleStraddleParams()
-        p = self.params
-        self.rule = rule if rule is not None else TRACKER_RULES[p.qb_rule]()
-        self._switch = SWITCHING[p.switching]
-        self._fractions = segment_fractions(p.segment_points)
-        self._through = through_fractions(p.segment_points)
-        self._offsets = np.array([[-p.d_min], [0.0], [p.d_min]])
-        self._samples = SampleHistory(_TEAM, p.history, p.history_period)
-        self._filter = LowPass(p.filter_tau)
-        self._band = (p.d_min, p.d_max, p.arrive_tol)
-        self._active = [False, False]
-        self._targets = np.full((_TEAM, 2), np.nan)
-        self._q_b = np.full(2, np.nan)
+    lookahead: b, the look-ahead length of C's target q_B + b u_B / ||u_B|| (P3), in the flow's
+        length unit; >= 0.
+    segment_points: M, the points q_1 = x_L ... q_M = x_R on J_t (P5, P6); >= 3.
+    segment_path: how J_t is laid (docs/paper-readings.md "The segment J_t"): "through_tracker"
+        (x_L -> x_C -> x_R, the PIM triple's segment through its interior point, so C's own
+        sample is one of the q_k) or "straddlers" (the straight chord x_L -> x_R as printed,
+        which misses x_C whenever C is off the chord).
+    qb_rule: how q_B is picked (P6): "cosine" (the normalized dot product) or "dot" (the raw
+        dot product u(q_k)^T u_C as printed, which favours faster aligned flow).
+    """
 
-    @property
-    def samples(self) -> SampleHistory:
-        """The team's sample buffer (read only)."""
-        return self._samples
+    lookahead: float = field(default=0.1, metadata={"ge": 0})
+    segment_points: int = field(default=41, metadata={"ge": 3})
+    segment_path: Literal["through_tracker", "straddlers"] = "through_tracker"
+    qb_rule: Literal["cosine", "dot"] = "cosine"
 
-    @property
-    def targets(self) -> np.ndarray:
-        """(3, 2) the last period's targets p_L, p_C, p_R (the ends and midpoint of J_hat)."""
-        return self._targets.copy()
 
-    @property
-    def q_b(self) -> np.ndarray:
-        """(2,) the last period's q_B on J_t."""
-        return self._q_b.copy()
+def _cosine(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
+    """P6 normalized; a point with no interpolated flow scores 0."""
+    speed = np.hypot(segment_flow[:, 0], segment_flow[:, 1])
+    return (segment_flow @ u_c) / np.maximum(speed, np.finfo(float).tiny)
 
-    @property
-    def estimate(self) -> np.ndarray:
-        """(2,) the low-pass filtered position of the tracker (P7)."""
-        return self._filter.value
 
-    def step(self, obs: TeamObservation) -> TeamCommand:
-        """Commands for the next control period (eqs. 3-4 per P1-P6)."""
-        p = self.params
-        shapes = (obs.position.shape, obs.flow.shape, obs.stamp.shape)
-        if shapes != ((_TEAM, 2), (_TEAM, 2), (_TEAM,)):
-            raise ValueError(
-                f"the paper strategy needs position, flow and stamp of shapes "
-                f"(3, 2), (3, 2), (3,) (got {shapes})"
-            )
-        samples = self._samples
-        samples.receive(obs.position, obs.flow, obs.stamp)
-        x = samples.position[0]
-        u = samples.flow[0]
+def _dot(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
+    """P6 as printed."""
+    return segment_flow @ u_c
 
-        if p.segment_path == "through_tracker":
-            segment = discretize_through(x[L], x[C], x[R], self._through)
-        else:
-            segment = discretize(x[L], x[R], self._fractions)
-        segment_flow = idw_interpolate(segment, samples.sample_position, samples.sample_flow)
-        q_b, u_b = self.rule.select(segment, segment_flow, samples, C)
-        p_c = lookahead_target(q_b, u_b, p.lookahead)
-        targets = p_c + self._offsets * projected_normal(u[C], x[L], x[R])
 
-        velocity = goto_velocity(targets, x, u, p.gain)
-        here, there = x.tolist(), targets.tolist()
-        xc, yc = here[C]
-        active = self._active
-        for side, i in enumerate((L, R)):
-            (xi, yi), (pi, qi) = here[i], there[i]
-            to_tracker, to_target = math.hypot(xi - xc, yi - yc), math.hypot(pi - xi, qi - yi)
-            active[side] = self._switch(active[side], to_tracker, to_target, *self._band)
-            if not active[side]:
-                velocity[i] = 0.0
-        speed, heading, saturated = saturate(velocity, p.top_speed)
+QB_RULES: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
+    "cosine": _cosine,
+    "dot": _dot,
+}
+"""The score (M,) of each interpolated flow (M, 2) against C's flow u_C (2,), by ``qb_rule``."""
 
-        self._filter.update(samples.stamp[0, C], x[C])
-        self._targets = targets
-        self._q_b = q_b
-        mode = np.array([_MODE[active[0]], TRACKER, _MODE[active[1]]])
-        return TeamCommand(speed=speed, heading=heading, mode=mode, saturated=saturated)
+
+def select_q_b(segment: np.ndarray, segment_flow: np.ndarray, x_c: np.ndarray, u_c: np.ndarray,
+               rule: str) -> tuple[np.ndarray, np.ndarray]:
+    """(q_B, u_B) = the segment point (of ``segment`` (M, 2)) whose interpolated flow best
+    matches u_C by ``rule``, and its flow (P6). Where C measures no flow every score ties and
+    the rule has no answer; C then holds its position (q_B = x_C, u_B = 0)."""
+    if not u_c.any():
+        return x_c.copy(), np.zeros(2)
+    best = int(QB_RULES[rule](segment_flow, u_c).argmax())
+    return segment[best], segment_flow[best]
+
+
+class PaperTracker(Tracker):
+    """C steers to q_B + b u_B / ||u_B|| on J_t (P3, P6); J_hat is normal to C's flow (P4)."""
+
+    def __init__(self, settings: PaperSettings, team: TeamSettings) -> None:
+        self.settings, self.team = settings, team
+        self._lay = SEGMENT_PATHS[settings.segment_path](settings.segment_points)
+        self.q_b = np.full(2, np.nan)
+        """The last period's q_B on J_t."""
+
+    def command(self, view: TripleView) -> TrackerCommand:
+        x_l, x_c, x_r = view.position
+        u_c = view.flow[1]
+        segment = self._lay(x_l, x_c, x_r)
+        segment_flow = idw_interpolate(segment, view.sample_position, view.sample_flow)
+        q_b, u_b = select_q_b(segment, segment_flow, x_c, u_c, self.settings.qb_rule)
+        p_c = lookahead_target(q_b, u_b, self.settings.lookahead)
+        self.q_b = q_b
+        return TrackerCommand(goto_velocity(p_c, x_c, u_c, self.team.gain), p_c,
+                              projected_normal(u_c, x_l, x_r))
+
+
+SPEC = TrackerSpec(PaperSettings, PaperTracker,
+                   "the paper's literal rule: q_B on J_t by IDW and the cosine or dot rule, "
+                   "look-ahead b (Sec. III-B, docs/paper-readings.md P3-P6)")

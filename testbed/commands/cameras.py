@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 
@@ -51,15 +52,17 @@ def _video(args) -> int:
     from testbed.settings.scenario import parse_scenario
 
     run = Path(args.run)
-    if not (run / "run.npz").is_file() or not (run / "scenario.toml").is_file():
-        raise UsageError(f"{run}: not a run directory (needs run.npz and scenario.toml)")
+    if not all((run / name).is_file() for name in ("run.npz", "scenario.toml", "summary.json")):
+        raise UsageError(f"{run}: not a run directory (needs run.npz, scenario.toml and "
+                         "summary.json)")
     data = tomllib.loads((run / "scenario.toml").read_text())
     scn = parse_scenario(data, str(run / "scenario.toml"))
     with np.load(run / "run.npz") as npz:
         series = {key: npz[key] for key in npz.files}
     out = Path(args.out) if args.out else run / "video.mp4"
     try:
-        write_video(out, scn, series, view=args.view, progress=not args.quiet)
+        roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+        write_video(out, scn, series, roles, view=args.view, progress=not args.quiet)
     except ValueError as err:
         raise UsageError(str(err)) from None
     print(f"video: {out} ({len(series['t'])} frames)")

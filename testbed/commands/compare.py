@@ -7,7 +7,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from robots.strategies import STRATEGIES
+from robots.trackers import TRACKERS as STRATEGIES
 from testbed.errors import UsageError
 from testbed.settings.scenario import BACKENDS
 from testbed.studies.compare import SUITES, compare

@@ -12,6 +12,7 @@ robots as their true footprints. One video frame per control period.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
@@ -85,8 +86,7 @@ class _Overlay:
         # arrows at most one grid spacing long
         self.arrow_time = min(ARROW_SECONDS, 0.9 * (xs[1] - xs[0] if len(xs) > 1 else 1.0)
                               / max(speed, 1e-12))
-        estimate = series["estimate_xy"]
-        self.estimate = estimate[:, None] if estimate.ndim == 2 else estimate
+        self.estimate = series["estimate_xy"]
 
     def draw(self, image, to_px, k: int, lift=None) -> None:
         """Draw step ``k``'s overlays; ``lift(xy)`` gives the 3-D points to project (the
@@ -106,7 +106,7 @@ class _Overlay:
                 cv2.circle(image, tuple(np.round(p).astype(int)), 6, LOCALIZED, 1, cv2.LINE_AA)
 
 
-def _topdown(overlay: _Overlay, k: int, to_map: _Map, robot_size) -> np.ndarray:
+def _topdown(overlay: _Overlay, k: int, to_map: _Map, robot_size, roles) -> np.ndarray:
     w, h = to_map.size
     image = np.full((h, w, 3), 235, dtype=np.uint8)
     overlay.draw(image, to_map, k)
@@ -117,7 +117,7 @@ def _topdown(overlay: _Overlay, k: int, to_map: _Map, robot_size) -> np.ndarray:
         c, sn = math.cos(theta), math.sin(theta)
         body = corners @ np.array([[c, sn], [-sn, c]]) + [x, y]
         px = np.round(to_map(body) * 16).astype(np.int32)
-        cv2.fillConvexPoly(image, px, ROLE_COLOURS["LCR"[i % 3]], cv2.LINE_AA, 4)
+        cv2.fillConvexPoly(image, px, ROLE_COLOURS[roles[i]], cv2.LINE_AA, 4)
         nose = to_map(np.array([[x, y], [x + length * c, y + length * sn]]))
         cv2.line(image, *(tuple(np.round(q).astype(int)) for q in nose), (0, 0, 0), 1,
                  cv2.LINE_AA)
@@ -158,11 +158,12 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
     return sheet
 
 
-def write_video(path: Path, scn: Scenario, series: dict, view: str = "auto",
-                progress: bool = False) -> Path:
+def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
+                view: str = "auto", progress: bool = False) -> Path:
     """Write ``path`` (MP4, one frame per recorded control period) of the run ``series`` of
-    ``scn``. ``view``: "mosaic" (the cameras), "topdown" (a map), or "auto" (the mosaic
-    when the run was localized by cameras)."""
+    ``scn``, whose robots have the ``roles`` (``TeamStrategy.roles``, as ``summary.json``
+    lists them) that colour them. ``view``: "mosaic" (the cameras), "topdown" (a map), or
+    "auto" (the mosaic when the run was localized by cameras)."""
     from testbed.cameras import CAMERA_MODES
 
     if view not in VIEWS:
@@ -188,13 +189,13 @@ def write_video(path: Path, scn: Scenario, series: dict, view: str = "auto",
 
         robot = MSRV1()
         to_map = _Map(truth.window)
-        size = (robot.chassis_length, robot.chassis_width)
-        if scn.backend == "kinematic" and truth.window.width > 20:
-            # paper units: draw the robots at 2% of the domain so they can be seen
-            size = (0.02 * truth.window.width, 0.016 * truth.window.width)
+        # the true footprint, but never under 2% of the map, so that the robots of a flow in
+        # other units than metres (the paper's gyre) can be seen; no unit needs guessing
+        size = (max(robot.chassis_length, 0.02 * truth.window.width),
+                max(robot.chassis_width, 0.016 * truth.window.width))
 
         def frame(k):
-            return _topdown(overlay, k, to_map, size)
+            return _topdown(overlay, k, to_map, size, roles)
     steps = range(len(series["t"]))
     first = frame(0)
     h, w = first.shape[:2]

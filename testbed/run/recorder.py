@@ -1,6 +1,6 @@
 """The run directory: written into a temporary sibling, then renamed into place.
 
-Layout (DESIGN.md "Scenarios, runs, outputs"):
+Layout (docs/design.md "The run directory"):
 - ``scenario.toml``  the resolved scenario with its seed and package versions;
 - ``run.npz``        time series, (T, N, ...) arrays keyed as in ``RunRecord``;
 - ``run.csv``        the same, tidy: one row per (time, robot);
@@ -15,7 +15,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -25,8 +25,6 @@ import tomli_w
 from testbed.errors import UsageError
 
 __all__ = ["atomic_directory", "write_series", "write_csv", "write_json", "write_toml"]
-
-ROLES = ("L", "C", "R")
 
 
 @contextmanager
@@ -51,14 +49,15 @@ def write_series(path: Path, series: dict[str, np.ndarray]) -> None:
     np.savez_compressed(path, **series)
 
 
-def write_csv(path: Path, series: dict[str, np.ndarray]) -> None:
-    """One row per (time, robot); the team's estimate repeated on its robots' rows."""
+def write_csv(path: Path, series: dict[str, np.ndarray], teams: Sequence[slice],
+              roles: Sequence[str]) -> None:
+    """One row per (time, robot); ``teams`` are each team's rows, ``roles`` every robot's role
+    (``TeamStrategy.roles``); the team's estimate is repeated on its robots' rows."""
     t, n = series["t"], series["true_xy"].shape[1]
     estimate = series["estimate_xy"]
-    if estimate.ndim == 2:
-        estimate = estimate[:, None, :]
-    size = n // estimate.shape[1]
-    roles = ROLES if size == 3 else ("S", "C")  # a straddle chain alternates S, C, ..., S
+    team_of = np.empty(n, dtype=int)
+    for k, rows in enumerate(teams):
+        team_of[rows] = k
     columns = ["t", "robot", "team", "role", "true_x", "true_y", "measured_x", "measured_y",
                "measured_u", "measured_v", "V", "theta", "mode", "saturated",
                "estimate_x", "estimate_y"]
@@ -67,9 +66,9 @@ def write_csv(path: Path, series: dict[str, np.ndarray]) -> None:
         writer.writerow(columns)
         for k in range(len(t)):
             for i in range(n):
-                team = i // size
+                team = int(team_of[i])
                 writer.writerow([
-                    f"{t[k]:.6g}", i, team, roles[i % size % len(roles)],
+                    f"{t[k]:.6g}", i, team, roles[i],
                     *(f"{v:.9g}" for v in series["true_xy"][k, i]),
                     *(f"{v:.9g}" for v in series["measured_xy"][k, i]),
                     *(f"{v:.9g}" for v in series["measured_uv"][k, i]),

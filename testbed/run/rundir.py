@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -11,8 +10,8 @@ from testbed.figures.plots import plot_trajectories
 from testbed.flows import flow_parameters
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, run_world
-from testbed.run.world import World, build_world
-from testbed.scoring.map_metrics import MAPPING_STRATEGIES, map_metrics
+from testbed.run.world import World, build_world, strategy_table
+from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics
 from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import Scenario, resolved_table
@@ -38,13 +37,13 @@ def default_out(scn: Scenario) -> Path:
 
 
 def summarize(world: World, record: RunRecord) -> dict:
+    """``summary.json``: the verdict, the metrics (none when the run recorded no step) and the
+    team's shape, so that a figure drawn from the run directory later needs no guess."""
     scn = world.scenario
-    size = len(world.initial_poses) // len(world.strategies)
-    metrics = compute_metrics(record.series, world.truth, world.d_min, size) \
-        if len(record.series["t"]) else {}
-    if metrics and (size > 3 or scn.strategy in MAPPING_STRATEGIES):
-        metrics.update(map_metrics(record.series, world.truth, world.d_min, size))
-    if metrics:
+    metrics = {}
+    if len(record.series["t"]):
+        metrics = compute_metrics(record.series, world.truth, world.d_min, world.triples)
+        metrics.update(map_metrics(record.series, world.truth, world.d_min, world.trackers))
         metrics.update(radio_metrics(world.strategies))
     simulated = len(record.series["t"]) * scn.control_period
     return {
@@ -52,6 +51,7 @@ def summarize(world: World, record: RunRecord) -> dict:
         "seed": scn.seed,
         "backend": scn.backend,
         "strategy": scn.strategy,
+        "team": {"size": world.strategies[0].size, "roles": list(world.roles)},
         "status": record.status,
         "faults": [f.as_dict() for f in record.faults],
         "metrics": metrics,
@@ -77,18 +77,17 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
     world = build_world(scn)
     with atomic_directory(out, force=force) as tmp:
         record, summary = simulate(world, progress)
-        params = dataclasses.asdict(world.strategies[0].params)
         write_toml(tmp / "scenario.toml",
-                   resolved_table(scn, flow_parameters(scn.flow.slug), params, provenance()))
+                   resolved_table(scn, flow_parameters(scn.flow.slug),
+                                  strategy_table(world.strategies[0]), provenance()))
         write_series(tmp / "run.npz", record.series)
-        write_csv(tmp / "run.csv", record.series)
+        write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
         write_json(tmp / "summary.json", summary)
         if figures:
             plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                              f"{scn.name} ({scn.strategy}, seed {scn.seed})",
-                              len(world.initial_poses) // len(world.strategies))
+                              f"{scn.name} ({scn.strategy}, seed {scn.seed})", world.roles)
         if video and len(record.series["t"]):
             from testbed.figures.video import write_video  # cv2 only when asked for
 
-            write_video(tmp / "video.mp4", scn, record.series, progress=progress)
+            write_video(tmp / "video.mp4", scn, record.series, world.roles, progress=progress)
     return summary

@@ -1,6 +1,6 @@
 """The control loop of one run, the same for every backend.
 
-Each control period (DESIGN.md "Data flow of one control period"): the
+Each control period (docs/design.md "Data flow of one control period"): the
 localizer and the flow probe observe the true state, each team's strategy
 turns the observations into (V, theta) commands, the simulator advances one
 period holding them, and everything is recorded. Faults (each episode's onset)
@@ -25,7 +25,14 @@ __all__ = ["RunRecord", "run_world"]
 
 @dataclass
 class RunRecord:
-    """Time series of shape (T, N, ...) keyed as in ``run.npz``, and the verdict."""
+    """Time series keyed as in ``run.npz``, and the verdict.
+
+    Per robot (T, N, ...): ``true_xy``, ``true_heading``, ``measured_xy``, ``measured_uv``,
+    ``command`` (V, theta), ``mode`` (``robots.team.Mode`` values), ``saturated`` and
+    ``localizer_fresh`` (bool), and the backend's own series with the dtype it gives them
+    (``drive_saturated`` is bool). Per team: ``estimate_xy`` (T, teams, 2), whatever the number
+    of teams. ``t`` is (T,).
+    """
 
     series: dict[str, np.ndarray]
     faults: list[Fault]
@@ -38,9 +45,8 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
     scn = world.scenario
     n_steps = int(round(scn.duration / scn.control_period))
     n = len(world.initial_poses)
-    n_teams = len(world.strategies)
-    size = n // n_teams
-    teams = [slice(size * k, size * (k + 1)) for k in range(n_teams)]
+    teams = world.teams
+    n_teams = len(teams)
     buf = {
         "t": np.zeros(n_steps),
         "true_xy": np.zeros((n_steps, n, 2)),
@@ -89,7 +95,7 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         sim.step(speed, heading, reading.pose)
         for key, value in sim.series().items():
             if key not in buf:
-                buf[key] = np.zeros((n_steps, *np.shape(value)))
+                buf[key] = np.zeros((n_steps, *np.shape(value)), dtype=np.asarray(value).dtype)
             buf[key][k] = value
         true = sim.poses()
         outside = np.flatnonzero(~world.flow.domain.contains(true[:, :2]))
@@ -104,6 +110,4 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
             break
     wall = time.perf_counter() - started
     series = {key: value[:done] for key, value in buf.items()}
-    if n_teams == 1:
-        series["estimate_xy"] = series["estimate_xy"][:, 0]
     return RunRecord(series, faults, status, wall)

@@ -1,19 +1,18 @@
 """The start formation of a straddle chain: Assumption 1 for N = 2k + 1 robots.
 
-The paper's Assumption 1 puts C on the boundary and L, R at d_min on either
-side along its normal. A chain (``robots.chain_strategy``) puts its k
-trackers on the boundary at ``spacing`` apart in arc length, centred on the
-point of the boundary nearest the start point; its end straddlers across
-from the end trackers and every shared straddler across from the arc
-midpoint between its two trackers, each at d_min on its side (S_0 on the
-negative side, as L). With N = 3 this is the paper's start.
+The paper's Assumption 1 puts C on the boundary and L, R at d_min on either side along its
+normal: that is the start of a chain of one tracker (N = 3), at the boundary point nearest the
+start point. A longer chain (``robots.team.formation``) puts its k trackers on the boundary
+``start.spacing`` apart in arc length, centred on that point; its end straddlers across from
+the end trackers and every shared straddler across from the arc midpoint between its two
+trackers, each at d_min on its side (S_0 on the negative side, as L).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from robots.chain_strategy import ChainParams, straddler_side
+from robots.team.formation import straddler_side
 from testbed.errors import UsageError
 from testbed.groundtruth.curves import project
 from testbed.scoring.truth import Truth
@@ -36,9 +35,13 @@ def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
 def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float,
                     d_min: float) -> np.ndarray:
     """(N, 2) start positions of one chain centred on the boundary point nearest ``point``."""
+    c, normal = truth.anchor(np.asarray(point, dtype=float))
+    if robots == 3:
+        # one tracker: nothing to spread along the boundary, so no detour through its arc
+        return np.array([c - d_min * normal, c, c + d_min * normal])
     line = truth.polylines(0.0)[0]
     lengths = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
-    centre = float(project(line, truth.anchor(np.asarray(point, dtype=float))[0]).arclength)
+    centre = float(project(line, c).arclength)
     arcs = chain_arcs(centre, robots, spacing)
     if truth.period:
         arcs = arcs % truth.period
@@ -54,10 +57,11 @@ def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float
     return xy
 
 
-def chain_start(scn: Scenario, truth: Truth, params: ChainParams) -> np.ndarray:
-    """(N x teams, 2) start positions, one chain per start point."""
+def chain_start(scn: Scenario, truth: Truth, robots: int, d_min: float) -> np.ndarray:
+    """(N x teams, 2) start positions, one chain of ``robots`` per start point, spaced
+    ``scn.start.spacing`` apart."""
     if scn.start.kind != "assumption1":
         raise UsageError(f"{scn.source}: key 'start.kind': a chain starts by 'assumption1' "
                          "(one start point per chain)")
-    return np.concatenate([chain_positions(truth, p, params.robots, params.spacing, params.d_min)
+    return np.concatenate([chain_positions(truth, p, robots, scn.start.spacing, d_min)
                            for p in scn.start.points])

@@ -7,12 +7,14 @@ repeatable bit for bit and changing one noise does not reshuffle another.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
-from robots.strategies import make_strategy
-from robots.team import TeamStrategy
+from robots.team import TeamSettings, TeamStrategy
+from robots.trackers import available_trackers, make_team
 from testbed.errors import UsageError
 from testbed.flows import ScaledFlow, TimeReversed, make_flow
 from testbed.flows.base import Flow, FlowError
@@ -24,14 +26,18 @@ from testbed.sensors.radio import link_teams
 from testbed.settings.scenario import Scenario
 from testbed.sim.base import Simulator
 from testbed.sim.kinematic import KinematicSimulator
+from testbed.validation import Origins, build, fields_of, unknown_key_error
 
-__all__ = ["World", "build_flow", "build_world", "initial_poses"]
+__all__ = ["World", "build_flow", "build_world", "initial_poses", "strategy_table", "team_settings"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
 
 @dataclass
 class World:
+    """Everything a run needs. The robots of all teams sit in one row, team after team, each
+    team's robots in its own order (``TeamStrategy``); the properties below say where."""
+
     scenario: Scenario
     flow: Flow
     truth: Truth
@@ -41,6 +47,34 @@ class World:
     strategies: list[TeamStrategy]
     initial_poses: np.ndarray
     d_min: float
+
+    @property
+    def teams(self) -> list[slice]:
+        """Each team's rows among all robots."""
+        rows, start = [], 0
+        for strategy in self.strategies:
+            rows.append(slice(start, start + strategy.size))
+            start += strategy.size
+        return rows
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """Every robot's role ("L", "C" or "R"; ``TeamStrategy.roles``), team after team."""
+        return tuple(role for strategy in self.strategies for role in strategy.roles)
+
+    @property
+    def triples(self) -> np.ndarray:
+        """(K, 3) the rows (left, tracker, right) of every triple of every team."""
+        return np.array([[team.start + i for i in triple]
+                         for team, strategy in zip(self.teams, self.strategies, strict=True)
+                         for triple in strategy.triples], dtype=int).reshape(-1, 3)
+
+    @property
+    def trackers(self) -> np.ndarray:
+        """(teams, k) the rows of every team's trackers, in chain order."""
+        return np.array([[team.start + i for i in strategy.trackers]
+                         for team, strategy in zip(self.teams, self.strategies, strict=True)],
+                        dtype=int)
 
 
 def build_flow(scn: Scenario) -> Flow:
@@ -57,25 +91,53 @@ def build_flow(scn: Scenario) -> Flow:
 
 def initial_poses(scn: Scenario, truth: Truth, flow: Flow, strategy: TeamStrategy
                   ) -> np.ndarray:
-    """(N, 3) start poses, teams ordered L, C, R; headings along the local flow.
+    """(N x teams, 3) start poses, team after team, each in its own order; headings along the
+    local flow.
 
-    Assumption 1: C at the point of the truth nearest each start point, L and
-    R at d_min on either side along its normal (L on the negative side); a
-    straddle chain spreads its trackers along the truth (``testbed.run.start``).
+    Explicit positions as given; otherwise one chain per start point (``testbed.run.start``:
+    Assumption 1, the paper's start for a team of three).
     """
-    d_min = strategy.params.d_min
-    if getattr(strategy, "team_size", 3) != 3:
-        xy = chain_start(scn, truth, strategy.params)
-    elif scn.start.kind == "explicit":
+    if scn.start.kind == "explicit":
         xy = np.array(scn.start.positions, dtype=float)
     else:
-        rows = []
-        for point in scn.start.points:
-            c, normal = truth.anchor(np.asarray(point, dtype=float))
-            rows += [c - d_min * normal, c, c + d_min * normal]
-        xy = np.array(rows)
+        xy = chain_start(scn, truth, strategy.size, strategy.settings.d_min)
     uv = flow.velocity(0.0, xy)
     return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
+
+
+def team_settings(name: str, table: Mapping[str, Any], origins: Origins
+                  ) -> tuple[TeamSettings, Any]:
+    """The ``[strategy]`` table (without ``name``) as the team's and tracker ``name``'s
+    settings, split by field name, with the tracker's team defaults; UsageError naming the key.
+
+    A key that only another tracker reads is left out for now, so that switching the tracker
+    (``--set strategy.name=...``, ``testbed compare``) keeps working on a scenario written for
+    another one; the scenario loader will drop (and list) such keys when it validates
+    ``[strategy]`` itself.
+    """
+    trackers = available_trackers()
+    spec = trackers.get(name)
+    if spec is None:
+        raise UsageError(f"{origins.of('strategy.name')}: key 'strategy.name': {name!r} is not "
+                         f"one of {', '.join(map(repr, trackers))}")
+    team_keys, own = fields_of(TeamSettings), fields_of(spec.settings)
+    others = {key for other in trackers.values() for key in fields_of(other.settings)}
+    for key in table:
+        if key not in team_keys and key not in own and key not in others:
+            raise unknown_key_error("strategy", key, ["name", *team_keys, *own], origins,
+                                    f" of tracker '{name}'")
+    context = f" of tracker '{name}'"
+    team = build(TeamSettings, {k: v for k, v in table.items() if k in team_keys}, "strategy",
+                 origins, context=context, defaults=spec.team_defaults)
+    tracker = build(spec.settings, {k: v for k, v in table.items() if k in own}, "strategy",
+                    origins, context=context)
+    return team, tracker
+
+
+def strategy_table(strategy: TeamStrategy) -> dict[str, Any]:
+    """The team's and its tracker's settings, field by field, as a ``[strategy]`` table
+    (without ``name``) that ``team_settings`` reads back to the same settings."""
+    return {**asdict(strategy.settings), **asdict(strategy.tracker_settings)}
 
 
 ARENA_KEYS = ("physics_rate", "drive_rate", "solver_iterations", "gui")
@@ -111,17 +173,22 @@ def build_world(scn: Scenario) -> World:
     streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in
                                  np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
                        strict=True))
-    n_teams = len(scn.start.points) if scn.start.kind == "assumption1" else \
-        len(scn.start.positions) // 3
-    try:
-        strategies = [make_strategy(scn.strategy, scn.strategy_params) for _ in range(n_teams)]
-    except ValueError as err:
-        raise UsageError(f"{scn.source}: [strategy] {err}") from None
-    d_min = strategies[0].params.d_min
+    team, tracker = team_settings(scn.strategy, scn.strategy_params, Origins(scn.source))
+
+    def make() -> TeamStrategy:
+        return make_team(scn.strategy, team, tracker)
+
+    if scn.start.kind == "assumption1":
+        n_teams = len(scn.start.points)
+    elif len(scn.start.positions) % team.robots:
+        raise UsageError(f"{scn.source}: key 'start.positions': explicit starts need "
+                         f"{team.robots} [x, y] per team (strategy.robots)")
+    else:
+        n_teams = len(scn.start.positions) // team.robots
+    strategies = [make() for _ in range(n_teams)]
     truth = build_truth(scn, flow)
     loc = scn.localizer
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
-    team_size = getattr(strategies[0], "team_size", 3)
     poses = initial_poses(scn, truth, flow, strategies[0])
     if loc.mode == "truth":
         localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency,
@@ -132,6 +199,5 @@ def build_world(scn: Scenario) -> World:
         localizer = make_camera_localizer(scn, len(poses), streams["localizer"])
     simulator = _simulator(scn, flow, len(poses), streams["environmental"])
     if not scn.radio.perfect:
-        strategies = link_teams(scn.radio, lambda: make_strategy(scn.strategy, scn.strategy_params),
-                                len(strategies), team_size, streams["radio"], simulator)
-    return World(scn, flow, truth, simulator, localizer, probe, strategies, poses, d_min)
+        strategies = link_teams(scn.radio, make, len(strategies), streams["radio"], simulator)
+    return World(scn, flow, truth, simulator, localizer, probe, strategies, poses, team.d_min)

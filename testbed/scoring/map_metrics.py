@@ -13,26 +13,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from testbed.scoring.metrics import team_indices
 from testbed.scoring.truth import Truth
 
-__all__ = ["MAP_BIN", "MAPPING_STRATEGIES", "map_metrics"]
+__all__ = ["MAP_BIN", "map_metrics"]
 
 MAP_BIN = 0.25
 """Arc bin of the mapped length, in units of d_min: fine against the spacing
 of a formation (several d_min), coarse against one control period's advance."""
 
-MAPPING_STRATEGIES = ("chain",)
-"""Strategies scored by the map metrics at every N (N = 3 is the baseline of a sweep
-over N); teams larger than three are always."""
-
-
 def map_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
-                team_size: int) -> dict:
-    """The map scores of a run whose teams of ``team_size`` have trackers at odd indices."""
+                trackers: np.ndarray) -> dict:
+    """The map scores of a run whose teams' trackers are the rows ``trackers`` (teams, k) of
+    its robots, each team's in chain order (``TeamStrategy.trackers``)."""
     t, xy = series["t"], series["measured_xy"]
-    trackers = team_indices(xy.shape[1], team_size)[1]
-    points = xy[:, trackers]
+    trackers = np.asarray(trackers)
+    points = xy[:, trackers.ravel()]
     error = truth.distance(t, points)
     arc = truth.arc_position(t, points)
     width = MAP_BIN * d_min
@@ -41,7 +36,7 @@ def map_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
     length = len(np.unique(np.floor(covered / width))) * width
     if truth.period:
         length = min(length, truth.period)
-    per_team = arc.reshape(len(t), -1, (team_size - 1) // 2)
+    per_team = arc.reshape(len(t), *trackers.shape)
     gaps = np.diff(per_team, axis=2)
     if truth.period:
         gaps = (gaps + truth.period / 2) % truth.period - truth.period / 2

@@ -1,4 +1,5 @@
-"""Scores of a run against ground truth (issue: kinematic team, section 5).
+"""Scores of a run against ground truth (docs/design.md
+"Ground truth and scores").
 
 Every distance is in the scenario's units; ``*_dmin`` versions divide by the
 team's d_min. A straddle holds when L and R lie on opposite sides of the true
@@ -9,22 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.team import ACTIVE
+from robots.team import Mode
 from testbed.scoring.truth import Truth
 
-__all__ = ["compute_metrics", "team_indices"]
-
-
-def team_indices(n_robots: int, team_size: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Indices of every triple's two straddlers and tracker C, as (left, centre, right).
-
-    Teams of ``team_size`` robots sit in a row, each ordered L, C, R (three) or
-    as a straddle chain S, C, S, ..., S (``robots.chain_strategy``), whose
-    triples share their straddlers.
-    """
-    base = np.arange(0, n_robots, team_size)
-    centre = (base[:, None] + np.arange(1, team_size, 2)).ravel()
-    return centre - 1, centre, centre + 1
+__all__ = ["compute_metrics"]
 
 
 def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
@@ -38,14 +27,13 @@ def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
 
 
 def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
-                    team_size: int = 3) -> dict:
-    """The metrics of ``summary.json`` (means over teams, or triples of a chain, where
-    there are several)."""
+                    triples: np.ndarray) -> dict:
+    """The metrics of ``summary.json``: means over every triple (left, tracker, right) of
+    ``triples`` (K, 3), rows of the series' robots (``TeamStrategy.triples`` of each team),
+    and over the teams' estimates."""
     t, xy = series["t"], series["true_xy"]
-    left, centre, right = team_indices(xy.shape[1], team_size)
+    left, centre, right = np.asarray(triples).T
     estimate = series["estimate_xy"]
-    if estimate.ndim == 2:
-        estimate = estimate[:, None, :]
     c_error = truth.distance(t, xy[:, centre])
     estimate_error = truth.distance(t, estimate)
     straddle = truth.side(t, xy[:, left]) * truth.side(t, xy[:, right]) < 0
@@ -60,7 +48,7 @@ def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
         "straddle_fraction": float(straddle.mean()),
         "first_straddle_loss_t": float(t[lost[0]]) if len(lost) else None,
         "arc_speed": _arc_speed(t, truth.arc_position(t, xy[:, centre]), truth.period),
-        "active_fraction": float((series["mode"][:, straddlers] == ACTIVE).mean()),
+        "active_fraction": float((series["mode"][:, straddlers] == Mode.ACTIVE).mean()),
         "saturation_fraction": float(series["saturated"].mean()),
         "duration": float(t[-1] - t[0]) if len(t) else 0.0,
     }

@@ -22,7 +22,7 @@ bit, as one without a radio.
 
 ``RadioLink`` puts the radio between a team's measurements and its onboard
 software: every robot runs its own copy of the team strategy on what it has
-heard (``robots.decentralized``).
+heard (``robots.team.decentralized``).
 """
 
 from __future__ import annotations
@@ -30,11 +30,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from robots.decentralized import COPINGS, DecentralizedTeam, StaleHandling
-from robots.team import TeamCommand, TeamObservation, TeamStrategy
+from robots.team import TeamCommand, TeamObservation, TeamSettings, TeamStrategy
+from robots.team.decentralized import COPINGS, DecentralizedTeam, StaleHandling
 from testbed.sim.base import Simulator
 
 __all__ = ["RadioError", "RadioSpec", "RadioChannel", "RadioLink", "link_teams",
@@ -61,7 +62,7 @@ class RadioSpec:
     transition probabilities per message, in [0, 1], burst_exit > 0.
     burst_drop: loss probability in the bad state, in [0, 1].
     coping, hold_after: what the onboard software does with stale teammates
-    (``robots.decentralized.StaleHandling``).
+    (``robots.team.decentralized.StaleHandling``).
     """
 
     latency: float = 0.0
@@ -216,9 +217,12 @@ class RadioLink(TeamStrategy):
         self.channel, self.team, self._true_xy = channel, team, true_xy
 
     @property
-    def params(self):
-        """The team strategy's parameters (those of robot 0's copy)."""
-        return self.team.params
+    def settings(self) -> TeamSettings:
+        return self.team.settings
+
+    @property
+    def tracker_settings(self) -> Any:
+        return self.team.tracker_settings
 
     @property
     def estimate(self) -> np.ndarray:
@@ -229,17 +233,19 @@ class RadioLink(TeamStrategy):
         return self.team.step_views(obs.t, *views)
 
 
-def link_teams(spec: RadioSpec, build: Callable[[], TeamStrategy], teams: int, size: int,
+def link_teams(spec: RadioSpec, build: Callable[[], TeamStrategy], teams: int,
                rng: np.random.Generator, simulator: Simulator) -> list[RadioLink]:
-    """``teams`` teams of ``size`` robots (in a row in ``simulator``) behind the radio
-    ``spec``, one channel each drawing on ``rng``; ``build`` makes one strategy copy."""
+    """``teams`` teams (in a row in ``simulator``) behind the radio ``spec``, one channel each
+    drawing on ``rng``; ``build`` makes one strategy copy."""
     handling = StaleHandling(spec.coping, spec.hold_after)
-
-    def team_xy(k: int) -> Callable[[], np.ndarray]:
-        return lambda: simulator.poses()[k * size:(k + 1) * size, :2]
-
-    return [RadioLink(RadioChannel(spec, size, rng), DecentralizedTeam(build, size, handling),
-                      team_xy(k)) for k in range(teams)]
+    links, start = [], 0
+    for _ in range(teams):
+        team = DecentralizedTeam(build, handling)
+        rows = slice(start, start + team.size)
+        links.append(RadioLink(RadioChannel(spec, team.size, rng), team,
+                               lambda rows=rows: simulator.poses()[rows, :2]))
+        start = rows.stop
+    return links
 
 
 def radio_metrics(strategies: list[TeamStrategy]) -> dict[str, float | None]:

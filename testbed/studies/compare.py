@@ -344,7 +344,7 @@ def plot_grid(path: Path, results: Sequence[RunResult], panel: float = 2.6) -> N
             t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
             for line in truth.polylines(t_end):
                 ax.plot(line[:, 0], line[:, 1], "k-", lw=1.0)
-            draw_tracks(ax, series["true_xy"])
+            draw_tracks(ax, series["true_xy"], result.summary["team"]["roles"])
             box = truth.window
             ax.set_xlim(box.xmin, box.xmax)
             ax.set_ylim(box.ymin, box.ymax)

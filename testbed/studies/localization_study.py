@@ -98,7 +98,7 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
     told, true = np.array(recording.told), np.array(recording.true)
     position = np.linalg.norm(told[..., :2] - true[..., :2], axis=-1)
     heading = np.degrees(np.abs((told[..., 2] - true[..., 2] + np.pi) % (2 * np.pi) - np.pi))
-    metrics = compute_metrics(record.series, world.truth, world.d_min)
+    metrics = compute_metrics(record.series, world.truth, world.d_min, world.triples)
     spec = world.scenario
     simulated = len(record.series["t"]) * spec.control_period
     return {

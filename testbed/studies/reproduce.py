@@ -48,14 +48,14 @@ def _phase_portrait(path: Path) -> None:
     plt.close(fig)
 
 
-def _fig5(path: Path, run_dir: Path) -> None:
+def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
     scn = load_scenario("double-gyre")
     flow = build_flow(scn)
     grid = Grid(flow.domain, 201, 101)
     series = dict(np.load(run_dir / "run.npz"))
     fields = [(t, grid.x, grid.y, ftle(flow, grid, t, FIG5_FTLE_T)) for t in FIG5_TIMES]
     plot_gyre_panels(path, series, fields,
-                     "Fig. 5: team tracking the LCS of the noisy periodic double gyre")
+                     "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles)
 
 
 def _verdict(summary: dict) -> str:
@@ -104,6 +104,7 @@ def reproduce(out: Path, progress: bool = True, force: bool = False) -> Path:
         (tmp / "fig1a-sine.png").write_bytes((tmp / "sine" / "trajectories.png").read_bytes())
         (tmp / "fig1b-star.png").write_bytes((tmp / "star" / "trajectories.png").read_bytes())
         _phase_portrait(tmp / "fig4-phase-portrait.png")
-        _fig5(tmp / "fig5-double-gyre.png", tmp / "double-gyre")
+        _fig5(tmp / "fig5-double-gyre.png", tmp / "double-gyre",
+              dict(rows)["double-gyre"]["team"]["roles"])
         (tmp / "report.md").write_text(_report(rows))
     return out

@@ -1,4 +1,5 @@
-"""The radio (testbed.sensors.radio) and the robots' decentralized copies (robots.decentralized).
+"""The radio (testbed.sensors.radio) and the robots' decentralized copies
+(robots.team.decentralized).
 
 Exact answers where the channel has one (latency, message period, range, the
 perfect radio), the long-run statistics of loss and bursts within binomial
@@ -10,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from robots.decentralized import HOLD, DecentralizedTeam, StaleHandling
-from robots.strategies import make_strategy
-from robots.team import TeamCommand, TeamObservation, TeamStrategy
+from robots.team import Mode, TeamCommand, TeamObservation, TeamSettings, TeamStrategy
+from robots.team.decentralized import DecentralizedTeam, StaleHandling
+from robots.trackers import make_team
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.run.rundir import summarize
@@ -126,8 +127,8 @@ def test_the_same_seed_gives_the_same_messages():
 class _Recorder(TeamStrategy):
     """Records what it is shown and commands nothing: to read the copies' inputs."""
 
-    class params:  # stands in for a strategy's parameter dataclass
-        top_speed = 1.0
+    settings = TeamSettings(top_speed=1.0)
+    tracker_settings = None
 
     def __init__(self):
         self.seen = []
@@ -149,7 +150,7 @@ def _views(t, xy, stamp, n=3):
 
 
 def test_extrapolation_dead_reckons_a_teammate_moving_at_constant_velocity():
-    team = DecentralizedTeam(_Recorder, 3, StaleHandling("extrapolate"))
+    team = DecentralizedTeam(_Recorder, StaleHandling("extrapolate"))
     velocity = np.array([0.3, -0.1])
     for s in (0.0, 0.5):  # two messages from every robot, then none for a while
         team.step_views(*_views(s, np.ones((3, 2)) + velocity * s, np.full(3, s)))
@@ -164,22 +165,23 @@ def test_extrapolation_dead_reckons_a_teammate_moving_at_constant_velocity():
 
 
 def test_a_robot_holds_station_when_a_teammate_is_stale_and_waits_for_one_never_heard():
-    team = DecentralizedTeam(_Recorder, 3, StaleHandling(hold_after=1.0))
+    team = DecentralizedTeam(_Recorder, StaleHandling(hold_after=1.0))
     t, xy, flow, stamp = _views(0.0, np.zeros((3, 2)), np.full(3, 0.0))
     stamp[0, 2] = -np.inf
     cmd = team.step_views(t, xy, flow, stamp)
-    assert cmd.mode.tolist() == [HOLD, 0, 0]
+    assert cmd.mode.tolist() == [Mode.HOLD, 0, 0]
     t, xy, flow, stamp = _views(2.0, np.zeros((3, 2)), np.full(3, 2.0))
     stamp[1, 0] = 0.5  # robot 1 last heard robot 0 1.5 ago
     cmd = team.step_views(t, xy, flow, stamp)
-    assert cmd.mode.tolist() == [0, HOLD, 0]
+    assert cmd.mode.tolist() == [0, Mode.HOLD, 0]
     assert cmd.speed[1] == pytest.approx(0.2) and abs(cmd.heading[1]) == pytest.approx(math.pi)
 
 
 def test_copies_on_a_perfect_radio_command_exactly_as_the_central_strategy():
     world = build_world(load_scenario("star", ["duration=3"]))
-    central = make_strategy("paper", {})
-    team = DecentralizedTeam(lambda: make_strategy("paper", {}), 3)
+    central = make_team("paper")
+    team = DecentralizedTeam(lambda: make_team("paper"))
+    assert team.size == 3 and team.roles == central.roles and team.estimator == 1
     sim = world.simulator
     sim.reset(world.initial_poses, 0.0)
     for _ in range(30):
@@ -197,7 +199,7 @@ def test_copies_on_a_perfect_radio_command_exactly_as_the_central_strategy():
 def _series(overrides, radio_spec=None):
     world = build_world(load_scenario("star", overrides))
     if radio_spec is not None:
-        world.strategies = link_teams(radio_spec, lambda: make_strategy("paper", {}), 1, 3,
+        world.strategies = link_teams(radio_spec, lambda: make_team("paper"), 1,
                                       np.random.default_rng(0), world.simulator)
     record = run_world(world)
     return world, record

@@ -85,7 +85,7 @@ def test_run_directory_holds_the_documented_files(tmp_path):
     assert run["t"].shape == (steps,)
     for key in ("true_xy", "measured_xy", "measured_uv", "command"):
         assert run[key].shape == (steps, 3, 2)
-    assert run["mode"].shape == (steps, 3) and run["estimate_xy"].shape == (steps, 2)
+    assert run["mode"].shape == (steps, 3) and run["estimate_xy"].shape == (steps, 1, 2)
     metrics = json.loads((out / "summary.json").read_text())["metrics"]
     for key in ("c_error_mean", "c_error_p95", "c_error_max", "estimate_error_mean",
                 "straddle_fraction", "first_straddle_loss_t", "arc_speed", "active_fraction",
