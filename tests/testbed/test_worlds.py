@@ -47,13 +47,14 @@ def _check_start(world, robots: int) -> None:
     np.testing.assert_allclose(np.sin(poses[:, 2]), uv[:, 1] / np.hypot(*uv.T), atol=1e-12)
     size = robots // len(world.strategies)
     t0 = np.zeros(1)
-    for team in xy.reshape(len(world.strategies), size, 2):
+    for strategy, team in zip(world.strategies, xy.reshape(-1, size, 2), strict=True):
+        # the chain S, C, S, ..., S with its straddlers alternating L, R from the negative side
+        assert strategy.roles == tuple("LCRC" * size)[:size]
         distance = world.truth.distance(t0, team[None])[0]
         side = world.truth.side(t0, team[None])[0]
-        trackers, straddlers = distance[1::2], distance[0::2]
-        assert np.all(trackers < 1e-6 * world.d_min), trackers
-        np.testing.assert_allclose(straddlers, world.d_min, rtol=1e-2)
-        assert np.all(side[0:-2:2] * side[2::2] == -1), side  # neighbours straddle the truth
+        assert np.all(distance[1::2] < 1e-6 * world.d_min), distance
+        np.testing.assert_allclose(distance[0::2], world.d_min, rtol=1e-2)
+        assert list(side[0::2]) == [{"L": -1, "R": 1}[r] for r in strategy.roles[0::2]], side
     world.simulator.reset(poses, 0.0)
     np.testing.assert_allclose(world.simulator.poses(), poses, rtol=0, atol=1e-9)
 
