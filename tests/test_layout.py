@@ -15,6 +15,7 @@ Each failure names file:line.
 from __future__ import annotations
 
 import ast
+import functools
 import json
 import subprocess
 import sys
@@ -68,8 +69,9 @@ def _is_module(name: str) -> bool:
     return path.is_dir() or path.with_suffix(".py").is_file()
 
 
-def imports(path: Path) -> list[Import]:
-    """Every import statement of ``path``, relative ones made absolute."""
+@functools.cache
+def imports(path: Path) -> tuple[Import, ...]:
+    """Every import statement of ``path``, relative ones made absolute (read once)."""
     package = _package(path)
     if path.name != "__init__.py":
         package = package[:-1]
@@ -100,7 +102,7 @@ def imports(path: Path) -> list[Import]:
                 visit(child, module_level)
 
     visit(ast.parse(path.read_text(), str(path)), True)
-    return found
+    return tuple(found)
 
 
 def _sources(package: str) -> list[Path]:
