@@ -33,10 +33,10 @@ import pybullet as p
 from robots.drive.diff_drive import DiffDrive, DriveGains, ground_velocity
 from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, write_robot_urdf
-from testbed.arena.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sim.base import Simulator
+from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.sim.kinematic import substeps
 
 __all__ = ["PyBulletSimulator"]

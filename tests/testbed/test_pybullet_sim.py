@@ -8,8 +8,8 @@ import pytest
 
 from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import PLATE_LINK
-from testbed.arena.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.errors import UsageError
+from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.sim.pybullet_sim import PyBulletSimulator
 
 
