@@ -36,7 +36,7 @@ from robots.team.formation import Formation, chain
 from robots.team.goto import goto_velocity, saturate
 from robots.team.settings import TeamSettings
 from robots.team.straddler import SWITCHING, outrun
-from robots.team.tracker import Tracker, TripleView
+from robots.team.tracker import Tracker, TripleSamples, TripleView
 
 __all__ = ["StraddleChain"]
 
@@ -57,16 +57,20 @@ class StraddleChain(TeamStrategy):
         """Each tracker robot's ``Tracker``, by robot index."""
         self._switch = SWITCHING[settings.switching]
         self._samples = SampleHistory(f.size, settings.history, settings.history_period)
+        self._parts = [TripleSamples(self._samples, triple) for triple in f.triples]
         self._filter = LowPass(settings.filter_tau)
         self._active = [False] * len(f.straddlers)
         self._modes = np.full(f.size, Mode.TRACKER, dtype=np.int8)
         self._ends = np.array([[-settings.d_min], [settings.d_min]])
         self._targets = np.full((f.size, 2), np.nan)
-        # per tracker: its last command as a velocity, and the displacement commanded since
-        # its last sample (what the view's ``commanded`` reports)
-        self._held = np.zeros((len(f.trackers), 2))
-        self._commanded = np.zeros((len(f.trackers), 2))
+        # per tracker, as (x, y) floats: its last command as a velocity, and the displacement
+        # commanded since its last sample (what the view's ``commanded`` reports)
+        self._held = [(0.0, 0.0)] * len(f.trackers)
+        self._commanded = [(0.0, 0.0)] * len(f.trackers)
         self._last_t: float | None = None
+        # per straddler, the (triple, end) pairs of the J_hat ends it is given (P4)
+        self._given = [[(j, 0 if triple[0] == i else 1) for j, triple in enumerate(f.triples)
+                        if i in (triple[0], triple[2])] for i in f.straddlers]
 
     @property
     def settings(self) -> TeamSettings:
@@ -105,29 +109,31 @@ class StraddleChain(TeamStrategy):
             raise ValueError(f"a chain of {n} needs position, flow and stamp of shapes "
                              f"({n}, 2), ({n}, 2), ({n},) (got {shapes})")
         if self._last_t is not None:
-            self._commanded += self._held * (obs.t - self._last_t)
+            dt = obs.t - self._last_t
+            self._commanded = [(cx + hx * dt, cy + hy * dt) for (cx, cy), (hx, hy)
+                               in zip(self._commanded, self._held, strict=True)]
         self._last_t = obs.t
         samples = self._samples
         fresh = samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
 
         targets = np.empty((n, 2))
-        given: dict[int, list[np.ndarray]] = {i: [] for i in f.straddlers}
-        moves = []
-        for j, (left, c, right) in enumerate(f.triples):
-            view = TripleView(samples, (left, c, right), self._commanded[j].copy())
+        ends, moves = [], []
+        for j, c in enumerate(f.trackers):
+            view = TripleView(self._parts[j], np.array(self._commanded[j]))
             if fresh[c]:
-                self._commanded[j] = 0.0
+                self._commanded[j] = (0.0, 0.0)
             command = self.tracker_for[c].command(view)
             targets[c] = command.centre
-            # p_C -/+ d_min n (P4)
-            ends = command.centre + self._ends * command.normal
-            given[left].append(ends[0])
-            given[right].append(ends[1])
+            ends.append(command.centre + self._ends * command.normal)  # p_C -/+ d_min n (P4)
             moves.append(command.velocity)
-        for i in f.straddlers:
-            ends = given[i]
-            targets[i] = ends[0] if len(ends) == 1 else 0.5 * (ends[0] + ends[1])
+        for i, given in zip(f.straddlers, self._given, strict=True):
+            if len(given) == 1:
+                (j, end), = given
+                targets[i] = ends[j][end]
+            else:
+                (j, end), (k, other) = given
+                targets[i] = 0.5 * (ends[j][end] + ends[k][other])
 
         velocity = goto_velocity(targets, x, u, s.gain)
         for c, move in zip(f.trackers, moves, strict=True):
@@ -151,9 +157,8 @@ class StraddleChain(TeamStrategy):
             mode[i] = _ACTIVE if active else _PASSIVE
         speed, heading, saturated = saturate(velocity, s.top_speed)
 
-        for j, c in enumerate(f.trackers):
-            v, theta = float(speed[c]), float(heading[c])
-            self._held[j, 0], self._held[j, 1] = v * math.cos(theta), v * math.sin(theta)
+        v, theta = speed.tolist(), heading.tolist()
+        self._held = [(v[c] * math.cos(theta[c]), v[c] * math.sin(theta[c])) for c in f.trackers]
         e = f.estimator
         self._filter.update(samples.stamp[0, e], x[e])
         self._targets = targets

@@ -22,7 +22,8 @@ from robots.estimators.flow_fit import AffineFlow, fit_affine
 from robots.estimators.history import SampleHistory
 from robots.team.settings import TeamSettings
 
-__all__ = ["TripleView", "TrackerCommand", "Tracker", "TrackerSpec", "flow_normal"]
+__all__ = ["TripleSamples", "TripleView", "TrackerCommand", "Tracker", "TrackerSpec",
+           "flow_normal"]
 
 
 def _oriented(vector: np.ndarray, across: np.ndarray) -> np.ndarray | None:
@@ -39,6 +40,29 @@ def flow_normal(flow: np.ndarray, across: np.ndarray) -> np.ndarray | None:
     return _oriented(np.array([-flow[1], flow[0]]), across)
 
 
+class TripleSamples:
+    """The part of the team's sample buffer that one triple (left, C, right) reads: views of
+    the ``SampleHistory`` arrays, made once, that follow the buffer as it takes in samples.
+
+    newest_position, newest_flow: (3, 2) and newest_stamp: (3,) the newest samples of left, C,
+    right; position, flow: (h, 3, 2) and stamp: (h, 3) every slot of the triple's robots, in
+    robot order.
+    """
+
+    def __init__(self, samples: SampleHistory, triple: tuple[int, int, int]) -> None:
+        left, _, right = triple
+        # neighbours in the chain, so slices (views of the buffer, no copies) pick the triple
+        rows = (slice(left, right + 1) if left < right else
+                slice(left, right - 1 if right else None, -1))
+        columns = slice(min(left, right), max(left, right) + 1)
+        self.newest_position = samples.position[0, rows]
+        self.newest_flow = samples.flow[0, rows]
+        self.newest_stamp = samples.stamp[0, rows]
+        self.position = samples.position[:, columns]
+        self.flow = samples.flow[:, columns]
+        self.stamp = samples.stamp[:, columns]
+
+
 class TripleView:
     """What one tracker sees of its triple (left, C, right) this period, as sampled.
 
@@ -47,26 +71,31 @@ class TripleView:
     buffered sample of the triple's robots, slot by slot in robot order (unfilled slots
     infinitely far, stamped -inf; ``SampleHistory``). commanded: (2,) the through-water
     displacement C was commanded since its previous sample. The normals and the local affine
-    model are computed when first asked for. The arrays are the buffer's own: read only.
+    model are computed when first asked for. The arrays are the buffer's own: read them
+    during this period, copy what must outlive it.
     """
 
-    def __init__(self, samples: SampleHistory, triple: tuple[int, int, int],
-                 commanded: np.ndarray) -> None:
-        left, c, right = triple
-        # neighbours in the chain, so slices (views of the buffer, no copies) pick the triple
-        rows = (slice(left, right + 1) if left < right else
-                slice(left, right - 1 if right else None, -1))
-        columns = slice(min(left, right), max(left, right) + 1)
-        self.t = float(samples.stamp[0, c])
-        self.position = samples.position[0, rows]
-        self.flow = samples.flow[0, rows]
-        self.stamp = samples.stamp[0, rows]
-        self.sample_position = samples.position[:, columns].reshape(-1, 2)
-        self.sample_flow = samples.flow[:, columns].reshape(-1, 2)
-        self.sample_stamp = samples.stamp[:, columns].reshape(-1)
+    def __init__(self, samples: TripleSamples, commanded: np.ndarray) -> None:
+        self._samples = samples
+        self.t = float(samples.newest_stamp[1])
+        self.position = samples.newest_position
+        self.flow = samples.newest_flow
+        self.stamp = samples.newest_stamp
         self.commanded = commanded
         self._normals: tuple[np.ndarray, np.ndarray] | None = None
         self._models: dict[float, AffineFlow | None] = {}
+
+    @property
+    def sample_position(self) -> np.ndarray:
+        return self._samples.position.reshape(-1, 2)
+
+    @property
+    def sample_flow(self) -> np.ndarray:
+        return self._samples.flow.reshape(-1, 2)
+
+    @property
+    def sample_stamp(self) -> np.ndarray:
+        return self._samples.stamp.reshape(-1)
 
     def _normal_pair(self) -> tuple[np.ndarray, np.ndarray]:
         if self._normals is None:

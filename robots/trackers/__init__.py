@@ -9,7 +9,10 @@ point group ``lcs_testbed.trackers`` (``name = "package.module:SPEC"``), and
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Mapping
 from importlib.metadata import entry_points
+from types import MappingProxyType
 from typing import Any
 
 from robots.team.contract import TeamStrategy
@@ -34,9 +37,12 @@ TRACKERS: dict[str, TrackerSpec] = {
 """The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 
 
-def available_trackers() -> dict[str, TrackerSpec]:
-    """The built-in trackers and those registered under ``ENTRY_POINTS``; ValueError when a
-    plug-in's name is taken, TypeError when its entry point is not a ``TrackerSpec``."""
+@functools.cache
+def available_trackers() -> Mapping[str, TrackerSpec]:
+    """The built-in trackers and those registered under ``ENTRY_POINTS``, built-ins first;
+    ValueError when a plug-in's name is taken, TypeError when its entry point is not a
+    ``TrackerSpec``. The entry points are read once per process (a team is built per robot
+    behind a radio); ``available_trackers.cache_clear()`` reads them again."""
     found = dict(TRACKERS)
     for entry in entry_points(group=ENTRY_POINTS):
         if entry.name in found:
@@ -47,7 +53,7 @@ def available_trackers() -> dict[str, TrackerSpec]:
             raise TypeError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
                             f"TrackerSpec (got {type(spec).__name__})")
         found[entry.name] = spec
-    return found
+    return MappingProxyType(found)
 
 
 def make_team(name: str, team: TeamSettings | None = None,

@@ -50,10 +50,13 @@ class PaperSettings:
     qb_rule: Literal["cosine", "dot"] = "cosine"
 
 
+_TINY = np.finfo(float).tiny
+
+
 def _cosine(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
     """P6 normalized; a point with no interpolated flow scores 0."""
     speed = np.hypot(segment_flow[:, 0], segment_flow[:, 1])
-    return (segment_flow @ u_c) / np.maximum(speed, np.finfo(float).tiny)
+    return (segment_flow @ u_c) / np.maximum(speed, _TINY)
 
 
 def _dot(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
@@ -71,8 +74,9 @@ QB_RULES: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
 def select_q_b(segment: np.ndarray, segment_flow: np.ndarray, x_c: np.ndarray, u_c: np.ndarray,
                rule: str) -> tuple[np.ndarray, np.ndarray]:
     """(q_B, u_B) = the segment point (of ``segment`` (M, 2)) whose interpolated flow best
-    matches u_C by ``rule``, and its flow (P6). Where C measures no flow every score ties and
-    the rule has no answer; C then holds its position (q_B = x_C, u_B = 0)."""
+    matches u_C by ``rule`` (a name of ``QB_RULES``), and its flow (P6). Where C measures no
+    flow every score ties and the rule has no answer; C then holds its position (q_B = x_C,
+    u_B = 0)."""
     if not u_c.any():
         return x_c.copy(), np.zeros(2)
     best = int(QB_RULES[rule](segment_flow, u_c).argmax())

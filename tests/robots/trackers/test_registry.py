@@ -53,6 +53,14 @@ def test_make_team_names_what_it_refuses():
     assert make_team("hybrid").settings == TeamSettings(return_margin=0.8, history=8)
 
 
+@pytest.fixture(autouse=True)
+def _read_entry_points_afresh():
+    """The registry reads the entry points once per process: again for each test here."""
+    available_trackers.cache_clear()
+    yield
+    available_trackers.cache_clear()
+
+
 def _plugin(tmp_path, monkeypatch, module: str, name: str) -> None:
     """A package installed beside this one (a dist-info on sys.path) whose module ``module``
     defines a tracker and registers it as ``name``: one module and one entry point line."""
