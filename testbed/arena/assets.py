@@ -1,15 +1,25 @@
-"""The robot's URDF, generated from ``robots.drive.msrv1.MSRV1`` so the two never disagree.
+"""The robot's URDF, generated from ``robots.drive.msrv1.MSRV1`` so the two never disagree,
+and the shipped folder of asset files.
 
 Links: ``chassis`` (the base: a box and two spherical skids), ``left_wheel``
 and ``right_wheel`` (continuous joints about the body y axis, so a positive
 joint speed rolls the robot forward; spheres for collision, cylinders for
 looks), and ``top_plate`` (fixed, visual only), which a renderer textures
 with the localization marker.
+
+The repository's top-level ``assets/`` folder ships the files the PyBullet world loads, written
+from the defaults by ``testbed assets`` (assets/README.md); a wheel installs it as
+``share/lcs-testbed/assets``. A world loads a shipped file when its parameters are the ones the
+file was written from, and otherwise writes its own into a ``ScratchDir``, so that no world ever
+loads a stale file.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib.metadata
 import math
+import tempfile
 from pathlib import Path
 
 from robots.drive.msrv1 import MSRV1
@@ -18,13 +28,23 @@ __all__ = [
     "LEFT_WHEEL_JOINT",
     "RIGHT_WHEEL_JOINT",
     "PLATE_LINK",
+    "URDF_FILE",
     "robot_urdf",
     "write_robot_urdf",
+    "shipped_assets",
+    "ScratchDir",
+    "robot_urdf_file",
+    "write_shipped_urdf",
 ]
 
 LEFT_WHEEL_JOINT = "left_wheel_joint"
 RIGHT_WHEEL_JOINT = "right_wheel_joint"
 PLATE_LINK = "top_plate"
+URDF_FILE = "msrv1.urdf"
+DISTRIBUTION = "lcs-testbed"
+INSTALLED = ("share", "lcs-testbed", "assets")
+"""Where a wheel puts the folder, below its install scheme's data path (pyproject.toml
+``[tool.setuptools.data-files]``)."""
 
 
 def _box_inertia(mass: float, sx: float, sy: float, sz: float) -> str:
@@ -116,6 +136,64 @@ def robot_urdf(robot: MSRV1) -> str:
 
 def write_robot_urdf(robot: MSRV1, directory: str | Path) -> Path:
     """Write ``msrv1.urdf`` for ``robot`` into ``directory`` and return its path."""
-    path = Path(directory) / "msrv1.urdf"
+    path = Path(directory) / URDF_FILE
     path.write_text(robot_urdf(robot))
     return path
+
+
+@functools.cache
+def shipped_assets() -> Path:
+    """The shipped asset folder of this code: the checkout's ``assets/`` when the code runs from
+    a checkout (an editable install too), else the folder a wheel installed with it."""
+    checkout = Path(__file__).resolve().parents[2] / "assets"
+    if (checkout / URDF_FILE).is_file():
+        return checkout
+    try:
+        dist = importlib.metadata.distribution(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        dist = None
+    # where the file list says, or, after pip's --target (which moves the data but not the
+    # list), beside the packages
+    folders = [] if dist is None else [
+        *(Path(dist.locate_file(f)).parent for f in dist.files or ()
+          if f.parts[-4:] == (*INSTALLED, URDF_FILE)),
+        Path(dist.locate_file("")).joinpath(*INSTALLED),
+    ]
+    for folder in folders:
+        if (folder / URDF_FILE).is_file():
+            return folder.resolve()
+    raise FileNotFoundError(f"no {URDF_FILE} in {checkout} nor in an installed "
+                            f"{'/'.join(INSTALLED)}: write it with 'testbed assets'")
+
+
+class ScratchDir:
+    """A temporary folder, made on first use and removed by ``close()``: where a world writes
+    the asset files that its parameters need and the shipped folder does not hold."""
+
+    def __init__(self, prefix: str = "lcs-assets-") -> None:
+        self._prefix = prefix
+        self._tmp: tempfile.TemporaryDirectory | None = None
+
+    @property
+    def path(self) -> Path:
+        if self._tmp is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix=self._prefix)
+        return Path(self._tmp.name)
+
+    def close(self) -> None:
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+
+def write_shipped_urdf(directory: str | Path) -> list[Path]:
+    """Write the URDF that assets/ ships: the robot of the ``MSRV1`` defaults."""
+    return [write_robot_urdf(MSRV1(), directory)]
+
+
+def robot_urdf_file(robot: MSRV1, scratch: ScratchDir) -> Path:
+    """The URDF to load for ``robot``: the shipped one for the ``MSRV1`` defaults it was written
+    from, else one written into ``scratch``."""
+    if robot == MSRV1():
+        return shipped_assets() / URDF_FILE
+    return write_robot_urdf(robot, scratch.path)

@@ -1,13 +1,13 @@
 """Full 3-D frames from PyBullet's ``getCameraImage`` (docs/cameras.md "Rendering").
 
 The renderer owns a DIRECT client of its own holding a copy of the arena
-(floor, walls) and of every robot (the simulator's URDF) with its marker quad
-(``markers.write_marker_assets``), and poses them for each frame. Rendering
-never touches the physics client, so a run's motion is the same whatever
-its cameras do, frames can be drawn at camera times between control
-periods, and the kinematic backend can be filmed too. The robots stand level
-at their poses (wheel angles and tilt are not mirrored: the wheels are
-cylinders and the robots stay level on the flat floor).
+(floor, walls) and of every robot (the simulator's URDF) with its marker quad and
+texture (``marker_files``: the shipped ones for the default marker, assets/README.md),
+and poses them for each frame. Rendering never touches the physics client, so a
+run's motion is the same whatever its cameras do, frames can be drawn at camera
+times between control periods, and the kinematic backend can be filmed too. The
+robots stand level at their poses (wheel angles and tilt are not mirrored: the
+wheels are cylinders and the robots stay level on the flat floor).
 
 Frames come from TinyRenderer, PyBullet's CPU rasterizer. Its EGL plugin
 loads here (Mesa llvmpipe, no GPU) but draws neither the plates nor the
@@ -16,20 +16,27 @@ marker quads and is no faster (53 ms a frame), so it is not offered.
 
 from __future__ import annotations
 
-import tempfile
 import weakref
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
 
 from robots.drive.msrv1 import MSRV1
-from testbed.arena.assets import write_robot_urdf
+from testbed.arena.assets import ScratchDir, robot_urdf_file, shipped_assets
 from testbed.arena.world import ArenaSpec, build_arena
 from testbed.cameras.config import ARENA, ROBOT, CameraSetup
-from testbed.cameras.markers import write_marker_assets
+from testbed.cameras.markers import (
+    MAX_MARKERS,
+    QUAD_FILE,
+    MarkerSpec,
+    texture_file,
+    write_marker_assets,
+)
 from testbed.cameras.render import Canvas, Renderer, SensorNoise
 
-__all__ = ["PyBulletRenderer", "gl_matrices"]
+__all__ = ["PyBulletRenderer", "gl_matrices", "SHIPPED_MARKER", "marker_files",
+           "write_shipped_markers"]
 
 NEAR, FAR = 0.05, 20.0
 LIGHT_DIRECTION = (0.3, 0.2, 1.0)
@@ -38,6 +45,27 @@ TEXTURE_PIXELS = 50
 without filtering; a texture pre-filtered to about twice the plate's size in the
 default frames (18 px) keeps the marker's edges smooth: at 400 px, 16% of markers
 seen near 45 deg were missed, at 50 px none of 120 (many random poses)."""
+SHIPPED_MARKER = MarkerSpec.on(MSRV1(), 0.085)
+"""The marker of the shipped quad and textures: the default ``cameras.marker_size`` (0.085 m)
+on the plate of the ``MSRV1`` defaults. Another size still renders, from textures written for
+it (``marker_files``)."""
+
+
+def write_shipped_markers(directory: str | Path) -> list[Path]:
+    """Write the marker files that assets/ ships: the quad and the textures of every id of
+    the dictionary for ``SHIPPED_MARKER``, at ``TEXTURE_PIXELS``."""
+    quad, textures = write_marker_assets(directory, MAX_MARKERS, SHIPPED_MARKER, TEXTURE_PIXELS)
+    return [quad, *textures]
+
+
+def marker_files(marker: MarkerSpec, n_robots: int,
+                 scratch: ScratchDir) -> tuple[Path, list[Path]]:
+    """The quad and the textures of ids 0..n_robots - 1 to load for ``marker``: the shipped ones
+    when they were written for it, else ones written into ``scratch``."""
+    if marker.same_assets(SHIPPED_MARKER) and n_robots <= MAX_MARKERS:
+        folder = shipped_assets()
+        return folder / QUAD_FILE, [folder / texture_file(i) for i in range(n_robots)]
+    return write_marker_assets(scratch.path, n_robots, marker, TEXTURE_PIXELS)
 
 
 def gl_matrices(canvas: Canvas) -> tuple[list[float], list[float]]:
@@ -60,10 +88,10 @@ def gl_matrices(canvas: Canvas) -> tuple[list[float], list[float]]:
     return view.T.ravel().tolist(), proj.T.ravel().tolist()
 
 
-def _release(client: int, tmpdir: tempfile.TemporaryDirectory) -> None:
+def _release(client: int, scratch: ScratchDir) -> None:
     if p.isConnected(physicsClientId=client):
         p.disconnect(physicsClientId=client)
-    tmpdir.cleanup()
+    scratch.close()
 
 
 class PyBulletRenderer(Renderer):
@@ -77,12 +105,11 @@ class PyBulletRenderer(Renderer):
         self.noise = SensorNoise(max(c.width for c in setup.cameras),
                                  max(c.height for c in setup.cameras), rng)
         self.client = cid = p.connect(p.DIRECT)
-        tmpdir = tempfile.TemporaryDirectory(prefix="lcs-cameras-")
-        self._finalizer = weakref.finalize(self, _release, cid, tmpdir)
+        scratch = ScratchDir(prefix="lcs-cameras-")
+        self._finalizer = weakref.finalize(self, _release, cid, scratch)
         build_arena(arena, cid)
-        urdf = str(write_robot_urdf(robot, tmpdir.name))
-        quad, textures = write_marker_assets(tmpdir.name, n_robots, setup.marker,
-                                             TEXTURE_PIXELS)
+        urdf = str(robot_urdf_file(robot, scratch))
+        quad, textures = marker_files(setup.marker, n_robots, scratch)
         look = p.createVisualShape(p.GEOM_MESH, fileName=str(quad), physicsClientId=cid)
         self.bodies, self.markers = [], []
         for texture in textures:

@@ -19,13 +19,14 @@ import numpy as np
 from robots.drive.msrv1 import MSRV1
 
 __all__ = ["MarkerSpec", "MAX_MARKERS", "dictionary", "plate_texture", "write_marker_assets",
-           "marker_corners", "pose_from_corners", "MARKER_LIFT"]
+           "QUAD_FILE", "texture_file", "marker_corners", "pose_from_corners", "MARKER_LIFT"]
 
 DICTIONARY = cv2.aruco.DICT_4X4_50
 MAX_MARKERS = 50
 MARKER_LIFT = 5e-4
 """Height (m) of the marker quad above the plate, so that renderers never mix the two."""
 TEXTURE_PIXELS = 400
+QUAD_FILE = "marker_quad.obj"
 
 
 def dictionary() -> cv2.aruco.Dictionary:
@@ -51,6 +52,11 @@ class MarkerSpec:
     @classmethod
     def on(cls, robot: MSRV1, marker_size: float) -> MarkerSpec:
         return cls(marker_size, robot.plate_size, robot.plate_top_height + MARKER_LIFT)
+
+    def same_assets(self, other: MarkerSpec) -> bool:
+        """Whether ``write_marker_assets`` writes the same files for both markers: the height
+        enters none of them."""
+        return (self.marker_size, self.plate_size) == (other.marker_size, other.plate_size)
 
     @property
     def half_diagonal(self) -> float:
@@ -84,16 +90,21 @@ def _quad_obj(plate_size: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def texture_file(marker_id: int) -> str:
+    """The file name of marker ``marker_id``'s plate texture."""
+    return f"marker_{marker_id}.png"
+
+
 def write_marker_assets(directory: str | Path, n_robots: int, spec: MarkerSpec,
                         pixels: int = TEXTURE_PIXELS) -> tuple[Path, list[Path]]:
     """Write ``marker_quad.obj`` and ``marker_<id>.png`` (``pixels`` square, area-averaged
     from the full-resolution texture) for ids 0..n_robots - 1."""
     directory = Path(directory)
-    quad = directory / "marker_quad.obj"
+    quad = directory / QUAD_FILE
     quad.write_text(_quad_obj(spec.plate_size))
     textures = []
     for i in range(n_robots):
-        path = directory / f"marker_{i}.png"
+        path = directory / texture_file(i)
         texture = cv2.resize(plate_texture(i, spec), (pixels, pixels),
                              interpolation=cv2.INTER_AREA)
         cv2.imwrite(str(path), texture)

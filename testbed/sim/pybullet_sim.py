@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import weakref
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,7 +31,12 @@ import pybullet as p
 
 from robots.drive.diff_drive import DiffDrive, DriveGains, ground_velocity
 from robots.drive.msrv1 import MSRV1
-from testbed.arena.assets import LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, write_robot_urdf
+from testbed.arena.assets import (
+    LEFT_WHEEL_JOINT,
+    RIGHT_WHEEL_JOINT,
+    ScratchDir,
+    robot_urdf_file,
+)
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sim.base import Simulator
@@ -57,10 +61,10 @@ def _whole_steps(slow_period: float, fast_period: float, what: str) -> int:
         raise ValueError(f"{what}: {err}") from None
 
 
-def _release(client: int, tmpdir: tempfile.TemporaryDirectory) -> None:
+def _release(client: int, scratch: ScratchDir) -> None:
     if p.isConnected(physicsClientId=client):
         p.disconnect(physicsClientId=client)
-    tmpdir.cleanup()
+    scratch.close()
 
 
 def _connect(gui: bool) -> int:
@@ -141,9 +145,9 @@ class PyBulletSimulator(Simulator):
         self._tilt = np.zeros(self.n_robots)
         self._t0, self._steps = 0.0, 0
         self.client = _connect(self.gui)
-        tmpdir = tempfile.TemporaryDirectory(prefix="lcs-arena-")
-        self._finalizer = weakref.finalize(self, _release, self.client, tmpdir)
-        self._urdf = str(write_robot_urdf(self.robot, tmpdir.name))
+        scratch = ScratchDir(prefix="lcs-arena-")
+        self._finalizer = weakref.finalize(self, _release, self.client, scratch)
+        self._urdf = str(robot_urdf_file(self.robot, scratch))
 
     # -- world building -------------------------------------------------------------
 
