@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from testbed.flows.saddle import ARENA
 from testbed.run.world import build_flow
 from testbed.scoring.truth import Truth, build_truth
 from testbed.settings.scenario import Scenario
@@ -76,10 +77,10 @@ class _Overlay:
     def __init__(self, series: dict, truth: Truth, flow):
         self.series, self.truth, self.flow = series, truth, flow
         box = truth.window
-        xs = np.arange(box.xmin + ARROW_SPACING / 2 * box.width / 4.8, box.xmax,
-                       ARROW_SPACING * box.width / 4.8)
-        ys = np.arange(box.ymin + ARROW_SPACING / 2 * box.width / 4.8, box.ymax,
-                       ARROW_SPACING * box.width / 4.8)
+        xs = np.arange(box.xmin + ARROW_SPACING / 2 * box.width / ARENA.width, box.xmax,
+                       ARROW_SPACING * box.width / ARENA.width)
+        ys = np.arange(box.ymin + ARROW_SPACING / 2 * box.width / ARENA.width, box.ymax,
+                       ARROW_SPACING * box.width / ARENA.width)
         gx, gy = np.meshgrid(xs, ys)
         self.grid = np.column_stack([gx.ravel(), gy.ravel()])
         speed = np.linalg.norm(flow.velocity(0.0, self.grid), axis=-1).max()
