@@ -18,8 +18,8 @@ from testbed.settings.scenario import load_scenario
 
 
 def one_run(seed: int) -> float:
-    world = build_world(load_scenario("star", seed=seed))
-    return run_world(world).wall_seconds
+    with build_world(load_scenario("star", seed=seed)) as world:
+        return run_world(world).wall_seconds
 
 
 def main() -> None:

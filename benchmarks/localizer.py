@@ -25,6 +25,7 @@ from testbed.cameras import AnalyticSource, CameraLocalizer, camera_setup, make_
 from testbed.cameras.detect import MarkerDetector, recover
 from testbed.cameras.localizer import RenderedSource
 from testbed.cameras.markers import marker_corners
+from testbed.cameras.settings import CameraSettings
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.scoring.metrics import compute_metrics
@@ -32,7 +33,7 @@ from testbed.settings.scenario import load_scenario
 
 ANCHOR = ("anchor: TinyRenderer 640 x 480 frame ~45 ms, detection a few ms, analytic "
           "localization ~45 us per robot")
-SETUP = camera_setup({}, "benchmark")
+SETUP = camera_setup(CameraSettings())
 
 
 def jittered_poses(rng: np.random.Generator, spacing: float = 0.35) -> np.ndarray:
@@ -65,7 +66,7 @@ def frame_costs(mode: str, frames: int) -> tuple[float, float]:
 def analytic_cost(n_robots: int = 30, calls: int = 300) -> float:
     """Microseconds per robot of one analytic localization of ``n_robots``."""
     rng = np.random.default_rng(2)
-    setup = camera_setup({"pixel_noise": 0.3}, "benchmark")
+    setup = camera_setup(CameraSettings(pixel_noise=0.3))
     loc = CameraLocalizer(AnalyticSource(setup, rng), n_robots, 0.0, 0.0, 1.0, rng)
     poses = np.column_stack([rng.uniform(0.2, 4.6, n_robots), rng.uniform(0.2, 5.2, n_robots),
                              rng.uniform(-np.pi, np.pi, n_robots)])
@@ -114,9 +115,8 @@ def realtime_factor(mode: str, duration: float, repeats: int) -> tuple[float, fl
     name = "arena-star" if mode == "truth" else f"arena-star-{mode}"
     walls = []
     for _ in range(repeats):
-        world = build_world(load_scenario(name, [f"duration={duration}"]))
-        record = run_world(world)
-        world.simulator.close()
+        with build_world(load_scenario(name, [f"duration={duration}"])) as world:
+            record = run_world(world)
         walls.append(record.wall_seconds)
     s = record.series
     error = np.linalg.norm(s["measured_xy"] - s["true_xy"], axis=-1).mean()

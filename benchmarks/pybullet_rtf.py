@@ -117,11 +117,8 @@ def measure_run(teams: int, seconds: float = 30.0) -> tuple[float, str]:
     """(real-time factor, status) of a whole ``arena-star`` run with ``teams`` teams of 3."""
     scn = load_scenario("arena-star", [f"duration={seconds}",
                                        f"start.points={star_points(teams)}"])
-    world = build_world(scn)
-    try:
+    with build_world(scn) as world:
         record = run_world(world)
-    finally:
-        world.simulator.close()
     return seconds / record.wall_seconds, record.status
 
 

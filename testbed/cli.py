@@ -10,7 +10,7 @@ from testbed import __version__
 from testbed.errors import UsageError
 from testbed.flows.base import FlowError
 
-COMMAND_MODULES = ("groundtruth", "run", "sweep", "cameras", "compare", "assets")
+COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "assets")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 

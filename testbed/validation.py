@@ -82,8 +82,11 @@ def _annotation(tp: Any, meta: Mapping[str, Any]) -> Any:
         return Annotated[bool, Strict()]
     if tp is str:
         return Annotated[str, Strict()]
-    if origin is Literal:
+    if origin is Literal or tp is Any:
         return tp
+    if origin is dict:
+        key, value = typing.get_args(tp)
+        return dict[_annotation(key, {}), _annotation(value, meta)]
     if origin is tuple:
         args = typing.get_args(tp)
         inner = {k: v for k, v in meta.items() if k in _BOUNDS or k == "inf"}
@@ -139,8 +142,11 @@ def _instance(cls: type, values: Mapping[str, Any]) -> Any:
 
 def _convert(tp: Any, value: Any) -> Any:
     if isinstance(value, pydantic.BaseModel):
-        nested = next(a for a in (tp, *typing.get_args(tp)) if dataclasses.is_dataclass(a))
+        nested = next(a for a in _flatten_unions(tp) if dataclasses.is_dataclass(a))
         return _instance(nested, dict(value))
+    if isinstance(value, dict) and typing.get_origin(tp) is dict:
+        inner = typing.get_args(tp)[1]
+        return {k: _convert(inner, v) for k, v in value.items()}
     if isinstance(value, tuple) and typing.get_origin(tp) is tuple:
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
@@ -177,7 +183,7 @@ def describe_error(error: Mapping[str, Any]) -> str:
         return "is required"
     if kind == "literal_error":
         expected = message.removeprefix("Input should be ")
-        return f"{error['input']!r} is not one of {expected}"
+        return f"must be one of {expected} (got {error['input']!r})"
     message = message.removeprefix("Input should be ").removeprefix("Value error, ")
     if kind == "finite_number":
         message = "a finite number"
@@ -280,9 +286,26 @@ def _flatten(tp: Any) -> list[Any]:
 
 
 def check_relations(instance: Any, where: str, origins: Origins) -> None:
-    """Raise the first of ``instance.violations()`` (relations between fields) as a UsageError."""
+    """Raise the first of ``violations()`` (relations between fields) of ``instance`` or of any
+    settings nested in it as a UsageError naming the key."""
     violations = getattr(instance, "violations", None)
     for name, message in (violations() if violations else []):
         key = f"{where}.{name}" if where else name
         raise UsageError(f"{origins.of(key)}: key '{key}' {message} "
                          f"(got {getattr(instance, name)!r})")
+    for f in dataclasses.fields(instance):
+        for inner, value in _nested(f"{where}.{f.name}" if where else f.name,
+                                    getattr(instance, f.name)):
+            check_relations(value, inner, origins)
+
+
+def _nested(where: str, value: Any) -> Iterable[tuple[str, Any]]:
+    """The settings dataclasses inside a field's value, with their dotted keys."""
+    if dataclasses.is_dataclass(value):
+        yield where, value
+    elif isinstance(value, tuple):
+        for k, item in enumerate(value):
+            yield from _nested(f"{where}[{k}]", item)
+    elif isinstance(value, dict):
+        for k, item in value.items():
+            yield from _nested(f"{where}.{k}", item)

@@ -28,8 +28,9 @@ ROBOTS_ALLOWED = frozenset({"__future__", "numpy", "scipy", "robots", *sys.stdli
 ROBOTS_FORBIDDEN = ("testbed", "pybullet", "cv2", "matplotlib", "pydantic", "tqdm", "dask")
 
 LAYERS = (
-    ("", "settings", "errors", "validation"),
+    ("", "errors", "validation"),
     ("flows", "groundtruth", "sensors", "sim", "arena", "cameras"),
+    ("settings",),
     ("scoring",),
     ("figures",),
     ("run",),
@@ -37,8 +38,10 @@ LAYERS = (
     ("commands", "cli", "__main__"),
 )
 """testbed's parts (subpackages and top-level modules; "" is ``testbed/__init__.py``) by
-layer, low to high: the settings types and the errors they raise; the components of the
-world; scoring; figures; running a scenario; studies made of many runs; the command line."""
+layer, low to high: the errors and the one validation mechanism; the components of the
+world, each with its own settings types; the scenario, which assembles those settings into one
+validated whole; scoring; figures; running a scenario; studies made of many runs; the command
+line."""
 LAYER = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
 
 

@@ -8,20 +8,26 @@
 - ``localizer``, ``build``: the camera localizer and the factory of every mode.
 """
 
-from testbed.cameras.build import (
-    CAMERA_MODES,
-    RENDERED_MODES,
-    make_camera_localizer,
-    make_renderer,
-    scenario_setup,
-)
-from testbed.cameras.config import CameraSetup, camera_setup
-from testbed.cameras.localizer import AnalyticSource, CameraLocalizer, RenderedSource
-from testbed.cameras.markers import MarkerSpec
-from testbed.cameras.model import Camera, CameraError, CameraNetwork
+import importlib
 
-__all__ = [
-    "CAMERA_MODES", "RENDERED_MODES", "make_camera_localizer", "make_renderer", "scenario_setup",
-    "CameraSetup", "camera_setup", "AnalyticSource", "CameraLocalizer", "RenderedSource",
-    "MarkerSpec", "Camera", "CameraError", "CameraNetwork",
-]
+_EXPORTS = {
+    "CAMERA_MODES": "testbed.sensors.localizer", "RENDERED_MODES": "testbed.cameras.build",
+    "make_camera_localizer": "testbed.cameras.build", "make_renderer": "testbed.cameras.build",
+    "CameraSetup": "testbed.cameras.config", "camera_setup": "testbed.cameras.config",
+    "CameraSettings": "testbed.cameras.settings",
+    "CameraUnitSettings": "testbed.cameras.settings",
+    "AnalyticSource": "testbed.cameras.localizer", "CameraLocalizer": "testbed.cameras.localizer",
+    "RenderedSource": "testbed.cameras.localizer", "MarkerSpec": "testbed.cameras.markers",
+    "Camera": "testbed.cameras.model", "CameraError": "testbed.cameras.model",
+    "CameraNetwork": "testbed.cameras.model",
+}
+"""Public names and their modules; imported on first use (PEP 562), so that reading a
+scenario's ``[cameras]`` settings loads neither OpenCV nor PyBullet."""
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'testbed.cameras' has no attribute {name!r}")
+    return getattr(importlib.import_module(_EXPORTS[name]), name)

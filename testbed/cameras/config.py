@@ -1,20 +1,10 @@
-"""The scenario's ``[cameras]`` table, validated into a ``CameraSetup``.
+"""The scenario's camera settings (``testbed.cameras.settings``) made into a ``CameraSetup``.
 
-Network-wide keys: ``rate`` (Hz, 30), ``marker_size`` (m, 0.085), ``pixel_noise``
-(analytic mode: standard deviation of each detected corner, px, 0.0),
-``noise`` (rendered modes: sensor noise in grey levels, 2.0, the default of
-every camera), ``min_marker_pixels`` (12). Cameras are either ``[[cameras.units]]`` tables
-(``name``, ``position`` [x, y, z] m, ``yaw`` and ``tilt`` deg, ``resolution``
-[w, h] px, ``fov`` vertical deg or ``focal`` [fx, fy] px, ``principal``
-[cx, cy] px, ``distortion`` [k1, k2], ``noise``) or, without units, a grid:
-``grid`` [columns along x, rows along y] ([2, 2]) at ``height`` (3 m) with
-``resolution`` ([640, 480]), each camera centred over its cell, its image's
-long side along the cell's long side and its focal length the longest that
-keeps its cell plus ``overlap`` (0.1 m) in view at the marker's height.
-
-The network must see a whole marker, at ``min_marker_pixels`` or more per
-side, everywhere a robot's centre can be (the arena inset by the robot's
-circumscribed radius); otherwise the error names the part no camera sees.
+The grid layout puts each camera over its cell, its image's long side along the cell's long side
+and its focal length the longest that keeps its cell plus ``overlap`` in view at the marker's
+height. The network must see a whole marker, at ``min_marker_pixels`` or more per side,
+everywhere a robot's centre can be (the arena inset by the robot's circumscribed radius);
+otherwise the error names the part no camera sees.
 """
 
 from __future__ import annotations
@@ -28,13 +18,12 @@ from robots.drive.msrv1 import MSRV1
 from testbed.arena.world import ArenaSpec
 from testbed.cameras.markers import MarkerSpec
 from testbed.cameras.model import Camera, CameraError, CameraNetwork
+from testbed.cameras.settings import CameraSettings, CameraUnitSettings
 from testbed.errors import UsageError
-from testbed.settings.scenario import _Table
 
 __all__ = ["CameraSetup", "camera_setup", "ROBOT", "ARENA"]
 
 BORDER_PX = 2.0
-GRID_KEYS = ("grid", "height", "resolution", "overlap")
 ROBOT = MSRV1()
 ARENA = ArenaSpec()
 """The robot and arena the cameras are laid out for (the arena's defaults)."""
@@ -54,18 +43,16 @@ class CameraSetup:
         return self.network.cameras
 
 
-def _grid(t: _Table, noise: float, marker: MarkerSpec) -> list[Camera]:
-    value = t.get("grid", list, [2, 2])
-    if not (len(value) == 2 and all(isinstance(v, int) and v >= 1 for v in value)):
-        raise t._fail("grid", f"expected [columns, rows] of whole numbers >= 1, got {value!r}")
-    cols, rows = value
-    z = t.get("height", float, 3.0, positive=True)
-    width, height = _resolution(t)
-    overlap = t.get("overlap", float, 0.1, nonneg=True)
+def _grid(settings: CameraSettings, marker: MarkerSpec, where: str) -> list[Camera]:
+    cols, rows = settings.grid_value("grid")
+    z = settings.grid_value("height")
+    width, height = settings.grid_value("resolution")
+    overlap = settings.grid_value("overlap")
     dx, dy = ARENA.width / cols, ARENA.height / rows
     depth = z - marker.height
     if depth <= 0:
-        raise t._fail("height", f"{z} m is not above the markers ({marker.height:.3f} m)")
+        raise UsageError(f"{where}: key 'cameras.height': {z} m is not above the markers "
+                         f"({marker.height:.3f} m)")
     reach = ((dx / 2 + overlap) / depth, (dy / 2 + overlap) / depth)
     usable = (width / 2 - BORDER_PX, height / 2 - BORDER_PX)
     # columns along x (yaw 0) or along y (yaw 90 deg): whichever allows the longer focal length
@@ -74,38 +61,23 @@ def _grid(t: _Table, noise: float, marker: MarkerSpec) -> list[Camera]:
     yaw = 0.0 if f0 >= f90 else math.pi / 2
     f = max(f0, f90)
     return [Camera(f"cam{r * cols + c}", ((c + 0.5) * dx, (r + 0.5) * dy, z), yaw, 0.0,
-                   width, height, f, f, (width - 1) / 2, (height - 1) / 2, noise=noise)
+                   width, height, f, f, (width - 1) / 2, (height - 1) / 2, noise=settings.noise)
             for r in range(rows) for c in range(cols)]
 
 
-def _resolution(t: _Table) -> tuple[int, int]:
-    value = t.get("resolution", list, [640, 480])
-    if not (len(value) == 2 and all(isinstance(v, int) and v >= 16 for v in value)):
-        raise t._fail("resolution", f"expected [width, height] in whole pixels >= 16, got "
-                      f"{value!r}")
-    return int(value[0]), int(value[1])
-
-
-def _unit(t: _Table, k: int, noise: float) -> Camera:
-    name = t.get("name", str, f"cam{k}")
-    position = t.floats("position", 3)
-    width, height = _resolution(t)
-    if "focal" in t.data and "fov" in t.data:
-        raise t._fail("fov", "give either fov or focal, not both")
-    if "focal" in t.data:
-        fx, fy = t.floats("focal", 2)
+def _unit(unit: CameraUnitSettings, k: int, noise: float) -> Camera:
+    width, height = unit.resolution
+    if unit.focal is not None:
+        fx, fy = unit.focal
     else:
-        fov = t.get("fov", float, 45.0)
-        if not 1.0 < fov < 170.0:
-            raise t._fail("fov", f"{fov} deg must be in (1, 170)")
+        fov = 45.0 if unit.fov is None else unit.fov
         fx = fy = (height / 2) / math.tan(math.radians(fov) / 2)
-    cx, cy = t.floats("principal", 2, [(width - 1) / 2, (height - 1) / 2])
-    k1, k2 = t.floats("distortion", 2, [0.0, 0.0])
-    camera = Camera(name, position, math.radians(t.get("yaw", float, 0.0)),
-                    math.radians(t.get("tilt", float, 0.0)), width, height, fx, fy, cx, cy,
-                    k1, k2, t.get("noise", float, noise, nonneg=True))
-    t.done()
-    return camera
+    cx, cy = unit.principal if unit.principal is not None else ((width - 1) / 2,
+                                                                 (height - 1) / 2)
+    k1, k2 = unit.distortion
+    return Camera(unit.name or f"cam{k}", unit.position, math.radians(unit.yaw),
+                  math.radians(unit.tilt), width, height, fx, fy, cx, cy, k1, k2,
+                  noise if unit.noise is None else unit.noise)
 
 
 def _blind_tiles(cover, region: tuple[float, float, float, float], tiles: int = 3,
@@ -149,35 +121,21 @@ def _check_coverage(setup: CameraSetup, robot: MSRV1, where: str) -> None:
             "bring the cameras closer, narrow their field of view or use a larger marker")
 
 
-def camera_setup(table: dict, source: str, robot: MSRV1 = ROBOT) -> CameraSetup:
-    """Validate a ``[cameras]`` table (see the module docstring); errors name file and key."""
-    t = _Table(table, "cameras", source)
+def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT,
+                 where: str = "[cameras]") -> CameraSetup:
+    """The camera network of ``settings`` (the default grid when None), checked to see every
+    robot (module docstring); errors start with ``where``."""
+    settings = settings if settings is not None else CameraSettings()
     try:
-        marker = MarkerSpec.on(robot, t.get("marker_size", float, 0.085, positive=True))
+        marker = MarkerSpec.on(robot, settings.marker_size)
     except ValueError as err:
-        raise t._fail("marker_size", str(err)) from None
-    noise = t.get("noise", float, 2.0, nonneg=True)
-    rate = t.get("rate", float, 30.0, positive=True)
-    pixel_noise = t.get("pixel_noise", float, 0.0, nonneg=True)
-    min_pixels = t.get("min_marker_pixels", float, 12.0, positive=True)
+        raise UsageError(f"{where}: key 'cameras.marker_size': {err}") from None
     try:
-        if "units" in t.data:
-            mixed = sorted(set(GRID_KEYS) & set(t.data))
-            if mixed:
-                raise t._fail(mixed[0], "belongs to the grid layout; with cameras.units give "
-                              "each camera's own settings")
-            units = t.get("units", list)
-            if not units:
-                raise t._fail("units", "needs at least one camera table")
-            cameras = [_unit(_Table(u, f"cameras.units[{k}]", source), k, noise)
-                       for k, u in enumerate(units)]
-        else:
-            cameras = _grid(t, noise, marker)
-        network = CameraNetwork(tuple(cameras), rate)
+        cameras = ([_unit(u, k, settings.noise) for k, u in enumerate(settings.units)]
+                   if settings.units else _grid(settings, marker, where))
+        network = CameraNetwork(tuple(cameras), settings.rate)
     except CameraError as err:
-        raise UsageError(f"{source}: [cameras] {err}") from None
-    t.used |= set(GRID_KEYS)
-    t.done()
-    setup = CameraSetup(network, marker, pixel_noise, min_pixels)
-    _check_coverage(setup, robot, f"{source}: [cameras]")
+        raise UsageError(f"{where}: {err}") from None
+    setup = CameraSetup(network, marker, settings.pixel_noise, settings.min_marker_pixels)
+    _check_coverage(setup, robot, where)
     return setup

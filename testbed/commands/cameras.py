@@ -15,7 +15,7 @@ from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
 def _frames(args) -> int:
     import cv2
 
-    from testbed.cameras import RENDERED_MODES, make_renderer, scenario_setup
+    from testbed.cameras import RENDERED_MODES, camera_setup, make_renderer
     from testbed.run.runner import run_world
     from testbed.run.world import build_world
 
@@ -27,34 +27,36 @@ def _frames(args) -> int:
     scn = load_scenario(args.scenario, overrides)
     renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
                                       RENDERED_MODES else "planar")
-    setup = scenario_setup(scn)
-    world = build_world(scn)
-    if args.t > 0:
-        run_world(world)
-        poses, t = world.simulator.poses(), world.simulator.t
-    else:
-        poses, t = world.initial_poses, 0.0
-    world.simulator.close()
+    setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+    with build_world(scn) as world:
+        if args.t > 0:
+            run_world(world)
+            poses, t = world.simulator.poses(), world.simulator.t
+        else:
+            poses, t = world.initial_poses, 0.0
     out = Path(args.out or f"frames/{scn.name}-t{args.t:g}")
     out.mkdir(parents=True, exist_ok=True)
     renderer = make_renderer(renderer_mode, setup, len(poses), np.random.default_rng(scn.seed))
-    for k, camera in enumerate(setup.cameras):
-        image = renderer.render(k, poses)
-        path = out / f"{camera.name}.png"
-        cv2.imwrite(str(path), image[..., ::-1] if image.ndim == 3 else image)
-        print(f"{path}  ({camera.width} x {camera.height}, {renderer_mode}, t = {t:g} s)")
-    renderer.close()
+    try:
+        for k, camera in enumerate(setup.cameras):
+            image = renderer.render(k, poses)
+            path = out / f"{camera.name}.png"
+            cv2.imwrite(str(path), image[..., ::-1] if image.ndim == 3 else image)
+            print(f"{path}  ({camera.width} x {camera.height}, {renderer_mode}, t = {t:g} s)")
+    finally:
+        renderer.close()
     return 0
 
 
 def _video(args) -> int:
     from testbed.figures.video import write_video
+    from testbed.scoring.truth import TruthRecord
     from testbed.settings.scenario import parse_scenario
 
     run = Path(args.run)
-    if not all((run / name).is_file() for name in ("run.npz", "scenario.toml", "summary.json")):
-        raise UsageError(f"{run}: not a run directory (needs run.npz, scenario.toml and "
-                         "summary.json)")
+    needed = ("run.npz", "scenario.toml", "summary.json", "truth.npz")
+    if not all((run / name).is_file() for name in needed):
+        raise UsageError(f"{run}: not a run directory (needs {', '.join(needed)})")
     data = tomllib.loads((run / "scenario.toml").read_text())
     scn = parse_scenario(data, str(run / "scenario.toml"))
     with np.load(run / "run.npz") as npz:
@@ -62,7 +64,8 @@ def _video(args) -> int:
     out = Path(args.out) if args.out else run / "video.mp4"
     try:
         roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
-        write_video(out, scn, series, roles, view=args.view, progress=not args.quiet)
+        write_video(out, scn, series, roles, TruthRecord.load(run / "truth.npz"),
+                    view=args.view, progress=not args.quiet)
     except ValueError as err:
         raise UsageError(str(err)) from None
     print(f"video: {out} ({len(series['t'])} frames)")

@@ -1,26 +1,25 @@
-"""``testbed compare``: every strategy on every case of a suite over seeds (docs/trackers.md)."""
+"""``testbed compare``: every tracker on every case of a suite over seeds (docs/trackers.md)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
-from robots.trackers import TRACKERS as STRATEGIES
+from robots.trackers import available_trackers
 from testbed.errors import UsageError
 from testbed.settings.scenario import BACKENDS
+from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 from testbed.studies.compare import SUITES, compare
 
-DEFAULT_STRATEGIES = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
+DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 
 
-def _strategies(text: str) -> list[str]:
+def _trackers(text: str) -> list[str]:
+    known = available_trackers()
     names = [s.strip() for s in text.split(",") if s.strip()]
-    unknown = [s for s in names if s not in STRATEGIES]
+    unknown = [s for s in names if s not in known]
     if not names or unknown:
         raise UsageError(f"--strategies {text!r}: unknown {', '.join(map(repr, unknown))}; "
-                         f"allowed: {', '.join(STRATEGIES)}")
+                         f"allowed: {', '.join(known)}")
     return names
 
 
@@ -28,43 +27,41 @@ def _compare(args) -> int:
     if args.suite not in SUITES:
         raise UsageError(f"--suite {args.suite!r}: allowed: {', '.join(SUITES)}")
     suite = SUITES[args.suite]
-    strategies = _strategies(args.strategies)
+    trackers = _trackers(args.strategies)
+    seeds = parse_seeds(args.seeds)
     out = Path(args.out) if args.out else Path("runs") / f"compare-{suite.name}"
-    total = len(strategies) * len(suite.cases) * args.seeds
-    bar = tqdm(total=total, unit="run", desc=f"compare {suite.name}", disable=args.quiet,
-               file=sys.stderr)
 
-    def progress(result) -> None:
-        bar.update(1)
-        if result.error:
-            bar.write(f"failed: {result.spec.strategy} / {result.spec.case.label} seed "
-                      f"{result.spec.seed}: {result.error}")
+    def report(row: dict) -> None:
+        if row["status"] == "error":
+            print(f"failed: {row['strategy.name']} / {row['block']} seed {row['seed']}: "
+                  f"{row['error']}")
 
-    try:
-        _, text = compare(strategies, suite, args.seeds, out, args.backend, args.workers,
-                          figures=not args.no_figures, progress=progress)
-    finally:
-        bar.close()
+    _, text = compare(trackers, suite, seeds, out, args.backend, args.workers, args.scheduler,
+                      args.resume, figures=not args.no_figures, progress=not args.quiet,
+                      on_row=report)
     print(text)
-    print(f"tables: {out / 'table.md'}, {out / 'table.csv'}; runs: {out / 'runs'}"
+    print(f"tables: {out / 'table.md'}, {out / 'table.csv'}; results: {out / 'results.csv'}; "
+          f"runs: {out / 'runs'}"
           + ("" if args.no_figures else f"; figure: {out / 'trajectories.png'}"))
     return 0
 
 
 def register(sub) -> None:
-    p = sub.add_parser("compare", help="score strategies on a suite of scenarios over seeds")
-    p.add_argument("--strategies", default=",".join(DEFAULT_STRATEGIES),
-                   help=f"comma-separated strategy names (default {','.join(DEFAULT_STRATEGIES)}; "
-                        f"allowed: {', '.join(STRATEGIES)})")
+    p = sub.add_parser("compare", help="score trackers on a suite of scenarios over seeds")
+    p.add_argument("--strategies", default=",".join(DEFAULT_TRACKERS),
+                   help=f"comma-separated tracker names (strategy.name; default "
+                        f"{','.join(DEFAULT_TRACKERS)})")
     p.add_argument("--suite", default="default",
                    help=f"suite of cases (default 'default'; allowed: {', '.join(SUITES)})")
-    p.add_argument("--seeds", type=int, default=3, help="seeds 0 ... N-1 per case (default 3)")
+    p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP} (default 3)")
     p.add_argument("--backend", choices=BACKENDS,
                    help="replace every scenario's backend (default: each scenario's own)")
     p.add_argument("--workers", type=int,
-                   help="parallel processes (default: os.cpu_count())")
-    p.add_argument("--out", help="output directory (default runs/compare-SUITE); the tables "
-                                 "and this comparison's run directories are replaced")
+                   help="local worker processes (default: one per CPU; 1 runs in this process)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the comparison whose results.csv is in --out")
+    p.add_argument("--out", help="output directory (default runs/compare-SUITE)")
     p.add_argument("--no-figures", action="store_true", help="skip the trajectory grid")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_compare)

@@ -1,4 +1,5 @@
-"""``testbed sweep``: a grid or random sample of runs on a Dask cluster (``testbed.studies.sweep``)."""
+"""``testbed sweep``: a grid or random sample of runs on a Dask cluster (``testbed.studies.sweep``).
+"""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from testbed.figures.style import plt
-from testbed.studies.sweep_spec import SweepSpec, toml_literal
+from testbed.settings.scenario import toml_literal
 
 __all__ = ["plot_summary"]
 
@@ -50,10 +50,12 @@ def _draw(ax, by_value: dict[Any, list[dict]], metric: str, label: str) -> None:
         ax.set_xticks(where, [str(x) for x in xs])
 
 
-def plot_summary(spec: SweepSpec, rows: list[dict[str, str]], out: Path) -> list[Path]:
+def plot_summary(spec, rows: list[dict[str, str]], out: Path) -> list[Path]:
     """One figure per swept parameter, ``sweep-PARAM.png``: a row of panels per block that
     sweeps it, one panel per metric of ``spec.metrics`` against it, mean and one standard
-    deviation over seeds, one line per combination of the block's other swept values."""
+    deviation over seeds, one line per combination of the block's other swept values.
+    ``spec`` is a ``testbed.studies.sweep_spec.SweepSpec`` (its name, parameters, metrics and
+    points)."""
     ids = {p.point_id: p for p in spec.points}
     runs = [(ids[r["point_id"]], r) for r in rows
             if r["point_id"] in ids and r["status"] != "error"]

@@ -1,4 +1,5 @@
-"""Videos of runs: the camera mosaic or a top-down map, with overlays (issue 5, section 5).
+"""Videos of runs: the camera mosaic or a top-down map, with overlays
+(docs/cameras.md "Frames and video").
 
 Overlays: the true boundary (black) and the team's boundary estimate so far
 (red), flow arrows (blue), the localized positions the robots were given
@@ -20,9 +21,8 @@ import numpy as np
 from tqdm import tqdm
 
 from testbed.flows.saddle import ARENA
-from testbed.run.world import build_flow
-from testbed.scoring.truth import Truth, build_truth
-from testbed.settings.scenario import Scenario
+from testbed.scoring.truth import TruthRecord
+from testbed.settings.scenario import Scenario, build_flow
 
 __all__ = ["VIEWS", "write_video"]
 
@@ -74,7 +74,7 @@ def _arrows(image, to_px, starts: np.ndarray, ends: np.ndarray) -> None:
 class _Overlay:
     """What both views draw: boundary, estimate, flow arrows, localized positions."""
 
-    def __init__(self, series: dict, truth: Truth, flow):
+    def __init__(self, series: dict, truth: TruthRecord, flow):
         self.series, self.truth, self.flow = series, truth, flow
         box = truth.window
         xs = np.arange(box.xmin + ARROW_SPACING / 2 * box.width / ARENA.width, box.xmax,
@@ -160,25 +160,24 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
 
 
 def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
-                view: str = "auto", progress: bool = False) -> Path:
+                truth: TruthRecord, view: str = "auto", progress: bool = False) -> Path:
     """Write ``path`` (MP4, one frame per recorded control period) of the run ``series`` of
     ``scn``, whose robots have the ``roles`` (``TeamStrategy.roles``, as ``summary.json``
-    lists them) that colour them. ``view``: "mosaic" (the cameras), "topdown" (a map), or
-    "auto" (the mosaic when the run was localized by cameras)."""
+    lists them) that colour them, over the ``truth`` the run recorded. ``view``: "mosaic"
+    (the cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
+    cameras)."""
     from testbed.cameras import CAMERA_MODES
 
     if view not in VIEWS:
         raise ValueError(f"view {view!r} is not one of {', '.join(map(repr, VIEWS))}")
     if view == "auto":
         view = "mosaic" if scn.localizer.mode in CAMERA_MODES else "topdown"
-    flow = build_flow(scn)
-    truth = build_truth(scn, flow)
-    overlay = _Overlay(series, truth, flow)
+    overlay = _Overlay(series, truth, build_flow(scn))
     if view == "mosaic":
-        from testbed.cameras import make_renderer, scenario_setup
+        from testbed.cameras import camera_setup, make_renderer
         from testbed.cameras.detect import MarkerDetector
 
-        setup = scenario_setup(scn)
+        setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
         n = series["true_xy"].shape[1]
         renderer = make_renderer("planar", setup, n, np.random.default_rng(scn.seed))
         detector = MarkerDetector(n)

@@ -1,4 +1,9 @@
-"""Execute a scenario and write its run directory (see ``testbed.run.recorder``)."""
+"""Execute a scenario and write its run directory (see ``testbed.run.recorder``).
+
+The run's world is built once and closed once (``World`` is a context manager); its truth is
+written beside the series (``truth.npz``, ``testbed.scoring.truth.TruthRecord``) so that figures
+and videos drawn from the directory later reuse it.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +12,9 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from testbed.figures.plots import plot_trajectories
-from testbed.flows import flow_parameters
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, run_world
-from testbed.run.world import World, build_world, strategy_table
+from testbed.run.world import World, build_world
 from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics
 from testbed.sensors.radio import radio_metrics
@@ -44,13 +48,13 @@ def summarize(world: World, record: RunRecord) -> dict:
     if len(record.series["t"]):
         metrics = compute_metrics(record.series, world.truth, world.d_min, world.triples)
         metrics.update(map_metrics(record.series, world.truth, world.d_min, world.trackers))
-        metrics.update(radio_metrics(world.strategies))
+        metrics.update(radio_metrics(world.radios))
     simulated = len(record.series["t"]) * scn.control_period
     return {
         "scenario": scn.name,
         "seed": scn.seed,
         "backend": scn.backend,
-        "strategy": scn.strategy,
+        "strategy": scn.strategy.name,
         "team": {"size": world.strategies[0].size, "roles": list(world.roles)},
         "status": record.status,
         "faults": [f.as_dict() for f in record.faults],
@@ -62,11 +66,8 @@ def summarize(world: World, record: RunRecord) -> dict:
 
 
 def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:
-    """Run ``world`` to its end and score it; the simulator is released either way."""
-    try:
-        record = run_world(world, progress=progress)
-    finally:
-        world.simulator.close()
+    """Run ``world`` to its end and score it (the caller owns and closes the world)."""
+    record = run_world(world, progress=progress)
     return record, summarize(world, record)
 
 
@@ -74,20 +75,20 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
             figures: bool = True, video: bool = False) -> dict:
     """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
     ``video.mp4`` (``testbed.figures.video``)."""
-    world = build_world(scn)
-    with atomic_directory(out, force=force) as tmp:
+    with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
         record, summary = simulate(world, progress)
-        write_toml(tmp / "scenario.toml",
-                   resolved_table(scn, flow_parameters(scn.flow.slug),
-                                  strategy_table(world.strategies[0]), provenance()))
+        write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
         write_series(tmp / "run.npz", record.series)
         write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
         write_json(tmp / "summary.json", summary)
+        truth = world.truth.record()
+        truth.save(tmp / "truth.npz")
         if figures:
             plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                              f"{scn.name} ({scn.strategy}, seed {scn.seed})", world.roles)
+                              f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles)
         if video and len(record.series["t"]):
             from testbed.figures.video import write_video  # cv2 only when asked for
 
-            write_video(tmp / "video.mp4", scn, record.series, world.roles, progress=progress)
+            write_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
+                        progress=progress)
     return summary

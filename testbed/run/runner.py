@@ -1,8 +1,9 @@
 """The control loop of one run, the same for every backend.
 
 Each control period (docs/design.md "Data flow of one control period"): the
-localizer and the flow probe observe the true state, each team's strategy
-turns the observations into (V, theta) commands, the simulator advances one
+localizer and the flow probe observe the true state, the radio (where a team has
+one) carries each robot's samples to its teammates, each team's strategy turns
+what its robots know into (V, theta) commands, the simulator advances one
 period holding them, and everything is recorded. Faults (each episode's onset)
 end nothing except a robot leaving the flow's domain, which ends the run as
 ``diverged``.
@@ -74,9 +75,14 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         reading = world.localizer.observe(t, true)
         flow_uv = world.probe.measure(t, true[:, :2])
         speed, heading = np.zeros(n), np.zeros(n)
-        for team_index, (team, strategy) in enumerate(zip(teams, world.strategies, strict=True)):
-            obs = TeamObservation(t, reading.pose[team, :2], flow_uv[team], reading.stamp[team])
-            cmd = strategy.step(obs)
+        for team_index, (team, strategy, radio) in enumerate(
+                zip(teams, world.strategies, world.radios, strict=True)):
+            position, uv, stamp = reading.pose[team, :2], flow_uv[team], reading.stamp[team]
+            if radio is None:
+                cmd = strategy.step(TeamObservation(t, position, uv, stamp))
+            else:  # the radio stage: each robot steers by what reached it
+                cmd = strategy.step_views(t, *radio.exchange(t, true[team, :2], position, uv,
+                                                             stamp))
             speed[team], heading[team] = cmd.speed, cmd.heading
             buf["mode"][k, team] = cmd.mode
             buf["saturated"][k, team] = cmd.saturated

@@ -1,34 +1,35 @@
-"""A scenario made concrete: flow, ground truth, simulator, sensors and teams.
+"""A scenario made concrete: flow, ground truth, simulator, sensors, radio and teams.
 
-Seeds: one ``numpy.random.SeedSequence(seed)`` is split into one stream per
-consumer (environmental noise, measurement noise, localizer, radio), so a run is
-repeatable bit for bit and changing one noise does not reshuffle another.
+Seeds: one ``numpy.random.SeedSequence(seed)`` is split into one stream per consumer
+(environmental noise, measurement noise, localizer, radio), so a run is repeatable bit for bit
+and changing one noise does not reshuffle another (docs/design.md "Seeds").
+
+The world owns what it builds: it is a context manager that closes the simulator and the
+localizer (with any renderer it holds) when the block ends, on success and on error
+(docs/design.md "A run has one owner").
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from robots.team import TeamSettings, TeamStrategy
-from robots.trackers import available_trackers, make_team
+from robots.team import TeamStrategy
+from robots.team.decentralized import DecentralizedTeam, StaleHandling
+from robots.trackers import make_team
 from testbed.errors import UsageError
-from testbed.flows import ScaledFlow, TimeReversed, make_flow
-from testbed.flows.base import Flow, FlowError
+from testbed.flows.base import Flow
 from testbed.run.start import chain_start
 from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
-from testbed.sensors.radio import link_teams
-from testbed.settings.scenario import Scenario
+from testbed.sensors.radio import RadioChannel
+from testbed.settings.scenario import ExplicitStart, Scenario, build_flow
 from testbed.sim.base import Simulator
 from testbed.sim.kinematic import KinematicSimulator
-from testbed.validation import Origins, build, fields_of, unknown_key_error
 
-__all__ = ["World", "build_flow", "build_world", "initial_poses", "strategy_table", "team_settings"]
+__all__ = ["World", "build_world", "initial_poses"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -36,7 +37,9 @@ STREAMS = ("environmental", "measurement", "localizer", "radio")
 @dataclass
 class World:
     """Everything a run needs. The robots of all teams sit in one row, team after team, each
-    team's robots in its own order (``TeamStrategy``); the properties below say where."""
+    team's robots in its own order (``TeamStrategy``); the properties below say where.
+    ``radios`` holds each team's channel, or None where the radio is perfect (the team then
+    hears every sample at once)."""
 
     scenario: Scenario
     flow: Flow
@@ -45,8 +48,22 @@ class World:
     localizer: Localizer
     probe: FlowProbe
     strategies: list[TeamStrategy]
+    radios: list[RadioChannel | None]
     initial_poses: np.ndarray
     d_min: float
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the simulator and the localizer; closing twice is harmless."""
+        try:
+            self.simulator.close()
+        finally:
+            self.localizer.close()
 
     @property
     def teams(self) -> list[slice]:
@@ -77,127 +94,81 @@ class World:
                         dtype=int)
 
 
-def build_flow(scn: Scenario) -> Flow:
-    """The flow the robots live in: the named flow, mapped into the arena by the
-    scenario's transform, and time-reversed when the unstable manifold is tracked."""
-    try:
-        flow = make_flow(scn.flow.slug, **scn.flow.params)
-        if scn.flow.transform is not None:
-            flow = ScaledFlow(flow, scn.flow.transform)
-    except FlowError as err:
-        raise UsageError(f"{scn.source}: [flow] {err}") from None
-    return TimeReversed(flow) if scn.truth.manifold == "unstable" else flow
-
-
-def initial_poses(scn: Scenario, truth: Truth, flow: Flow, strategy: TeamStrategy
-                  ) -> np.ndarray:
+def initial_poses(scn: Scenario, truth: Truth, flow: Flow, robots: int) -> np.ndarray:
     """(N x teams, 3) start poses, team after team, each in its own order; headings along the
     local flow.
 
-    Explicit positions as given; otherwise one chain per start point (``testbed.run.start``:
-    Assumption 1, the paper's start for a team of three).
+    Explicit positions as given; otherwise one chain of ``robots`` per start point
+    (``testbed.run.start``: Assumption 1, the paper's start for a team of three).
     """
-    if scn.start.kind == "explicit":
+    if isinstance(scn.start, ExplicitStart):
         xy = np.array(scn.start.positions, dtype=float)
     else:
-        xy = chain_start(scn, truth, strategy.size, strategy.settings.d_min)
+        xy = chain_start(scn, truth, robots, scn.strategy.team.d_min)
     uv = flow.velocity(0.0, xy)
     return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
-
-
-def team_settings(name: str, table: Mapping[str, Any], origins: Origins
-                  ) -> tuple[TeamSettings, Any]:
-    """The ``[strategy]`` table (without ``name``) as the team's and tracker ``name``'s
-    settings, split by field name, with the tracker's team defaults; UsageError naming the key.
-
-    A key that only another tracker reads is left out for now, so that switching the tracker
-    (``--set strategy.name=...``, ``testbed compare``) keeps working on a scenario written for
-    another one; the scenario loader will drop (and list) such keys when it validates
-    ``[strategy]`` itself.
-    """
-    trackers = available_trackers()
-    spec = trackers.get(name)
-    if spec is None:
-        raise UsageError(f"{origins.of('strategy.name')}: key 'strategy.name': {name!r} is not "
-                         f"one of {', '.join(map(repr, trackers))}")
-    team_keys, own = fields_of(TeamSettings), fields_of(spec.settings)
-    others = {key for other in trackers.values() for key in fields_of(other.settings)}
-    for key in table:
-        if key not in team_keys and key not in own and key not in others:
-            raise unknown_key_error("strategy", key, ["name", *team_keys, *own], origins,
-                                    f" of tracker '{name}'")
-    context = f" of tracker '{name}'"
-    team = build(TeamSettings, {k: v for k, v in table.items() if k in team_keys}, "strategy",
-                 origins, context=context, defaults=spec.team_defaults)
-    tracker = build(spec.settings, {k: v for k, v in table.items() if k in own}, "strategy",
-                    origins, context=context)
-    return team, tracker
-
-
-def strategy_table(strategy: TeamStrategy) -> dict[str, Any]:
-    """The team's and its tracker's settings, field by field, as a ``[strategy]`` table
-    (without ``name``) that ``team_settings`` reads back to the same settings."""
-    return {**asdict(strategy.settings), **asdict(strategy.tracker_settings)}
-
-
-ARENA_KEYS = ("physics_rate", "drive_rate", "solver_iterations", "gui")
-"""Settings of the ``[arena]`` table, fields of ``PyBulletSimulator``."""
 
 
 def _simulator(scn: Scenario, flow: Flow, n_robots: int, rng: np.random.Generator
                ) -> Simulator:
     if scn.backend == "kinematic":
-        try:
-            return KinematicSimulator(flow, scn.control_period, scn.rk4_step,
-                                      scn.noise.environmental, rng)
-        except ValueError as err:
-            raise UsageError(f"{scn.source}: [kinematic] {err}") from None
-    unknown = sorted(set(scn.arena) - set(ARENA_KEYS))
-    if unknown:
-        raise UsageError(f"{scn.source}: key 'arena.{unknown[0]}': unknown key; allowed keys "
-                         f"here: {', '.join(ARENA_KEYS)}")
-    if scn.noise.environmental > 0:
-        raise UsageError(f"{scn.source}: key 'noise.environmental': the pybullet backend has "
-                         "no environmental noise (the robots emulate the current); use 0")
+        return KinematicSimulator(flow, scn.control_period, scn.kinematic.rk4_step,
+                                  scn.noise.environmental, rng)
     from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
 
+    arena = scn.arena
     try:
         return PyBulletSimulator(flow, n_robots, control_period=scn.control_period,
-                                 **scn.arena)
-    except (ValueError, TypeError) as err:
+                                 physics_rate=arena.physics_rate, drive_rate=arena.drive_rate,
+                                 solver_iterations=arena.solver_iterations, gui=arena.gui)
+    except ValueError as err:
         raise UsageError(f"{scn.source}: [arena] {err}") from None
 
 
+def _localizer(scn: Scenario, n_robots: int, rng: np.random.Generator) -> Localizer:
+    loc = scn.localizer
+    if loc.mode == "truth":
+        return TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency, loc.dropout,
+                              loc.lost_after, rng)
+    from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
+
+    return make_camera_localizer(loc, scn.cameras, n_robots, rng, f"{scn.source}: [cameras]")
+
+
+def _teams(scn: Scenario, rng: np.random.Generator
+           ) -> tuple[list[TeamStrategy], list[RadioChannel | None]]:
+    """Each team's onboard software, built once, and its radio channel. Behind an imperfect
+    radio every robot runs its own copy on what it heard (``DecentralizedTeam``)."""
+    strategy = scn.strategy
+
+    def team() -> TeamStrategy:
+        return make_team(strategy.name, strategy.team, strategy.tracker)
+
+    start = scn.start
+    n_teams = len(start.points) if not isinstance(start, ExplicitStart) else \
+        len(start.positions) // strategy.team.robots
+    if scn.radio.perfect:
+        return [team() for _ in range(n_teams)], [None] * n_teams
+    handling = StaleHandling(scn.radio.coping, scn.radio.hold_after)
+    teams = [DecentralizedTeam(team, handling) for _ in range(n_teams)]
+    return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
+
+
 def build_world(scn: Scenario) -> World:
+    """The world of ``scn``, to be used as a context manager (module docstring)."""
     flow = build_flow(scn)
     streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in
                                  np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
                        strict=True))
-    team, tracker = team_settings(scn.strategy, scn.strategy_params, Origins(scn.source))
-
-    def make() -> TeamStrategy:
-        return make_team(scn.strategy, team, tracker)
-
-    if scn.start.kind == "assumption1":
-        n_teams = len(scn.start.points)
-    elif len(scn.start.positions) % team.robots:
-        raise UsageError(f"{scn.source}: key 'start.positions': explicit starts need "
-                         f"{team.robots} [x, y] per team (strategy.robots)")
-    else:
-        n_teams = len(scn.start.positions) // team.robots
-    strategies = [make() for _ in range(n_teams)]
+    strategies, radios = _teams(scn, streams["radio"])
     truth = build_truth(scn, flow)
-    loc = scn.localizer
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
-    poses = initial_poses(scn, truth, flow, strategies[0])
-    if loc.mode == "truth":
-        localizer = TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency,
-                                   loc.dropout, loc.lost_after, streams["localizer"])
-    else:
-        from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
-
-        localizer = make_camera_localizer(scn, len(poses), streams["localizer"])
-    simulator = _simulator(scn, flow, len(poses), streams["environmental"])
-    if not scn.radio.perfect:
-        strategies = link_teams(scn.radio, make, len(strategies), streams["radio"], simulator)
-    return World(scn, flow, truth, simulator, localizer, probe, strategies, poses, team.d_min)
+    poses = initial_poses(scn, truth, flow, strategies[0].size)
+    localizer = _localizer(scn, len(poses), streams["localizer"])
+    try:
+        simulator = _simulator(scn, flow, len(poses), streams["environmental"])
+    except BaseException:
+        localizer.close()
+        raise
+    return World(scn, flow, truth, simulator, localizer, probe, strategies, radios, poses,
+                 scn.strategy.team.d_min)

@@ -19,7 +19,7 @@ from testbed.groundtruth.curves import project, side_of_polyline
 from testbed.groundtruth.pim import manifold_point
 from testbed.settings.scenario import Scenario
 
-__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "build_truth"]
+__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "TruthRecord", "build_truth"]
 
 
 class Truth(ABC):
@@ -52,6 +52,10 @@ class Truth(ABC):
     def anchor(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The boundary point nearest ``point`` at t = 0 and the unit normal there."""
 
+    @abstractmethod
+    def record(self) -> TruthRecord:
+        """The boundary as drawn over the run, for figures made after it (``TruthRecord``)."""
+
 
 class CurveTruth(Truth):
     """A static analytic curve, sampled finely for distances (error ~ kappa h^2 / 8)."""
@@ -75,6 +79,9 @@ class CurveTruth(Truth):
     def polylines(self, t):
         return [self.line]
 
+    def record(self):
+        return TruthRecord(self.window, np.zeros(1), self.line[None])
+
     def anchor(self, point):
         c = project(self.line, point).point
         for _ in range(3):  # Newton steps onto gamma = 0 from the polyline's chord
@@ -90,7 +97,7 @@ class ManifoldTruth(Truth):
     At times 0, every, 2 every, ... the manifold point is refined on horizontal
     segments of half-width ``half_width`` at ``levels`` heights spanning the
     region D, each centred where the manifold crossed that height one step
-    before (it moves, PAPER-NOTES "double gyre"); escape times are capped at
+    before (it moves: docs/design.md "Ground truth and scores"); escape times are capped at
     ``horizon``. Between those times x(y) is interpolated linearly in time.
     Valid for a manifold that crosses each height once inside D, like the
     double gyre's separatrix; a height where the refinement finds no PIM
@@ -139,7 +146,8 @@ class ManifoldTruth(Truth):
         return self._each_time(t, xy, lambda p, line: project(line, p).distance)
 
     def side(self, t, xy):
-        return self._each_time(t, xy, lambda p, line: side_of_polyline(line, p))
+        # negative on the side ``anchor``'s normal points away from, as for a curve's gamma
+        return self._each_time(t, xy, lambda p, line: -side_of_polyline(line, p))
 
     def arc_position(self, t, xy):
         return self._each_time(t, xy, lambda p, line: project(line, p).arclength)
@@ -147,12 +155,48 @@ class ManifoldTruth(Truth):
     def polylines(self, t):
         return [self.line(t)]
 
+    def record(self):
+        heights = np.broadcast_to(self.heights, self.x.shape)
+        return TruthRecord(self.window, self.times, np.stack([self.x, heights], axis=-1))
+
     def anchor(self, point):
         line = self.line(0.0)
         hit = project(line, point)
         k = int(hit.segment)
         tangent = line[k + 1] - line[k]
         return hit.point, np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
+
+
+class TruthRecord:
+    """The truth's boundary at the times it was computed, written with a run (``truth.npz``)
+    so that figures and videos drawn later need not compute it again.
+
+    ``times`` (K,); ``points`` (K, M, 2), NaN where the boundary was not found at that time;
+    between two times the boundary is interpolated linearly, as ``ManifoldTruth`` does.
+    """
+
+    def __init__(self, window: Box, times: np.ndarray, points: np.ndarray) -> None:
+        self.window, self.times, self.points = window, np.asarray(times), np.asarray(points)
+
+    def polylines(self, t: float) -> list[np.ndarray]:
+        """The boundary at time ``t`` as (n, 2) polylines."""
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        k = min(max(k, 0), len(self.times) - 1)
+        line = self.points[k]
+        if k + 1 < len(self.times):
+            w = (t - self.times[k]) / (self.times[k + 1] - self.times[k])
+            line = (1 - w) * line + w * self.points[k + 1]
+        return [line[np.isfinite(line).all(axis=1)]]
+
+    def save(self, path) -> None:
+        w = self.window
+        np.savez_compressed(path, window=np.array([w.xmin, w.xmax, w.ymin, w.ymax]),
+                            times=self.times, points=self.points)
+
+    @classmethod
+    def load(cls, path) -> TruthRecord:
+        with np.load(path) as data:
+            return cls(Box(*data["window"]), data["times"], data["points"])
 
 
 def build_truth(scn: Scenario, flow: Flow) -> Truth:

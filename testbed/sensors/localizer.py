@@ -1,7 +1,9 @@
 """Localizers: the poses the robots are told, with noise, latency and dropouts.
 
 ``TruthLocalizer`` takes the true pose and adds Gaussian position and heading
-noise; camera models (rendered or analytic) live behind the same interface.
+noise; camera models (rendered or analytic) live behind the same interface. The
+``[localizer]`` scenario table is ``TruthLocalizerSettings`` in mode "truth" and
+``CameraLocalizerSettings`` in the camera modes (docs/design.md "Settings").
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LocalizerReading", "Localizer", "TruthLocalizer"]
+__all__ = ["CAMERA_MODES", "LOCALIZER_MODES", "CameraLocalizerSettings", "TruthLocalizerSettings",
+           "LocalizerReading", "Localizer", "TruthLocalizer"]
 
 
 @dataclass(frozen=True)
@@ -27,10 +30,44 @@ class LocalizerReading:
     lost: np.ndarray
 
 
+CAMERA_MODES = ("analytic", "planar", "pybullet")
+LOCALIZER_MODES = ("truth", *CAMERA_MODES)
+"""The localizer modes of ``[localizer] mode``: the true pose plus noise, or the cameras."""
+
+
+@dataclass(frozen=True)
+class CameraLocalizerSettings:
+    """The localizer's timing in every mode: ``latency`` of each pose (time units), the chance
+    ``dropout`` in [0, 1) that a period brings no pose, and ``lost_after``, the age of a robot's
+    last pose beyond which it counts as lost. In the camera modes the pose noise comes from the
+    cameras (``[cameras]``)."""
+
+    mode: str = "analytic"
+    latency: float = field(default=0.0, metadata={"ge": 0})
+    dropout: float = field(default=0.0, metadata={"ge": 0, "lt": 1})
+    lost_after: float = field(default=1.0, metadata={"gt": 0})
+
+
+@dataclass(frozen=True, kw_only=True)
+class TruthLocalizerSettings(CameraLocalizerSettings):
+    """``mode = "truth"``: the true pose plus Gaussian noise of ``position_sigma`` (length) and
+    ``heading_sigma`` (rad), with the timing of ``CameraLocalizerSettings``."""
+
+    mode: str = "truth"
+    position_sigma: float = field(default=0.0, metadata={"ge": 0})
+    heading_sigma: float = field(default=0.0, metadata={"ge": 0})
+
+
 class Localizer(ABC):
+    """Poses as the robots receive them; the run that built one closes it (a camera localizer
+    holds renderers)."""
+
     @abstractmethod
     def observe(self, t: float, true_poses: np.ndarray) -> LocalizerReading:
         """The reading available at time ``t`` given the true poses (N, 3) now."""
+
+    def close(self) -> None:  # noqa: B027 - a localizer that holds nothing has nothing to close
+        """Release what the localizer holds; closing twice is harmless."""
 
 
 @dataclass

@@ -20,34 +20,24 @@ so at the first exchange every robot knows its teammates' first samples.
 The defaults are a perfect radio, under which a run is the same, bit for
 bit, as one without a radio.
 
-``RadioLink`` puts the radio between a team's measurements and its onboard
-software: every robot runs its own copy of the team strategy on what it has
-heard (``robots.team.decentralized``).
+The radio is a stage of the run (``testbed.run.runner``): each period the team's
+``RadioChannel`` carries the robots' samples, and every robot runs its own copy of
+the team strategy on what it has heard (``robots.team.decentralized``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from robots.team import TeamCommand, TeamObservation, TeamSettings, TeamStrategy
-from robots.team.decentralized import COPINGS, DecentralizedTeam, StaleHandling
-from testbed.sim.base import Simulator
-
-__all__ = ["RadioError", "RadioSpec", "RadioChannel", "RadioLink", "link_teams",
-           "radio_metrics"]
+__all__ = ["RadioSpec", "RadioChannel", "radio_metrics"]
 
 _DUE_SLACK = 1e-9
 """Relative slack on the message period, so that a send time a rounding short
 of a control tick still goes out at that tick."""
-
-
-class RadioError(ValueError):
-    """A radio parameter out of its range."""
 
 
 @dataclass(frozen=True)
@@ -65,31 +55,16 @@ class RadioSpec:
     (``robots.team.decentralized.StaleHandling``).
     """
 
-    latency: float = 0.0
-    jitter: float = 0.0
-    message_period: float = 0.0
-    drop: float = 0.0
-    range: float = math.inf
-    burst_enter: float = 0.0
-    burst_exit: float = 1.0
-    burst_drop: float = 1.0
-    coping: str = "as_sent"
-    hold_after: float = math.inf
-
-    def __post_init__(self) -> None:
-        for name in ("latency", "jitter", "message_period"):
-            self._check(name, 0 <= getattr(self, name) < math.inf, "a finite number >= 0")
-        for name in ("drop", "burst_enter", "burst_drop"):
-            self._check(name, 0 <= getattr(self, name) <= 1, "in [0, 1]")
-        self._check("burst_exit", 0 < self.burst_exit <= 1, "in (0, 1]")
-        self._check("range", self.range > 0, "> 0 (inf for unlimited)")
-        self._check("hold_after", self.hold_after > 0, "> 0 (inf for never)")
-        self._check("coping", self.coping in COPINGS,
-                    "one of " + ", ".join(repr(c) for c in COPINGS))
-
-    def _check(self, name: str, ok: bool, allowed: str) -> None:
-        if not ok:
-            raise RadioError(f"radio.{name} must be {allowed} (got {getattr(self, name)!r})")
+    latency: float = field(default=0.0, metadata={"ge": 0})
+    jitter: float = field(default=0.0, metadata={"ge": 0})
+    message_period: float = field(default=0.0, metadata={"ge": 0})
+    drop: float = field(default=0.0, metadata={"ge": 0, "le": 1})
+    range: float = field(default=math.inf, metadata={"gt": 0, "inf": True})
+    burst_enter: float = field(default=0.0, metadata={"ge": 0, "le": 1})
+    burst_exit: float = field(default=1.0, metadata={"gt": 0, "le": 1})
+    burst_drop: float = field(default=1.0, metadata={"ge": 0, "le": 1})
+    coping: Literal["as_sent", "extrapolate"] = "as_sent"
+    hold_after: float = field(default=math.inf, metadata={"gt": 0, "inf": True})
 
     @property
     def perfect(self) -> bool:
@@ -208,49 +183,9 @@ class RadioChannel:
         }
 
 
-class RadioLink(TeamStrategy):
-    """A team's strategy as seen from the world: measurements go in, pass the radio, and
-    every robot's copy of the onboard software (``DecentralizedTeam``) answers for itself."""
-
-    def __init__(self, channel: RadioChannel, team: DecentralizedTeam,
-                 true_xy: Callable[[], np.ndarray]) -> None:
-        self.channel, self.team, self._true_xy = channel, team, true_xy
-
-    @property
-    def settings(self) -> TeamSettings:
-        return self.team.settings
-
-    @property
-    def tracker_settings(self) -> Any:
-        return self.team.tracker_settings
-
-    @property
-    def estimate(self) -> np.ndarray:
-        return self.team.estimate
-
-    def step(self, obs: TeamObservation) -> TeamCommand:
-        views = self.channel.exchange(obs.t, self._true_xy(), obs.position, obs.flow, obs.stamp)
-        return self.team.step_views(obs.t, *views)
-
-
-def link_teams(spec: RadioSpec, build: Callable[[], TeamStrategy], teams: int,
-               rng: np.random.Generator, simulator: Simulator) -> list[RadioLink]:
-    """``teams`` teams (in a row in ``simulator``) behind the radio ``spec``, one channel each
-    drawing on ``rng``; ``build`` makes one strategy copy."""
-    handling = StaleHandling(spec.coping, spec.hold_after)
-    links, start = [], 0
-    for _ in range(teams):
-        team = DecentralizedTeam(build, handling)
-        rows = slice(start, start + team.size)
-        links.append(RadioLink(RadioChannel(spec, team.size, rng), team,
-                               lambda rows=rows: simulator.poses()[rows, :2]))
-        start = rows.stop
-    return links
-
-
-def radio_metrics(strategies: list[TeamStrategy]) -> dict[str, float | None]:
+def radio_metrics(radios: list[RadioChannel | None]) -> dict[str, float | None]:
     """The radio's statistics over every team behind one (empty without a radio)."""
-    stats = [s.channel.stats() for s in strategies if isinstance(s, RadioLink)]
+    stats = [radio.stats() for radio in radios if radio is not None]
     if not stats:
         return {}
     out = {}

@@ -1,94 +1,159 @@
-"""Scenarios: TOML files validated into typed, frozen objects.
+"""Scenarios: TOML files parsed whole, at load, into the typed settings of each component.
 
-A scenario names the flow, the ground truth it is scored against, the team's
-strategy and its parameters, the start formation, the noise, the localizer
-and the backend. Shipped scenarios live in ``testbed/scenarios/*.toml``;
-``--set key=value`` overrides any field by its dotted path. Every error names
-the file, the key and what is allowed.
+A scenario names the flow, the truth it is scored against, the team (its tracker and size), the
+start formation, the noise, the localizer and cameras, the radio and the backend with its
+simulator's settings. Shipped scenarios live in ``testbed/scenarios/*.toml``; ``--set key=value``
+overrides any field by its dotted path. Every table is validated by the settings type of the
+component that reads it (``testbed.validation``); a key that nothing reads is an error naming
+where it came from, the key, the allowed keys and the closest one (docs/design.md "Settings").
+
+Some keys choose a component: ``backend``, ``flow.slug``, ``strategy.name``, ``truth.kind``,
+``start.kind`` and ``localizer.mode``. A key that the chosen component does not read is an error
+where the user wrote it; where an override (``--set``, a sweep, a comparison) switched the
+component, the file's keys that the new one does not read are dropped and listed under
+``[dropped]`` in the resolved scenario, which holds only what the components read.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import json
+import math
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
+import pydantic
+
+from robots.team.settings import TeamSettings
+from robots.trackers import TrackerSpec, available_trackers
+from testbed.cameras.settings import CameraSettings
 from testbed.errors import UsageError
-from testbed.flows import ArenaTransform
-from testbed.flows.base import FlowError
+from testbed.flows import FLOWS, ArenaTransform, Flow, ScaledFlow, TimeReversed
+from testbed.sensors.localizer import (
+    CAMERA_MODES,
+    LOCALIZER_MODES,
+    CameraLocalizerSettings,
+    TruthLocalizerSettings,
+)
 from testbed.sensors.radio import RadioSpec
+from testbed.sim.settings import ArenaSettings, KinematicSettings, rate_problem
+from testbed.validation import (
+    Origins,
+    build,
+    did_you_mean,
+    fields_of,
+    settings_model,
+    unknown_key_error,
+)
 
 __all__ = [
-    "Scenario", "FlowSpec", "TruthSpec", "StartSpec", "NoiseSpec",
-    "LocalizerSpec", "load_scenario", "shipped_scenarios", "apply_overrides", "parse_value",
+    "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "PimTruth",
+    "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
+    "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
+    "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
+    "resolved_table", "scenario_schema", "toml_literal",
 ]
 
 BACKENDS = ("kinematic", "pybullet")
-TRUTH_KINDS = ("analytic", "pim")
-MANIFOLDS = ("stable", "unstable")
-START_KINDS = ("assumption1", "explicit")
-LOCALIZER_MODES = ("truth", "analytic", "planar", "pybullet")
+RECORDS = ("provenance", "dropped")
+"""Tables a run directory's resolved scenario carries for the record; no component reads them."""
+
+
+# --- settings of the tables that belong to no single component ---------------------------------
+
+@dataclass(frozen=True)
+class Top:
+    """The scenario's top-level keys: its ``name``, ``description``, ``backend``, ``duration``
+    and ``control_period`` (in the flow's time unit) and ``seed`` (docs/design.md "Seeds")."""
+
+    name: str
+    duration: float = field(metadata={"gt": 0})
+    description: str = ""
+    backend: Literal["kinematic", "pybullet"] = "kinematic"
+    control_period: float = field(default=0.1, metadata={"gt": 0})
+    seed: int = field(default=0, metadata={"ge": 0})
 
 
 @dataclass(frozen=True)
-class FlowSpec:
+class AnalyticTruth:
+    """``kind = "analytic"``: the flow's own curve (gamma = 0, or the saddle's line).
+    ``manifold = "unstable"`` runs the team on the time-reversed flow, whose stable manifold is
+    the original's unstable one (paper Sec. II)."""
+
+    kind: str = "analytic"
+    manifold: Literal["stable", "unstable"] = "stable"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PimTruth(AnalyticTruth):
+    """``kind = "pim"``: the manifold of the PIM-triple procedure inside ``region`` D
+    [xmin, xmax, ymin, ymax], found on segments of half-width ``half_width`` at ``levels`` heights,
+    recomputed every ``every`` time units with escape times capped at ``horizon``
+    (``testbed.scoring.truth.ManifoldTruth``)."""
+
+    kind: str = "pim"
+    region: tuple[float, float, float, float]
+    half_width: float = field(metadata={"gt": 0})
+    every: float = field(metadata={"gt": 0})
+    horizon: float = field(metadata={"gt": 0})
+    levels: int = field(default=15, metadata={"ge": 2})
+
+
+@dataclass(frozen=True)
+class Assumption1Start:
+    """``kind = "assumption1"``: one team per point of ``points``; its middle tracker on the truth
+    nearest the point, its trackers ``spacing`` apart along the truth and its straddlers at d_min
+    on either side along the normal (paper Assumption 1, ``testbed.run.start``)."""
+
+    kind: str = "assumption1"
+    points: tuple[tuple[float, float], ...] = ()
+    spacing: float = field(default=1.0, metadata={"gt": 0})
+
+    def violations(self) -> list[tuple[str, str]]:
+        return [] if self.points else [("points", "needs at least one [x, y]")]
+
+
+@dataclass(frozen=True)
+class ExplicitStart:
+    """``kind = "explicit"``: every robot's [x, y], teams one after another, each in its chain
+    order (S_0, C_1, ..., S_{N-1}; L, C, R for three)."""
+
+    kind: str = "explicit"
+    positions: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class NoiseSettings:
+    """White-noise intensities sigma = sqrt(2 I), in units / sqrt(time) (docs/paper-readings.md
+    P9): ``environmental`` moves the robots (kinematic backend), ``measurement`` corrupts each
+    flow sample."""
+
+    environmental: float = field(default=0.0, metadata={"ge": 0})
+    measurement: float = field(default=0.0, metadata={"ge": 0})
+
+
+@dataclass(frozen=True)
+class FlowSettings:
+    """``[flow]``: the registered flow ``slug``, its parameters and an optional
+    ``[flow.transform]`` into the arena."""
+
     slug: str
-    params: dict[str, Any]
+    params: Any
     transform: ArenaTransform | None = None
 
 
 @dataclass(frozen=True)
-class TruthSpec:
-    """What a run is scored against.
+class StrategySettings:
+    """``[strategy]``: the tracker ``name``, the team's settings (its size ``robots``, the
+    straddlers, the buffer) and the tracker's own settings, all in one flat table."""
 
-    ``analytic``: the flow's own curve (gamma = 0, or the saddle's line).
-    ``pim``: the manifold of the PIM-triple procedure at the current time,
-    found on horizontal segments of half-width ``half_width`` at ``levels``
-    heights inside ``region`` (D), recomputed every ``every`` time units with
-    escape times capped at ``horizon`` (see ``testbed.scoring.truth.ManifoldTruth``).
-    ``manifold = "unstable"`` runs the team on the time-reversed flow, whose
-    stable manifold is B_U (paper Sec. II).
-    """
-
-    kind: str = "analytic"
-    manifold: str = "stable"
-    region: tuple[float, float, float, float] | None = None
-    half_width: float = 0.0
-    every: float = 0.0
-    horizon: float = 0.0
-    levels: int = 15
-
-
-@dataclass(frozen=True)
-class StartSpec:
-    """Assumption 1 (C on the truth nearest ``point``, L and R at d_min along
-    its normal) or explicit (x, y) ``positions`` ordered L, C, R per team."""
-
-    kind: str = "assumption1"
-    points: tuple[tuple[float, float], ...] = ()
-    positions: tuple[tuple[float, float], ...] = ()
-    spacing: float = 1.0
-
-
-@dataclass(frozen=True)
-class NoiseSpec:
-    """White-noise intensities sigma = sqrt(2 I) in units / sqrt(time) (P9)."""
-
-    environmental: float = 0.0
-    measurement: float = 0.0
-
-
-@dataclass(frozen=True)
-class LocalizerSpec:
-    mode: str = "truth"
-    position_sigma: float = 0.0
-    heading_sigma: float = 0.0
-    latency: float = 0.0
-    dropout: float = 0.0
-    lost_after: float = 1.0
+    name: str
+    team: TeamSettings
+    tracker: Any
 
 
 @dataclass(frozen=True)
@@ -99,78 +164,29 @@ class Scenario:
     duration: float
     control_period: float
     seed: int
-    flow: FlowSpec
-    truth: TruthSpec
-    strategy: str
-    strategy_params: dict[str, Any]
-    start: StartSpec
-    noise: NoiseSpec
-    localizer: LocalizerSpec
-    rk4_step: float
-    arena: dict[str, Any] = field(default_factory=dict)
-    cameras: dict[str, Any] = field(default_factory=dict)
-    radio: RadioSpec = field(default_factory=RadioSpec)
+    flow: FlowSettings
+    truth: AnalyticTruth
+    strategy: StrategySettings
+    start: Assumption1Start | ExplicitStart
+    noise: NoiseSettings
+    localizer: CameraLocalizerSettings
+    radio: RadioSpec
+    cameras: CameraSettings | None = None
+    arena: ArenaSettings | None = None
+    kinematic: KinematicSettings | None = None
     source: str = ""
+    dropped: dict[str, Any] = field(default_factory=dict)
 
 
-class _Table:
-    """Reads one TOML table, remembers which keys were used, names its place in errors."""
+TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth}
+STARTS = {"assumption1": Assumption1Start, "explicit": ExplicitStart}
+LOCALIZERS = {"truth": TruthLocalizerSettings, **dict.fromkeys(CAMERA_MODES,
+                                                               CameraLocalizerSettings)}
+TABLES = ("flow", "truth", "strategy", "start", "noise", "localizer", "cameras", "radio",
+          "arena", "kinematic")
 
-    def __init__(self, data: Any, where: str, source: str):
-        if not isinstance(data, dict):
-            raise UsageError(f"{source}: [{where}] must be a table")
-        self.data, self.where, self.source, self.used = data, where, source, set()
 
-    def _fail(self, key: str, message: str) -> UsageError:
-        prefix = f"{self.where}." if self.where else ""
-        return UsageError(f"{self.source}: key '{prefix}{key}': {message}")
-
-    def get(self, key, kind, default=None, *, allowed=None, positive=False, nonneg=False):
-        self.used.add(key)
-        if key not in self.data:
-            if default is None:
-                raise self._fail(key, "is required")
-            return default
-        value = self.data[key]
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, kind) or (kind in (int, float) and isinstance(value, bool)):
-            raise self._fail(key, f"expected {kind.__name__}, got {value!r}")
-        if allowed is not None and value not in allowed:
-            raise self._fail(key, f"{value!r} is not one of {', '.join(map(repr, allowed))}")
-        if positive and not value > 0:
-            raise self._fail(key, f"must be > 0, got {value!r}")
-        if nonneg and not value >= 0:
-            raise self._fail(key, f"must be >= 0, got {value!r}")
-        return value
-
-    def floats(self, key, length, default=None):
-        value = self.get(key, list, default)
-        try:
-            numbers = tuple(float(v) for v in value)
-        except (TypeError, ValueError):
-            raise self._fail(key, f"expected a list of numbers, got {value!r}") from None
-        if length is not None and len(numbers) != length:
-            raise self._fail(key, f"expected {length} numbers, got {len(numbers)}")
-        return numbers
-
-    def points(self, key):
-        value = self.get(key, list, [])
-        if not all(isinstance(p, list) and len(p) == 2 for p in value):
-            raise self._fail(key, f"expected a list of [x, y] pairs, got {value!r}")
-        return tuple((float(x), float(y)) for x, y in value)
-
-    def table(self, key) -> _Table:
-        self.used.add(key)
-        return _Table(self.data.get(key, {}), f"{self.where}.{key}" if self.where else key,
-                      self.source)
-
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            allowed = ", ".join(sorted(self.used))
-            raise self._fail(unknown[0], f"unknown key; allowed keys here: {allowed}")
-
+# --- reading, overriding ---------------------------------------------------------------------
 
 def parse_value(text: str) -> Any:
     """A ``--set`` value as TOML (numbers, booleans, strings, lists), else a plain string."""
@@ -180,20 +196,38 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def apply_overrides(data: dict, overrides: list[str], source: str) -> dict:
-    """``key.sub=value`` overrides applied to a copy of the raw scenario table."""
+def toml_literal(value: Any) -> str:
+    """``value`` as the TOML text of a ``--set`` override."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_literal(v) for v in value) + "]"
+    return repr(value)
+
+
+def apply_overrides(data: dict, overrides: list[str], origins: Origins,
+                    label: str = "--set") -> dict:
+    """``key.sub=value`` overrides applied to a copy of the raw scenario table; each key is
+    recorded in ``origins`` as set by ``f"{label} {item}"``."""
     data = copy.deepcopy(data)
     for item in overrides:
         key, sep, text = item.partition("=")
+        key = key.strip()
         if not sep or not key:
-            raise UsageError(f"--set {item!r}: expected key=value, e.g. strategy.d_min=0.4")
-        *parents, leaf = key.strip().split(".")
+            raise UsageError(f"{label} {item!r}: expected key=value, e.g. strategy.d_min=0.4")
+        *parents, leaf = key.split(".")
         node = data
-        for part in parents:
+        for depth, part in enumerate(parents):
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise UsageError(f"{source}: --set {key}: '{part}' is not a table")
+                where = ".".join(parents[:depth + 1])
+                raise UsageError(f"{label} {item}: key '{where}' is not a table")
         node[leaf] = parse_value(text.strip())
+        origins.set_by[key] = f"{label} {item}"
     return data
 
 
@@ -217,159 +251,296 @@ def _read(name_or_path: str) -> tuple[dict, str]:
         raise UsageError(f"{path}: not valid TOML: {err}") from None
 
 
-def load_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None = None
-                  ) -> Scenario:
-    """Read, override and validate a scenario; ``seed`` replaces the file's seed."""
+def load_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None = None,
+                  label: str = "--set") -> Scenario:
+    """Read, override and validate a scenario; ``seed`` replaces the file's seed. ``label``
+    names the overrides in errors (``--set``, or the sweep or suite that set them)."""
     data, source = _read(name_or_path)
-    data = apply_overrides(data, list(overrides), source)
+    origins = Origins(source)
+    data = apply_overrides(data, list(overrides), origins, label)
     if seed is not None:
         data["seed"] = seed
-    return parse_scenario(data, source)
+        origins.set_by["seed"] = f"--seed {seed}"
+    return parse_scenario(data, source, origins)
 
 
-def parse_scenario(data: dict, source: str) -> Scenario:
-    top = _Table(data, "", source)
-    flow_t = top.table("flow")
-    slug = flow_t.get("slug", str)
-    transform = None
-    if "transform" in flow_t.data:
-        tr = flow_t.table("transform")
-        try:
-            transform = ArenaTransform(
-                tr.get("length_scale", float, 1.0, positive=True),
-                tr.get("time_scale", float, 1.0, positive=True),
-                tr.floats("offset", 2, [0.0, 0.0]),
-                tr.get("angle", float, 0.0),
-            )
-        except FlowError as err:
-            raise UsageError(f"{source}: key 'flow.transform': {err}") from None
-        tr.done()
-    flow_params = {k: v for k, v in flow_t.data.items() if k not in ("slug", "transform")}
-    flow_t.used |= set(flow_params)
+# --- validation --------------------------------------------------------------------------------
 
-    truth_t = top.table("truth")
-    kind = truth_t.get("kind", str, "analytic", allowed=TRUTH_KINDS)
-    truth = TruthSpec(
-        kind,
-        truth_t.get("manifold", str, "stable", allowed=MANIFOLDS),
-        truth_t.floats("region", 4) if "region" in truth_t.data else None,
-        truth_t.get("half_width", float, 0.0, nonneg=True),
-        truth_t.get("every", float, 0.0, nonneg=True),
-        truth_t.get("horizon", float, 0.0, nonneg=True),
-        truth_t.get("levels", int, 15, positive=True),
+def _owners(readers: dict[str, list[str]], allowed: list[str]) -> dict[str, str]:
+    """Key -> who reads it ("tracker 'drifter', 'hybrid'"), for keys outside ``allowed``."""
+    found: dict[str, list[str]] = {}
+    for reader, keys in readers.items():
+        for key in keys:
+            if key not in allowed:
+                found.setdefault(key, []).append(reader)
+    kind = {key: names[0].split(" ")[0] for key, names in found.items()}
+    return {key: f"{kind[key]} " + ", ".join(n.split(" ", 1)[1] for n in names)
+            for key, names in found.items()}
+
+
+class _Reader:
+    """Validates one scenario's tables in turn, collecting the keys an override made moot."""
+
+    def __init__(self, data: dict, origins: Origins) -> None:
+        self.data, self.origins = data, origins
+        self.dropped: dict[str, Any] = dict(data.get("dropped", {}))
+
+    def table(self, name: str) -> dict:
+        value = self.data.get(name, {})
+        if not isinstance(value, dict):
+            raise UsageError(f"{self.origins.of(name)}: key '{name}' must be a table "
+                             f"(got {value!r})")
+        return dict(value)
+
+    def prune(self, where: str, table: dict, allowed: list[str], switch: str, context: str,
+              owners: dict[str, str]) -> dict:
+        """``table`` without the file's keys that ``switch`` (set by an override) made moot;
+        any other key outside ``allowed`` is an error naming who reads it, if anyone does."""
+        switched = self.origins.overridden(switch)
+        kept = {}
+        for key, value in table.items():
+            full = f"{where}.{key}"
+            if key in allowed:
+                kept[key] = value
+            elif switched and not self.origins.overridden(full):
+                self.dropped[full] = value
+            else:
+                owner = f" (it is read by {owners[key]})" if key in owners else ""
+                raise unknown_key_error(where, key, allowed, self.origins, context + owner)
+        return kept
+
+    def choice(self, where: str, key: str, choices, default: str) -> str:
+        full = f"{where}.{key}" if where else key
+        value = (self.data if not where else self.table(where)).get(key, default)
+        if value not in choices:
+            allowed = ", ".join(repr(c) for c in choices)
+            raise UsageError(f"{self.origins.of(full)}: key '{full}' must be one of {allowed} "
+                             f"(got {value!r}){did_you_mean(str(value), choices)}")
+        return value
+
+    def variant(self, where: str, key: str, variants: dict[str, type], default: str):
+        """The settings of a table whose ``key`` chooses among ``variants``."""
+        value = self.choice(where, key, variants, default)
+        cls = variants[value]
+        owners = _owners({f"{key} {v!r}": fields_of(c) for v, c in variants.items()},
+                         fields_of(cls))
+        table = self.prune(where, self.table(where), fields_of(cls), f"{where}.{key}",
+                           f" of {where}.{key} {value!r}", owners)
+        return build(cls, table, where, self.origins, defaults={key: value})
+
+    def optional(self, name: str, cls: type, wanted: bool, switch: str, reason: str):
+        """A table read only when ``wanted`` (the backend or localizer mode reads it)."""
+        table = self.table(name)
+        if wanted:
+            return build(cls, table, name, self.origins)
+        if table:
+            if self.origins.overridden(switch):
+                self.dropped.update({f"{name}.{k}": v for k, v in table.items()
+                                     if not self.origins.overridden(f"{name}.{k}")})
+                table = {k: v for k, v in table.items()
+                         if self.origins.overridden(f"{name}.{k}")}
+            if table:
+                key = f"{name}.{next(iter(table))}"
+                raise UsageError(f"{self.origins.of(key)}: key '{key}': [{name}] is read only "
+                                 f"{reason}")
+        return None
+
+    def flow(self) -> FlowSettings:
+        slug = self.choice("flow", "slug", list(FLOWS), "")
+        table = self.table("flow")
+        transform = table.pop("transform", None)
+        params_cls = FLOWS[slug].Params
+        owners = _owners({f"flow {s!r}": fields_of(c.Params) for s, c in FLOWS.items()},
+                         fields_of(params_cls))
+        table = self.prune("flow", table, ["slug", "transform", *fields_of(params_cls)],
+                           "flow.slug", f" of flow {slug!r}", owners)
+        table.pop("slug")
+        params = build(params_cls, table, "flow", self.origins, context=f" of flow {slug!r}")
+        if transform is not None:
+            transform = build(ArenaTransform, transform, "flow.transform", self.origins)
+        return FlowSettings(slug, params, transform)
+
+    def strategy(self) -> StrategySettings:
+        trackers = available_trackers()
+        name = self.choice("strategy", "name", list(trackers), "paper")
+        spec: TrackerSpec = trackers[name]
+        team_keys, tracker_keys = fields_of(TeamSettings), fields_of(spec.settings)
+        owners = _owners({f"tracker {n!r}": fields_of(s.settings) for n, s in trackers.items()},
+                         [*tracker_keys, *team_keys])
+        table = self.prune("strategy", self.table("strategy"), ["name", *team_keys,
+                                                                *tracker_keys],
+                           "strategy.name", f" of tracker {name!r}", owners)
+        context = f" of tracker {name!r}"
+        team = build(TeamSettings, {k: v for k, v in table.items() if k in team_keys},
+                     "strategy", self.origins, context=context, defaults=spec.team_defaults)
+        tracker = build(spec.settings, {k: v for k, v in table.items() if k in tracker_keys},
+                        "strategy", self.origins, context=context)
+        return StrategySettings(name, team, tracker)
+
+
+def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> Scenario:
+    """Validate a raw scenario table, whole; ``origins`` say where each value came from."""
+    origins = origins or Origins(source)
+    reader = _Reader(data, origins)
+    top_keys = fields_of(Top)
+    known = [*top_keys, *TABLES, *RECORDS]
+    for key in data:
+        if key not in known:
+            raise UsageError(f"{origins.of(key)}: key '{key}' is not a setting; allowed keys "
+                             f"at the top level: {', '.join(known)}{did_you_mean(key, known)}")
+    top = build(Top, {k: data[k] for k in top_keys if k in data}, "", origins)
+    localizer = reader.variant("localizer", "mode", LOCALIZERS, "truth")
+    cameras = reader.optional("cameras", CameraSettings, localizer.mode in CAMERA_MODES,
+                              "localizer.mode", "by the camera localizer modes "
+                              f"({', '.join(CAMERA_MODES)}); localizer.mode is "
+                              f"{localizer.mode!r}")
+    pybullet = top.backend == "pybullet"
+    backend_note = f"; backend is {top.backend!r}"
+    arena = reader.optional("arena", ArenaSettings, pybullet, "backend",
+                            "by backend 'pybullet'" + backend_note)
+    kinematic = reader.optional("kinematic", KinematicSettings, not pybullet, "backend",
+                                "by backend 'kinematic'" + backend_note)
+    simulator = arena or kinematic
+    problem = rate_problem(simulator, top.control_period)
+    if problem is not None:
+        table = "arena" if pybullet else "kinematic"
+        key = f"{table}.{problem[0]}"
+        raise UsageError(f"{origins.of(key)}: key '{key}' {problem[1]} (control_period = "
+                         f"{top.control_period:g})")
+    noise = build(NoiseSettings, reader.table("noise"), "noise", origins)
+    if pybullet and noise.environmental > 0:
+        raise UsageError(f"{origins.of('noise.environmental')}: key 'noise.environmental': the "
+                         "pybullet backend has no environmental noise (the robots emulate the "
+                         "current); use 0")
+    strategy = reader.strategy()
+    start = reader.variant("start", "kind", STARTS, "assumption1")
+    robots = strategy.team.robots
+    if isinstance(start, ExplicitStart) and (not start.positions or
+                                             len(start.positions) % robots):
+        raise UsageError(f"{origins.of('start.positions')}: key 'start.positions': explicit "
+                         f"starts need {robots} [x, y] per team (strategy.robots = {robots}), "
+                         f"got {len(start.positions)}")
+    return Scenario(
+        name=top.name, description=top.description, backend=top.backend,
+        duration=top.duration, control_period=top.control_period, seed=top.seed,
+        flow=reader.flow(),
+        truth=reader.variant("truth", "kind", TRUTHS, "analytic"),
+        strategy=strategy, start=start, noise=noise, localizer=localizer,
+        radio=build(RadioSpec, reader.table("radio"), "radio", origins),
+        cameras=cameras, arena=arena, kinematic=kinematic, source=source,
+        dropped=reader.dropped,
     )
-    if kind == "pim" and (truth.region is None or truth.half_width <= 0 or truth.every <= 0
-                          or truth.horizon <= 0 or truth.levels < 2):
-        raise UsageError(f"{source}: key 'truth': kind 'pim' needs region, half_width > 0, "
-                         "every > 0, horizon > 0 and levels >= 2")
-    truth_t.done()
-
-    strat_t = top.table("strategy")
-    strategy = strat_t.get("name", str, "paper")
-    strategy_params = {k: v for k, v in strat_t.data.items() if k != "name"}
-    strat_t.used |= set(strategy_params)
-
-    start_t = top.table("start")
-    start_kind = start_t.get("kind", str, "assumption1", allowed=START_KINDS)
-    start = StartSpec(start_kind, start_t.points("points"), start_t.points("positions"),
-                      start_t.get("spacing", float, 1.0, positive=True))
-    if start_kind == "assumption1" and not start.points:
-        raise UsageError(f"{source}: key 'start.points': assumption1 needs at least one [x, y]")
-    if start_kind == "explicit" and (not start.positions or len(start.positions) % 3):
-        raise UsageError(f"{source}: key 'start.positions': explicit starts need 3 [x, y] "
-                         "per team (L, C, R)")
-    start_t.done()
-
-    noise_t = top.table("noise")
-    noise = NoiseSpec(noise_t.get("environmental", float, 0.0, nonneg=True),
-                      noise_t.get("measurement", float, 0.0, nonneg=True))
-    noise_t.done()
-
-    loc_t = top.table("localizer")
-    localizer = LocalizerSpec(
-        loc_t.get("mode", str, "truth", allowed=LOCALIZER_MODES),
-        loc_t.get("position_sigma", float, 0.0, nonneg=True),
-        loc_t.get("heading_sigma", float, 0.0, nonneg=True),
-        loc_t.get("latency", float, 0.0, nonneg=True),
-        loc_t.get("dropout", float, 0.0, nonneg=True),
-        loc_t.get("lost_after", float, 1.0, positive=True),
-    )
-    if localizer.dropout >= 1:
-        raise UsageError(f"{source}: key 'localizer.dropout': must be in [0, 1)")
-    loc_t.done()
-
-    kin_t = top.table("kinematic")
-    rk4_step = kin_t.get("rk4_step", float, 0.02, positive=True)
-    kin_t.done()
-
-    arena_t = top.table("arena")
-    arena = dict(arena_t.data)
-    arena_t.used |= set(arena)
-    cameras_t = top.table("cameras")
-    cameras = dict(cameras_t.data)
-    cameras_t.used |= set(cameras)
-    radio_t = top.table("radio")
-    try:
-        radio = RadioSpec(**{f.name: radio_t.get(f.name, type(f.default), f.default)
-                             for f in fields(RadioSpec)})
-    except ValueError as err:
-        raise UsageError(f"{source}: [radio] {err}") from None
-    radio_t.done()
-
-    scenario = Scenario(
-        name=top.get("name", str),
-        description=top.get("description", str, ""),
-        backend=top.get("backend", str, "kinematic", allowed=BACKENDS),
-        duration=top.get("duration", float, positive=True),
-        control_period=top.get("control_period", float, 0.1, positive=True),
-        seed=top.get("seed", int, 0),
-        flow=FlowSpec(slug, flow_params, transform),
-        truth=truth,
-        strategy=strategy,
-        strategy_params=strategy_params,
-        start=start,
-        noise=noise,
-        localizer=localizer,
-        rk4_step=rk4_step,
-        arena=arena,
-        cameras=cameras,
-        radio=radio,
-        source=source,
-    )
-    top.used.add("provenance")
-    top.done()
-    return scenario
 
 
-def resolved_table(scn: Scenario, flow_defaults: dict, strategy_params: dict,
-                   provenance: dict) -> dict:
-    """The scenario with every default filled in, loadable again by ``parse_scenario``."""
-    defaults = {k: v for k, v in flow_defaults.items() if v is not None}
-    flow = {"slug": scn.flow.slug, **defaults, **scn.flow.params}
+def build_flow(scn: Scenario) -> Flow:
+    """The flow the robots of ``scn`` live in: the named flow, mapped into the arena by the
+    scenario's transform, and time-reversed when the unstable manifold is tracked (its stable
+    manifold is then the original's unstable one)."""
+    flow = FLOWS[scn.flow.slug](scn.flow.params)
     if scn.flow.transform is not None:
-        flow["transform"] = {k: list(v) if isinstance(v, tuple) else v
-                             for k, v in vars(scn.flow.transform).items()}
-    truth = {k: v for k, v in vars(scn.truth).items() if v is not None}
-    if "region" in truth:
-        truth["region"] = list(truth["region"])
-    return {
-        "name": scn.name,
-        "description": scn.description,
-        "backend": scn.backend,
-        "duration": scn.duration,
-        "control_period": scn.control_period,
-        "seed": scn.seed,
+        flow = ScaledFlow(flow, scn.flow.transform)
+    return TimeReversed(flow) if scn.truth.manifold == "unstable" else flow
+
+
+# --- the resolved scenario and the schema ------------------------------------------------------
+
+def _plain(value: Any) -> Any:
+    """A settings value as TOML can hold it: tuples as lists, no None."""
+    if dataclasses.is_dataclass(value):
+        return {k: _plain(v) for k, v in dataclasses.asdict(value).items() if v is not None}
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def resolved_table(scn: Scenario, provenance: dict) -> dict:
+    """The scenario with every default filled in, only the tables its components read, the keys
+    an override made moot under ``[dropped]``; loadable again by ``parse_scenario``."""
+    flow = {"slug": scn.flow.slug, **_plain(scn.flow.params)}
+    if scn.flow.transform is not None:
+        flow["transform"] = _plain(scn.flow.transform)
+    table = {
+        "name": scn.name, "description": scn.description, "backend": scn.backend,
+        "duration": scn.duration, "control_period": scn.control_period, "seed": scn.seed,
         "flow": flow,
-        "truth": truth,
-        "strategy": {"name": scn.strategy, **strategy_params},
-        "start": {"kind": scn.start.kind, "points": [list(p) for p in scn.start.points],
-                  "positions": [list(p) for p in scn.start.positions],
-                  "spacing": scn.start.spacing},
-        "noise": dict(vars(scn.noise)),
-        "localizer": dict(vars(scn.localizer)),
-        "kinematic": {"rk4_step": scn.rk4_step},
-        "arena": dict(scn.arena),
-        "cameras": dict(scn.cameras),
-        "radio": dict(vars(scn.radio)),
-        "provenance": provenance,
+        "truth": _plain(scn.truth),
+        "strategy": {"name": scn.strategy.name, **_plain(scn.strategy.team),
+                     **_plain(scn.strategy.tracker)},
+        "start": _plain(scn.start), "noise": _plain(scn.noise),
+        "localizer": _plain(scn.localizer), "radio": _plain(scn.radio),
     }
+    for name in ("cameras", "arena", "kinematic"):
+        if getattr(scn, name) is not None:
+            table[name] = _plain(getattr(scn, name))
+    if scn.dropped:
+        table["dropped"] = dict(scn.dropped)
+    table["provenance"] = provenance
+    return table
+
+
+def _variant(base: type, key: str, value: str, required: bool) -> type:
+    """The schema model of one variant: ``base`` with ``key`` fixed to ``value``."""
+    literal = (Literal[value], ...) if required else (Literal[value], value)
+    return pydantic.create_model(f"{base.__name__}_{value}".replace("-", "_"), __base__=base,
+                                 **{key: literal})
+
+
+def _any_of(models: list[type]) -> Any:
+    union = models[0]
+    for model in models[1:]:
+        union = union | model
+    return Annotated[union, pydantic.Field(union_mode="left_to_right")]
+
+
+def _variants(table: dict[str, type], key: str, default: str) -> Any:
+    return _any_of([_variant(settings_model(c), key, v, v != default) for v, c in table.items()])
+
+
+def scenario_schema() -> dict:
+    """A JSON Schema of scenario files, made from the same settings models that validate them."""
+    transform = (settings_model(ArenaTransform) | None, None)
+    flows = [pydantic.create_model(f"Flow_{slug}".replace("-", "_"),
+                                   __base__=_variant(settings_model(c.Params), "slug", slug, True),
+                                   transform=transform) for slug, c in FLOWS.items()]
+    strategies = []
+    for name, spec in available_trackers().items():
+        team = settings_model(TeamSettings, tuple(sorted(spec.team_defaults.items())))
+        merged = pydantic.create_model(
+            f"Strategy_{name}".replace("-", "_"), __base__=team,
+            **{f: (info.annotation, info)
+               for f, info in settings_model(spec.settings).model_fields.items()})
+        strategies.append(_variant(merged, "name", name, name != "paper"))
+    fields = {name: (info.annotation, info)
+              for name, info in settings_model(Top).model_fields.items()}
+    fields.update(
+        flow=(_any_of(flows), ...),
+        truth=(_variants(TRUTHS, "kind", "analytic"), None),
+        strategy=(_any_of(strategies), None),
+        start=(_variants(STARTS, "kind", "assumption1"), None),
+        noise=(settings_model(NoiseSettings), None),
+        localizer=(_variants(LOCALIZERS, "mode", "truth"), None),
+        cameras=(settings_model(CameraSettings), None),
+        radio=(settings_model(RadioSpec), None),
+        arena=(settings_model(ArenaSettings), None),
+        kinematic=(settings_model(KinematicSettings), None),
+        provenance=(dict[str, str], None),
+        dropped=(dict[str, Any], None),
+    )
+    model = pydantic.create_model("Scenario", __config__=pydantic.ConfigDict(extra="forbid"),
+                                  **fields)
+    schema = model.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "lcs-testbed scenario"
+    return _finite_defaults(schema)
+
+
+def _finite_defaults(node: Any) -> Any:
+    """The schema without non-finite defaults, which JSON cannot write (inf: unlimited)."""
+    if isinstance(node, dict):
+        return {k: _finite_defaults(v) for k, v in node.items()
+                if not (k == "default" and isinstance(v, float) and not math.isfinite(v))}
+    if isinstance(node, list):
+        return [_finite_defaults(v) for v in node]
+    return node

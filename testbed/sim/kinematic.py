@@ -15,18 +15,9 @@ import numpy as np
 
 from testbed.flows.base import Flow
 from testbed.sim.base import Simulator
+from testbed.sim.settings import substeps
 
-__all__ = ["KinematicSimulator", "substeps"]
-
-
-def substeps(control_period: float, step: float) -> int:
-    """The integer number of integrator steps in one control period, or ValueError."""
-    n = round(control_period / step)
-    if n < 1 or abs(n * step - control_period) > 1e-9 * control_period:
-        raise ValueError(
-            f"control_period {control_period} is not an integer multiple of the step {step}"
-        )
-    return n
+__all__ = ["KinematicSimulator"]
 
 
 @functools.cache

@@ -41,7 +41,7 @@ from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
-from testbed.sim.kinematic import substeps
+from testbed.sim.settings import substeps
 
 __all__ = ["PyBulletSimulator"]
 

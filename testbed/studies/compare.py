@@ -1,45 +1,41 @@
-"""A scored comparison of team strategies on a suite of scenarios over seeds (issue 6).
+"""A scored comparison of trackers on a suite of scenarios over seeds (docs/trackers.md).
 
-Every strategy runs on every case of a suite for seeds 0 ... N - 1, in
-parallel over local processes; each run writes its own run directory
-(``DIR/runs/STRATEGY/CASE-seedK``, no figures) and one summary. The results
-are aggregated per (strategy, case) into ``table.md`` and ``table.csv``, and
-seed 0 of every run is drawn in one grid of trajectory figures
-(``trajectories.png``, cases by rows, strategies by columns). A run that
-raises is recorded as failed with its error; the others go on.
+A comparison is a sweep (``testbed.studies.sweep``) whose points are every tracker on every case
+of a suite for every seed: it runs on the same batch engine (Dask, or this process), streams the
+same results table (``results.csv``, resumable) and keeps each run's directory
+(``runs/TRACKER/CASE-seedK``, no figures). The rows are aggregated per (tracker, case) into
+``table.md`` and ``table.csv``, and seed 0 of every run is drawn in one grid of trajectory figures
+(``trajectories.png``, cases by rows, trackers by columns) over the truth each run recorded. A run
+that fails is recorded with its error; the others go on.
 
-The goal of issue 6, sec. 3, is scored per case: "holds" when every seed kept
-the straddle the whole time it ran, "accurate" when in addition the mean C
-error, averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
+A case "holds" when every seed kept the straddle the whole time it ran, and is "accurate" when in
+addition the mean C error, averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
-import os
-import traceback
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
-from testbed.errors import UsageError
 from testbed.figures.plots import draw_tracks
 from testbed.figures.style import plt
-from testbed.run.rundir import execute
-from testbed.run.world import build_flow
-from testbed.scoring.truth import build_truth
-from testbed.settings.scenario import load_scenario
+from testbed.scoring.truth import TruthRecord
+from testbed.settings.scenario import toml_literal
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
-__all__ = ["Case", "Suite", "SUITES", "RunSpec", "RunResult", "Row", "GOAL_ERROR",
-           "NOISE_SIGMA", "run_one", "run_suite", "aggregate", "write_tables", "plot_grid",
-           "compare"]
+__all__ = ["Case", "Suite", "SUITES", "Row", "GOAL_ERROR", "NOISE_SIGMA", "compare_spec",
+           "aggregate", "write_tables", "plot_grid", "compare"]
 
 GOAL_ERROR = 0.1
-"""Issue 6, sec. 3: the mean C error to reach, in d_min."""
+"""The mean C error to reach, in d_min (docs/trackers.md "The comparison")."""
 
 NOISE_SIGMA = 0.005
 """Intensity (m / sqrt(s)) of the measurement and environmental noise of the noisy cases."""
@@ -81,14 +77,14 @@ _SHARP_STRONG = Case("star-sharp-strong", "star-sharp", ("flow.a=0.1",))
 SUITES: dict[str, Suite] = {
     "default": Suite(
         "default",
-        "issue 6 sec. 1: the analytic cases and the two gyres, then the analytic cases "
+        "the analytic cases and the two gyres, then the analytic cases "
         f"with measurement and environmental noise of {NOISE_SIGMA} m/sqrt(s)",
         _ANALYTIC + _GYRES + tuple(_noisy(c) for c in _ANALYTIC),
     ),
     "full": Suite(
         "full",
         "the default suite plus the sharp star at a = 0.1 and every analytic case at "
-        "noise 0.02 m/sqrt(s) (the 23 cases of PAPER-NOTES)",
+        "noise 0.02 m/sqrt(s) (the 23 cases of docs/paper-readings.md)",
         _ANALYTIC + (_SHARP_STRONG,) + _GYRES
         + tuple(_noisy(c) for c in (*_ANALYTIC, _SHARP_STRONG))
         + tuple(_noisy(c, 0.02, "noise0.02") for c in (*_ANALYTIC, _SHARP_STRONG)),
@@ -106,70 +102,26 @@ SUITES: dict[str, Suite] = {
 """Suites by the name ``testbed compare --suite`` uses."""
 
 
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: a strategy on a case with a seed, written to ``out``."""
-
-    strategy: str
-    case: Case
-    seed: int
-    out: Path
-    backend: str | None = None
-
-    def overrides(self) -> list[str]:
-        extra = [f"strategy.name={self.strategy}"]
-        if self.backend is not None:
-            extra.append(f"backend={self.backend}")
-        return [*self.case.overrides, *extra]
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """The summary of a run (``testbed.run.rundir.execute``), or the error it raised."""
-
-    spec: RunSpec
-    summary: dict | None
-    error: str | None = None
-    scheduled: float = math.nan
-
-
-def run_one(spec: RunSpec) -> RunResult:
-    """Execute one run; any exception becomes a failed result (module level, for pickling)."""
-    scheduled = math.nan
-    try:
-        scn = load_scenario(spec.case.scenario, spec.overrides(), spec.seed)
-        scheduled = scn.duration
-        return RunResult(spec, execute(scn, spec.out, figures=False, force=True),
-                         scheduled=scheduled)
-    except Exception as err:  # noqa: BLE001 - a failing run is a result of the comparison
-        last = traceback.extract_tb(err.__traceback__)[-1]
-        where = f" ({Path(last.filename).name}:{last.lineno})"
-        return RunResult(spec, None, f"{type(err).__name__}: {err}{where}", scheduled)
-
-
-def run_suite(specs: Sequence[RunSpec], workers: int | None = None,
-              progress: Callable[[RunResult], None] | None = None) -> list[RunResult]:
-    """Run ``specs`` over ``workers`` processes (default os.cpu_count()); results in order.
-
-    ``workers = 1`` runs in this process (no pool), which is what tests use.
-    """
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise UsageError(f"workers = {workers}: must be >= 1")
-    results: list[RunResult | None] = [None] * len(specs)
-    if workers == 1:
-        for k, spec in enumerate(specs):
-            results[k] = run_one(spec)
-            if progress:
-                progress(results[k])
-        return list(results)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = {pool.submit(run_one, spec): k for k, spec in enumerate(specs)}
-        for future in as_completed(pending):
-            results[pending[future]] = result = future.result()
-            if progress:
-                progress(result)
-    return list(results)
+def compare_spec(trackers: Sequence[str], suite: Suite, seeds: Sequence[int],
+                 backend: str | None = None) -> SweepSpec:
+    """The sweep of every tracker on every case of ``suite`` for ``seeds``; every point's
+    scenario is validated here, before any run starts."""
+    points = []
+    for case in suite.cases:
+        for tracker in trackers:
+            overrides = (*case.overrides, f"strategy.name={toml_literal(tracker)}",
+                         *([f"backend={toml_literal(backend)}"] if backend else []))
+            for seed in seeds:
+                point = SweepPoint(point_id(case.scenario, list(overrides), {}, seed), case.label,
+                                   case.scenario, overrides, (("strategy.name", tracker),), seed,
+                                   run_name=f"{tracker}/{case.label}-seed{seed}",
+                                   label=f"compare suite {suite.name!r} case {case.label!r}:")
+                points.append(checked(point))
+    text = tomli_w.dumps({"suite": suite.name, "trackers": list(trackers),
+                          "seeds": list(seeds), "backend": backend or "each case's own"})
+    return SweepSpec(f"compare-{suite.name}", suite.description, "", ("strategy.name",),
+                     ("straddle_fraction", "c_error_mean_dmin"), tuple(points), save_runs=True,
+                     text=text)
 
 
 @dataclass
@@ -208,34 +160,40 @@ _EARLY = 0.99
 """A run that simulated less than this fraction of its duration ended early."""
 
 
-def aggregate(results: Sequence[RunResult]) -> list[Row]:
-    """Rows per (strategy, case), in the order the results first name them."""
-    groups: dict[tuple[str, str], list[RunResult]] = {}
-    for result in results:
-        groups.setdefault((result.spec.strategy, result.spec.case.label), []).append(result)
-    rows = []
-    for (strategy, case), group in groups.items():
-        done = [r for r in group if r.summary is not None and r.summary["metrics"]]
-        row = Row(strategy, case, len(group), len(group) - len(done),
-                  [r.error or "no metrics" for r in group if r not in done])
+def _number(row: Mapping[str, str], key: str) -> float | None:
+    text = row.get(key, "")
+    return None if text in ("", None) else float(text)
+
+
+def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
+    """Rows per (tracker, case) of a comparison's results table, in the order they first
+    appear; a run counts as failed when its status is ``error`` or it has no metrics."""
+    groups: dict[tuple[str, str], list[Mapping[str, str]]] = {}
+    for row in rows:
+        groups.setdefault((row["strategy.name"], row["block"]), []).append(row)
+    out = []
+    for (tracker, case), group in groups.items():
+        done = [r for r in group if r["status"] != "error" and r.get("straddle_fraction")]
+        row = Row(tracker, case, len(group), len(group) - len(done),
+                  [r["error"] or "no metrics" for r in group if r not in done])
         if done:
-            m = [r.summary["metrics"] for r in done]
-            ends = [(r.summary["simulated_seconds"], r.scheduled) for r in done]
+            ends = [(_number(r, "simulated_seconds"), _number(r, "scheduled_seconds"))
+                    for r in done]
             early = [s for s, total in ends if s < _EARLY * total]
-            losses = [x["first_straddle_loss_t"] for x in m if x["first_straddle_loss_t"]
-                      is not None]
+            losses = [_number(r, "first_straddle_loss_t") for r in done
+                      if _number(r, "first_straddle_loss_t") is not None]
             row.ended_early, row.earliest_end = len(early), min(early) if early else None
-            row.straddle_mean = float(np.mean([x["straddle_fraction"] for x in m]))
-            row.straddle_min = float(np.min([x["straddle_fraction"] for x in m]))
+            straddle = [_number(r, "straddle_fraction") for r in done]
+            row.straddle_mean, row.straddle_min = float(np.mean(straddle)), float(min(straddle))
             for key, name in (("c_error_mean", "error_mean"), ("c_error_p95", "error_p95"),
                               ("c_error_mean_dmin", "error_mean_dmin"),
                               ("c_error_p95_dmin", "error_p95_dmin"),
                               ("arc_speed", "arc_speed")):
-                setattr(row, name, float(np.mean([x[key] for x in m])))
+                setattr(row, name, float(np.mean([_number(r, key) for r in done])))
             row.lost_runs = len(losses)
             row.first_loss = min(losses) if losses else None
-        rows.append(row)
-    return rows
+        out.append(row)
+    return out
 
 
 def _cell(value: float, digits: int = 3) -> str:
@@ -277,7 +235,7 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     lines = [f"# {title}", "",
              f"{seeds} seed(s) per case. Cell: minimum straddle fraction over the seeds / mean "
              f"C error in d_min; **bold** where every seed kept the straddle and the error is "
-             f"at most {GOAL_ERROR} d_min (issue 6, sec. 3); ! where a run failed or ended "
+             f"at most {GOAL_ERROR} d_min; ! where a run failed or ended "
              "early.", "",
              "| case | " + " | ".join(strategies) + " |",
              "|---|" + "---|" * len(strategies)]
@@ -319,66 +277,58 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     return text
 
 
-def plot_grid(path: Path, results: Sequence[RunResult], panel: float = 2.6) -> None:
-    """Seed 0 of every (case, strategy) run: the truth at the run's end and the tracks."""
-    first = {}
-    for r in results:
-        if r.spec.seed == 0:
-            first[(r.spec.case.label, r.spec.strategy)] = r
+def plot_grid(path: Path, rows: Sequence[Mapping[str, str]], runs: Path,
+              panel: float = 2.6) -> None:
+    """Seed 0 of every (case, tracker) run: the truth it recorded at its end, and the tracks."""
+    first = {(r["block"], r["strategy.name"]): r for r in rows if r["seed"] == "0"}
     cases = list(dict.fromkeys(k[0] for k in first))
-    strategies = list(dict.fromkeys(k[1] for k in first))
-    fig, axes = plt.subplots(len(cases), len(strategies), squeeze=False,
-                             figsize=(panel * len(strategies), panel * len(cases)))
+    trackers = list(dict.fromkeys(k[1] for k in first))
+    fig, axes = plt.subplots(len(cases), len(trackers), squeeze=False,
+                             figsize=(panel * len(trackers), panel * len(cases)))
     for i, case in enumerate(cases):
-        truth = None
-        for j, strategy in enumerate(strategies):
-            ax, result = axes[i, j], first.get((case, strategy))
+        for j, tracker in enumerate(trackers):
+            ax, row = axes[i, j], first.get((case, tracker))
             ax.set_xticks([])
             ax.set_yticks([])
-            if result is None or result.summary is None:
-                ax.set_title(f"{case} / {strategy}: failed", fontsize=7)
+            run = runs / f"{tracker}/{case}-seed0"
+            if row is None or row["status"] == "error" or not (run / "run.npz").is_file():
+                ax.set_title(f"{case} / {tracker}: failed", fontsize=7)
                 continue
-            series = dict(np.load(result.spec.out / "run.npz"))
-            if truth is None:
-                truth = build_truth(*_scenario_and_flow(result.spec))
+            series = dict(np.load(run / "run.npz"))
+            roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+            truth = TruthRecord.load(run / "truth.npz")
             t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
             for line in truth.polylines(t_end):
                 ax.plot(line[:, 0], line[:, 1], "k-", lw=1.0)
-            draw_tracks(ax, series["true_xy"], result.summary["team"]["roles"])
+            draw_tracks(ax, series["true_xy"], roles)
             box = truth.window
             ax.set_xlim(box.xmin, box.xmax)
             ax.set_ylim(box.ymin, box.ymax)
             ax.set_aspect("equal")
-            m = result.summary["metrics"]
-            ax.set_title(f"{case} / {strategy}\n{100 * m['straddle_fraction']:.0f}%, "
-                         f"{m['c_error_mean_dmin']:.2f} d_min", fontsize=7)
+            ax.set_title(f"{case} / {tracker}\n{100 * float(row['straddle_fraction']):.0f}%, "
+                         f"{float(row['c_error_mean_dmin']):.2f} d_min", fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path)
     plt.close(fig)
 
 
-def _scenario_and_flow(spec: RunSpec):
-    scn = load_scenario(spec.case.scenario, spec.overrides(), spec.seed)
-    return scn, build_flow(scn)
-
-
-def compare(strategies: Sequence[str], suite: Suite, seeds: int, out: Path,
-            backend: str | None = None, workers: int | None = None, figures: bool = True,
-            progress: Callable[[RunResult], None] | None = None) -> tuple[list[Row], str]:
-    """Run the comparison into ``out`` and write its tables (and figure grid)."""
-    if seeds < 1:
-        raise UsageError(f"--seeds {seeds}: must be >= 1")
-    specs = [RunSpec(s, case, seed, out / "runs" / s / f"{case.label}-seed{seed}", backend)
-             for case in suite.cases for s in strategies for seed in range(seeds)]
-    # the gyres (seconds of PIM ground truth each) first, so the pool ends evenly
-    order = sorted(range(len(specs)), key=lambda k: "gyre" not in specs[k].case.scenario)
-    done = run_suite([specs[k] for k in order], workers, progress)
-    results = [None] * len(specs)
-    for k, result in zip(order, done, strict=True):
-        results[k] = result
-    rows = aggregate(results)
-    title = f"Strategy comparison: suite '{suite.name}' ({suite.description})"
-    text = write_tables(rows, out, title, seeds)
+def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Path,
+            backend: str | None = None, workers: int | None = None,
+            scheduler: str | None = None, resume: bool = False, figures: bool = True,
+            progress: bool = False, on_row: Callable[[dict], None] | None = None
+            ) -> tuple[list[Row], str]:
+    """Run the comparison into ``out`` on the sweep engine and write its tables (and figure
+    grid); ``resume`` finishes a comparison whose table is there already."""
+    spec = compare_spec(trackers, suite, seeds, backend)
+    result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
+                       progress=progress, figures=False, on_row=on_row)
+    with open(result.table, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    order = {p.point_id: k for k, p in enumerate(spec.points)}
+    rows.sort(key=lambda r: order.get(r["point_id"], len(order)))
+    table = aggregate(rows)
+    title = f"Tracker comparison: suite '{suite.name}' ({suite.description})"
+    text = write_tables(table, out, title, len(seeds))
     if figures:
-        plot_grid(out / "trajectories.png", results)
-    return rows, text
+        plot_grid(out / "trajectories.png", rows, out / "runs")
+    return table, text

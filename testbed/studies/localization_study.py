@@ -52,8 +52,6 @@ class StudyCase:
 
     def overrides(self) -> list[str]:
         out = [f'localizer.mode="{self.mode}"']
-        if self.mode != "truth":
-            out += ["localizer.position_sigma=0.0", "localizer.heading_sigma=0.0"]
         if self.pixel_noise is not None:
             out.append(f"cameras.pixel_noise={self.pixel_noise}")
         if self.latency is not None:
@@ -79,6 +77,9 @@ class _Recording(Localizer):
     def __init__(self, inner: Localizer):
         self.inner, self.told, self.true, self.fresh = inner, [], [], []
 
+    def close(self) -> None:
+        self.inner.close()
+
     def observe(self, t: float, true_poses: np.ndarray) -> LocalizerReading:
         reading = self.inner.observe(t, true_poses)
         self.told.append(reading.pose.copy())
@@ -90,11 +91,10 @@ class _Recording(Localizer):
 def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> dict:
     """Run one case and return its row (keys ``COLUMNS``)."""
     overrides = case.overrides() + ([f"duration={duration}"] if duration else [])
-    world = build_world(load_scenario(scenario, overrides))
-    recording = _Recording(world.localizer)
-    world.localizer = recording
-    record = run_world(world)
-    world.simulator.close()
+    with build_world(load_scenario(scenario, overrides)) as world:
+        recording = _Recording(world.localizer)
+        world.localizer = recording
+        record = run_world(world)
     told, true = np.array(recording.told), np.array(recording.true)
     position = np.linalg.norm(told[..., :2] - true[..., :2], axis=-1)
     heading = np.degrees(np.abs((told[..., 2] - true[..., 2] + np.pi) % (2 * np.pi) - np.pi))
@@ -103,8 +103,7 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
     simulated = len(record.series["t"]) * spec.control_period
     return {
         "case": case.label, "mode": case.mode, "sweep": case.sweep,
-        "pixel_noise": spec.cameras.get("pixel_noise", 0.0) if case.mode == "analytic"
-        else math.nan,
+        "pixel_noise": spec.cameras.pixel_noise if case.mode == "analytic" else math.nan,
         "latency": spec.localizer.latency,
         "position_error_mean": float(position.mean()),
         "position_error_p95": float(np.percentile(position, 95)),

@@ -33,7 +33,7 @@ import csv
 import os
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,8 +44,13 @@ from testbed.errors import UsageError
 from testbed.figures.sweep_plots import plot_summary
 from testbed.run.rundir import execute, simulate
 from testbed.run.world import build_world
-from testbed.settings.scenario import load_scenario
-from testbed.studies.sweep_spec import SweepPoint, SweepSpec, load_spec, shipped_sweeps
+from testbed.studies.sweep_spec import (
+    SweepPoint,
+    SweepSpec,
+    load_spec,
+    shipped_sweeps,
+    validate_point,
+)
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
            "load_spec", "run_point", "run_sweep", "plot_summary"]
@@ -72,18 +77,22 @@ class SweepResult:
 def run_point(point: SweepPoint, runs_dir: str | None = None) -> dict[str, Any]:
     """Run one point (on a worker) and return its table row; never raises for a bad point.
 
-    With ``runs_dir`` the run directory is written there under the point's id.
+    With ``runs_dir`` the run directory is written there under the point's ``run_name`` (its
+    id by default).
     """
     row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
                            "seed": point.seed}
     started = time.perf_counter()
     try:
-        scn = load_scenario(point.scenario, list(point.overrides), point.seed)
+        scn = validate_point(point)
         if runs_dir:
-            summary = execute(scn, Path(runs_dir) / point.point_id, force=True, figures=False)
+            summary = execute(scn, Path(runs_dir) / (point.run_name or point.point_id),
+                              force=True, figures=False)
         else:
-            _, summary = simulate(build_world(scn))
-        row.update(status=summary["status"], error="")
+            with build_world(scn) as world:
+                _, summary = simulate(world)
+        row.update(status=summary["status"], error="",
+                   simulated_seconds=summary["simulated_seconds"], scheduled_seconds=scn.duration)
         metrics = summary["metrics"]
     except Exception as err:  # a failing point is recorded and the sweep goes on
         row.update(status="error", error=f"{type(err).__name__}: {err}")
@@ -194,33 +203,43 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     statuses: dict[str, int] = {}
     started = time.perf_counter()
     if todo:
-        from dask.distributed import as_completed
-
         runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
-        client, cluster = _client(scheduler, workers)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "spec.toml").write_text(Path(spec.source).read_text())
-            futures = {client.submit(run_point, p, runs_dir, key=f"sweep-{p.point_id}",
-                                     pure=False): p for p in todo}
-            bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
-            for future, result in as_completed(futures, with_results=True, raise_errors=False):
-                row = result if future.status == "finished" else _error_row(futures[future],
-                                                                              result)
-                if table.append(row):
-                    statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-                    bar.update()
-                    if on_row is not None:
-                        on_row(row)
-            bar.close()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "spec.toml").write_text(spec.text)
+        bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
+        for row in _rows(todo, runs_dir, scheduler, workers):
+            if table.append(row):
+                statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                bar.update()
+                if on_row is not None:
+                    on_row(row)
+        bar.close()
     wall = time.perf_counter() - started
     paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
     return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), statuses,
                        wall, table_path, paths)
+
+
+def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
+          workers: int | None) -> Iterator[dict[str, Any]]:
+    """The rows of ``todo`` as they finish: in this process for one local worker, else on Dask,
+    longest runs first (priority by the number of control periods)."""
+    if scheduler is None and workers == 1:
+        for point in todo:
+            yield run_point(point, runs_dir)
+        return
+    from dask.distributed import as_completed
+
+    client, cluster = _client(scheduler, workers)
+    try:
+        futures = {client.submit(run_point, p, runs_dir, key=f"sweep-{p.point_id}", pure=False,
+                                 priority=p.steps): p for p in todo}
+        for future, result in as_completed(futures, with_results=True, raise_errors=False):
+            yield result if future.status == "finished" else _error_row(futures[future], result)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _error_row(point: SweepPoint, error: BaseException) -> dict[str, Any]:

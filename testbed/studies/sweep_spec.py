@@ -1,19 +1,22 @@
 """Sweep specs: TOML files naming base scenarios, what varies on them, and the seeds.
 
-See ``testbed.studies.sweep`` for the format. A spec becomes a tuple of ``SweepPoint``:
-one per block, swept values and seed, each with a stable id (a hash of its
-base scenario, fixed overrides, swept values and seed) that the results table
-and ``--resume`` key on.
+See ``testbed.studies.sweep`` for the format. A spec is validated by the settings types below
+(``testbed.validation``; ``testbed check --schema sweep`` prints its JSON Schema), then becomes a
+tuple of ``SweepPoint``: one per block, swept values and seed, each with a stable id (a hash of
+its base scenario, fixed overrides, swept values and seed) that the results table and
+``--resume`` key on. Every point's scenario is validated when the spec is loaded, so a typo in a
+swept key fails before any worker starts.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,19 +24,109 @@ from typing import Any
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.settings.scenario import shipped_scenarios
+from testbed.settings.scenario import load_scenario, shipped_scenarios, toml_literal
+from testbed.settings.seeds import parse_seeds
+from testbed.validation import Origins, build, check_relations, settings_model
 
-__all__ = ["SweepPoint", "SweepSpec", "shipped_sweeps", "load_spec", "toml_literal"]
+__all__ = ["SweepPoint", "SweepSpec", "SweepFile", "shipped_sweeps", "load_spec", "sweep_schema",
+           "point_id", "validate_point", "checked"]
 
 DEFAULT_METRICS = ("straddle_fraction", "c_error_mean_dmin")
-SPEC_KEYS = {"name", "description", "seeds", "metrics", "save_runs", "block",
-             "scenario", "label", "set", "grid", "random"}
-BLOCK_KEYS = {"scenario", "label", "set", "grid", "random"}
+
+
+@dataclass(frozen=True)
+class Law:
+    """How one swept field is drawn: uniform in [``low``, ``high``) (of its logarithm with
+    ``log``, rounded with ``integer``), or one of ``choices``."""
+
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    integer: bool = False
+    choices: tuple[Any, ...] | None = None
+
+    def violations(self) -> list[tuple[str, str]]:
+        if self.choices is not None:
+            return [] if self.choices else [("choices", "needs at least one value")]
+        if self.low is None or self.high is None or not self.low < self.high:
+            return [("low", "needs numbers low < high (or choices)")]
+        if self.log and self.low <= 0:
+            return [("low", "must be > 0 with log")]
+        return []
+
+
+@dataclass(frozen=True)
+class RandomSample:
+    """``samples`` draws, seeded by ``seed``, of every field in ``params``."""
+
+    samples: int = field(metadata={"ge": 1})
+    seed: int = field(default=0, metadata={"ge": 0})
+    params: dict[str, Law] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Block:
+    """One base ``scenario`` (a shipped name, or a file relative to the spec), its ``label``
+    in the table (default: the scenario), fixed ``set`` overrides and what varies: every
+    combination of ``grid``, or a ``random`` sample."""
+
+    scenario: str | None = None
+    label: str | None = None
+    set: tuple[str, ...] = ()
+    grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    random: RandomSample | None = None
+
+    def violations(self) -> list[tuple[str, str]]:
+        if self.scenario is None:
+            return [("scenario", "is required: a shipped name or a TOML file")]
+        if self.grid and self.random is not None:
+            return [("grid", "a block has a grid or a random sample, not both")]
+        bad = [s for s in self.set if "=" not in s]
+        if bad:
+            return [("set", f"expected 'key=value' strings, got {bad[0]!r}")]
+        empty = [k for k, v in self.grid.items() if not v]
+        if empty:
+            return [("grid", f"'{empty[0]}' needs at least one value")]
+        swept = list(self.grid) + list(self.random.params if self.random else {})
+        if "seed" in swept:
+            return [("grid", "sweep seeds with the top-level 'seeds'")]
+        return []
+
+
+@dataclass(frozen=True)
+class SweepFile:
+    """A sweep spec file: ``name``, ``description``, ``seeds`` (N, "A:B" or a list), the
+    ``metrics`` its figures plot, ``save_runs`` (keep each run's directory), and either
+    ``[[block]]`` tables or one block's keys at the top level."""
+
+    name: str | None = None
+    description: str = ""
+    seeds: Any = (0,)
+    metrics: tuple[str, ...] = DEFAULT_METRICS
+    save_runs: bool = False
+    block: tuple[Block, ...] = ()
+    scenario: str | None = None
+    label: str | None = None
+    set: tuple[str, ...] = ()
+    grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    random: RandomSample | None = None
+
+    def violations(self) -> list[tuple[str, str]]:
+        top_level = self.scenario is not None or self.set or self.grid or self.random
+        if self.block and top_level:
+            return [("block", "give blocks, or scenario/set/grid/random at the top level, "
+                     "not both")]
+        return []
+
+    def blocks(self) -> tuple[Block, ...]:
+        return self.block or (Block(self.scenario, self.label, self.set, self.grid,
+                                    self.random),)
 
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """One run of a sweep: ``overrides`` are the block's fixed ones then the swept values."""
+    """One run of a sweep: ``overrides`` are the block's fixed ones then the swept values;
+    ``run_name`` is the run's directory under the sweep's ``runs/`` (default: its id)."""
 
     point_id: str
     block: str
@@ -41,6 +134,11 @@ class SweepPoint:
     overrides: tuple[str, ...]
     params: tuple[tuple[str, Any], ...]
     seed: int
+    run_name: str = ""
+    label: str = "--set"
+    steps: int = 0
+    """Control periods of the run (its scenario's duration / control period), known once the
+    point is validated; the batch engine starts the longest first."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +153,7 @@ class SweepSpec:
     metrics: tuple[str, ...]
     points: tuple[SweepPoint, ...]
     save_runs: bool = False
+    text: str = ""
 
 
 def shipped_sweeps() -> dict[str, Path]:
@@ -63,69 +162,35 @@ def shipped_sweeps() -> dict[str, Path]:
     return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
 
 
-def toml_literal(value: Any) -> str:
-    """``value`` as the TOML text of a ``--set`` override."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, list):
-        return "[" + ", ".join(toml_literal(v) for v in value) + "]"
-    return repr(value)
-
-
-def _fail(source: str, key: str, message: str) -> UsageError:
-    return UsageError(f"{source}: key '{key}': {message}")
-
-
-def _random_values(block: dict, where: str, source: str) -> list[dict[str, Any]]:
-    spec = block["random"]
-    if not isinstance(spec, dict) or set(spec) - {"samples", "seed", "params"}:
-        raise _fail(source, f"{where}random", "expected a table of samples, seed and params")
-    samples, seed, params = spec.get("samples"), spec.get("seed", 0), spec.get("params", {})
-    if not isinstance(samples, int) or samples < 1 or not isinstance(seed, int):
-        raise _fail(source, f"{where}random.samples", "expected an integer >= 1 (seed an integer)")
-    rng = np.random.default_rng(seed)
-    draws: list[dict[str, Any]] = [{} for _ in range(samples)]
-    for key, law in params.items():
-        name = f"{where}random.params.{key}"
-        if not isinstance(law, dict):
-            raise _fail(source, name, "expected { low, high [, log, integer] } or { choices }")
-        if "choices" in law:
-            choices = law["choices"]
-            values = [choices[i] for i in rng.integers(len(choices), size=samples)]
+def _random_values(sample: RandomSample) -> list[dict[str, Any]]:
+    rng = np.random.default_rng(sample.seed)
+    draws: list[dict[str, Any]] = [{} for _ in range(sample.samples)]
+    for key, law in sample.params.items():
+        if law.choices is not None:
+            values = [law.choices[i] for i in rng.integers(len(law.choices), size=sample.samples)]
         else:
-            low, high = law.get("low"), law.get("high")
-            if not all(isinstance(v, int | float) for v in (low, high)) or not low < high:
-                raise _fail(source, name, f"needs numbers low < high (got {law!r})")
-            if law.get("log", False):
-                if low <= 0:
-                    raise _fail(source, name, "log needs low > 0")
-                values = np.exp(rng.uniform(math.log(low), math.log(high), samples))
+            if law.log:
+                values = np.exp(rng.uniform(math.log(law.low), math.log(law.high),
+                                            sample.samples))
             else:
-                values = rng.uniform(low, high, samples)
-            values = ([int(round(v)) for v in values] if law.get("integer", False)
+                values = rng.uniform(law.low, law.high, sample.samples)
+            values = ([int(round(v)) for v in values] if law.integer
                       else [float(v) for v in values])
         for draw, value in zip(draws, values, strict=True):
             draw[key] = value
     return draws
 
 
-def _block_values(block: dict, where: str, source: str) -> list[dict[str, Any]]:
-    if "grid" in block and "random" in block:
-        raise _fail(source, f"{where}grid", "a block has a grid or a random sample, not both")
-    if "random" in block:
-        return _random_values(block, where, source)
-    grid = block.get("grid", {})
-    if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
-        raise _fail(source, f"{where}grid", "expected a table of non-empty lists of values")
-    keys = list(grid)
-    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
+def _block_values(block: Block) -> list[dict[str, Any]]:
+    if block.random is not None:
+        return _random_values(block.random)
+    keys = list(block.grid)
+    combos = itertools.product(*block.grid.values())
+    return [dict(zip(keys, combo, strict=True)) for combo in combos]
 
 
-def _point_id(scenario: str, fixed: list[str], params: dict, seed: int) -> str:
+def point_id(scenario: str, fixed: list[str], params: dict, seed: int) -> str:
+    """A stable id of one point: a hash of its scenario, overrides, swept values and seed."""
     text = json.dumps([scenario, fixed, sorted(params.items()), seed], default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
@@ -138,60 +203,59 @@ def _scenario_ref(name: str, spec_dir: Path) -> str:
 
 
 def load_spec(name_or_path: str) -> SweepSpec:
-    """Read and validate a sweep spec (a shipped sweep name or a TOML file) into its points."""
+    """Read and validate a sweep spec (a shipped sweep name or a TOML file) into its points,
+    validating every point's scenario."""
     shipped = shipped_sweeps()
     path = shipped[name_or_path] if name_or_path in shipped else Path(name_or_path)
     if not path.is_file():
         raise UsageError(f"unknown sweep {name_or_path!r}: give a TOML file or one of "
                          f"{', '.join(sorted(shipped))}")
     source = str(path)
+    text = path.read_text()
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise UsageError(f"{source}: not valid TOML: {err}") from None
-    unknown = sorted(set(data) - SPEC_KEYS)
-    if unknown:
-        raise _fail(source, unknown[0], f"unknown key; allowed: {', '.join(sorted(SPEC_KEYS))}")
-    seeds = data.get("seeds", [0])
-    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
-        seeds = list(range(seeds))
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
-        raise _fail(source, "seeds", "expected a count >= 1 or a list of integer seeds")
-    metrics = data.get("metrics", list(DEFAULT_METRICS))
-    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
-        raise _fail(source, "metrics", "expected a list of metric names")
-    if "block" in data:
-        if set(data) & (BLOCK_KEYS - {"block"}):
-            raise _fail(source, "block", "give blocks, or scenario/set/grid/random at the top "
-                        "level, not both")
-        blocks = data["block"]
-    else:
-        blocks = [{k: data[k] for k in BLOCK_KEYS & set(data)}]
+    origins = Origins(source)
+    spec = build(SweepFile, data, "", origins)
+    if not spec.block:
+        check_relations(spec.blocks()[0], "", origins)
+    seeds = parse_seeds(spec.seeds, f"{source}: key 'seeds'")
     points, parameters = [], []
-    for b, block in enumerate(blocks):
-        where = f"block[{b}]." if "block" in data else ""
-        unknown = sorted(set(block) - BLOCK_KEYS)
-        if unknown:
-            raise _fail(source, where + unknown[0],
-                        f"unknown key; allowed: {', '.join(sorted(BLOCK_KEYS))}")
-        scenario, fixed = block.get("scenario"), block.get("set", [])
-        if not isinstance(scenario, str):
-            raise _fail(source, f"{where}scenario", "is required: a shipped name or a TOML file")
-        if not isinstance(fixed, list) or not all(isinstance(s, str) and "=" in s for s in fixed):
-            raise _fail(source, f"{where}set", "expected a list of 'key=value' strings")
-        label = block.get("label", Path(scenario).stem)
-        ref = _scenario_ref(scenario, path.parent)
-        for values in _block_values(block, where, source):
-            if "seed" in values:
-                raise _fail(source, f"{where}seed", "sweep seeds with the top-level 'seeds'")
+    for b, block in enumerate(spec.blocks()):
+        where = f"block[{b}]" if spec.block else "the spec"
+        label = block.label or Path(block.scenario).stem
+        ref = _scenario_ref(block.scenario, path.parent)
+        for values in _block_values(block):
             parameters += [k for k in values if k not in parameters]
             swept = [f"{k}={toml_literal(v)}" for k, v in values.items()]
             for seed in seeds:
-                points.append(SweepPoint(_point_id(scenario, fixed, values, seed), label, ref,
-                                         (*fixed, *swept), tuple(values.items()), seed))
+                points.append(SweepPoint(point_id(block.scenario, list(block.set), values, seed),
+                                         label, ref, (*block.set, *swept),
+                                         tuple(values.items()), seed,
+                                         label=f"{source} {where}:"))
     ids = [p.point_id for p in points]
     if len(set(ids)) != len(ids):
         raise UsageError(f"{source}: the sweep lists the same point twice")
-    return SweepSpec(data.get("name", path.stem), data.get("description", ""), source,
-                     tuple(parameters), tuple(metrics), tuple(points),
-                     bool(data.get("save_runs", False)))
+    points = [checked(p) for p in points]
+    return SweepSpec(spec.name or path.stem, spec.description, source, tuple(parameters),
+                     tuple(spec.metrics), tuple(points), spec.save_runs, text)
+
+
+def validate_point(point: SweepPoint):
+    """The scenario of ``point``, validated (UsageError naming the spec and key if not)."""
+    return load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
+
+
+def checked(point: SweepPoint) -> SweepPoint:
+    """``point`` validated, with its number of control periods."""
+    scn = validate_point(point)
+    return dataclasses.replace(point, steps=int(round(scn.duration / scn.control_period)))
+
+
+def sweep_schema() -> dict:
+    """A JSON Schema of sweep spec files, from the settings types that validate them."""
+    schema = settings_model(SweepFile).model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "lcs-testbed sweep spec"
+    return schema

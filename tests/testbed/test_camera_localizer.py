@@ -13,16 +13,15 @@ from testbed.cameras import (
     CameraLocalizer,
     CameraNetwork,
     CameraSetup,
-    camera_setup,
 )
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.run.rundir import execute
-from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
 from testbed.studies.localization_study import StudyCase, run_case
+from tests.testbed.cameras_setup import setup_of
 
-DEFAULT = camera_setup({}, "test.toml")
+DEFAULT = setup_of({}, "test.toml")
 
 
 def _localizer(setup=DEFAULT, n=3, latency=0.0, dropout=0.0, lost_after=1.0, seed=0):
@@ -56,7 +55,7 @@ def test_analytic_mode_without_pixel_noise_recovers_poses_to_a_micrometre():
 
 
 def test_a_robot_seen_by_two_cameras_is_fused_from_both():
-    setup = camera_setup({"pixel_noise": 0.5}, "test.toml")
+    setup = setup_of({"pixel_noise": 0.5}, "test.toml")
     overlap = np.array([[2.4, 2.0, 0.4], [1.0, 1.0, 0.0]])
     loc = _localizer(setup, n=2)
     errors = {1: [], 2: []}
@@ -119,10 +118,11 @@ def test_frame_drops_hold_the_last_fix_and_repeat_with_the_seed():
         assert np.all(a.stamp[held] == runs[0][k - 1].stamp[held])
 
 
-def test_camera_modes_reject_truth_noise_keys():
-    scn = load_scenario("arena-star-analytic", ["localizer.position_sigma=0.01"])
-    with pytest.raises(UsageError, match="localizer.position_sigma"):
-        build_world(scn)
+def test_camera_modes_reject_truth_noise_keys_at_load():
+    with pytest.raises(UsageError, match=r"^--set localizer.position_sigma=0.01: key "
+                       r"'localizer.position_sigma' is not a setting of localizer.mode "
+                       r"'analytic' \(it is read by mode 'truth'\)"):
+        load_scenario("arena-star-analytic", ["localizer.position_sigma=0.01"])
 
 
 def test_arena_star_runs_with_each_camera_mode(tmp_path):

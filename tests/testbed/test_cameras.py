@@ -11,7 +11,6 @@ from testbed.cameras import (
     CameraError,
     CameraNetwork,
     CameraSetup,
-    camera_setup,
     make_renderer,
 )
 from testbed.cameras.detect import MarkerDetector, fuse, recover
@@ -24,8 +23,9 @@ from testbed.cameras.markers import (
     write_marker_assets,
 )
 from testbed.errors import UsageError
+from tests.testbed.cameras_setup import setup_of
 
-DEFAULT = camera_setup({}, "test.toml")
+DEFAULT = setup_of({}, "test.toml")
 
 
 def _camera(**kw):
@@ -97,15 +97,17 @@ def test_the_default_grid_covers_the_arena_with_overlap_and_big_enough_markers()
     ({"units": [{"position": [2.4, 2.7, 3.0], "distortion": [-2.0, 0.0]}]}, "folds"),
     ({"units": [{"position": [2.4, 2.7, 3.0], "zoom": 2}]}, "cameras.units[0].zoom"),
     ({"units": [{"position": [2.4, 2.7]}]}, "cameras.units[0].position"),
-    ({"units": [], "grid": [2, 2]}, "cameras.grid"),
+    ({"units": [{"position": [2.4, 2.7, 3.0]}], "grid": [2, 2]}, "key 'cameras.grid' belongs "
+                                                                  "to the grid layout"),
+    ({"units": []}, "key 'cameras.units' needs at least one camera table"),
     ({"marker_size": 0.12}, "cameras.marker_size"),
-    ({"renderer": "egl"}, "unknown key"),
+    ({"renderer": "egl"}, "key 'cameras.renderer' is not a setting"),
     ({"rate": 0.0}, "cameras.rate"),
     ({"resolution": [640]}, "cameras.resolution"),
 ])
 def test_bad_camera_sets_are_rejected_with_the_file_and_key(table, words):
     with pytest.raises(UsageError) as err:
-        camera_setup(table, "lab.toml")
+        setup_of(table, "lab.toml")
     assert "lab.toml" in str(err.value) and words in str(err.value)
 
 
@@ -113,7 +115,7 @@ def test_the_coverage_error_says_which_part_no_camera_sees():
     left_half = {"units": [{"position": [1.2, 1.35, 3.0], "yaw": 90.0, "fov": 47.9},
                            {"position": [1.2, 4.05, 3.0], "yaw": 90.0, "fov": 47.9}]}
     with pytest.raises(UsageError) as err:
-        camera_setup(left_half, "lab.toml")
+        setup_of(left_half, "lab.toml")
     text = str(err.value)
     assert "of the floor the robots can reach" in text
     tiles = [part.split(" m (")[0] for part in text.split(": ")[-1].split(", ")]

@@ -1,27 +1,27 @@
-"""``testbed compare``: suites, the parallel runner, the scores and tables, the CLI."""
+"""``testbed compare``: suites, a comparison as a sweep, the scores and tables, the CLI."""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
-from pathlib import Path
 
 import pytest
 
 from testbed.cli import main
+from testbed.errors import UsageError
 from testbed.settings.scenario import load_scenario
 from testbed.studies.compare import (
     GOAL_ERROR,
     SUITES,
     Case,
-    RunResult,
-    RunSpec,
     Suite,
     aggregate,
     compare,
-    run_suite,
+    compare_spec,
     write_tables,
 )
+from testbed.studies.sweep import run_point
 
 TINY = Suite("tiny", "two short cases", (
     Case("saddle-5s", "saddle", ("duration=5.0",)),
@@ -29,17 +29,18 @@ TINY = Suite("tiny", "two short cases", (
 ))
 
 
-def _metrics(straddle, error_dmin, loss=None, d_min=0.3):
-    return {"straddle_fraction": straddle, "first_straddle_loss_t": loss,
-            "c_error_mean": error_dmin * d_min, "c_error_p95": 2 * error_dmin * d_min,
-            "c_error_mean_dmin": error_dmin, "c_error_p95_dmin": 2 * error_dmin,
-            "arc_speed": 0.1}
-
-
-def _result(strategy, case, seed, metrics=None, simulated=30.0, error=None):
-    spec = RunSpec(strategy, Case(case, "saddle"), seed, Path("/nonexistent"))
-    summary = None if metrics is None else {"metrics": metrics, "simulated_seconds": simulated}
-    return RunResult(spec, summary, error, scheduled=30.0)
+def _row(tracker, case, seed, straddle=None, error_dmin=None, loss=None, simulated=30.0,
+         error="", d_min=0.3):
+    """A results-table row as ``results.csv`` holds it (every cell a string)."""
+    row = {"point_id": f"{tracker}-{case}-{seed}", "block": case, "strategy.name": tracker,
+           "seed": str(seed), "status": "error" if error else "completed", "error": error,
+           "simulated_seconds": "" if error else str(simulated), "scheduled_seconds": "30.0"}
+    if straddle is not None:
+        row.update(straddle_fraction=str(straddle), first_straddle_loss_t="" if loss is None
+                   else str(loss), c_error_mean=str(error_dmin * d_min),
+                   c_error_p95=str(2 * error_dmin * d_min), c_error_mean_dmin=str(error_dmin),
+                   c_error_p95_dmin=str(2 * error_dmin), arc_speed="0.1")
+    return row
 
 
 def test_the_default_suite_holds_the_protocols_cases_and_their_noisy_twins():
@@ -52,22 +53,22 @@ def test_the_default_suite_holds_the_protocols_cases_and_their_noisy_twins():
     for case in noisy:
         scn = load_scenario(case.scenario, list(case.overrides))
         assert scn.noise.environmental == scn.noise.measurement == 0.005
-    assert load_scenario("sine-strong").flow.params["a"] == 0.1
-    assert load_scenario("star-sharp").flow.params["amplitude"] == 0.2
+    assert load_scenario("sine-strong").flow.params.a == 0.1
+    assert load_scenario("star-sharp").flow.params.amplitude == 0.2
     for suite in SUITES.values():
         for case in suite.cases:
             load_scenario(case.scenario, list(case.overrides))
 
 
 def test_aggregate_takes_means_minima_and_the_earliest_loss_over_seeds():
-    results = [
-        _result("a", "x", 0, _metrics(1.0, 0.05)),
-        _result("a", "x", 1, _metrics(0.8, 0.15, loss=12.0)),
-        _result("a", "x", 2, _metrics(0.9, 0.10, loss=7.5), simulated=20.0),
-        _result("b", "x", 0, _metrics(1.0, 0.02)),
-        _result("b", "x", 1, error="ValueError: boom (x.py:1)"),
+    rows = [
+        _row("a", "x", 0, 1.0, 0.05),
+        _row("a", "x", 1, 0.8, 0.15, loss=12.0),
+        _row("a", "x", 2, 0.9, 0.10, loss=7.5, simulated=20.0),
+        _row("b", "x", 0, 1.0, 0.02),
+        _row("b", "x", 1, error="ValueError: boom"),
     ]
-    a, b = aggregate(results)
+    a, b = aggregate(rows)
     assert (a.strategy, a.case, a.runs, a.failed) == ("a", "x", 3, 0)
     assert math.isclose(a.straddle_mean, 0.9) and a.straddle_min == 0.8
     assert math.isclose(a.error_mean_dmin, 0.1) and math.isclose(a.error_mean, 0.03)
@@ -75,15 +76,14 @@ def test_aggregate_takes_means_minima_and_the_earliest_loss_over_seeds():
     assert a.first_loss == 7.5 and a.lost_runs == 2
     assert a.ended_early == 1 and a.earliest_end == 20.0
     assert not a.holds and not a.accurate
-    assert (b.runs, b.failed, b.errors) == (2, 1, ["ValueError: boom (x.py:1)"])
+    assert (b.runs, b.failed, b.errors) == (2, 1, ["ValueError: boom"])
     assert b.straddle_min == 1.0 and not b.holds, "a failed run never holds"
 
 
 def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
-    results = [_result("good", "x", 0, _metrics(1.0, GOAL_ERROR)),
-               _result("close", "x", 0, _metrics(1.0, 1.01 * GOAL_ERROR)),
-               _result("broken", "x", 0, error="RuntimeError: no")]
-    text = write_tables(aggregate(results), tmp_path, "T", seeds=1)
+    rows = [_row("good", "x", 0, 1.0, GOAL_ERROR), _row("close", "x", 0, 1.0, 1.01 * GOAL_ERROR),
+            _row("broken", "x", 0, error="RuntimeError: no")]
+    text = write_tables(aggregate(rows), tmp_path, "T", seeds=1)
     assert "| x | **100.0% / 0.1** | 100.0% / 0.1 | failed ! |" in text
     assert "| broken | x | n/a | n/a | 0 | never | n/a |" in text
     assert "- broken / x: RuntimeError: no" in text
@@ -91,29 +91,46 @@ def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
            "0 hold, 0 accurate of 1 |" in text
     assert (tmp_path / "table.md").read_text() == text
     with open(tmp_path / "table.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    assert [r["strategy"] for r in rows] == ["good", "close", "broken"]
-    assert [r["accurate"] for r in rows] == ["True", "False", "False"]
-    assert rows[2]["errors"] == "RuntimeError: no"
+        table = list(csv.DictReader(fh))
+    assert [r["strategy"] for r in table] == ["good", "close", "broken"]
+    assert [r["accurate"] for r in table] == ["True", "False", "False"]
+    assert table[2]["errors"] == "RuntimeError: no"
 
 
-def test_a_failing_run_is_recorded_and_the_comparison_goes_on(tmp_path):
-    specs = [RunSpec("hybrid", Case("bad", "saddle", ("flow.rate=-1.0",)), 0, tmp_path / "a"),
-             RunSpec("hybrid", TINY.cases[0], 0, tmp_path / "b")]
-    bad, good = run_suite(specs, workers=1)
-    assert bad.summary is None and "rate" in bad.error
-    assert good.error is None and good.summary["metrics"]["straddle_fraction"] == 1.0
+def test_a_comparison_is_a_sweep_whose_points_are_validated_before_any_run():
+    spec = compare_spec(["paper", "hybrid"], TINY, (0, 3))
+    assert len(spec.points) == 2 * 2 * 2 and spec.save_runs
+    first = spec.points[0]
+    assert (first.block, first.seed, first.run_name) == ("saddle-5s", 0, "paper/saddle-5s-seed0")
+    assert first.overrides == ("duration=5.0", 'strategy.name="paper"')
+    assert first.steps == 50, "5 s at the saddle's 0.1 s control period"
+    bad = Suite("bad", "a typo", (Case("typo", "saddle", ("flow.rat=1.0",)),))
+    with pytest.raises(UsageError, match="compare suite 'bad' case 'typo': flow.rat=1.0: "
+                                         "key 'flow.rat' is not a setting"):
+        compare_spec(["paper"], bad, (0,))
+
+
+def test_a_failing_run_is_recorded_and_the_comparison_goes_on(tmp_path, monkeypatch):
+    spec = compare_spec(["hybrid"], TINY, (0,))
+    row = run_point(spec.points[0], str(tmp_path))
+    assert row["status"] == "completed" and row["straddle_fraction"] == 1.0
+    broken = dataclasses.replace(spec.points[0], scenario=str(tmp_path / "gone.toml"))
+    row = run_point(broken, str(tmp_path))
+    assert row["status"] == "error" and "gone.toml" in row["error"]
 
 
 def test_compare_writes_tables_runs_and_figures_the_same_in_parallel(tmp_path):
-    serial, _ = compare(["paper", "hybrid"], TINY, 2, tmp_path / "serial", workers=1)
-    pooled, text = compare(["paper", "hybrid"], TINY, 2, tmp_path / "pooled", workers=2)
+    serial, _ = compare(["paper", "hybrid"], TINY, (0, 1), tmp_path / "serial", workers=1)
+    pooled, text = compare(["paper", "hybrid"], TINY, (0, 1), tmp_path / "pooled", workers=2)
     assert [vars(r) for r in serial] == [vars(r) for r in pooled]
     out = tmp_path / "pooled"
     assert (out / "trajectories.png").stat().st_size > 0
     assert (out / "runs" / "hybrid" / "star-strong-5s-seed1" / "run.npz").is_file()
+    assert (out / "results.csv").is_file() and (out / "spec.toml").is_file()
     assert not list((out / "runs").rglob("*.png")), "runs are written without figures"
     assert "| saddle-5s | **100.0% / 0** | **100.0% / 0** |" in text
+    resumed, again = compare(["paper", "hybrid"], TINY, (0, 1), out, workers=1, resume=True)
+    assert again == text, "a finished comparison resumes to the same table without running"
 
 
 def test_the_cli_runs_a_suite_and_rejects_unknown_names(tmp_path, capsys):
@@ -126,5 +143,7 @@ def test_the_cli_runs_a_suite_and_rejects_unknown_names(tmp_path, capsys):
     assert main(["compare", "--strategies", "paper,nope", "--out", str(out)]) == 2
     assert "'nope'" in capsys.readouterr().err
     assert main(["compare", "--suite", "nope", "--out", str(out)]) == 2
+    assert main(["compare", "--seeds", "3:1", "--out", str(out)]) == 2
+    assert "--seeds '3:1'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["compare", "--backend", "nope"])

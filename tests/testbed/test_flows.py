@@ -678,7 +678,7 @@ def test_time_reversal_swaps_the_saddle_manifolds():
         ("double-gyre", {"A": True}, "key 'A' must be a valid number \\(got True\\)"),
         ("gridded", {}, "flow 'gridded': key 'path' is required"),
         ("gridded", {"path": "x.npz", "extrapolate": "wrap"},
-         "key 'extrapolate' 'wrap' is not one of 'error' or 'clamp'"),
+         r"key 'extrapolate' must be one of 'error' or 'clamp' \(got 'wrap'\)"),
     ],
 )
 def test_bad_flow_requests_give_clear_errors(slug, params, message):

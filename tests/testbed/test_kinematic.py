@@ -5,7 +5,8 @@ import pytest
 
 from testbed.flows import make_flow
 from testbed.flows.base import Box, Flow
-from testbed.sim.kinematic import KinematicSimulator, substeps
+from testbed.sim.kinematic import KinematicSimulator
+from testbed.sim.settings import substeps
 
 
 class StillWater(Flow):
@@ -69,5 +70,5 @@ def test_environmental_noise_has_the_euler_maruyama_spread():
 
 def test_control_period_must_be_a_multiple_of_the_step():
     assert substeps(0.1, 0.02) == 5
-    with pytest.raises(ValueError, match="integer multiple"):
+    with pytest.raises(ValueError, match="0.1 is not a whole multiple of 0.03"):
         substeps(0.1, 0.03)

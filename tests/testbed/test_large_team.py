@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from robots.team import Mode
+from robots.team.decentralized import DecentralizedTeam
 from robots.trackers import make_team
 from testbed.cli import main
 from testbed.run.rundir import summarize
@@ -14,7 +15,7 @@ from testbed.run.runner import run_world
 from testbed.run.start import chain_arcs
 from testbed.run.world import build_world
 from testbed.scoring.map_metrics import MAP_BIN, map_metrics
-from testbed.sensors.radio import RadioLink, RadioSpec, link_teams
+from testbed.sensors.radio import RadioChannel, RadioSpec
 from testbed.settings.scenario import load_scenario
 
 
@@ -116,16 +117,17 @@ def test_map_metrics_of_points_laid_on_the_boundary_are_exact():
 def test_a_chain_behind_a_radio_runs_and_its_perfect_radio_changes_nothing():
     plain = _chain(5, "duration=10")
     linked = _chain(5, "duration=10", "radio.latency=0.3")
-    assert isinstance(linked.strategies[0], RadioLink)
+    assert isinstance(linked.strategies[0], DecentralizedTeam) and linked.radios[0] is not None
     record = run_world(linked)
     metrics = summarize(linked, record)["metrics"]
     assert metrics["radio_teammate_age_max"] == pytest.approx(0.3)
     assert metrics["straddle_fraction"] == 1.0
     perfect = _chain(5, "duration=10")
     plain_team = plain.strategies[0]
-    perfect.strategies = link_teams(RadioSpec(), lambda: make_team(
-        "paper", plain_team.settings, plain_team.tracker_settings), 1,
-        np.random.default_rng(0), perfect.simulator)
+    copies = DecentralizedTeam(lambda: make_team("paper", plain_team.settings,
+                                                 plain_team.tracker_settings))
+    perfect.strategies = [copies]
+    perfect.radios = [RadioChannel(RadioSpec(), copies.size, np.random.default_rng(0))]
     assert perfect.strategies[0].roles == plain_team.roles
     a, b = run_world(plain).series, run_world(perfect).series
     for key in a:

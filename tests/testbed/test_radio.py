@@ -19,7 +19,7 @@ from testbed.errors import UsageError
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
-from testbed.sensors.radio import RadioChannel, RadioLink, RadioSpec, link_teams
+from testbed.sensors.radio import RadioChannel, RadioSpec
 from testbed.settings.scenario import load_scenario
 
 PERIOD = 0.1
@@ -44,11 +44,14 @@ def _drive(channel, steps, xy=None):
 def test_the_default_radio_is_perfect_and_bad_values_name_their_key():
     assert RadioSpec().perfect
     assert not RadioSpec(latency=0.1).perfect and not RadioSpec(range=5.0).perfect
-    with pytest.raises(UsageError, match=r"radio\.drop"):
+    with pytest.raises(UsageError, match=r"key 'radio\.drop' must be less than or equal to 1 "
+                                         r"\(got 1.5\)"):
         load_scenario("star", ["radio.drop=1.5"])
-    with pytest.raises(UsageError, match=r"radio\.dorp.*allowed keys here"):
+    with pytest.raises(UsageError, match=r"key 'radio\.dorp' is not a setting; allowed keys of "
+                                         r"\[radio\]: .*did you mean 'radio\.drop'"):
         load_scenario("star", ["radio.dorp=0.5"])
-    with pytest.raises(UsageError, match=r"radio\.coping.*'as_sent', 'extrapolate'"):
+    with pytest.raises(UsageError, match=r"radio\.coping' must be one of 'as_sent' or "
+                                         r"'extrapolate'"):
         load_scenario("star", ['radio.coping="guess"'])
 
 
@@ -199,15 +202,17 @@ def test_copies_on_a_perfect_radio_command_exactly_as_the_central_strategy():
 def _series(overrides, radio_spec=None):
     world = build_world(load_scenario("star", overrides))
     if radio_spec is not None:
-        world.strategies = link_teams(radio_spec, lambda: make_team("paper"), 1,
-                                      np.random.default_rng(0), world.simulator)
-    record = run_world(world)
+        team = DecentralizedTeam(lambda: make_team("paper"))
+        world.strategies = [team]
+        world.radios = [RadioChannel(radio_spec, team.size, np.random.default_rng(0))]
+    with world:
+        record = run_world(world)
     return world, record
 
 
 def test_a_perfect_radio_through_the_copies_repeats_the_run_bit_for_bit():
     plain_world, plain = _series(["duration=20", "noise.measurement=0.01"])
-    assert not any(isinstance(s, RadioLink) for s in plain_world.strategies)
+    assert plain_world.radios == [None], "a perfect radio needs no stage"
     _, radio = _series(["duration=20", "noise.measurement=0.01"], RadioSpec())
     assert set(plain.series) == set(radio.series)
     for key in plain.series:
@@ -220,7 +225,7 @@ def test_the_literal_tracker_moves_as_without_a_radio_and_its_straddlers_do_not(
     delays and loss move the straddlers, not C."""
     _, plain = _series(["duration=30"])
     world, lossy = _series(["duration=30", "radio.latency=2.0", "radio.drop=0.5"])
-    assert isinstance(world.strategies[0], RadioLink)
+    assert isinstance(world.strategies[0], DecentralizedTeam) and world.radios[0] is not None
     moved = np.abs(plain.series["true_xy"] - lossy.series["true_xy"]).max(axis=(0, 2))
     assert moved[1] < 0.05 * 0.3 and min(moved[0], moved[2]) > 0.1
     metrics = summarize(world, lossy)["metrics"]

@@ -12,6 +12,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.run.rundir import execute
+from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import load_scenario
 
 
@@ -79,7 +80,12 @@ def test_run_directory_holds_the_documented_files(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "star", "--set", "duration=3", "--out", str(out), "--quiet"]) == 0
     assert {p.name for p in out.iterdir()} == {"scenario.toml", "run.npz", "run.csv",
-                                               "summary.json", "trajectories.png"}
+                                               "summary.json", "trajectories.png", "truth.npz"}
+    truth = TruthRecord.load(out / "truth.npz")
+    star = truth.polylines(0.0)[0]
+    radius = np.hypot(star[:, 0] - 2.4, star[:, 1] - 2.7)
+    theta = np.arctan2(star[:, 1] - 2.7, star[:, 0] - 2.4)
+    np.testing.assert_allclose(radius, 1.5 * (1 + 0.1 * np.cos(5 * theta)), atol=1e-9)
     run = np.load(out / "run.npz")
     steps = 30
     assert run["t"].shape == (steps,)

@@ -94,11 +94,11 @@ seed = 2
 @pytest.mark.parametrize("text, key", [
     ('scenario = "star"\nbogus = 1', "bogus"),
     ('scenario = "star"\nseeds = []', "seeds"),
-    ('scenario = "star"\n[grid]\nx = 1', "grid"),
+    ('scenario = "star"\n[grid]\nx = 1', "grid.x"),
     ('scenario = "star"\n[grid]\nx = [1]\n[random]\nsamples = 2', "grid"),
     ('[[block]]\nlabel = "x"', "block[0].scenario"),
     ('scenario = "star"\n[random]\nsamples = 2\nparams = { x = { low = 1, high = 0 } }',
-     "random.params.x"),
+     "random.params.x.low"),
 ])
 def test_a_bad_spec_names_the_key(tmp_path, text, key):
     path = tmp_path / "bad.toml"
@@ -159,20 +159,35 @@ def test_the_table_widens_its_header_skips_duplicates_and_drops_a_torn_line(tmp_
 
 
 def test_a_small_sweep_on_two_local_workers_records_every_point_and_the_failures(tmp_path):
-    spec_path = _spec(tmp_path, d_min="[0.3, -1.0]")  # d_min = -1 is rejected by the strategy
+    spec_path = _spec(tmp_path)
+    # nine robots (four trackers) 2 m apart need 6 m of boundary with their straddlers: the
+    # sine's is shorter, which only the world can tell, so those points fail when they run
+    text = spec_path.read_text().replace('scenario = "star"', 'scenario = "sine"')
+    text = text.replace('set = ["duration=2"]', 'set = ["duration=2", "start.spacing=2.0"]')
+    spec_path.write_text(text + '"strategy.robots" = [3, 9]\n')
     out = tmp_path / "out"
     assert main(["sweep", str(spec_path), "--workers", "2", "--out", str(out), "--quiet"]) == 0
     _assert_each_point_once(spec_path, out)
     rows = _rows(out)
-    bad = [r for r in rows if r["strategy.d_min"] == "-1.0"]
-    good = [r for r in rows if r["strategy.d_min"] == "0.3"]
-    assert len(bad) == len(good) == 4
-    assert all(r["status"] == "error" and "d_min" in r["error"] for r in bad)
+    bad = [r for r in rows if r["strategy.robots"] == "9"]
+    good = [r for r in rows if r["strategy.robots"] == "3"]
+    assert len(bad) == len(good) == 8
+    assert all(r["status"] == "error" and "does not fit" in r["error"] for r in bad)
     assert all(r["status"] == "completed" and float(r["straddle_fraction"]) == 1.0
                for r in good)
     assert (out / "sweep-radio_latency.png").stat().st_size > 0
     assert (out / "sweep-strategy_d_min.png").exists()
     assert main(["sweep", str(spec_path), "--out", str(out)]) == 2  # no silent overwrite
+
+
+def test_a_bad_swept_value_stops_the_sweep_at_load_before_any_run(tmp_path, capsys):
+    spec_path = _spec(tmp_path, d_min="[0.3, -1.0]")
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec_path), "--workers", "2", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{spec_path} the spec: strategy.d_min=-1.0: key 'strategy.d_min' must be greater " \
+           "than 0" in err and err.count("\n") == 1
+    assert not out.exists(), "nothing is written"
 
 
 class Interrupted(Exception):

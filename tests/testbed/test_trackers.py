@@ -44,7 +44,7 @@ def test_every_tracker_builds_from_a_shipped_scenario_with_its_team_defaults():
                             r"did you mean 'strategy.d_min'"),
     (["strategy.d_max=0.2"], r"key 'strategy.d_max' must be greater than d_min \(0.3\)"),
     (["strategy.robots=4"], r"key 'strategy.robots' must be odd"),
-    (["strategy.name=chain"], r"key 'strategy.name': 'chain' is not one of 'paper'"),
+    (["strategy.name=chain"], r"key 'strategy.name' must be one of 'paper', .* \(got 'chain'\)"),
 ])
 def test_a_bad_strategy_setting_names_its_key(sets, message):
     with pytest.raises(UsageError, match=message):

@@ -1,0 +1,58 @@
+"""Settings of the two simulators: the ``[kinematic]`` and ``[arena]`` scenario tables.
+
+Light on purpose (no pybullet import), so that a scenario is validated without loading a physics
+engine (docs/design.md "Settings").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["KinematicSettings", "ArenaSettings", "substeps", "rate_problem"]
+
+
+def substeps(period: float, step: float) -> int:
+    """The integer number of ``step`` in one ``period``, or ValueError."""
+    n = round(period / step)
+    if n < 1 or abs(n * step - period) > 1e-9 * period:
+        raise ValueError(f"{period:g} is not a whole multiple of {step:g}")
+    return n
+
+
+def rate_problem(settings: KinematicSettings | ArenaSettings, control_period: float
+                 ) -> tuple[str, str] | None:
+    """(key, problem) where the simulator's steps do not divide the control period, else None.
+
+    Kinematic: the control period must be a whole number of RK4 steps. Arena: a drive update a
+    whole number of physics steps, the control period a whole number of drive updates.
+    """
+    checks = ([("rk4_step", control_period, settings.rk4_step)]
+              if isinstance(settings, KinematicSettings) else
+              [("drive_rate", 1 / settings.drive_rate, 1 / settings.physics_rate),
+               ("drive_rate", control_period, 1 / settings.drive_rate)])
+    for key, period, step in checks:
+        try:
+            substeps(period, step)
+        except ValueError as err:
+            return key, f"must give whole steps: {err}"
+    return None
+
+
+@dataclass(frozen=True)
+class KinematicSettings:
+    """``rk4_step``: the fixed RK4 step of the kinematic integrator, in flow time units."""
+
+    rk4_step: float = field(default=0.02, metadata={"gt": 0})
+
+
+@dataclass(frozen=True)
+class ArenaSettings:
+    """The PyBullet arena's rates: ``physics_rate`` and ``drive_rate`` (Hz; the control period
+    must be a whole number of drive updates, a drive update a whole number of physics steps),
+    ``solver_iterations`` of PyBullet's constraint solver, and ``gui`` (a window, for a person
+    watching; off in every shipped scenario)."""
+
+    physics_rate: float = field(default=240.0, metadata={"gt": 0})
+    drive_rate: float = field(default=60.0, metadata={"gt": 0})
+    solver_iterations: int = field(default=10, metadata={"ge": 1})
+    gui: bool = False

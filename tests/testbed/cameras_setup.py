@@ -1,0 +1,11 @@
+"""A camera network from a raw ``[cameras]`` table, as a scenario file would give it."""
+
+from testbed.cameras.config import CameraSetup, camera_setup
+from testbed.cameras.settings import CameraSettings
+from testbed.validation import Origins, build
+
+
+def setup_of(table: dict, source: str) -> CameraSetup:
+    """``table`` validated as the ``[cameras]`` table of file ``source``, then laid out."""
+    settings = build(CameraSettings, table, "cameras", Origins(source))
+    return camera_setup(settings, where=f"{source}: [cameras]")
