@@ -205,7 +205,9 @@ def build(cls: type, table: Any, where: str, origins: Origins, *, context: str =
     try:
         validated = model(**table)
     except pydantic.ValidationError as err:
-        first = err.errors()[0]
+        errors = err.errors()
+        # an unknown key first: a typo ("positon") also makes its key look missing
+        first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
         loc = first["loc"]
         if first["type"] == "extra_forbidden":
             inner = _model_at(model, loc[:-1])

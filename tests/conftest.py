@@ -36,4 +36,4 @@ def make_world():
 
     yield make
     for world in worlds:
-        world.simulator.close()
+        world.close()

@@ -34,11 +34,11 @@ Arrays: poses (..., 3) as (x, y, theta), velocities (..., 2), wheel speeds
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from robots.drive.msrv1 import MSRV1, RobotParamsError
+from robots.drive.msrv1 import MSRV1
 
 __all__ = [
     "DriveGains",
@@ -158,21 +158,10 @@ class DriveGains:
     the direction of a near-zero w is noise.
     """
 
-    projection_distance: float = 0.03
+    projection_distance: float = field(default=0.03, metadata={"gt": 0})
     dead_reckoning: bool = True
     turn_feedforward: bool = True
-    feedforward_min_speed: float = 0.02
-
-    def __post_init__(self) -> None:
-        for key in ("projection_distance", "feedforward_min_speed"):
-            value = getattr(self, key)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise RobotParamsError(f"DriveGains.{key} = {value!r}: must be a number > 0")
-        for key in ("dead_reckoning", "turn_feedforward"):
-            if not isinstance(getattr(self, key), bool):
-                raise RobotParamsError(
-                    f"DriveGains.{key} = {getattr(self, key)!r}: must be true or false"
-                )
+    feedforward_min_speed: float = field(default=0.02, metadata={"gt": 0})
 
 
 class DiffDrive:
@@ -191,7 +180,7 @@ class DiffDrive:
 
     def __init__(self, robot: MSRV1, gains: DriveGains | None = None, n: int = 1) -> None:
         if n < 1:
-            raise RobotParamsError(f"DiffDrive n = {n}: must be >= 1")
+            raise ValueError(f"DiffDrive n = {n}: must be >= 1")
         self.robot = robot
         self.gains = gains if gains is not None else DriveGains()
         self.n = n

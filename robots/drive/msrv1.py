@@ -15,13 +15,9 @@ centred above it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field
 
-__all__ = ["MSRV1", "RobotParamsError"]
-
-
-class RobotParamsError(ValueError):
-    """A robot or drive parameter outside its allowed range."""
+__all__ = ["MSRV1"]
 
 
 @dataclass(frozen=True)
@@ -54,63 +50,47 @@ class MSRV1:
     multiplies with the floor's.
     """
 
-    chassis_length: float = 0.12
-    chassis_width: float = 0.10
-    chassis_height: float = 0.035
-    chassis_clearance: float = 0.005
-    chassis_mass: float = 0.27
-    wheel_radius: float = 0.02
-    wheel_width: float = 0.01
-    wheel_mass: float = 0.01
-    motor_inertia: float = 1e-4
-    track: float = 0.09
-    skid_radius: float = 0.005
-    skid_offset: float = 0.05
-    plate_size: float = 0.10
-    plate_thickness: float = 0.002
-    plate_mass: float = 0.01
-    top_speed: float = 0.3
-    max_wheel_accel: float = 50.0
-    motor_torque: float = 0.03
-    wheel_friction: float = 1.0
-    skid_friction: float = 0.01
+    chassis_length: float = field(default=0.12, metadata={"gt": 0})
+    chassis_width: float = field(default=0.10, metadata={"gt": 0})
+    chassis_height: float = field(default=0.035, metadata={"gt": 0})
+    chassis_clearance: float = field(default=0.005, metadata={"gt": 0})
+    chassis_mass: float = field(default=0.27, metadata={"gt": 0})
+    wheel_radius: float = field(default=0.02, metadata={"gt": 0})
+    wheel_width: float = field(default=0.01, metadata={"gt": 0})
+    wheel_mass: float = field(default=0.01, metadata={"gt": 0})
+    motor_inertia: float = field(default=1e-4, metadata={"gt": 0})
+    track: float = field(default=0.09, metadata={"gt": 0})
+    skid_radius: float = field(default=0.005, metadata={"gt": 0})
+    skid_offset: float = field(default=0.05, metadata={"gt": 0})
+    plate_size: float = field(default=0.10, metadata={"gt": 0})
+    plate_thickness: float = field(default=0.002, metadata={"gt": 0})
+    plate_mass: float = field(default=0.01, metadata={"gt": 0})
+    top_speed: float = field(default=0.3, metadata={"gt": 0})
+    max_wheel_accel: float = field(default=50.0, metadata={"gt": 0})
+    motor_torque: float = field(default=0.03, metadata={"gt": 0})
+    wheel_friction: float = field(default=1.0, metadata={"ge": 0})
+    skid_friction: float = field(default=0.01, metadata={"ge": 0})
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, int | float) or not math.isfinite(value):
-                raise RobotParamsError(f"MSRV1.{f.name} = {value!r}: must be a finite number")
-            if f.name.endswith("friction"):
-                if value < 0:
-                    raise RobotParamsError(f"MSRV1.{f.name} = {value}: must be >= 0")
-            elif value <= 0:
-                raise RobotParamsError(f"MSRV1.{f.name} = {value}: must be > 0")
+    def violations(self) -> list[tuple[str, str]]:
+        """(field, what it must be) for every broken relation between the robot's parts."""
+        found = []
         half_length = self.chassis_length / 2
         if self.skid_offset + self.skid_radius > half_length:
-            raise RobotParamsError(
-                f"MSRV1.skid_offset = {self.skid_offset}: skids must lie under the chassis, "
-                f"skid_offset + skid_radius <= chassis_length / 2 = {half_length}"
-            )
+            found.append(("skid_offset", "must keep the skids under the chassis: skid_offset + "
+                          f"skid_radius <= chassis_length / 2 = {half_length}"))
         if not 2 * self.skid_radius >= self.chassis_clearance:
-            raise RobotParamsError(
-                f"MSRV1.chassis_clearance = {self.chassis_clearance}: must be <= "
-                f"2 * skid_radius = {2 * self.skid_radius} so that the skids reach the chassis"
-            )
+            found.append(("chassis_clearance", f"must be <= 2 * skid_radius = "
+                          f"{2 * self.skid_radius} so that the skids reach the chassis"))
         if self.chassis_clearance >= self.wheel_radius:
-            raise RobotParamsError(
-                f"MSRV1.chassis_clearance = {self.chassis_clearance}: must be < "
-                f"wheel_radius = {self.wheel_radius} (the axle passes through the chassis)"
-            )
+            found.append(("chassis_clearance", f"must be < wheel_radius = {self.wheel_radius} "
+                          "(the axle passes through the chassis)"))
         if self.track <= 2 * self.wheel_radius:
-            raise RobotParamsError(
-                f"MSRV1.track = {self.track}: must be > 2 * wheel_radius = "
-                f"{2 * self.wheel_radius} so that the wheels do not overlap"
-            )
+            found.append(("track", f"must be > 2 * wheel_radius = {2 * self.wheel_radius} so "
+                          "that the wheels do not overlap"))
         if self.plate_size > min(self.chassis_length, self.chassis_width):
-            raise RobotParamsError(
-                f"MSRV1.plate_size = {self.plate_size}: must be <= the chassis footprint "
-                f"{min(self.chassis_length, self.chassis_width)}"
-            )
+            found.append(("plate_size", "must be <= the chassis footprint "
+                          f"{min(self.chassis_length, self.chassis_width)}"))
+        return found
 
     @property
     def max_wheel_speed(self) -> float:

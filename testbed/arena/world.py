@@ -7,12 +7,10 @@ static bodies so that a wall contact is one ``getContactPoints`` query.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field
 
 import pybullet as p
 
-from testbed.errors import UsageError
 from testbed.flows.base import Box
 from testbed.flows.saddle import ARENA
 
@@ -27,20 +25,12 @@ class ArenaSpec:
     ``MSRV1.wheel_friction`` times ``floor_friction`` is the tyre's.
     """
 
-    width: float = ARENA.width
-    height: float = ARENA.height
-    wall_height: float = 0.15
-    wall_thickness: float = 0.05
-    floor_friction: float = 1.0
-    wall_friction: float = 0.5
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            low_ok = value >= 0 if f.name.endswith("friction") else value > 0
-            if not (isinstance(value, int | float) and math.isfinite(value) and low_ok):
-                bound = ">= 0" if f.name.endswith("friction") else "> 0"
-                raise UsageError(f"ArenaSpec.{f.name} = {value!r}: must be a finite number {bound}")
+    width: float = field(default=ARENA.width, metadata={"gt": 0})
+    height: float = field(default=ARENA.height, metadata={"gt": 0})
+    wall_height: float = field(default=0.15, metadata={"gt": 0})
+    wall_thickness: float = field(default=0.05, metadata={"gt": 0})
+    floor_friction: float = field(default=1.0, metadata={"ge": 0})
+    wall_friction: float = field(default=0.5, metadata={"ge": 0})
 
     @property
     def box(self) -> Box:

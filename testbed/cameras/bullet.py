@@ -34,6 +34,7 @@ from testbed.cameras.markers import (
     write_marker_assets,
 )
 from testbed.cameras.render import Canvas, Renderer, SensorNoise
+from testbed.cameras.settings import CameraSettings
 
 __all__ = ["PyBulletRenderer", "gl_matrices", "SHIPPED_MARKER", "marker_files",
            "write_shipped_markers"]
@@ -45,7 +46,7 @@ TEXTURE_PIXELS = 50
 without filtering; a texture pre-filtered to about twice the plate's size in the
 default frames (18 px) keeps the marker's edges smooth: at 400 px, 16% of markers
 seen near 45 deg were missed, at 50 px none of 120 (many random poses)."""
-SHIPPED_MARKER = MarkerSpec.on(MSRV1(), 0.085)
+SHIPPED_MARKER = MarkerSpec.on(MSRV1(), CameraSettings().marker_size)
 """The marker of the shipped quad and textures: the default ``cameras.marker_size`` (0.085 m)
 on the plate of the ``MSRV1`` defaults. Another size still renders, from textures written for
 it (``marker_files``)."""

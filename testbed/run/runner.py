@@ -105,9 +105,12 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
             buf[key][k] = value
         true = sim.poses()
         outside = np.flatnonzero(~world.flow.domain.contains(true[:, :2]))
+        # one fault per event: a backend that saw the robot leave (the arena's walls) said so
+        told = {f.robot for f in sim.faults if f.kind == "left_domain"}
         for i in outside:
-            sim.faults.append(Fault(sim.t, int(i), "left_domain",
-                                    f"at ({true[i, 0]:.3g}, {true[i, 1]:.3g})"))
+            if int(i) not in told:
+                sim.faults.append(Fault(sim.t, int(i), "left_domain",
+                                        f"at ({true[i, 0]:.3g}, {true[i, 1]:.3g})"))
         faults += sim.faults  # backends record each episode's onset once
         sim.faults.clear()
         done = k + 1

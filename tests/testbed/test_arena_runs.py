@@ -49,3 +49,12 @@ def test_several_teams_share_one_arena(tmp_path):
     assert run["estimate_xy"].shape[1:] == (3, 2)
     assert summary["metrics"]["straddle_fraction"] == 1.0
     assert (out / "trajectories.png").stat().st_size > 0
+
+
+def test_a_robot_leaving_the_arena_is_one_fault_however_many_stages_see_it(tmp_path):
+    """The arena's walls and the flow's domain both see a straddler placed 2 m off the star
+    (d_min = 2): the runner merges them into one left_domain fault and ends the run."""
+    scn = load_scenario("arena-star", ["strategy.d_min=2.0", "strategy.d_max=3.0", "duration=5"])
+    summary = execute(scn, tmp_path / "run", figures=False)
+    assert summary["status"] == "diverged"
+    assert [(f["kind"], f["robot"]) for f in summary["faults"]] == [("left_domain", 2)]

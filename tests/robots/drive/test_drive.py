@@ -1,5 +1,6 @@
 """The onboard drive: exact conversions, saturation, ramps and the NID heading controller."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,7 +17,7 @@ from robots.drive.diff_drive import (
     unicycle_from_wheels,
     wheels_from_unicycle,
 )
-from robots.drive.msrv1 import MSRV1, RobotParamsError
+from robots.drive.msrv1 import MSRV1
 
 R, L = 0.02, 0.09
 
@@ -200,13 +201,13 @@ def test_msrv1_defaults_and_validation():
     assert robot.circumscribed_radius == pytest.approx(math.hypot(0.06, 0.05))
     assert 0.07 < robot.circumscribed_radius < 0.085
     assert robot.total_mass == pytest.approx(0.3)
-    with pytest.raises(RobotParamsError, match="MSRV1.track"):
-        MSRV1(track=-0.1)
-    with pytest.raises(RobotParamsError, match="MSRV1.skid_offset"):
-        MSRV1(skid_offset=0.06)
-    with pytest.raises(RobotParamsError, match="MSRV1.skid_friction"):
-        MSRV1(skid_friction=-1.0)
-    with pytest.raises(RobotParamsError, match="projection_distance"):
-        DriveGains(projection_distance=0.0)
-    with pytest.raises(RobotParamsError, match="turn_feedforward"):
-        DriveGains(turn_feedforward="yes")
+    assert robot.violations() == []
+    # the relations between parts are the robot's to state (the testbed validates them)
+    assert [name for name, _ in MSRV1(skid_offset=0.06).violations()] == ["skid_offset"]
+    assert [name for name, _ in MSRV1(track=0.04).violations()] == ["track"]
+    assert [name for name, _ in MSRV1(chassis_clearance=0.03).violations()] == \
+        ["chassis_clearance", "chassis_clearance"]
+    bounds = {f.name: dict(f.metadata) for f in dataclasses.fields(MSRV1)}
+    assert bounds["track"] == {"gt": 0} and bounds["skid_friction"] == {"ge": 0}
+    assert {f.name: dict(f.metadata) for f in dataclasses.fields(DriveGains)}[
+        "projection_distance"] == {"gt": 0}
