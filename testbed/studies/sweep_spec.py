@@ -26,7 +26,7 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.settings.scenario import load_scenario, shipped_scenarios, toml_literal
 from testbed.settings.seeds import parse_seeds
-from testbed.validation import Origins, build, check_relations, settings_model
+from testbed.validation import Origins, build, settings_model
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepFile", "shipped_sweeps", "load_spec", "sweep_schema",
            "point_id", "validate_point", "checked"]
@@ -94,10 +94,10 @@ class Block:
 
 
 @dataclass(frozen=True)
-class SweepFile:
+class SweepFile(Block):
     """A sweep spec file: ``name``, ``description``, ``seeds`` (N, "A:B" or a list), the
     ``metrics`` its figures plot, ``save_runs`` (keep each run's directory), and either
-    ``[[block]]`` tables or one block's keys at the top level."""
+    ``[[block]]`` tables or one block's keys (``Block``) at the top level."""
 
     name: str | None = None
     description: str = ""
@@ -105,22 +105,18 @@ class SweepFile:
     metrics: tuple[str, ...] = DEFAULT_METRICS
     save_runs: bool = False
     block: tuple[Block, ...] = ()
-    scenario: str | None = None
-    label: str | None = None
-    set: tuple[str, ...] = ()
-    grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
-    random: RandomSample | None = None
 
     def violations(self) -> list[tuple[str, str]]:
-        top_level = self.scenario is not None or self.set or self.grid or self.random
-        if self.block and top_level:
+        if not self.block:
+            return super().violations()
+        if self.scenario is not None or self.set or self.grid or self.random is not None:
             return [("block", "give blocks, or scenario/set/grid/random at the top level, "
                      "not both")]
         return []
 
     def blocks(self) -> tuple[Block, ...]:
-        return self.block or (Block(self.scenario, self.label, self.set, self.grid,
-                                    self.random),)
+        top = Block(**{f.name: getattr(self, f.name) for f in dataclasses.fields(Block)})
+        return self.block or (top,)
 
 
 @dataclass(frozen=True)
@@ -216,10 +212,7 @@ def load_spec(name_or_path: str) -> SweepSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise UsageError(f"{source}: not valid TOML: {err}") from None
-    origins = Origins(source)
-    spec = build(SweepFile, data, "", origins)
-    if not spec.block:
-        check_relations(spec.blocks()[0], "", origins)
+    spec = build(SweepFile, data, "", Origins(source))
     seeds = parse_seeds(spec.seeds, f"{source}: key 'seeds'")
     points, parameters = [], []
     for b, block in enumerate(spec.blocks()):

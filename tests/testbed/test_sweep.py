@@ -270,3 +270,17 @@ def test_a_sweep_through_a_scheduler_and_worker_started_on_loopback(tmp_path):
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
         log.close()
+
+
+def test_the_sweep_schema_accepts_every_shipped_spec_and_refuses_a_typo():
+    import jsonschema
+    import tomllib
+
+    from testbed.studies.sweep_spec import sweep_schema
+
+    validator = jsonschema.Draft202012Validator(sweep_schema())
+    for name, path in shipped_sweeps().items():
+        data = tomllib.loads(path.read_text())
+        assert not list(validator.iter_errors(data)), name
+        data["block"][0]["scenaro"] = "star"
+        assert list(validator.iter_errors(data)), name
