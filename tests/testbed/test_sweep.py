@@ -282,5 +282,5 @@ def test_the_sweep_schema_accepts_every_shipped_spec_and_refuses_a_typo():
     for name, path in shipped_sweeps().items():
         data = tomllib.loads(path.read_text())
         assert not list(validator.iter_errors(data)), name
-        data["block"][0]["scenaro"] = "star"
+        (data["block"][0] if "block" in data else data)["scenaro"] = "star"
         assert list(validator.iter_errors(data)), name
