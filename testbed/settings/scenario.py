@@ -266,16 +266,15 @@ def load_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None
 
 # --- validation --------------------------------------------------------------------------------
 
-def _owners(readers: dict[str, list[str]], allowed: list[str]) -> dict[str, str]:
-    """Key -> who reads it ("tracker 'drifter', 'hybrid'"), for keys outside ``allowed``."""
+def _owners(kind: str, readers: dict[str, list[str]], allowed: list[str]) -> dict[str, str]:
+    """Key -> who reads it (``tracker 'drifter', 'hybrid'``), for the keys outside ``allowed``
+    that some of the ``readers`` (a ``kind`` of component, by name) read."""
     found: dict[str, list[str]] = {}
     for reader, keys in readers.items():
         for key in keys:
             if key not in allowed:
-                found.setdefault(key, []).append(reader)
-    kind = {key: names[0].split(" ")[0] for key, names in found.items()}
-    return {key: f"{kind[key]} " + ", ".join(n.split(" ", 1)[1] for n in names)
-            for key, names in found.items()}
+                found.setdefault(key, []).append(repr(reader))
+    return {key: f"{kind} {', '.join(names)}" for key, names in found.items()}
 
 
 class _Reader:
@@ -322,8 +321,7 @@ class _Reader:
         """The settings of a table whose ``key`` chooses among ``variants``."""
         value = self.choice(where, key, variants, default)
         cls = variants[value]
-        owners = _owners({f"{key} {v!r}": fields_of(c) for v, c in variants.items()},
-                         fields_of(cls))
+        owners = _owners(key, {v: fields_of(c) for v, c in variants.items()}, fields_of(cls))
         table = self.prune(where, self.table(where), fields_of(cls), f"{where}.{key}",
                            f" of {where}.{key} {value!r}", owners)
         return build(cls, table, where, self.origins, defaults={key: value})
@@ -350,7 +348,7 @@ class _Reader:
         table = self.table("flow")
         transform = table.pop("transform", None)
         params_cls = FLOWS[slug].Params
-        owners = _owners({f"flow {s!r}": fields_of(c.Params) for s, c in FLOWS.items()},
+        owners = _owners("flow", {s: fields_of(c.Params) for s, c in FLOWS.items()},
                          fields_of(params_cls))
         table = self.prune("flow", table, ["slug", "transform", *fields_of(params_cls)],
                            "flow.slug", f" of flow {slug!r}", owners)
@@ -365,7 +363,7 @@ class _Reader:
         name = self.choice("strategy", "name", list(trackers), "paper")
         spec: TrackerSpec = trackers[name]
         team_keys, tracker_keys = fields_of(TeamSettings), fields_of(spec.settings)
-        owners = _owners({f"tracker {n!r}": fields_of(s.settings) for n, s in trackers.items()},
+        owners = _owners("tracker", {n: fields_of(s.settings) for n, s in trackers.items()},
                          [*tracker_keys, *team_keys])
         table = self.prune("strategy", self.table("strategy"), ["name", *team_keys,
                                                                 *tracker_keys],
