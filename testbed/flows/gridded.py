@@ -21,7 +21,7 @@ from __future__ import annotations
 import os
 import typing
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -47,9 +47,11 @@ _EDGE_RTOL = 1e-9
 
 @dataclass(frozen=True)
 class GriddedParams:
-    """``path`` of the .npz file and the ``extrapolate`` policy (one of EXTRAPOLATE)."""
+    """``path`` of the .npz file and the ``extrapolate`` policy (one of EXTRAPOLATE). A scenario
+    resolves a ``"data_file"`` field against the file that names it and records its sha256
+    (``testbed.settings.scenario``)."""
 
-    path: str
+    path: str = field(metadata={"data_file": True})
     extrapolate: Extrapolate = "error"
 
 

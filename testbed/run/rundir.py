@@ -7,6 +7,7 @@ and videos drawn from the directory later reuse it.
 
 from __future__ import annotations
 
+import subprocess
 import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -25,14 +26,43 @@ __all__ = ["execute", "simulate", "summarize", "default_out", "provenance"]
 PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
 
 
-def provenance() -> dict[str, str]:
-    """Versions of the packages a run's numbers depend on."""
-    found = {}
+GIT_TIMEOUT = 5.0
+"""Seconds a git query may take before the checkout is left unrecorded."""
+
+
+def _git(root: Path, *args: str) -> str | None:
+    try:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              timeout=GIT_TIMEOUT, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def _checkout() -> dict[str, str | bool]:
+    """``git_commit`` and ``git_dirty`` (tracked files differ from the commit) of the git
+    checkout the package runs from; empty when the package is not the top of a checkout or git
+    is missing or too slow."""
+    root = Path(__file__).resolve().parents[2]
+    top = _git(root, "rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != root:
+        return {}
+    commit = _git(root, "rev-parse", "HEAD")
+    status = _git(root, "status", "--porcelain", "--untracked-files=no")
+    if commit is None or status is None:
+        return {}
+    return {"git_commit": commit, "git_dirty": bool(status)}
+
+
+def provenance() -> dict[str, str | bool]:
+    """Versions of the packages a run's numbers depend on, and the checkout it ran from."""
+    found: dict[str, str | bool] = {}
     for name in PACKAGES:
         try:
             found[name] = version(name)
         except PackageNotFoundError:
             found[name] = "not installed"
+    found.update(_checkout())
     return found
 
 

@@ -12,12 +12,19 @@ Some keys choose a component: ``backend``, ``flow.slug``, ``strategy.name``, ``t
 where the user wrote it; where an override (``--set``, a sweep, a comparison) switched the
 component, the file's keys that the new one does not read are dropped and listed under
 ``[dropped]`` in the resolved scenario, which holds only what the components read.
+
+A settings field whose metadata says ``"data_file"`` names a file (the gridded flow's ``path``): a
+relative path written in a scenario file is relative to that file's folder, one given by an
+override to the current directory. The resolved scenario holds the absolute path, and
+``[provenance.data]`` its sha256, which a replay of the resolved scenario checks
+(docs/design.md "The run directory").
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import hashlib
 import json
 import math
 import tomllib
@@ -55,12 +62,14 @@ __all__ = [
     "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
-    "resolved_table", "scenario_schema", "toml_literal",
+    "resolved_table", "scenario_schema", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
 ]
 
 BACKENDS = ("kinematic", "pybullet")
 RECORDS = ("provenance", "dropped")
 """Tables a run directory's resolved scenario carries for the record; no component reads them."""
+DATA_FILE = "data_file"
+"""The metadata key of a settings field that names a data file."""
 
 
 # --- settings of the tables that belong to no single component ---------------------------------
@@ -157,6 +166,14 @@ class StrategySettings:
 
 
 @dataclass(frozen=True)
+class DataFile:
+    """A data file a scenario names: its absolute ``path`` and the ``sha256`` of its bytes."""
+
+    path: str
+    sha256: str
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -176,6 +193,8 @@ class Scenario:
     kinematic: KinematicSettings | None = None
     source: str = ""
     dropped: dict[str, Any] = field(default_factory=dict)
+    data_files: dict[str, DataFile] = field(default_factory=dict)
+    """The data files by the dotted key that names them (``flow.path``)."""
 
 
 TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth}
@@ -277,12 +296,23 @@ def _owners(kind: str, readers: dict[str, list[str]], allowed: list[str]) -> dic
     return {key: f"{kind} {', '.join(names)}" for key, names in found.items()}
 
 
+def sha256_of(path: str | Path) -> str:
+    """The sha256 of a file's bytes, read in chunks (a data file may be large)."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
 class _Reader:
-    """Validates one scenario's tables in turn, collecting the keys an override made moot."""
+    """Validates one scenario's tables in turn, collecting the keys an override made moot and
+    the data files the tables name."""
 
     def __init__(self, data: dict, origins: Origins) -> None:
         self.data, self.origins = data, origins
         self.dropped: dict[str, Any] = dict(data.get("dropped", {}))
+        self.data_files: dict[str, DataFile] = {}
+        record = data.get("provenance", {})
+        recorded = record.get("data", {}) if isinstance(record, dict) else {}
+        self.recorded: dict = recorded if isinstance(recorded, dict) else {}
 
     def table(self, name: str) -> dict:
         value = self.data.get(name, {})
@@ -343,6 +373,26 @@ class _Reader:
                                  f"{reason}")
         return None
 
+    def data_file(self, key: str, value: str) -> str:
+        """The absolute path of the data file that ``key`` names, its sha256 recorded. A path
+        from the scenario file is relative to that file's folder, one from an override to the
+        current directory. A replayed resolved scenario that recorded another sha256 for the
+        same file is refused."""
+        base = Path.cwd() if self.origins.overridden(key) else Path(self.origins.source).parent
+        path = str((base / Path(value).expanduser()).resolve())
+        where = f"{self.origins.of(key)}: key '{key}'"
+        try:
+            digest = sha256_of(path)
+        except OSError as err:
+            raise UsageError(f"{where}: cannot read data file {path} ({err.strerror})") from None
+        entry = self.recorded.get(key)
+        if (isinstance(entry, dict) and entry.get("path") == path
+                and not self.origins.overridden(key) and entry.get("sha256") != digest):
+            raise UsageError(f"{where}: data file {path} changed since it was recorded: sha256 "
+                             f"{entry.get('sha256')} recorded, {digest} now")
+        self.data_files[key] = DataFile(path, digest)
+        return path
+
     def flow(self) -> FlowSettings:
         slug = self.choice("flow", "slug", list(FLOWS), "")
         table = self.table("flow")
@@ -353,6 +403,9 @@ class _Reader:
         table = self.prune("flow", table, ["slug", "transform", *fields_of(params_cls)],
                            "flow.slug", f" of flow {slug!r}", owners)
         table.pop("slug")
+        for f in dataclasses.fields(params_cls):
+            if f.metadata.get(DATA_FILE) and isinstance(table.get(f.name), str):
+                table[f.name] = self.data_file(f"flow.{f.name}", table[f.name])
         params = build(params_cls, table, "flow", self.origins, context=f" of flow {slug!r}")
         if transform is not None:
             transform = build(ArenaTransform, transform, "flow.transform", self.origins)
@@ -426,7 +479,7 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         strategy=strategy, start=start, noise=noise, localizer=localizer,
         radio=build(RadioSpec, reader.table("radio"), "radio", origins),
         cameras=cameras, arena=arena, kinematic=kinematic, source=source,
-        dropped=reader.dropped,
+        dropped=reader.dropped, data_files=reader.data_files,
     )
 
 
@@ -455,7 +508,8 @@ def _plain(value: Any) -> Any:
 
 def resolved_table(scn: Scenario, provenance: dict) -> dict:
     """The scenario with every default filled in, only the tables its components read, the keys
-    an override made moot under ``[dropped]``; loadable again by ``parse_scenario``."""
+    an override made moot under ``[dropped]``, and ``provenance`` with the data files under
+    ``[provenance.data]`` (by key: ``path``, ``sha256``); loadable again by ``parse_scenario``."""
     flow = {"slug": scn.flow.slug, **_plain(scn.flow.params)}
     if scn.flow.transform is not None:
         flow["transform"] = _plain(scn.flow.transform)
@@ -474,7 +528,9 @@ def resolved_table(scn: Scenario, provenance: dict) -> dict:
             table[name] = _plain(getattr(scn, name))
     if scn.dropped:
         table["dropped"] = dict(scn.dropped)
-    table["provenance"] = provenance
+    table["provenance"] = dict(provenance)
+    if scn.data_files:
+        table["provenance"]["data"] = {k: _plain(v) for k, v in scn.data_files.items()}
     return table
 
 
@@ -523,7 +579,7 @@ def scenario_schema() -> dict:
         radio=(settings_model(RadioSpec), None),
         arena=(settings_model(ArenaSettings), None),
         kinematic=(settings_model(KinematicSettings), None),
-        provenance=(dict[str, str], None),
+        provenance=(dict[str, Any], None),
         dropped=(dict[str, Any], None),
     )
     model = pydantic.create_model("Scenario", __config__=pydantic.ConfigDict(extra="forbid"),
