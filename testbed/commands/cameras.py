@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from testbed.commands import FORCE_HELP
 from testbed.errors import UsageError
+from testbed.run.recorder import atomic_directory, atomic_file
 from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
 
 
@@ -28,23 +30,27 @@ def _frames(args) -> int:
     renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
                                       RENDERED_MODES else "planar")
     setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
-    with build_world(scn) as world:
-        if args.t > 0:
-            run_world(world)
-            poses, t = world.simulator.poses(), world.simulator.t
-        else:
-            poses, t = world.initial_poses, 0.0
     out = Path(args.out or f"frames/{scn.name}-t{args.t:g}")
-    out.mkdir(parents=True, exist_ok=True)
-    renderer = make_renderer(renderer_mode, setup, len(poses), np.random.default_rng(scn.seed))
-    try:
-        for k, camera in enumerate(setup.cameras):
-            image = renderer.render(k, poses)
-            path = out / f"{camera.name}.png"
-            cv2.imwrite(str(path), image[..., ::-1] if image.ndim == 3 else image)
-            print(f"{path}  ({camera.width} x {camera.height}, {renderer_mode}, t = {t:g} s)")
-    finally:
-        renderer.close()
+    written = []
+    with atomic_directory(out, force=args.force) as tmp:
+        with build_world(scn) as world:
+            if args.t > 0:
+                run_world(world)
+                poses, t = world.simulator.poses(), world.simulator.t
+            else:
+                poses, t = world.initial_poses, 0.0
+        renderer = make_renderer(renderer_mode, setup, len(poses),
+                                 np.random.default_rng(scn.seed))
+        try:
+            for k, camera in enumerate(setup.cameras):
+                image = renderer.render(k, poses)
+                name = f"{camera.name}.png"
+                cv2.imwrite(str(tmp / name), image[..., ::-1] if image.ndim == 3 else image)
+                written.append(f"{out / name}  ({camera.width} x {camera.height}, "
+                               f"{renderer_mode}, t = {t:g} s)")
+        finally:
+            renderer.close()
+    print("\n".join(written))
     return 0
 
 
@@ -62,12 +68,13 @@ def _video(args) -> int:
     with np.load(run / "run.npz") as npz:
         series = {key: npz[key] for key in npz.files}
     out = Path(args.out) if args.out else run / "video.mp4"
-    try:
-        roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
-        write_video(out, scn, series, roles, TruthRecord.load(run / "truth.npz"),
-                    view=args.view, progress=not args.quiet)
-    except ValueError as err:
-        raise UsageError(str(err)) from None
+    roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+    with atomic_file(out) as tmp:
+        try:
+            write_video(tmp, scn, series, roles, TruthRecord.load(run / "truth.npz"),
+                        view=args.view, progress=not args.quiet)
+        except ValueError as err:
+            raise UsageError(str(err)) from None
     print(f"video: {out} ({len(series['t'])} frames)")
     return 0
 
@@ -83,7 +90,7 @@ def _study(args) -> int:
         raise UsageError(f"--duration {args.duration}: must be > 0 s")
     out = Path(args.out)
     rows = run_study(out, args.scenario, default_cases(modes), args.duration,
-                     progress=not args.quiet)
+                     progress=not args.quiet, force=args.force)
     print((out / "study.md").read_text())
     print(f"table {out / 'study.csv'}, plots {out / 'study.png'} ({len(rows)} runs)")
     return 0
@@ -94,6 +101,7 @@ def register(sub) -> None:
     p.add_argument("scenario", help="a shipped scenario name or a TOML file")
     p.add_argument("--t", type=float, required=True, help="time (s): the run is simulated to T")
     p.add_argument("--out", help="output directory (default frames/NAME-tT)")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--renderer", choices=("planar", "pybullet"),
                    help="default: the scenario's rendered mode, else planar")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -105,7 +113,8 @@ def register(sub) -> None:
     p.add_argument("--view", default="auto",
                    help="mosaic (the cameras), topdown (a map) or auto (the mosaic for runs "
                    "localized by cameras)")
-    p.add_argument("--out", help="output file (default RUN/video.mp4)")
+    p.add_argument("--out", help="output file (default RUN/video.mp4); an existing file is "
+                   "never overwritten")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_video)
 
@@ -113,6 +122,7 @@ def register(sub) -> None:
                        help="tracking vs localizer mode, pixel noise and latency")
     p.add_argument("--scenario", default="arena-star", help="scenario to study")
     p.add_argument("--out", default="runs/localization-study", help="output directory")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--duration", type=float, help="override each run's duration (s)")
     p.add_argument("--modes", help="comma-separated subset of truth,analytic,planar,pybullet")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

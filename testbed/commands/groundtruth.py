@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from testbed.commands import FORCE_HELP
 from testbed.errors import UsageError
 from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
@@ -153,7 +154,7 @@ def _common(p) -> None:
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="a flow parameter (repeatable); see 'testbed flows'")
     p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
-    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
 def register(sub) -> None:

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import tomllib
+from contextlib import nullcontext
 from pathlib import Path
 
+from testbed.commands import FORCE_HELP
+from testbed.run.recorder import unique_directory
 from testbed.run.rundir import default_out, execute
 from testbed.settings.scenario import load_scenario, shipped_scenarios
 
@@ -32,10 +35,15 @@ def _report(out: Path, summary: dict) -> None:
     print(f"  figure:  {out / 'trajectories.png'}")
 
 
+def _out(args, scn):
+    """``--out`` as given, or a new default name (``unique_directory``) for the block."""
+    return nullcontext(Path(args.out)) if args.out else unique_directory(default_out(scn))
+
+
 def _run(args) -> int:
     scn = load_scenario(args.scenario, args.set or [], args.seed)
-    out = Path(args.out) if args.out else default_out(scn)
-    summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
+    with _out(args, scn) as out:
+        summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
     _report(out, summary)
     if args.video:
         print(f"  video:   {out / 'video.mp4'}")
@@ -44,8 +52,9 @@ def _run(args) -> int:
 
 def _demo(args) -> int:
     scn = load_scenario(DEMO_SCENARIO)
-    out = Path(args.out) if args.out else default_out(scn)
-    _report(out, execute(scn, out, progress=True, force=True))
+    with _out(args, scn) as out:
+        summary = execute(scn, out, progress=True, force=args.force)
+    _report(out, summary)
     return 0
 
 
@@ -68,7 +77,7 @@ def register(sub) -> None:
                    help="override a scenario field by dotted key, e.g. strategy.d_min=0.4")
     p.add_argument("--seed", type=int, help="replace the scenario's seed")
     p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
-    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", action="store_true",
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
@@ -76,10 +85,11 @@ def register(sub) -> None:
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")
     p.add_argument("--out", default="runs/reproduce", help="output directory")
-    p.add_argument("--force", action="store_true", help="replace --out if it exists")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("demo", help=f"run the default scenario ({DEMO_SCENARIO})")
-    p.add_argument("--out", help="run directory")
+    p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_demo)

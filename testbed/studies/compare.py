@@ -220,8 +220,7 @@ CSV_COLUMNS = ("strategy", "case", "runs", "failed", "ended_early", "earliest_en
 
 
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
-    """Write ``table.csv`` and ``table.md`` into ``out``; return the markdown."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Write ``table.csv`` and ``table.md`` into the directory ``out``; return the markdown."""
     with open(out / "table.csv", "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(CSV_COLUMNS)

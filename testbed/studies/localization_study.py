@@ -20,6 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from testbed.figures.style import plt
+from testbed.run.recorder import atomic_directory
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.scoring.metrics import compute_metrics
@@ -165,19 +166,20 @@ def _plot(path: Path, rows: list[dict]) -> None:
 
 
 def run_study(out: Path, scenario: str = "arena-star", cases: list[StudyCase] | None = None,
-              duration: float | None = None, progress: bool = False) -> list[dict]:
+              duration: float | None = None, progress: bool = False,
+              force: bool = False) -> list[dict]:
     """Run every case of ``scenario`` (``duration`` overrides its length) and write the
-    table and plots into ``out``; returns the rows."""
+    table and plots into ``out`` (``testbed.run.recorder.atomic_directory``); returns the
+    rows."""
     cases = default_cases() if cases is None else cases
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for case in tqdm(cases, desc="localization study", unit="run", disable=not progress):
-        rows.append(run_case(scenario, case, duration))
-    with open(out / "study.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    (out / "study.md").write_text(f"# Localization study: {scenario}\n\n" + _table(rows))
-    _plot(out / "study.png", rows)
+    with atomic_directory(Path(out), force=force) as tmp:
+        for case in tqdm(cases, desc="localization study", unit="run", disable=not progress):
+            rows.append(run_case(scenario, case, duration))
+        with open(tmp / "study.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+        (tmp / "study.md").write_text(f"# Localization study: {scenario}\n\n" + _table(rows))
+        _plot(tmp / "study.png", rows)
     return rows

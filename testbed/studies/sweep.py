@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -42,6 +43,7 @@ from tqdm import tqdm
 
 from testbed.errors import UsageError
 from testbed.figures.sweep_plots import plot_summary
+from testbed.run.recorder import follow_umask, open_directory
 from testbed.run.rundir import execute, simulate
 from testbed.run.world import build_world
 from testbed.studies.sweep_spec import (
@@ -163,6 +165,7 @@ class ResultsTable:
             writer.writerows([r.get(c, "") for c in self.columns] for r in self.rows)
             fh.flush()
             os.fsync(fh.fileno())
+        follow_umask(Path(tmp))
         os.replace(tmp, self.path)
 
 
@@ -194,26 +197,28 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     per CPU). ``on_row`` is called with each new row as it is written.
     """
     out = Path(out)
+    created = open_directory(out, resume)
     table_path = out / "results.csv"
-    if table_path.exists() and not resume:
-        raise UsageError(f"{table_path} exists: use --resume to finish that sweep, or another "
-                         "--out")
-    table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
-    todo = [p for p in spec.points if p.point_id not in table.done]
-    statuses: dict[str, int] = {}
-    started = time.perf_counter()
-    if todo:
-        runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "spec.toml").write_text(spec.text)
-        bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
-        for row in _rows(todo, runs_dir, scheduler, workers):
-            if table.append(row):
-                statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-                bar.update()
-                if on_row is not None:
-                    on_row(row)
-        bar.close()
+    try:
+        table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
+        todo = [p for p in spec.points if p.point_id not in table.done]
+        statuses: dict[str, int] = {}
+        started = time.perf_counter()
+        if todo:
+            runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
+            (out / "spec.toml").write_text(spec.text)
+            bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
+            for row in _rows(todo, runs_dir, scheduler, workers):
+                if table.append(row):
+                    statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                    bar.update()
+                    if on_row is not None:
+                        on_row(row)
+            bar.close()
+    except BaseException:
+        if created and not table_path.exists():  # nothing finished: leave nothing behind
+            shutil.rmtree(out)
+        raise
     wall = time.perf_counter() - started
     paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
     return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), statuses,
