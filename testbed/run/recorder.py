@@ -87,6 +87,11 @@ def _not_a_directory(out: Path) -> None:
         raise UsageError(f"{out} is an existing {kind}, not a directory the testbed wrote")
 
 
+def _exists(out: Path) -> UsageError:
+    return UsageError(f"{out} already exists (use --force to replace a directory the testbed "
+                      "wrote)")
+
+
 def _protected(out: Path) -> bool:
     """The current directory, the home directory, ``/`` and every parent of them."""
     resolved = out.resolve()
@@ -103,8 +108,7 @@ def _replaceable(out: Path, force: bool) -> bool:
     if not os.path.lexists(out):
         return False
     if not force:
-        raise UsageError(f"{out} already exists (use --force to replace a directory the testbed "
-                         "wrote)")
+        raise _exists(out)
     if _protected(out):
         raise UsageError(f"--force: refusing to replace {out}: it is the current directory, the "
                          "home directory or a parent of one")
@@ -147,8 +151,7 @@ def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
         try:
             _mkdir(out)
         except FileExistsError:
-            raise UsageError(f"{out} already exists (use --force to replace a directory the "
-                             "testbed wrote)") from None
+            raise _exists(out) from None
         made.append(out)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
