@@ -273,8 +273,9 @@ def test_a_sweep_through_a_scheduler_and_worker_started_on_loopback(tmp_path):
 
 
 def test_the_sweep_schema_accepts_every_shipped_spec_and_refuses_a_typo():
-    import jsonschema
     import tomllib
+
+    import jsonschema
 
     from testbed.studies.sweep_spec import sweep_schema
 
