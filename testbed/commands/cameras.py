@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import tomllib
 from pathlib import Path
 
@@ -15,18 +17,20 @@ from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
 
 
 def _frames(args) -> int:
-    import cv2
+    if not (math.isfinite(args.t) and args.t >= 0):
+        raise UsageError(f"--t {args.t}: must be a finite time >= 0 s")
+    scn = load_scenario(args.scenario, list(args.set or []))
+    if args.t > scn.duration:
+        raise UsageError(f"--t {args.t:g}: beyond the scenario's duration ({scn.duration:g} s)")
+    if args.t > 0:
+        scn = dataclasses.replace(scn, duration=args.t)
+
+    import cv2  # the renderers (cv2, pybullet) only once the input is known to be good
 
     from testbed.cameras import RENDERED_MODES, camera_setup, make_renderer
     from testbed.run.runner import run_world
     from testbed.run.world import build_world
 
-    if args.t < 0:
-        raise UsageError(f"--t {args.t}: must be >= 0 s")
-    overrides = list(args.set or [])
-    if args.t > 0:
-        overrides.append(f"duration={args.t}")
-    scn = load_scenario(args.scenario, overrides)
     renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
                                       RENDERED_MODES else "planar")
     setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
@@ -99,7 +103,8 @@ def _study(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("frames", help="write one PNG per camera of a scenario at time T")
     p.add_argument("scenario", help="a shipped scenario name or a TOML file")
-    p.add_argument("--t", type=float, required=True, help="time (s): the run is simulated to T")
+    p.add_argument("--t", type=float, required=True,
+                   help="time (s) in [0, the scenario's duration]: the run is simulated to T")
     p.add_argument("--out", help="output directory (default frames/NAME-tT)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--renderer", choices=("planar", "pybullet"),

@@ -22,7 +22,7 @@ from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
 from testbed.run.recorder import atomic_directory
 from testbed.settings.scenario import parse_value
 
-__all__ = ["DEFAULT_T", "register"]
+__all__ = ["DEFAULT_T", "MAX_GRID_NODES", "register"]
 
 DEFAULT_T = {
     "double-gyre": 15.0,
@@ -40,6 +40,9 @@ boundary flows: 40 s, one to two e-foldings of the default repulsion
 while the particles stay near the arena. Other flows: 10 / their largest rate."""
 
 _GRID = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+MAX_GRID_NODES = 4_000_000
+"""The largest ``--grid`` NX x NY (2000 x 2000): the FTLE field and its flow map hold a few
+float64 arrays of this many nodes (about 200 MB)."""
 
 
 def _params(pairs: list[str] | None) -> dict[str, Any]:
@@ -77,7 +80,11 @@ def _grid(text: str | None, box: Box) -> Grid:
     match = _GRID.match(text)
     if not match or min(int(match[1]), int(match[2])) < 3:
         raise UsageError(f"--grid expects NXxNY with NX, NY >= 3 (e.g. 201x101), got {text!r}")
-    return Grid(box, int(match[1]), int(match[2]))
+    nx, ny = int(match[1]), int(match[2])
+    if nx * ny > MAX_GRID_NODES:
+        raise UsageError(f"--grid {text}: {nx * ny} nodes, more than the largest grid accepted "
+                         f"({MAX_GRID_NODES} nodes, e.g. 2000x2000)")
+    return Grid(box, nx, ny)
 
 
 def _region(text: str | None, flow: Flow) -> Box:
@@ -164,7 +171,9 @@ def register(sub) -> None:
     p = sub.add_parser("ftle", help="FTLE field and its ridges (ftle.npz, ftle.png)")
     _common(p)
     p.add_argument("--T", type=float, help="integration time |T| (default per flow)")
-    p.add_argument("--grid", metavar="NXxNY", help="grid nodes (default 201 along the long side)")
+    p.add_argument("--grid", metavar="NXxNY",
+                   help=f"grid nodes (default 201 along the long side; at most {MAX_GRID_NODES} "
+                   "in all)")
     p.add_argument("--backward", action="store_true",
                    help="integrate from t0 to t0 - T (attracting LCS)")
     p.add_argument("--out", metavar="DIR", help="output directory (default runs/ftle-FLOW)")

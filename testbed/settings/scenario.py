@@ -63,6 +63,7 @@ __all__ = [
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
     "resolved_table", "scenario_schema", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
+    "MAX_CONTROL_PERIODS",
 ]
 
 BACKENDS = ("kinematic", "pybullet")
@@ -70,6 +71,9 @@ RECORDS = ("provenance", "dropped")
 """Tables a run directory's resolved scenario carries for the record; no component reads them."""
 DATA_FILE = "data_file"
 """The metadata key of a settings field that names a data file."""
+MAX_CONTROL_PERIODS = 10**7
+"""The most control periods a run may last (``duration / control_period``): its series are
+held in memory, about 0.5 kB per robot and period."""
 
 
 # --- settings of the tables that belong to no single component ---------------------------------
@@ -85,6 +89,18 @@ class Top:
     backend: Literal["kinematic", "pybullet"] = "kinematic"
     control_period: float = field(default=0.1, metadata={"gt": 0})
     seed: int = field(default=0, metadata={"ge": 0})
+
+    def violations(self) -> list[tuple[str, str]]:
+        """A run lasts at least one and at most ``MAX_CONTROL_PERIODS`` control periods."""
+        periods = self.duration / self.control_period
+        if periods < 1:
+            return [("duration", f"must be at least one control period "
+                     f"(control_period = {self.control_period:g})")]
+        if periods > MAX_CONTROL_PERIODS:
+            return [("duration", f"must be at most {MAX_CONTROL_PERIODS:.0e} control periods: "
+                     f"<= {MAX_CONTROL_PERIODS * self.control_period:g} at control_period = "
+                     f"{self.control_period:g}")]
+        return []
 
 
 @dataclass(frozen=True)
@@ -265,7 +281,9 @@ def _read(name_or_path: str) -> tuple[dict, str]:
         names = ", ".join(sorted(shipped))
         raise UsageError(f"unknown scenario {name_or_path!r}: give a TOML file or one of {names}")
     try:
-        return tomllib.loads(path.read_text()), str(path)
+        return tomllib.loads(path.read_text(encoding="utf-8")), str(path)
+    except UnicodeDecodeError as err:
+        raise UsageError(f"{path}: not UTF-8 text (byte {err.start}), as TOML must be") from None
     except tomllib.TOMLDecodeError as err:
         raise UsageError(f"{path}: not valid TOML: {err}") from None
 
