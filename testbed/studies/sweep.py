@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -169,17 +170,37 @@ class ResultsTable:
         os.replace(tmp, self.path)
 
 
+SCHEDULER_ADDRESS = re.compile(r"(?:(?:tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})")
+"""A ``--scheduler`` address: [tcp:// or tls://]HOST:PORT, HOST a name, IPv4 or [IPv6]."""
+WORKER_TIMEOUT = 30.0
+"""Seconds a ``--scheduler`` has to offer its first worker before the sweep gives up."""
+
+
 def _client(scheduler: str | None, workers: int | None):
     """A Dask client on ``scheduler``, or on an embedded LocalCluster of ``workers`` processes
-    (one thread each, loopback only); returns (client, cluster or None)."""
+    (one thread each, loopback only); returns (client, cluster or None). A malformed address,
+    a scheduler that cannot be reached and one with no worker within ``WORKER_TIMEOUT`` are
+    UsageErrors."""
+    if scheduler:
+        match = SCHEDULER_ADDRESS.fullmatch(scheduler)
+        if not match or not 0 < int(match[2]) < 65536:
+            raise UsageError(f"--scheduler {scheduler!r}: not an address tcp://HOST:PORT "
+                             "(e.g. tcp://127.0.0.1:8786)")
     # imported here, not at the top: it would cost every other command a second at start-up
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout="10s"), None
+            client = Client(scheduler, timeout="10s")
         except OSError as err:
             raise UsageError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+        try:
+            client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+        except TimeoutError:
+            client.close()
+            raise UsageError(f"--scheduler {scheduler}: no worker joined the scheduler within "
+                             f"{WORKER_TIMEOUT:g} s") from None
+        return client, None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address="127.0.0.1:0")
