@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from robots.trackers import available_trackers
@@ -36,13 +37,19 @@ def _compare(args) -> int:
             print(f"failed: {row['strategy.name']} / {row['block']} seed {row['seed']}: "
                   f"{row['error']}")
 
-    _, text = compare(trackers, suite, seeds, out, args.backend, args.workers, args.scheduler,
-                      args.resume, figures=not args.no_figures, progress=not args.quiet,
-                      on_row=report)
+    rows, text = compare(trackers, suite, seeds, out, args.backend, args.workers,
+                         args.scheduler, args.resume, figures=not args.no_figures,
+                         progress=not args.quiet, on_row=report,
+                         retry_errors=args.retry_errors)
     print(text)
     print(f"tables: {out / 'table.md'}, {out / 'table.csv'}; results: {out / 'results.csv'}; "
           f"runs: {out / 'runs'}"
           + ("" if args.no_figures else f"; figure: {out / 'trajectories.png'}"))
+    failed = sum(r.failed for r in rows)
+    if failed:
+        print(f"testbed compare: {failed} of {sum(r.runs for r in rows)} runs failed (see "
+              f"{out / 'table.md'}; --retry-errors runs them again)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -60,7 +67,10 @@ def register(sub) -> None:
                    help="local worker processes (default: one per CPU; 1 runs in this process)")
     p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
     p.add_argument("--resume", action="store_true",
-                   help="finish the comparison whose results.csv is in --out")
+                   help="finish the comparison whose results.csv is in --out (the same "
+                        "strategies, suite, seeds and backend; another is refused)")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="like --resume, and run again the runs that failed")
     p.add_argument("--out", help="output directory (default runs/compare-SUITE)")
     p.add_argument("--no-figures", action="store_true", help="skip the trajectory grid")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from testbed.errors import UsageError
@@ -18,7 +19,8 @@ def _sweep(args) -> int:
                          "with 'dask worker'")
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
     result = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                       resume=args.resume, progress=not args.quiet)
+                       resume=args.resume, retry_errors=args.retry_errors,
+                       progress=not args.quiet)
     done = ", ".join(f"{n} {status}" for status, n in sorted(result.statuses.items())) or "none"
     rate = result.ran / result.wall_seconds if result.ran and result.wall_seconds else 0.0
     print(f"sweep {spec.name}: {result.total} points, {result.skipped} already done, "
@@ -26,6 +28,10 @@ def _sweep(args) -> int:
     print(f"  table:   {result.table}")
     for path in result.figures:
         print(f"  figure:  {path}")
+    if result.errored:
+        print(f"testbed sweep: {result.errored} of {result.total} points errored (see the error "
+              "column; --retry-errors runs them again)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -39,6 +45,10 @@ def register(sub) -> None:
                    help="worker processes of the embedded cluster (default: one per CPU)")
     p.add_argument("--out", help="sweep directory (default runs/sweep-NAME)")
     p.add_argument("--resume", action="store_true",
-                   help="finish a sweep in --out: skip every point already in its table")
+                   help="finish the sweep of this spec in --out: skip every point already in "
+                        "its table (a changed spec is refused)")
+    p.add_argument("--retry-errors", action="store_true",
+                   help="like --resume, and run again the points whose rows have status error, "
+                        "replacing those rows")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_sweep)

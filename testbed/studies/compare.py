@@ -8,6 +8,11 @@ same results table (``results.csv``, resumable) and keeps each run's directory
 (``trajectories.png``, cases by rows, trackers by columns) over the truth each run recorded. A run
 that fails is recorded with its error; the others go on.
 
+With ``--backend pybullet`` a case runs only when it makes sense in the arena (``arena_misfit``):
+its flow's domain, transform included, lies on the arena floor ``testbed.flows.saddle.ARENA``,
+and it has no environmental noise (the arena's robots emulate the flow and have none). The
+others are decided before any run and marked "not applicable" in the tables.
+
 A case "holds" when every seed kept the straddle the whole time it ran, and is "accurate" when in
 addition the mean C error, averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
 """
@@ -26,13 +31,15 @@ import tomli_w
 
 from testbed.figures.plots import draw_tracks
 from testbed.figures.style import plt
+from testbed.flows.saddle import ARENA
 from testbed.scoring.truth import TruthRecord
-from testbed.settings.scenario import toml_literal
+from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
-__all__ = ["Case", "Suite", "SUITES", "Row", "GOAL_ERROR", "NOISE_SIGMA", "compare_spec",
-           "aggregate", "write_tables", "plot_grid", "compare"]
+__all__ = ["Case", "Suite", "SUITES", "Row", "GOAL_ERROR", "NOISE_SIGMA", "arena_misfit",
+           "not_applicable", "compare_spec", "aggregate", "write_tables", "plot_grid",
+           "compare"]
 
 GOAL_ERROR = 0.1
 """The mean C error to reach, in d_min (docs/trackers.md "The comparison")."""
@@ -102,12 +109,38 @@ SUITES: dict[str, Suite] = {
 """Suites by the name ``testbed compare --suite`` uses."""
 
 
+def arena_misfit(case: Case) -> str:
+    """Why ``case`` cannot run in the arena ("" when it can): its flow's domain (with its
+    transform) leaves the arena floor, or it has environmental noise."""
+    scn = load_scenario(case.scenario, list(case.overrides))
+    box = build_flow(scn).domain
+    if not (box.xmin >= ARENA.xmin and box.xmax <= ARENA.xmax and box.ymin >= ARENA.ymin
+            and box.ymax <= ARENA.ymax):
+        return (f"its domain [{box.xmin:g}, {box.xmax:g}] x [{box.ymin:g}, {box.ymax:g}] is not "
+                f"on the {ARENA.width:g} x {ARENA.height:g} m arena floor")
+    if scn.noise.environmental > 0:
+        return "it has environmental noise, which the arena's robots do not emulate"
+    return ""
+
+
+def not_applicable(suite: Suite, backend: str | None) -> dict[str, str]:
+    """The cases of ``suite`` that do not run on ``backend``, by label, with the reason."""
+    if backend != "pybullet":
+        return {}
+    reasons = {case.label: arena_misfit(case) for case in suite.cases}
+    return {label: reason for label, reason in reasons.items() if reason}
+
+
 def compare_spec(trackers: Sequence[str], suite: Suite, seeds: Sequence[int],
                  backend: str | None = None) -> SweepSpec:
-    """The sweep of every tracker on every case of ``suite`` for ``seeds``; every point's
-    scenario is validated here, before any run starts."""
+    """The sweep of every tracker on every case of ``suite`` that applies to ``backend``
+    (``not_applicable``) for ``seeds``; every point's scenario is validated here, before any
+    run starts."""
     points = []
+    skipped = not_applicable(suite, backend)
     for case in suite.cases:
+        if case.label in skipped:
+            continue
         for tracker in trackers:
             overrides = (*case.overrides, f"strategy.name={toml_literal(tracker)}",
                          *([f"backend={toml_literal(backend)}"] if backend else []))
@@ -118,7 +151,8 @@ def compare_spec(trackers: Sequence[str], suite: Suite, seeds: Sequence[int],
                                    label=f"compare suite {suite.name!r} case {case.label!r}:")
                 points.append(checked(point))
     text = tomli_w.dumps({"suite": suite.name, "trackers": list(trackers),
-                          "seeds": list(seeds), "backend": backend or "each case's own"})
+                          "seeds": list(seeds), "backend": backend or "each case's own",
+                          "not_applicable": skipped})
     return SweepSpec(f"compare-{suite.name}", suite.description, "", ("strategy.name",),
                      ("straddle_fraction", "c_error_mean_dmin"), tuple(points), save_runs=True,
                      text=text)
@@ -126,13 +160,15 @@ def compare_spec(trackers: Sequence[str], suite: Suite, seeds: Sequence[int],
 
 @dataclass
 class Row:
-    """The scores of one strategy on one case over its seeds (NaN where no run succeeded)."""
+    """The scores of one strategy on one case over its seeds (NaN where no run succeeded);
+    ``not_applicable`` says why the case was not run on the backend, if it was not."""
 
     strategy: str
     case: str
     runs: int
     failed: int
     errors: list[str] = field(default_factory=list)
+    not_applicable: str = ""
     ended_early: int = 0
     earliest_end: float | None = None
     straddle_mean: float = math.nan
@@ -205,6 +241,8 @@ def _percent(value: float) -> str:
 
 
 def _status(row: Row) -> str:
+    if row.not_applicable:
+        return f"not applicable: {row.not_applicable}"
     parts = []
     if row.failed:
         parts.append(f"{row.failed} failed")
@@ -216,7 +254,7 @@ def _status(row: Row) -> str:
 CSV_COLUMNS = ("strategy", "case", "runs", "failed", "ended_early", "earliest_end",
                "straddle_mean", "straddle_min", "lost_runs", "first_loss", "error_mean",
                "error_p95", "error_mean_dmin", "error_p95_dmin", "arc_speed", "holds",
-               "accurate", "errors")
+               "accurate", "status", "errors")
 
 
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
@@ -226,7 +264,7 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         writer.writerow(CSV_COLUMNS)
         for r in rows:
             values = {**vars(r), "holds": r.holds, "accurate": r.accurate,
-                      "errors": " | ".join(r.errors)}
+                      "status": _status(r), "errors": " | ".join(r.errors)}
             writer.writerow(["" if values[c] is None else values[c] for c in CSV_COLUMNS])
     strategies = list(dict.fromkeys(r.strategy for r in rows))
     cases = list(dict.fromkeys(r.case for r in rows))
@@ -235,15 +273,16 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
              f"{seeds} seed(s) per case. Cell: minimum straddle fraction over the seeds / mean "
              f"C error in d_min; **bold** where every seed kept the straddle and the error is "
              f"at most {GOAL_ERROR} d_min; ! where a run failed or ended "
-             "early.", "",
+             "early" + ("; n/a where the case does not apply to the backend"
+                        if any(r.not_applicable for r in rows) else "") + ".", "",
              "| case | " + " | ".join(strategies) + " |",
              "|---|" + "---|" * len(strategies)]
     for case in cases:
         cells = []
         for s in strategies:
             r = by.get((s, case))
-            if r is None:
-                cells.append("")
+            if r is None or r.not_applicable:
+                cells.append("n/a" if r else "")
                 continue
             text = "failed" if r.failed == r.runs else \
                 f"{_percent(r.straddle_min)} / {_cell(r.error_mean_dmin, 2)}"
@@ -252,9 +291,10 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         lines.append(f"| {case} | " + " | ".join(cells) + " |")
     totals = []
     for s in strategies:
-        mine = [r for r in rows if r.strategy == s]
+        mine = [r for r in rows if r.strategy == s and not r.not_applicable]
+        skipped = sum(r.strategy == s for r in rows) - len(mine)
         totals.append(f"{sum(r.holds for r in mine)} hold, {sum(r.accurate for r in mine)} "
-                      f"accurate of {len(mine)}")
+                      f"accurate of {len(mine)}" + (f" ({skipped} n/a)" if skipped else ""))
     lines += ["| **cases** | " + " | ".join(totals) + " |", "",
               "| strategy | case | straddle mean | straddle min | lost (runs) | first loss t | "
               "C err mean | C err p95 | C err mean / d_min | C err p95 / d_min | arc speed | "
@@ -271,6 +311,10 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     if failures:
         lines += ["", "Failed runs:", ""]
         lines += [f"- {r.strategy} / {r.case}: {e}" for r, e in failures]
+    skipped = {r.case: r.not_applicable for r in rows if r.not_applicable}
+    if skipped:
+        lines += ["", "Not applicable to the backend:", ""]
+        lines += [f"- {case}: {reason}" for case, reason in skipped.items()]
     text = "\n".join(lines) + "\n"
     (out / "table.md").write_text(text)
     return text
@@ -314,18 +358,27 @@ def plot_grid(path: Path, rows: Sequence[Mapping[str, str]], runs: Path,
 def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Path,
             backend: str | None = None, workers: int | None = None,
             scheduler: str | None = None, resume: bool = False, figures: bool = True,
-            progress: bool = False, on_row: Callable[[dict], None] | None = None
-            ) -> tuple[list[Row], str]:
+            progress: bool = False, on_row: Callable[[dict], None] | None = None,
+            retry_errors: bool = False) -> tuple[list[Row], str]:
     """Run the comparison into ``out`` on the sweep engine and write its tables (and figure
-    grid); ``resume`` finishes a comparison whose table is there already."""
+    grid); ``resume`` finishes a comparison whose table is there already, ``retry_errors``
+    also runs its failed points again (``run_sweep``). The rows follow the suite's cases, then
+    the trackers; a case that does not apply to ``backend`` has rows marked so."""
     spec = compare_spec(trackers, suite, seeds, backend)
     result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
-                       progress=progress, figures=False, on_row=on_row)
-    with open(result.table, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+                       retry_errors=retry_errors, progress=progress, figures=False,
+                       on_row=on_row)
+    rows = []
+    if result.table.exists():  # not when no case applies
+        with open(result.table, newline="") as fh:
+            rows = list(csv.DictReader(fh))
     order = {p.point_id: k for k, p in enumerate(spec.points)}
     rows.sort(key=lambda r: order.get(r["point_id"], len(order)))
-    table = aggregate(rows)
+    scored = {(r.strategy, r.case): r for r in aggregate(rows)}
+    skipped = not_applicable(suite, backend)
+    table = [Row(tracker, case.label, 0, 0, not_applicable=skipped[case.label])
+             if case.label in skipped else scored[(tracker, case.label)]
+             for case in suite.cases for tracker in trackers]
     title = f"Tracker comparison: suite '{suite.name}' ({suite.description})"
     text = write_tables(table, out, title, len(seeds))
     if figures:

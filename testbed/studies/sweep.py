@@ -22,20 +22,30 @@ on a Dask worker; its row (the point's id, block, swept values, seed,
 status, error, wall time and every metric) is appended to ``results.csv``
 and fsynced as soon as it completes, so a crash loses nothing finished and
 ``resume`` skips every point already in the table. A point that fails is
-recorded with status ``error`` and the sweep goes on; a worker that dies
-has its tasks rescheduled by the Dask scheduler, and the table takes each
-point once.
+recorded with status ``error`` and the sweep goes on (a run that diverged is a result, with its
+own status); a worker that dies has its tasks rescheduled by the Dask scheduler, and the table
+takes each point once.
+
+The sweep directory also holds ``spec.toml`` (the spec as written) and ``spec.sha256`` (the hash
+of its resolved points, ``spec_hash``): ``resume`` refuses a spec whose points changed, and
+``retry_errors`` reruns only the points whose rows say ``error``, replacing those rows. One
+process at a time writes a table: it holds ``fcntl.flock`` on ``results.csv.lock`` (which
+records its PID) while it runs, and a second one is refused.
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import os
 import re
 import shutil
+import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,7 +54,7 @@ from tqdm import tqdm
 
 from testbed.errors import UsageError
 from testbed.figures.sweep_plots import plot_summary
-from testbed.run.recorder import follow_umask, open_directory
+from testbed.run.recorder import atomic_file, follow_umask, open_directory
 from testbed.run.rundir import execute, simulate
 from testbed.run.world import build_world
 from testbed.studies.sweep_spec import (
@@ -52,6 +62,7 @@ from testbed.studies.sweep_spec import (
     SweepSpec,
     load_spec,
     shipped_sweeps,
+    spec_hash,
     validate_point,
 )
 
@@ -62,16 +73,24 @@ LEADING = ("point_id", "block")
 TRAILING = ("seed", "status", "error", "wall_seconds")
 """The table's first and last fixed columns; the swept parameters go between, the metrics after."""
 
+ERROR = "error"
+"""The status of a point that did not run to an end (a bad point, or a task that failed)."""
+
+LOCK = "results.csv.lock"
+HASH = "spec.sha256"
+
 
 @dataclass(frozen=True)
 class SweepResult:
     """What ``run_sweep`` did: points in the spec, skipped as already done, run now,
-    statuses of the rows run now, wall time, and the files written."""
+    statuses of the rows run now, rows of the whole table with status ``error``, wall time,
+    and the files written."""
 
     total: int
     skipped: int
     ran: int
     statuses: dict[str, int]
+    errored: int
     wall_seconds: float
     table: Path
     figures: tuple[Path, ...]
@@ -98,7 +117,7 @@ def run_point(point: SweepPoint, runs_dir: str | None = None) -> dict[str, Any]:
                    simulated_seconds=summary["simulated_seconds"], scheduled_seconds=scn.duration)
         metrics = summary["metrics"]
     except Exception as err:  # a failing point is recorded and the sweep goes on
-        row.update(status="error", error=f"{type(err).__name__}: {err}")
+        row.update(status=ERROR, error=f"{type(err).__name__}: {err}")
         metrics = {}
     row["wall_seconds"] = time.perf_counter() - started
     row.update(metrics)
@@ -138,6 +157,13 @@ class ResultsTable:
             if len(complete) != len(lines) or self.columns != header:
                 self._rewrite()
         self.done = {r["point_id"] for r in self.rows}
+
+    def forget(self, ids: set[str]) -> None:
+        """Drop the rows of the points ``ids`` (rewriting the table atomically), to run again."""
+        if ids & self.done:
+            self.rows = [r for r in self.rows if r["point_id"] not in ids]
+            self.done -= ids
+            self._rewrite()
 
     def append(self, row: dict[str, Any]) -> bool:
         """Add ``row`` unless its point is in the table already; True if it was added."""
@@ -207,43 +233,85 @@ def _client(scheduler: str | None, workers: int | None):
     return Client(cluster), cluster
 
 
+@contextmanager
+def _table_lock(out: Path) -> Iterator[None]:
+    """Hold ``fcntl.flock`` on ``out/results.csv.lock`` (which records this PID) for the block;
+    a table that another process holds is refused. Closing the file releases the lock."""
+    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            raise UsageError(f"{out / 'results.csv'} is in use by another process (PID "
+                             f"{holder}): wait for it to end, or use another --out") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _claim(out: Path, spec: SweepSpec) -> None:
+    """Record what the sweep in ``out`` runs (``spec.toml``, then ``spec.sha256``), or, when a
+    hash is recorded there already, refuse a spec whose points differ from it."""
+    digest, recorded = spec_hash(spec), out / HASH
+    if recorded.is_file():
+        if recorded.read_text().strip() != digest:
+            raise UsageError(f"--resume: the spec's points differ from those of the sweep in "
+                             f"{out} ({out / 'spec.toml'}): use another --out")
+        return
+    if (out / "results.csv").exists():
+        raise UsageError(f"--resume: {out} records no {HASH}, so its table cannot be checked "
+                         "against this spec: use another --out")
+    (out / "spec.toml").write_text(spec.text)
+    with atomic_file(recorded) as tmp:
+        tmp.write_text(digest + "\n")
+
+
 def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
-              workers: int | None = None, resume: bool = False, progress: bool = True,
-              figures: bool = True, on_row: Callable[[dict], None] | None = None
-              ) -> SweepResult:
+              workers: int | None = None, resume: bool = False, retry_errors: bool = False,
+              progress: bool = True, figures: bool = True,
+              on_row: Callable[[dict], None] | None = None) -> SweepResult:
     """Run every point of ``spec`` not yet in ``out/results.csv`` on Dask.
 
     ``scheduler``: the address of an existing Dask scheduler (tcp://HOST:PORT);
     otherwise an embedded LocalCluster of ``workers`` processes (default: one
-    per CPU). ``on_row`` is called with each new row as it is written.
+    per CPU). ``resume`` finishes the sweep of the same spec in ``out``;
+    ``retry_errors`` does too, and first drops its rows with status ``error`` to run
+    those points again. ``on_row`` is called with each new row as it is written.
     """
     out = Path(out)
-    created = open_directory(out, resume)
+    created = open_directory(out, resume or retry_errors)
     table_path = out / "results.csv"
     try:
-        table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
-        todo = [p for p in spec.points if p.point_id not in table.done]
-        statuses: dict[str, int] = {}
-        started = time.perf_counter()
-        if todo:
-            runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
-            (out / "spec.toml").write_text(spec.text)
-            bar = tqdm(total=len(todo), desc=spec.name, unit="run", disable=not progress)
-            for row in _rows(todo, runs_dir, scheduler, workers):
-                if table.append(row):
-                    statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-                    bar.update()
-                    if on_row is not None:
-                        on_row(row)
-            bar.close()
+        with _table_lock(out):
+            _claim(out, spec)
+            table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
+            if retry_errors:
+                table.forget({r["point_id"] for r in table.rows if r["status"] == ERROR})
+            todo = [p for p in spec.points if p.point_id not in table.done]
+            statuses: dict[str, int] = {}
+            started = time.perf_counter()
+            if todo:
+                runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
+                with tqdm(total=len(todo), desc=spec.name, unit="run",
+                          disable=not progress) as bar:
+                    for row in _rows(todo, runs_dir, scheduler, workers):
+                        if table.append(row):
+                            statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                            bar.update()
+                            if on_row is not None:
+                                on_row(row)
     except BaseException:
         if created and not table_path.exists():  # nothing finished: leave nothing behind
             shutil.rmtree(out)
         raise
     wall = time.perf_counter() - started
     paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
+    errored = sum(r["status"] == ERROR for r in table.rows)
     return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), statuses,
-                       wall, table_path, paths)
+                       errored, wall, table_path, paths)
 
 
 def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
@@ -256,20 +324,51 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
         return
     from dask.distributed import as_completed
 
-    client, cluster = _client(scheduler, workers)
+    with nullcontext() if scheduler else _deaf_workers():
+        client, cluster = _client(scheduler, workers)
     try:
         futures = {client.submit(run_point, p, runs_dir, key=f"sweep-{p.point_id}", pure=False,
                                  priority=p.steps): p for p in todo}
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
             yield result if future.status == "finished" else _error_row(futures[future], result)
+    except BaseException as err:  # an interrupt, or the consumer stopped: close, then re-raise
+        _close(client, cluster, quiet=True)
+        if isinstance(err.__context__, KeyboardInterrupt) and isinstance(err, Exception):
+            raise KeyboardInterrupt from None  # a Dask lock the interrupt broke
+        raise
+    _close(client, cluster)
+
+
+@contextmanager
+def _deaf_workers() -> Iterator[None]:
+    """Ignore SIGINT while the embedded cluster starts its worker processes, which keep it
+    ignored (Python turns SIGINT into KeyboardInterrupt only if its parent left it alone): a
+    Ctrl-C in the terminal, sent to the whole process group, then interrupts only this process,
+    which closes them. Outside the main thread, which alone handles signals, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        signal.signal(signal.SIGINT, signal.SIG_DFL if old is None else old)
+
+
+def _close(client, cluster, quiet: bool = False) -> None:
+    """Close the client, then the cluster; ``quiet`` (while an error unwinds) lets no failure
+    of either, nor a second interrupt, replace the error that is reported."""
+    for part in (client, cluster):
+        try:
+            if part is not None:
+                part.close()
+        except BaseException:
+            if not quiet:
+                raise
 
 
 def _error_row(point: SweepPoint, error: BaseException) -> dict[str, Any]:
     """The row of a point whose task itself failed (its worker died too often, say)."""
     return {"point_id": point.point_id, "block": point.block, **dict(point.params),
-            "seed": point.seed, "status": "error",
+            "seed": point.seed, "status": ERROR,
             "error": f"{type(error).__name__}: {error}", "wall_seconds": None}

@@ -29,7 +29,7 @@ from testbed.settings.seeds import parse_seeds
 from testbed.validation import Origins, build, settings_model
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepFile", "shipped_sweeps", "load_spec", "sweep_schema",
-           "point_id", "validate_point", "checked"]
+           "point_id", "spec_hash", "validate_point", "checked"]
 
 DEFAULT_METRICS = ("straddle_fraction", "c_error_mean_dmin")
 
@@ -150,6 +150,14 @@ class SweepSpec:
     points: tuple[SweepPoint, ...]
     save_runs: bool = False
     text: str = ""
+
+
+def spec_hash(spec: SweepSpec) -> str:
+    """The sha256 of what ``spec`` runs: every point's id, block, scenario, overrides, seed and
+    run name, in order; ``--resume`` refuses a table written for another hash."""
+    points = [[p.point_id, p.block, p.scenario, list(p.overrides), p.seed, p.run_name]
+              for p in spec.points]
+    return hashlib.sha256(json.dumps(points).encode()).hexdigest()
 
 
 def shipped_sweeps() -> dict[str, Path]:

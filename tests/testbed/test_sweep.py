@@ -158,7 +158,8 @@ def test_the_table_widens_its_header_skips_duplicates_and_drops_a_torn_line(tmp_
     ]
 
 
-def test_a_small_sweep_on_two_local_workers_records_every_point_and_the_failures(tmp_path):
+def test_a_small_sweep_on_two_local_workers_records_every_point_and_the_failures(tmp_path,
+                                                                                 capsys):
     spec_path = _spec(tmp_path)
     # nine robots (four trackers) 2 m apart need 6 m of boundary with their straddlers: the
     # sine's is shorter, which only the world can tell, so those points fail when they run
@@ -166,7 +167,8 @@ def test_a_small_sweep_on_two_local_workers_records_every_point_and_the_failures
     text = text.replace('set = ["duration=2"]', 'set = ["duration=2", "start.spacing=2.0"]')
     spec_path.write_text(text + '"strategy.robots" = [3, 9]\n')
     out = tmp_path / "out"
-    assert main(["sweep", str(spec_path), "--workers", "2", "--out", str(out), "--quiet"]) == 0
+    assert main(["sweep", str(spec_path), "--workers", "2", "--out", str(out), "--quiet"]) == 1
+    assert "8 of 16 points errored" in capsys.readouterr().err
     _assert_each_point_once(spec_path, out)
     rows = _rows(out)
     bad = [r for r in rows if r["strategy.robots"] == "9"]
