@@ -6,19 +6,26 @@ start point. A longer chain (``robots.team.formation``) puts its k trackers on t
 ``start.spacing`` apart in arc length, centred on that point; its end straddlers across from
 the end trackers and every shared straddler across from the arc midpoint between its two
 trackers, each at d_min on its side (S_0 on the negative side, as L).
+
+A start that no run could score is refused before the run (``check_start``): a robot outside the
+flow's domain, and in the PyBullet arena a robot's body outside the arena, in a wall or on top of
+another robot (docs/design.md "Faults and statuses").
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from robots.drive.msrv1 import MSRV1
 from robots.team.formation import straddler_side
 from testbed.errors import UsageError
+from testbed.flows.base import Box
+from testbed.flows.saddle import ARENA
 from testbed.groundtruth.curves import project
 from testbed.scoring.truth import Truth
 from testbed.settings.scenario import Scenario
 
-__all__ = ["chain_arcs", "chain_positions", "chain_start"]
+__all__ = ["chain_arcs", "chain_positions", "chain_start", "check_start"]
 
 
 def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
@@ -65,3 +72,44 @@ def chain_start(scn: Scenario, truth: Truth, robots: int, d_min: float) -> np.nd
                          "(one start point per chain)")
     return np.concatenate([chain_positions(truth, p, robots, scn.start.spacing, d_min)
                            for p in scn.start.points])
+
+
+def _box(box: Box) -> str:
+    return f"[{box.xmin:g}, {box.xmax:g}] x [{box.ymin:g}, {box.ymax:g}]"
+
+
+def _start_problem(xy: np.ndarray, domain: Box, bodies: bool) -> str | None:
+    """Why the start positions ``xy`` (N, 2) cannot be run, or None. ``bodies``: the robots are
+    mSRV-1 bodies in the arena, disks of the circumscribed radius r (the paper's r) that must lie
+    inside the arena's walls and apart from each other."""
+    r = MSRV1().circumscribed_radius
+    for i, (x, y) in enumerate(xy):
+        at = f"robot {i} at ({x:.4g}, {y:.4g})"
+        if bodies and not ARENA.contains((x, y)):
+            return f"{at} is outside the arena {_box(ARENA)}"
+        if bodies and not ARENA.contains((x, y), margin=r):
+            return f"{at} is inside a wall: its body (r = {r:.3g} m) crosses the arena's edge"
+        if not domain.contains((x, y)):
+            return f"{at} is outside the flow's domain {_box(domain)}"
+    if bodies:
+        gap = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+        i, j = np.unravel_index(np.argmin(gap + np.diag(np.full(len(xy), np.inf))), gap.shape)
+        if gap[i, j] < 2 * r:
+            return (f"robots {i} and {j} overlap: {gap[i, j]:.3g} m apart, less than two "
+                    f"body radii 2 r = {2 * r:.3g} m")
+    return None
+
+
+def check_start(scn: Scenario, domain: Box, xy: np.ndarray) -> None:
+    """Refuse a start that no run could score (module docstring): a UsageError with the reason.
+    Kinematic robots are points, checked against the flow's ``domain`` only."""
+    problem = _start_problem(np.asarray(xy, dtype=float), domain, scn.backend == "pybullet")
+    if problem is None:
+        return
+    where = f"scenario {scn.name!r}"
+    if scn.start.kind == "explicit":
+        raise UsageError(f"{where}: key 'start.positions': {problem}")
+    team = scn.strategy.team
+    spacing = f", start.spacing = {scn.start.spacing:g}" if team.robots > 3 else ""
+    raise UsageError(f"{where}: the start formation does not fit (strategy.d_min = "
+                     f"{team.d_min:g}{spacing}): {problem}")

@@ -20,7 +20,7 @@ from robots.team.decentralized import DecentralizedTeam, StaleHandling
 from robots.trackers import make_team
 from testbed.errors import UsageError
 from testbed.flows.base import Flow
-from testbed.run.start import chain_start
+from testbed.run.start import chain_start, check_start
 from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
@@ -164,6 +164,7 @@ def build_world(scn: Scenario) -> World:
     truth = build_truth(scn, flow)
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
     poses = initial_poses(scn, truth, flow, strategies[0].size)
+    check_start(scn, flow.domain, poses[:, :2])
     localizer = _localizer(scn, len(poses), streams["localizer"])
     try:
         simulator = _simulator(scn, flow, len(poses), streams["environmental"])

@@ -3,6 +3,7 @@
 import numpy as np
 
 from testbed.run.rundir import execute
+from testbed.run.runner import run_world
 from testbed.settings.scenario import load_scenario
 
 
@@ -51,10 +52,13 @@ def test_several_teams_share_one_arena(tmp_path):
     assert (out / "trajectories.png").stat().st_size > 0
 
 
-def test_a_robot_leaving_the_arena_is_one_fault_however_many_stages_see_it(tmp_path):
-    """The arena's walls and the flow's domain both see a straddler placed 2 m off the star
-    (d_min = 2): the runner merges them into one left_domain fault and ends the run."""
-    scn = load_scenario("arena-star", ["strategy.d_min=2.0", "strategy.d_max=3.0", "duration=5"])
-    summary = execute(scn, tmp_path / "run", figures=False)
-    assert summary["status"] == "diverged"
-    assert [(f["kind"], f["robot"]) for f in summary["faults"]] == [("left_domain", 2)]
+def test_a_robot_leaving_the_arena_is_one_fault_however_many_stages_see_it(make_world):
+    """The arena's walls and the flow's domain both see a straddler that is 1.25 m past the
+    arena's right wall (put there after the world was built: such a start is refused): the
+    runner merges them into one left_domain fault and ends the run after one period."""
+    world = make_world("arena-star", "duration=5")
+    world.initial_poses = world.initial_poses.copy()
+    world.initial_poses[2, :2] = (6.05, 2.7)
+    record = run_world(world)
+    assert record.status == "diverged" and len(record.series["t"]) == 1
+    assert [(f.kind, f.robot) for f in record.faults] == [("left_domain", 2)]
