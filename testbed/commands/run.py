@@ -27,7 +27,7 @@ def _report(out: Path, summary: dict) -> None:
     print(f"  status {summary['status']}, {len(summary['faults'])} fault(s), "
           f"{summary['simulated_seconds']:g} simulated s at {summary['realtime_factor']:.0f}x "
           "real time")
-    if m:
+    if m["straddle_fraction"] is not None:
         print(f"  straddle {100 * m['straddle_fraction']:.1f}%, C error mean "
               f"{m['c_error_mean']:.4g} ({m['c_error_mean_dmin']:.3f} d_min), p95 "
               f"{m['c_error_p95']:.4g}, first loss t = {m['first_straddle_loss_t']}")

@@ -14,10 +14,10 @@ from pathlib import Path
 
 from testbed.figures.plots import plot_trajectories
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
-from testbed.run.runner import RunRecord, run_world
+from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
 from testbed.scoring.map_metrics import map_metrics
-from testbed.scoring.metrics import compute_metrics
+from testbed.scoring.metrics import compute_metrics, valid_samples
 from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import Scenario, resolved_table
 
@@ -71,13 +71,16 @@ def default_out(scn: Scenario) -> Path:
 
 
 def summarize(world: World, record: RunRecord) -> dict:
-    """``summary.json``: the verdict, the metrics (none when the run recorded no step) and the
-    team's shape, so that a figure drawn from the run directory later needs no guess."""
+    """``summary.json``: the verdict, the metrics of the valid samples with their
+    ``valid_fraction`` (``testbed.scoring.metrics``) and the team's shape, so that a figure
+    drawn from the run directory later needs no guess."""
     scn = world.scenario
-    metrics = {}
-    if len(record.series["t"]):
-        metrics = compute_metrics(record.series, world.truth, world.d_min, world.triples)
-        metrics.update(map_metrics(record.series, world.truth, world.d_min, world.trackers))
+    valid = valid_samples(record.series, world.flow.domain)
+    series = {key: value[valid] for key, value in record.series.items()}
+    metrics = compute_metrics(series, world.truth, world.d_min, world.triples,
+                              planned=control_periods(scn))
+    if valid.any():
+        metrics.update(map_metrics(series, world.truth, world.d_min, world.trackers))
         metrics.update(radio_metrics(world.radios))
     simulated = len(record.series["t"]) * scn.control_period
     return {

@@ -4,6 +4,12 @@
 Every distance is in the scenario's units; ``*_dmin`` versions divide by the
 team's d_min. A straddle holds when L and R lie on opposite sides of the true
 boundary (the sign of gamma, or the side of the manifold polyline).
+
+Only valid samples are scored: those at which every robot is inside the flow's
+domain, where the truth is defined (``valid_samples``). ``valid_fraction`` is
+their share of the samples the scenario's duration asks for, so that a run
+that ended early never counts as holding the straddle over time it did not
+run; with no valid sample every score is None.
 """
 
 from __future__ import annotations
@@ -11,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from robots.team import Mode
+from testbed.flows.base import Box
 from testbed.scoring.truth import Truth
 
-__all__ = ["compute_metrics"]
+__all__ = ["compute_metrics", "valid_samples"]
 
 
 def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
@@ -26,12 +33,28 @@ def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
     return float(np.mean(np.abs(steps.sum(axis=0))) / (t[-1] - t[0]))
 
 
+SCORES = ("c_error_mean", "c_error_p95", "c_error_max", "estimate_error_mean",
+          "straddle_fraction", "first_straddle_loss_t", "arc_speed", "active_fraction",
+          "saturation_fraction", "duration")
+"""The metrics of ``compute_metrics`` besides ``d_min``, ``valid_fraction`` and ``*_dmin``."""
+
+
+def valid_samples(series: dict[str, np.ndarray], domain: Box) -> np.ndarray:
+    """(T,) True where every robot of ``series["true_xy"]`` is inside the flow's ``domain``."""
+    return domain.contains(series["true_xy"]).all(axis=1)
+
+
 def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
-                    triples: np.ndarray) -> dict:
+                    triples: np.ndarray, planned: int | None = None) -> dict:
     """The metrics of ``summary.json``: means over every triple (left, tracker, right) of
     ``triples`` (K, 3), rows of the series' robots (``TeamStrategy.triples`` of each team),
-    and over the teams' estimates."""
+    and over the teams' estimates, of the samples of ``series`` (the valid ones, module
+    docstring); ``valid_fraction`` is their number over ``planned`` (default: their number)."""
     t, xy = series["t"], series["true_xy"]
+    valid_fraction = len(t) / planned if planned else float(len(t) > 0)
+    if not len(t):
+        return {"d_min": d_min, "valid_fraction": 0.0, **dict.fromkeys(SCORES),
+                **{f"{key}_dmin": None for key in SCORES[:4]}}
     left, centre, right = np.asarray(triples).T
     estimate = series["estimate_xy"]
     c_error = truth.distance(t, xy[:, centre])
@@ -41,6 +64,7 @@ def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
     straddlers = np.unique(np.concatenate([left, right]))
     metrics = {
         "d_min": d_min,
+        "valid_fraction": valid_fraction,
         "c_error_mean": float(c_error.mean()),
         "c_error_p95": float(np.percentile(c_error, 95)),
         "c_error_max": float(c_error.max()),
@@ -50,8 +74,8 @@ def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
         "arc_speed": _arc_speed(t, truth.arc_position(t, xy[:, centre]), truth.period),
         "active_fraction": float((series["mode"][:, straddlers] == Mode.ACTIVE).mean()),
         "saturation_fraction": float(series["saturated"].mean()),
-        "duration": float(t[-1] - t[0]) if len(t) else 0.0,
+        "duration": float(t[-1] - t[0]),
     }
-    for key in ("c_error_mean", "c_error_p95", "c_error_max", "estimate_error_mean"):
+    for key in SCORES[:4]:
         metrics[f"{key}_dmin"] = metrics[key] / d_min
     return metrics
