@@ -243,8 +243,8 @@ def _table_lock(out: Path) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
-            raise UsageError(f"{out / 'results.csv'} is in use by another process (PID "
-                             f"{holder}): wait for it to end, or use another --out") from None
+            raise UsageError(f"{out / 'results.csv'} is in use (by PID {holder}): wait for "
+                             "that process to end, or use another --out") from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield
