@@ -20,9 +20,13 @@ addition the mean C error, averaged over the seeds, is at most ``GOAL_ERROR`` d_
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,9 +36,10 @@ import tomli_w
 from testbed.figures.plots import draw_tracks
 from testbed.figures.style import plt
 from testbed.flows.saddle import ARENA
+from testbed.run.recorder import follow_umask
 from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
-from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep import interrupt_first, run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
 __all__ = ["Case", "Suite", "SUITES", "Row", "GOAL_ERROR", "NOISE_SIGMA", "arena_misfit",
@@ -257,15 +262,33 @@ CSV_COLUMNS = ("strategy", "case", "runs", "failed", "ended_early", "earliest_en
                "accurate", "status", "errors")
 
 
+@contextmanager
+def _replacing(path: Path) -> Iterator[Path]:
+    """A temporary name beside ``path``, with its suffix, that replaces ``path`` when the block
+    succeeds: an interrupt leaves the old file or the new one, never a part of one."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        follow_umask(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
-    """Write ``table.csv`` and ``table.md`` into the directory ``out``; return the markdown."""
-    with open(out / "table.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(CSV_COLUMNS)
-        for r in rows:
-            values = {**vars(r), "holds": r.holds, "accurate": r.accurate,
-                      "status": _status(r), "errors": " | ".join(r.errors)}
-            writer.writerow(["" if values[c] is None else values[c] for c in CSV_COLUMNS])
+    """Write ``table.csv`` and ``table.md`` into the directory ``out``, each replacing the old
+    one whole; return the markdown."""
+    table = io.StringIO(newline="")
+    writer = csv.writer(table)
+    writer.writerow(CSV_COLUMNS)
+    for r in rows:
+        values = {**vars(r), "holds": r.holds, "accurate": r.accurate,
+                  "status": _status(r), "errors": " | ".join(r.errors)}
+        writer.writerow(["" if values[c] is None else values[c] for c in CSV_COLUMNS])
+    with _replacing(out / "table.csv") as tmp:
+        tmp.write_text(table.getvalue(), newline="")
     strategies = list(dict.fromkeys(r.strategy for r in rows))
     cases = list(dict.fromkeys(r.case for r in rows))
     by = {(r.strategy, r.case): r for r in rows}
@@ -316,7 +339,8 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         lines += ["", "Not applicable to the backend:", ""]
         lines += [f"- {case}: {reason}" for case, reason in skipped.items()]
     text = "\n".join(lines) + "\n"
-    (out / "table.md").write_text(text)
+    with _replacing(out / "table.md") as tmp:
+        tmp.write_text(text)
     return text
 
 
@@ -351,7 +375,8 @@ def plot_grid(path: Path, rows: Sequence[Mapping[str, str]], runs: Path,
             ax.set_title(f"{case} / {tracker}\n{100 * float(row['straddle_fraction']):.0f}%, "
                          f"{float(row['c_error_mean_dmin']):.2f} d_min", fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
+    with _replacing(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
 
 
@@ -382,5 +407,6 @@ def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Pa
     title = f"Tracker comparison: suite '{suite.name}' ({suite.description})"
     text = write_tables(table, out, title, len(seeds))
     if figures:
-        plot_grid(out / "trajectories.png", rows, out / "runs")
+        with interrupt_first():
+            plot_grid(out / "trajectories.png", rows, out / "runs")
     return table, text

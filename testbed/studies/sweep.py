@@ -67,7 +67,7 @@ from testbed.studies.sweep_spec import (
 )
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
-           "load_spec", "run_point", "run_sweep", "plot_summary"]
+           "load_spec", "run_point", "run_sweep", "plot_summary", "interrupt_first"]
 
 LEADING = ("point_id", "block")
 TRAILING = ("seed", "status", "error", "wall_seconds")
@@ -331,12 +331,23 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
                                  priority=p.steps): p for p in todo}
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
             yield result if future.status == "finished" else _error_row(futures[future], result)
-    except BaseException as err:  # an interrupt, or the consumer stopped: close, then re-raise
+    except BaseException:  # an interrupt, or the consumer stopped: close, then re-raise
         _close(client, cluster, quiet=True)
-        if isinstance(err.__context__, KeyboardInterrupt) and isinstance(err, Exception):
-            raise KeyboardInterrupt from None  # a Dask lock the interrupt broke
-        raise
+        with interrupt_first():
+            raise
     _close(client, cluster)
+
+
+@contextmanager
+def interrupt_first() -> Iterator[None]:
+    """Re-raise an interrupt that a library turned into another error on its way out (a Dask
+    lock it broke, matplotlib's "Invalid bounding box"), so that the interrupt is reported."""
+    try:
+        yield
+    except Exception as err:
+        if isinstance(err.__context__, KeyboardInterrupt):
+            raise err.__context__ from None
+        raise
 
 
 @contextmanager

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -20,8 +21,17 @@ import pytest
 
 from testbed.cli import main
 from testbed.settings.scenario import shipped_scenarios
-from testbed.studies.compare import SUITES, Case, Suite, arena_misfit, compare, not_applicable
-from testbed.studies.sweep import load_spec, run_sweep
+from testbed.studies.compare import (
+    SUITES,
+    Case,
+    Row,
+    Suite,
+    arena_misfit,
+    compare,
+    not_applicable,
+    write_tables,
+)
+from testbed.studies.sweep import interrupt_first, load_spec, run_sweep
 
 TWO_BLOCKS = """
 name = "two"
@@ -286,3 +296,26 @@ def test_ctrl_c_during_a_sweep_closes_its_cluster_and_leaves_complete_rows(tmp_p
     result = run_sweep(spec, out, workers=1, resume=True, progress=False, figures=False)
     assert result.skipped == len(rows) and result.errored == 0
     assert sorted(r["point_id"] for r in _rows(out)) == sorted(p.point_id for p in spec.points)
+
+
+def test_tables_replace_the_old_ones_whole_and_follow_the_umask(tmp_path):
+    (tmp_path / "table.md").write_text("old")
+    os.chmod(tmp_path / "table.md", 0o600)
+    text = write_tables([Row("paper", "x", 0, 0, not_applicable="off the floor")], tmp_path,
+                        "T", seeds=1)
+    assert (tmp_path / "table.md").read_text() == text and "| x | n/a |" in text
+    mask = os.umask(0o022)
+    os.umask(mask)
+    for name in ("table.md", "table.csv"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~mask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv", "table.md"]
+
+
+def test_an_interrupt_that_a_library_turned_into_another_error_is_what_is_raised():
+    with pytest.raises(KeyboardInterrupt), interrupt_first():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ValueError("Invalid bounding box") from None
+    with pytest.raises(ValueError, match="a plain error"), interrupt_first():
+        raise ValueError("a plain error")
