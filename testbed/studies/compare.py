@@ -323,7 +323,7 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
               "C err mean | C err p95 | C err mean / d_min | C err p95 / d_min | arc speed | "
               "status |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
+    for r in (r for r in rows if not r.not_applicable):  # listed with the reason below
         loss = "never" if r.first_loss is None else f"{r.first_loss:.3g}"
         lines.append(
             f"| {r.strategy} | {r.case} | {_percent(r.straddle_mean)} | "

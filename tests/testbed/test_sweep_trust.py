@@ -266,6 +266,7 @@ def test_compare_on_pybullet_runs_what_fits_and_marks_the_rest_not_applicable(
     assert "| gyre-2s | n/a |" in text and "| saddle-2s+noise | n/a |" in text
     assert "| **cases** | 1 hold, 1 accurate of 1 (2 n/a) |" in text
     assert f"- gyre-2s: {ARENA_FLOOR}" in text and f"- saddle-2s+noise: {NOISE}" in text
+    assert "| paper | saddle-2s | 100.0% |" in text and "| paper | gyre-2s |" not in text
     with open(out / "table.csv", newline="") as fh:
         table = list(csv.DictReader(fh))
     assert [(r["case"], r["status"]) for r in table] == [
