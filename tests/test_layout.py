@@ -28,7 +28,7 @@ ROBOTS_ALLOWED = frozenset({"__future__", "numpy", "scipy", "robots", *sys.stdli
 ROBOTS_FORBIDDEN = ("testbed", "pybullet", "cv2", "matplotlib", "pydantic", "tqdm", "dask")
 
 LAYERS = (
-    ("", "errors", "validation"),
+    ("", "errors", "validation", "signals"),
     ("flows", "groundtruth", "sensors", "sim", "arena", "cameras"),
     ("settings",),
     ("scoring",),
@@ -38,7 +38,7 @@ LAYERS = (
     ("commands", "cli", "__main__"),
 )
 """testbed's parts (subpackages and top-level modules; "" is ``testbed/__init__.py``) by
-layer, low to high: the errors and the one validation mechanism; the components of the
+layer, low to high: the errors, the one validation mechanism and the signals; the components of the
 world, each with its own settings types; the scenario, which assembles those settings into one
 validated whole; scoring; figures; running a scenario; studies made of many runs; the command
 line."""

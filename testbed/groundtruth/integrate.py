@@ -34,6 +34,7 @@ import numpy as np
 from testbed.flows import GriddedFlow
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth import _kernels
+from testbed.signals import held
 
 __all__ = [
     "BOUNDARIES", "ENGINES", "advect", "escape_times", "flow_rate", "integration_box",
@@ -47,6 +48,10 @@ _PARALLEL_MIN = 256
 """Fewest particles for which the escape-time loop runs on several threads."""
 _WALL_MARGIN = 1e-9
 """Relative to the domain size: particles riding an edge may round off across it."""
+_BATCH_STEPS = 1_000_000
+"""Particle-steps per call of a compiled loop (about 0.1 s): each call holds SIGINT and SIGTERM
+back (``testbed.signals.held``: numba calls back into Python, where an interrupt crashed the
+process), so they wait at most one batch."""
 
 
 def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
@@ -139,6 +144,14 @@ def _points(xy) -> np.ndarray:
     return xy
 
 
+def _batches(size: int, n: int) -> list[slice]:
+    """Slices of ``size`` particles with about ``_BATCH_STEPS`` particle-steps each (``n`` steps
+    per particle). Every particle is integrated on its own, so a batched result is bit for bit
+    the one-shot result."""
+    batch = max(1, _BATCH_STEPS // max(n, 1))
+    return [slice(lo, min(lo + batch, size)) for lo in range(0, size, batch)]
+
+
 def _compiled(flow: Flow, engine: str):
     compiled = flow.compiled() if _choice("engine", engine, ENGINES) != "numpy" else None
     if engine == "numba" and compiled is None:
@@ -228,12 +241,15 @@ def advect(
     flat = xy.reshape(-1, 2)
     compiled = _compiled(flow, engine)
     if compiled is not None:
-        x, y = _kernels.flow_map(
-            compiled.kernel, compiled.params, flat[:, 0].copy(), flat[:, 1].copy(),
-            float(t0), float(h), int(n), np.array(box.as_tuple()), margin,
-            4 * numba.get_num_threads(),
-        )
-        return np.stack([x, y], axis=-1).reshape(xy.shape)
+        out = np.empty_like(flat)
+        bounds, threads = np.array(box.as_tuple()), 4 * numba.get_num_threads()
+        for rows in _batches(len(flat), n):
+            with held():
+                out[rows, 0], out[rows, 1] = _kernels.flow_map(
+                    compiled.kernel, compiled.params, flat[rows, 0].copy(),
+                    flat[rows, 1].copy(), float(t0), float(h), int(n), bounds, margin, threads,
+                )
+        return out.reshape(xy.shape)
     out = flat.copy()
     alive = box.contains(out)
     for k in range(n):
@@ -273,11 +289,15 @@ def escape_times(
     flat = xy.reshape(-1, 2)
     compiled = _compiled(flow, engine)
     if compiled is not None:
+        times, walls = np.empty(len(flat)), np.empty(len(flat), dtype=np.int64)
+        bounds = np.array(region.as_tuple())
         loop = _kernels.escape if len(flat) >= _PARALLEL_MIN else _kernels.escape_serial
-        times, walls = loop(
-            compiled.kernel, compiled.params, flat[:, 0].copy(), flat[:, 1].copy(),
-            float(t0), float(h), int(n), np.array(region.as_tuple()),
-        )
+        for rows in _batches(len(flat), n):
+            with held():
+                times[rows], walls[rows] = loop(
+                    compiled.kernel, compiled.params, flat[rows, 0].copy(),
+                    flat[rows, 1].copy(), float(t0), float(h), int(n), bounds,
+                )
         return times.reshape(xy.shape[:-1]), walls.reshape(xy.shape[:-1])
     centre = np.array([[(region.xmin + region.xmax) / 2, (region.ymin + region.ymax) / 2]])
     walls = _exit_wall_numpy(np.repeat(centre, len(flat), axis=0), flat, region, 0.0)

@@ -1,0 +1,85 @@
+"""SIGINT and SIGTERM: one clean way out of every command (docs/design.md "The run directory").
+
+``interruptible`` (installed once by the CLI) turns both signals into ``Interrupted``, a
+``KeyboardInterrupt`` that carries the signal, so that every ``finally`` and context manager on
+the way out removes what it started and the command exits 128 + the signal's number with one
+line. ``held`` delays both across a step that must not stop halfway: a call of a compiled loop
+(numba calls back into Python, where an exception crashes the process) or putting an output in
+place. Handlers can be set and run only in the main thread; elsewhere both are no-ops.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+__all__ = ["SIGNALS", "Interrupted", "held", "interruptible"]
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a command cleanly."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``exit_code`` is the shell's 128 + signal number."""
+
+    def __init__(self, signum: int):
+        self.signum = signal.Signals(signum)
+        super().__init__(self.signum.name)
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + int(self.signum)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _restore(handlers: dict) -> None:
+    for sig, old in handlers.items():
+        signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: set outside Python
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """Within the block, the first SIGINT or SIGTERM raises ``Interrupted``; later ones are
+    ignored while the way out cleans up. A signal ignored when the block starts (SIGINT of a
+    background job, ``nohup``) stays ignored. The previous handlers come back at the end."""
+    if not _main_thread():
+        yield
+        return
+    fired: list[int] = []
+
+    def handler(signum, frame):
+        if not fired:
+            fired.append(signum)
+            raise Interrupted(signum)
+
+    before = {sig: signal.getsignal(sig) for sig in SIGNALS}
+    try:
+        for sig, old in before.items():
+            if old is not signal.SIG_IGN:
+                signal.signal(sig, handler)
+        yield
+    finally:
+        _restore(before)
+
+
+@contextmanager
+def held() -> Iterator[None]:
+    """Run the block with SIGINT and SIGTERM held back, then deliver the ones that arrived to
+    the handlers that were in place before (``signal.raise_signal``). Nests."""
+    if not _main_thread():
+        yield
+        return
+    caught: list[int] = []
+    before = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum))
+              for sig in SIGNALS}
+    try:
+        yield
+    finally:
+        _restore(before)
+        for sig in dict.fromkeys(caught):
+            signal.raise_signal(sig)
