@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 from testbed import __version__
 from testbed.errors import UsageError
 from testbed.flows.base import FlowError
+from testbed.signals import Interrupted, interruptible
 
 COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "assets")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
@@ -35,16 +37,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
-        return int(args.func(args) or 0)
-    except (UsageError, FlowError) as err:
-        print(f"testbed {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    """Run one command. Bad input: one line and exit 2. SIGINT or SIGTERM: one line and exit
+    130 or 143, after every output in progress removed its temporary files
+    (``testbed.signals``)."""
+    command = "testbed"
+    with interruptible():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return 2
+            command = f"testbed {args.command}"
+            return int(args.func(args) or 0)
+        except (UsageError, FlowError) as err:
+            print(f"{command}: error: {err}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as err:
+            stop = err if isinstance(err, Interrupted) else Interrupted(signal.SIGINT)
+            print(f"{command}: interrupted ({stop.signum.name})", file=sys.stderr)
+            return stop.exit_code
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ import tomli_w
 
 from testbed import __version__
 from testbed.errors import UsageError
+from testbed.signals import held
 
 __all__ = ["MARKER", "atomic_directory", "atomic_file", "unique_directory", "open_directory",
            "follow_umask", "write_series", "write_csv", "write_json", "write_toml"]
@@ -153,30 +154,33 @@ def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
         except FileExistsError:
             raise _exists(out) from None
         made.append(out)
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except OSError as err:
-        _rmdir_empty(made)
-        raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
+    tmp = old = None
     done = False
     try:
+        with held():  # no signal between making tmp and knowing its name
+            try:
+                tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+            except OSError as err:
+                raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
         follow_umask(tmp)
         _mark(tmp)
         yield tmp
-        if replace:
-            _replaceable(out, force)  # it may have changed hands while the block ran
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            os.replace(out, old)
+        with held():  # in place whole or not at all
+            if replace:
+                _replaceable(out, force)  # it may have changed hands while the block ran
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+                os.replace(out, old)
             os.replace(tmp, out)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, out)
-        done = True
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        if not done:
-            _rmdir_empty(made)
+            done = True
+    finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
+        with held():
+            if not done and old is not None and not os.path.lexists(out):
+                os.replace(old, out)  # put back what was to be replaced
+            for path in (tmp, old):
+                if path is not None and path.exists():
+                    shutil.rmtree(path)
+            if not done:
+                _rmdir_empty(made)
 
 
 @contextmanager
@@ -186,20 +190,22 @@ def unique_directory(base: Path) -> Iterator[Path]:
     same second never share a default name; a reservation the block left empty is removed."""
     base = Path(base)
     made = _place(base)
-    for k in itertools.count(1):
-        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
-        try:
-            _mkdir(path)
-            break
-        except FileExistsError:
-            continue
-    key = os.path.abspath(path)
-    _RESERVED.add(key)
+    key = None
     try:
+        with held():  # no signal between reserving a name and knowing it
+            for k in itertools.count(1):
+                path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+                try:
+                    _mkdir(path)
+                    break
+                except FileExistsError:
+                    continue
+            key = os.path.abspath(path)
+            _RESERVED.add(key)
         yield path
     finally:
         _RESERVED.discard(key)
-        _rmdir_empty([path, *made])
+        _rmdir_empty([path, *made] if key else made)
 
 
 def open_directory(out: Path, resume: bool = False) -> bool:
@@ -213,12 +219,13 @@ def open_directory(out: Path, resume: bool = False) -> bool:
             raise UsageError(f"--resume: {out} was not written by the testbed (it has no "
                              f"{MARKER} file)")
         return False
-    try:
-        _mkdir(out)
-    except FileExistsError:
-        raise UsageError(f"{out} already exists: use --resume to finish the study it holds, or "
-                         "another --out") from None
-    _mark(out)
+    with held():  # never a directory without its marker
+        try:
+            _mkdir(out)
+        except FileExistsError:
+            raise UsageError(f"{out} already exists: use --resume to finish the study it holds, "
+                             "or another --out") from None
+        _mark(out)
     return True
 
 
@@ -232,21 +239,25 @@ def atomic_file(out: Path) -> Iterator[Path]:
     _place(out)
     if not out.parent.is_dir():
         raise UsageError(f"cannot write {out}: {out.parent} does not exist")
+    tmp = None
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix, dir=out.parent)
-    except OSError as err:
-        raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
-    os.close(fd)
-    tmp = Path(name)
-    try:
+        with held():  # no signal between making tmp and knowing its name
+            try:
+                fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix,
+                                            dir=out.parent)
+            except OSError as err:
+                raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
+            os.close(fd)
+            tmp = Path(name)
         yield tmp
         follow_umask(tmp)
         if os.path.lexists(out):
             raise UsageError(f"{out} appeared while it was written (choose another --out)")
         os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
+        with held():
+            if tmp is not None and tmp.exists():
+                tmp.unlink()
 
 
 def write_series(path: Path, series: dict[str, np.ndarray]) -> None:
