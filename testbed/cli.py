@@ -37,9 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command. Bad input: one line and exit 2. SIGINT or SIGTERM: one line and exit
-    130 or 143, after every output in progress removed its temporary files
-    (``testbed.signals``)."""
+    """Run one command. Bad input or an operating-system error (a full disk): one line and
+    exit 2. SIGINT or SIGTERM: one line and exit 130 or 143. Either way every output in
+    progress removed its temporary files first (``testbed.run.recorder``, ``testbed.signals``)."""
     command = "testbed"
     with interruptible():
         try:
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             command = f"testbed {args.command}"
             return int(args.func(args) or 0)
-        except (UsageError, FlowError) as err:
+        except (UsageError, FlowError, OSError) as err:  # OSError: a full disk, say
             print(f"{command}: error: {err}", file=sys.stderr)
             return 2
         except KeyboardInterrupt as err:
