@@ -3,3 +3,20 @@ parsers and sets ``func`` (called with the parsed namespace, returns an exit cod
 
 FORCE_HELP = "replace --out if the testbed wrote it (docs/design.md, \"The run directory\")"
 """The help of every ``--force``: the rule of ``testbed.run.recorder``."""
+
+
+def add_batch_options(parser, what: str) -> None:
+    """The options of a study on the batch engine (``testbed.studies.sweep``): where its runs go
+    and how a results table of ``what`` ("sweep", "comparison") is finished."""
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
+                             "an embedded LocalCluster)")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="worker processes of the embedded cluster (default: one per CPU; "
+                             "1 runs in this process)")
+    parser.add_argument("--resume", action="store_true",
+                        help=f"finish the {what} in --out: skip every point already in its "
+                             "table (a changed spec is refused)")
+    parser.add_argument("--retry-errors", action="store_true",
+                        help="like --resume, and run again the points whose rows have status "
+                             "error, replacing those rows")

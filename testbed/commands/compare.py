@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from robots.trackers import available_trackers
+from testbed.commands import add_batch_options
 from testbed.errors import UsageError
 from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
@@ -63,14 +64,7 @@ def register(sub) -> None:
     p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP} (default 3)")
     p.add_argument("--backend", choices=BACKENDS,
                    help="replace every scenario's backend (default: each scenario's own)")
-    p.add_argument("--workers", type=int,
-                   help="local worker processes (default: one per CPU; 1 runs in this process)")
-    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish the comparison whose results.csv is in --out (the same "
-                        "strategies, suite, seeds and backend; another is refused)")
-    p.add_argument("--retry-errors", action="store_true",
-                   help="like --resume, and run again the runs that failed")
+    add_batch_options(p, "comparison")
     p.add_argument("--out", help="output directory (default runs/compare-SUITE)")
     p.add_argument("--no-figures", action="store_true", help="skip the trajectory grid")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from testbed.commands import add_batch_options
 from testbed.errors import UsageError
 from testbed.studies.sweep import load_spec, run_sweep
 
@@ -38,17 +39,7 @@ def _sweep(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="run a parameter sweep on Dask (grid or random, x seeds)")
     p.add_argument("spec", help="a sweep spec TOML file or a shipped sweep name")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: an "
-                        "embedded LocalCluster)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes of the embedded cluster (default: one per CPU)")
+    add_batch_options(p, "sweep")
     p.add_argument("--out", help="sweep directory (default runs/sweep-NAME)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish the sweep of this spec in --out: skip every point already in "
-                        "its table (a changed spec is refused)")
-    p.add_argument("--retry-errors", action="store_true",
-                   help="like --resume, and run again the points whose rows have status error, "
-                        "replacing those rows")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_sweep)
