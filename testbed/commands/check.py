@@ -15,7 +15,8 @@ import tomli_w
 from testbed.errors import UsageError
 from testbed.run.rundir import provenance
 from testbed.run.world import build_world
-from testbed.settings.scenario import load_scenario, resolved_table, scenario_schema
+from testbed.settings.scenario import load_scenario, resolved_table
+from testbed.settings.schema import scenario_schema
 from testbed.studies.sweep_spec import sweep_schema
 
 SCHEMAS = {"scenario": scenario_schema, "sweep": sweep_schema}

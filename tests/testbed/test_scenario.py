@@ -14,9 +14,9 @@ from testbed.settings.scenario import (
     parse_scenario,
     parse_value,
     resolved_table,
-    scenario_schema,
     shipped_scenarios,
 )
+from testbed.settings.schema import scenario_schema
 
 REQUIRED = {"saddle", "sine", "star", "star-strong", "double-gyre-static", "double-gyre",
             "saddle-unstable"}
