@@ -7,7 +7,7 @@ what its robots know into (V, theta) commands, the simulator advances one
 period holding them, and everything is recorded. Faults (each episode's onset)
 end nothing except a robot leaving the flow's domain, which ends the run as
 ``diverged``, or as ``reached_edge`` when the team followed the truth to where
-it meets the domain's boundary (``EDGE_REACH``): the manifold ends there, and
+it meets the domain's boundary (``testbed.scoring.verdict``): the manifold ends there, and
 so does the task.
 """
 
@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from robots.team import TeamObservation
 from testbed.run.world import World
+from testbed.scoring.verdict import exit_status
 from testbed.settings.scenario import Scenario
 from testbed.sim.base import Fault
 
@@ -42,40 +43,6 @@ class RunRecord:
     faults: list[Fault]
     status: str
     wall_seconds: float
-
-
-EDGE_REACH = 3.0
-"""A run whose robots leave the domain within this many d_min of an end of the truth that lies
-within d_min of the domain's boundary, every straddle holding at the last sample, has reached
-the manifold's end (``reached_edge``) rather than ``diverged``."""
-
-
-def _truth_ends(world: World, t: float) -> np.ndarray:
-    """(M, 2) the ends of the truth's open curves at time ``t`` that lie within d_min of the
-    flow's domain boundary: where the truth meets the domain's edge."""
-    if world.truth.period:
-        return np.zeros((0, 2))
-    box, ends = world.flow.domain, []
-    for line in world.truth.polylines(t):
-        for x, y in (line[0], line[-1]):
-            if min(x - box.xmin, box.xmax - x, y - box.ymin, box.ymax - y) <= world.d_min:
-                ends.append((x, y))
-    return np.array(ends, dtype=float).reshape(-1, 2)
-
-
-def _left_status(world: World, t: float, before: np.ndarray, after: np.ndarray) -> str:
-    """``reached_edge`` or ``diverged`` for robots that left the domain between the last sample
-    (``before``, at ``t``) and ``after`` (``EDGE_REACH``)."""
-    left, _, right = world.triples.T
-    side = world.truth.side
-    held = bool((side(np.array([t]), before[None, left])
-                 * side(np.array([t]), before[None, right]) < 0).all())
-    ends = _truth_ends(world, t)
-    outside = after[~world.flow.domain.contains(after)]
-    if not held or not len(ends):
-        return "diverged"
-    gap = np.hypot(*(outside[:, None] - ends[None]).transpose(2, 0, 1)).min(axis=1)
-    return "reached_edge" if (gap <= EDGE_REACH * world.d_min).all() else "diverged"
 
 
 def control_periods(scn: Scenario) -> int:
@@ -157,7 +124,8 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
         sim.faults.clear()
         done = k + 1
         if len(outside):
-            status = _left_status(world, t, buf["true_xy"][k], true[:, :2])
+            status = exit_status(world.truth, world.flow.domain, world.triples, world.d_min,
+                                 t, buf["true_xy"][k], true[:, :2])
             break
     wall = time.perf_counter() - started
     series = {key: value[:done] for key, value in buf.items()}

@@ -11,7 +11,8 @@ from robots.drive.msrv1 import MSRV1
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.run.rundir import execute, summarize
-from testbed.run.runner import EDGE_REACH, run_world
+from testbed.run.runner import run_world
+from testbed.scoring.verdict import EDGE_REACH
 from testbed.settings.scenario import MAX_CONTROL_PERIODS, load_scenario
 from testbed.studies import sweep
 

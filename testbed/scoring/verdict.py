@@ -1,0 +1,47 @@
+"""How a run that left the flow's domain ended: at its manifold's end, or off it
+(docs/design.md "Faults and statuses"). A verdict against the truth, so it is scoring's."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from testbed.flows.base import Box
+from testbed.scoring.truth import Truth
+
+__all__ = ["EDGE_REACH", "exit_status"]
+
+
+EDGE_REACH = 3.0
+"""A run whose robots leave the domain within this many d_min of an end of the truth that lies
+within d_min of the domain's boundary, every straddle holding at the last sample, has reached
+the manifold's end (``reached_edge``) rather than ``diverged``."""
+
+
+def _truth_ends(truth: Truth, domain: Box, d_min: float, t: float) -> np.ndarray:
+    """(M, 2) the ends of the truth's open curves at time ``t`` that lie within d_min of the
+    flow's domain boundary: where the truth meets the domain's edge."""
+    if truth.period:
+        return np.zeros((0, 2))
+    box, ends = domain, []
+    for line in truth.polylines(t):
+        for x, y in (line[0], line[-1]):
+            if min(x - box.xmin, box.xmax - x, y - box.ymin, box.ymax - y) <= d_min:
+                ends.append((x, y))
+    return np.array(ends, dtype=float).reshape(-1, 2)
+
+
+def exit_status(truth: Truth, domain: Box, triples: np.ndarray, d_min: float, t: float,
+                before: np.ndarray, after: np.ndarray) -> str:
+    """``reached_edge`` or ``diverged`` for robots that left ``domain`` between the last sample
+    (``before`` (N, 2), at ``t``) and ``after`` (N, 2) (``EDGE_REACH``); ``triples`` (K, 3) are
+    the rows (left, tracker, right) whose straddles must hold."""
+    left, _, right = triples.T
+    side = truth.side
+    held = bool((side(np.array([t]), before[None, left])
+                 * side(np.array([t]), before[None, right]) < 0).all())
+    ends = _truth_ends(truth, domain, d_min, t)
+    outside = after[~domain.contains(after)]
+    if not held or not len(ends):
+        return "diverged"
+    gap = np.hypot(*(outside[:, None] - ends[None]).transpose(2, 0, 1)).min(axis=1)
+    return "reached_edge" if (gap <= EDGE_REACH * d_min).all() else "diverged"
