@@ -10,12 +10,15 @@ figure comes out the same on every machine.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (pyplot only once the backend is chosen)
 
-__all__ = ["ESTIMATE_COLOUR", "ROLE_COLOURS", "STYLE", "TRUTH_COLOUR", "plt"]
+__all__ = ["ESTIMATE_COLOUR", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE", "TRUTH_COLOUR",
+           "Units", "plt", "scenario_units"]
 
 ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange", "S": "tab:purple"}
 """The colour of each robot role: straddlers L and R, tracker C, and S for a chain's
@@ -35,6 +38,30 @@ STYLE = {
     "image.cmap": "viridis",
 }
 """rcParams every figure is drawn with (sizes in points, resolutions in dots per inch)."""
+
+PAPER_UNIT_FLOWS = ("double-gyre", "wind-double-gyre")
+"""Flows defined in the paper's own units (docs/design.md "Units, frames, rates"); every other
+flow, and any flow mapped into the arena, is in metres and seconds."""
+
+
+class Units(NamedTuple):
+    """The length and time units of a scenario, as axis labels write them."""
+
+    length: str
+    time: str
+
+    def axis(self, what: str, unit: str) -> str:
+        """``what (unit)``, or ``what (paper units)`` when the unit is the paper's."""
+        return f"{what} ({unit})" if unit else f"{what} (paper units)"
+
+
+def scenario_units(scn) -> Units:
+    """The units of ``scn`` (a ``testbed.settings.scenario.Scenario``): metres and seconds, or
+    the paper's units for a gyre that is not mapped into the arena."""
+    if scn.flow.slug in PAPER_UNIT_FLOWS and scn.flow.transform is None:
+        return Units("", "")
+    return Units("m", "s")
+
 
 plt.style.use("default")
 plt.rcParams.update(STYLE)

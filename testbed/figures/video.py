@@ -2,12 +2,16 @@
 (docs/cameras.md "Frames and video").
 
 Overlays: the true boundary (black) and the team's boundary estimate so far
-(red), flow arrows (blue), the localized positions the robots were given
+(red), flow arrows (grey), the localized positions the robots were given
 (magenta circles), and, in the mosaic, the markers ArUco detects in each
 camera's frame (green outlines with their ids). The mosaic's frames are
 redrawn from the recorded true poses by the planar renderer, whatever
 localizer the run used (it is the fast one); the top-down map draws the
-robots as their true footprints. One video frame per control period.
+robots as their true footprints, each with its trail. Every frame carries a legend
+(L, C, R, the truth, the estimate), a scale bar on the floor and the time. One video
+frame per control period, encoded as H.264 in MP4 (yuv420p, the format every browser
+plays) by the ffmpeg that imageio-ffmpeg bundles; the callers write it under a temporary
+name and rename it (``testbed.run.recorder.atomic_file`` / ``atomic_directory``).
 """
 
 from __future__ import annotations
@@ -17,14 +21,16 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
+import imageio_ffmpeg
 import numpy as np
 from tqdm import tqdm
 
+from testbed.figures.style import scenario_units
 from testbed.flows.saddle import ARENA
 from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import Scenario, build_flow
 
-__all__ = ["VIEWS", "write_video"]
+__all__ = ["CODEC", "PIXEL_FORMAT", "VIEWS", "write_video"]
 
 VIEWS = ("auto", "mosaic", "topdown")
 MAP_PIXELS = 540
@@ -35,10 +41,16 @@ ARROW_SECONDS = 3.0
 flows in other units)."""
 BOUNDARY = (0, 0, 0)
 ESTIMATE = (0, 0, 230)
-ARROW = (200, 120, 0)
+ARROW = (150, 150, 150)
 LOCALIZED = (220, 0, 220)
 DETECTED = (0, 200, 0)
 ROLE_COLOURS = {"L": (200, 110, 30), "C": (40, 160, 40), "R": (20, 130, 240)}
+"""BGR colours of the roles (the figures' tab:blue, tab:green, tab:orange)."""
+CODEC = "libx264"
+PIXEL_FORMAT = "yuv420p"
+CRF = 23
+"""x264's constant rate factor: its default quality."""
+FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
 class _Map:
@@ -71,11 +83,21 @@ def _arrows(image, to_px, starts: np.ndarray, ends: np.ndarray) -> None:
                             ARROW, 1, cv2.LINE_AA, tipLength=0.3)
 
 
-class _Overlay:
-    """What both views draw: boundary, estimate, flow arrows, localized positions."""
+def _scale_length(width: float) -> float:
+    """The round length (1, 2 or 5 times a power of ten) nearest a fifth of ``width``."""
+    target = width / 5
+    power = 10.0 ** math.floor(math.log10(target))
+    return min((m * power for m in (1, 2, 5, 10)), key=lambda v: abs(math.log(v / target)))
 
-    def __init__(self, series: dict, truth: TruthRecord, flow):
+
+class _Overlay:
+    """What both views draw: boundary, estimate, flow arrows, localized positions, the
+    robots' trails and a scale bar on the floor."""
+
+    def __init__(self, series: dict, truth: TruthRecord, flow, roles: Sequence[str],
+                 length_unit: str):
         self.series, self.truth, self.flow = series, truth, flow
+        self.roles, self.length_unit = roles, length_unit
         box = truth.window
         xs = np.arange(box.xmin + ARROW_SPACING / 2 * box.width / ARENA.width, box.xmax,
                        ARROW_SPACING * box.width / ARENA.width)
@@ -88,6 +110,7 @@ class _Overlay:
         self.arrow_time = min(ARROW_SECONDS, 0.9 * (xs[1] - xs[0] if len(xs) > 1 else 1.0)
                               / max(speed, 1e-12))
         self.estimate = series["estimate_xy"]
+        self.bar = _scale_length(box.width)
 
     def draw(self, image, to_px, k: int, lift=None) -> None:
         """Draw step ``k``'s overlays; ``lift(xy)`` gives the 3-D points to project (the
@@ -102,9 +125,48 @@ class _Overlay:
             _poly(image, to_px(lift(self.estimate[:k + 1, j])), ESTIMATE, thickness=2)
         uv = self.flow.velocity(t, self.grid)
         _arrows(image, lambda xy: to_px(lift(xy)), self.grid, self.grid + self.arrow_time * uv)
+        for i, role in enumerate(self.roles):
+            _poly(image, to_px(lift(self.series["true_xy"][:k + 1, i])), ROLE_COLOURS[role])
+        self._scale_bar(image, lambda xy: to_px(lift(xy)))
         for p in to_px(lift(self.series["measured_xy"][k])):
             if np.all(np.isfinite(p)):
                 cv2.circle(image, tuple(np.round(p).astype(int)), 6, LOCALIZED, 1, cv2.LINE_AA)
+
+
+    def _scale_bar(self, image, to_px) -> None:
+        """A bar ``self.bar`` long on the floor, near the window's lower left corner."""
+        box = self.truth.window
+        x0, y0 = box.xmin + 0.05 * box.width, box.ymin + 0.1 * box.height
+        ends = to_px(np.array([[x0, y0], [x0 + self.bar, y0]]))
+        if not np.all(np.isfinite(ends)):
+            return
+        a, b = (tuple(np.round(p).astype(int)) for p in ends)
+        cv2.line(image, a, b, (0, 0, 0), 3, cv2.LINE_AA)
+        for p in (a, b):
+            cv2.line(image, (p[0], p[1] - 5), (p[0], p[1] + 5), (0, 0, 0), 2, cv2.LINE_AA)
+        label = f"{self.bar:g} {self.length_unit}".strip()
+        cv2.putText(image, label, (a[0], a[1] - 9), FONT, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+
+
+def _legend(image, roles: Sequence[str]) -> None:
+    """The key in the upper right corner: each role present, the truth and the estimate."""
+    entries = [(role, ROLE_COLOURS[role], "box") for role in ("L", "C", "R") if role in roles]
+    entries += [("truth", BOUNDARY, "line"), ("estimate", ESTIMATE, "line"),
+                ("localized", LOCALIZED, "circle")]
+    row, width = 16, 96
+    h, w = image.shape[:2]
+    x0, y0 = w - width - 6, 6
+    cv2.rectangle(image, (x0, y0), (w - 6, y0 + row * len(entries) + 6), (255, 255, 255), -1)
+    cv2.rectangle(image, (x0, y0), (w - 6, y0 + row * len(entries) + 6), (120, 120, 120), 1)
+    for n, (label, colour, mark) in enumerate(entries):
+        y = y0 + 6 + row * n + row // 2
+        if mark == "box":
+            cv2.rectangle(image, (x0 + 6, y - 5), (x0 + 20, y + 5), colour, -1)
+        elif mark == "line":
+            cv2.line(image, (x0 + 4, y), (x0 + 22, y), colour, 2, cv2.LINE_AA)
+        else:
+            cv2.circle(image, (x0 + 13, y), 5, colour, 1, cv2.LINE_AA)
+        cv2.putText(image, label, (x0 + 28, y + 4), FONT, 0.42, (0, 0, 0), 1, cv2.LINE_AA)
 
 
 def _topdown(overlay: _Overlay, k: int, to_map: _Map, robot_size, roles) -> np.ndarray:
@@ -144,7 +206,7 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
         if len(found.ids):
             cv2.aruco.drawDetectedMarkers(image, list(found.corners.astype(np.float32)[:, None]),
                                           found.ids.reshape(-1, 1), DETECTED)
-        cv2.putText(image, camera.name, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1,
+        cv2.putText(image, camera.name, (8, 22), FONT, 0.6, (0, 0, 0), 1,
                     cv2.LINE_AA)
         tiles.append(image)
     cols = int(math.ceil(math.sqrt(len(tiles))))
@@ -161,7 +223,7 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
 
 def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
                 truth: TruthRecord, view: str = "auto", progress: bool = False) -> Path:
-    """Write ``path`` (MP4, one frame per recorded control period) of the run ``series`` of
+    """Write ``path`` (H.264 MP4, one frame per recorded control period) of the run ``series`` of
     ``scn``, whose robots have the ``roles`` (``TeamStrategy.roles``, as ``summary.json``
     lists them) that colour them, over the ``truth`` the run recorded. ``view``: "mosaic"
     (the cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
@@ -172,7 +234,8 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
         raise ValueError(f"view {view!r} is not one of {', '.join(map(repr, VIEWS))}")
     if view == "auto":
         view = "mosaic" if scn.localizer.mode in CAMERA_MODES else "topdown"
-    overlay = _Overlay(series, truth, build_flow(scn))
+    units = scenario_units(scn)
+    overlay = _Overlay(series, truth, build_flow(scn), roles, units.length)
     if view == "mosaic":
         from testbed.cameras import camera_setup, make_renderer
         from testbed.cameras.detect import MarkerDetector
@@ -200,17 +263,19 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
     first = frame(0)
     h, w = first.shape[:2]
     fps = max(1.0, 1.0 / scn.control_period)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not writer.isOpened():
-        raise ValueError(f"OpenCV cannot write MP4 to {path} (no mp4v encoder)")
+    writer = imageio_ffmpeg.write_frames(
+        str(path), (w, h), fps=fps, codec=CODEC, pix_fmt_out=PIXEL_FORMAT, quality=None,
+        macro_block_size=2, output_params=["-crf", str(CRF), "-movflags", "+faststart"])
+    writer.send(None)  # start ffmpeg
     try:
         if progress:
             steps = tqdm(steps, desc="video", unit="frame", leave=False)
         for k in steps:
             image = first if k == 0 else frame(k)
-            cv2.putText(image, f"t = {series['t'][k]:.1f} s", (8, h - 10),
-                        cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-            writer.write(image)
+            _legend(image, roles)
+            cv2.putText(image, f"t = {series['t'][k]:.2f} {units.time}".strip(), (8, h - 10),
+                        FONT, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+            writer.send(np.ascontiguousarray(image[..., ::-1]))  # BGR to RGB
     finally:
-        writer.release()
+        writer.close()  # waits for ffmpeg to finish the file, or stops it on an error
     return path
