@@ -1,0 +1,161 @@
+"""Tracker "psi-odometry": C holds the stream function it started on (docs/trackers.md).
+
+Principle. In a steady incompressible flow the stream function psi is constant along
+streamlines, and the boundary is one. C integrates d psi = v dx - u dy along its own path
+(``robots.estimators.stream_function``, the trapezoid rule on its own samples and measured
+displacement), so its psi relative to its start, on the boundary by Assumption 1, is observable
+without any derivative estimate: the error E = psi_C - psi_ref. Each period L's and R's psi are
+re-anchored to C's by the trapezoid integral across the formation, and C is pulled along the
+J_hat normal to where psi, linear on each leg of L-C-R, equals the reference. Three additions
+make it a tracker of the paper's flows as well:
+
+- Divergence. Where the flow is not divergence-free the integral is the flux across C's path,
+  and the flux E between the boundary and C grows at the rate div u (for any material line
+  element, d/dt cross(dl, u) = (tr J) cross(dl, u) in a steady flow): on the paper's boundary
+  flows div u = 2 a |grad gamma|^2 on the boundary, the repulsion. E is grown by the mean
+  divergence of the triple's local affine model (``div_memory`` periods), E <- E (1 + div dt)
+  + d psi, which is zero on average in an incompressible flow, whatever the strain.
+- Closing the loop. On a closed boundary C passes its own start again: where it crosses the
+  line through its start across its starting flow, within ``d_max`` of it and after having
+  been more than 2 d_max away, E is reset to the trapezoid integral from the start point (on
+  the boundary) to C, removing the error accumulated over the lap.
+- Stagnation points. The psi error maps to an offset E / |u|, which diverges where the flow
+  stops (saddle junctions, stagnation points): the pull is capped at ``max_pull`` d_min, the
+  level point is taken on the leg of L-C-R nearest C (one branch), and where psi does not change
+  along L-C-R C only drifts. Where C's flow is slower than ``stall`` times the straddlers'
+  half velocity difference the straddlers go along the team's blended normal, elsewhere along
+  C's flow normal (the exact psi gradient direction in an incompressible flow).
+
+Assumptions. A steady flow; C starts on the boundary (Assumption 1); the measured flow and
+displacement are good enough that their integral's random walk stays small against d_min over
+the run (or over a lap, on a closed boundary).
+
+Where it should fail. Time-dependent flows, where psi is not constant along particle paths (the
+time-dependent gyre); under measurement noise the integral is a random walk, about
+sigma_m sqrt(t dt) in offset, closed only by a lap; where the divergence estimate is off, E
+grows at the error's rate times e^(div t), so strongly repelling boundaries with noise lose it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robots.estimators.kick_meter import RunningMean
+from robots.estimators.stream_function import across, increment, level_point
+from robots.team.settings import TeamSettings
+from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
+from robots.trackers.restoring import MODEL_TEAM, LocalModelSettings, drift_centre
+
+__all__ = ["PsiOdometrySettings", "PsiOdometryTracker", "LoopCloser", "SPEC"]
+
+
+@dataclass(frozen=True)
+class PsiOdometrySettings(LocalModelSettings):
+    """The model's ``ridge`` (``LocalModelSettings``, for the divergence) and:
+
+    div_memory: periods over which the local model's divergence is averaged; >= 2.
+    max_pull: the largest offset C is pulled over in one period, in d_min; > 0.
+    stall: below this ratio of |u_C| to the straddlers' half velocity difference the J_hat
+        normal is the team's blended one; >= 0.
+    close_loop: reset the error when C passes its own start on a closed boundary.
+
+    Chosen on the shipped default suite (H-protocol's tuning suite had not landed) by
+    ``python -m testbed compare --suite default --strategies psi-odometry --seeds 3``.
+    """
+
+    div_memory: float = field(default=50.0, metadata={"ge": 2})
+    max_pull: float = field(default=0.5, metadata={"gt": 0})
+    stall: float = field(default=1.0, metadata={"ge": 0})
+    close_loop: bool = True
+
+
+class LoopCloser:
+    """Detects C passing its own start again on a closed boundary: its first sample (``start``,
+    with its flow), then each period ``passes(x)`` is True once C, after being more than
+    ``2 reach`` from the start, crosses the line through the start across the starting flow
+    within ``reach`` of it; it then re-arms."""
+
+    def __init__(self, reach: float) -> None:
+        self.reach = reach
+        self.start: tuple[np.ndarray, np.ndarray] | None = None
+        self._away = False
+        self._side = 0.0
+
+    def passes(self, x: np.ndarray, u: np.ndarray) -> bool:
+        if self.start is None:
+            if not u.any():
+                return False
+            self.start = (x.copy(), u.copy())
+            return False
+        x0, u0 = self.start
+        offset = x - x0
+        distance = math.hypot(*offset)
+        side = float(offset @ u0)
+        crossed = self._away and distance < self.reach and self._side < 0.0 <= side
+        self._side = side
+        if distance > 2.0 * self.reach:
+            self._away = True
+        if crossed:
+            self._away = False
+        return crossed
+
+
+class PsiOdometryTracker(Tracker):
+    """C pulled to the level of psi it started on, its psi dead-reckoned along its path."""
+
+    def __init__(self, settings: PsiOdometrySettings, team: TeamSettings) -> None:
+        self.settings, self.team = settings, team
+        self._divergence = RunningMean(settings.div_memory)
+        self._loop = LoopCloser(team.d_max)
+        self._last: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.error = 0.0
+        """E = psi_C - psi_ref, C's stream function above its reference."""
+        self.laps = 0
+        """How often the loop was closed."""
+
+    def _update(self, view: TripleView) -> None:
+        """Grow E by the divergence and add this period's d psi along C's path."""
+        t, x, u = view.t, view.position[1], view.flow[1]
+        model = view.model(self.settings.ridge)
+        if model is not None:
+            self._divergence.add(float(np.trace(model.jacobian)))
+        last = self._last
+        if last is not None and t <= last[0]:
+            return
+        self._last = (t, x.copy(), u.copy())
+        if last is None:
+            self._loop.passes(x, u)
+            return
+        t0, x0, u0 = last
+        self.error = self.error * (1.0 + self._divergence.value * (t - t0))
+        self.error += increment(x0, u0, x, u)
+        if self.settings.close_loop and self._loop.passes(x, u):
+            start, start_flow = self._loop.start
+            self.error = increment(start, start_flow, x, u)
+            self.laps += 1
+
+    def _normal(self, view: TripleView) -> np.ndarray:
+        half_difference = 0.5 * math.hypot(*(view.flow[2] - view.flow[0]))
+        if math.hypot(*view.flow[1]) < self.settings.stall * half_difference:
+            return view.blended_normal
+        return view.flow_normal
+
+    def command(self, view: TripleView) -> TrackerCommand:
+        self._update(view)
+        x = view.position[1]
+        n = self._normal(view)
+        point = level_point(view.position, across(view.position, view.flow), -self.error)
+        velocity = np.zeros(2)
+        if point is not None:
+            cap = self.settings.max_pull * self.team.d_min
+            pull = min(max(float((point - x) @ n), -cap), cap)
+            velocity = self.team.gain * pull * n
+        return TrackerCommand(velocity, drift_centre(view, self.team.gain), n)
+
+
+SPEC = TrackerSpec(PsiOdometrySettings, PsiOdometryTracker,
+                   "C holds the stream function it started on, dead-reckoned along its path "
+                   "(robots/trackers/psi_odometry.py)", MODEL_TEAM)
