@@ -186,8 +186,8 @@ class GriddedFlow(Flow):
             if c.shape != shape or not np.issubdtype(c.dtype, np.number):
                 raise _fail(path, f"'{key}' must be numeric of shape (nt, ny, nx) = {shape}, "
                                   f"got dtype {c.dtype} shape {c.shape}")
-            if not np.all(np.isfinite(c)):
-                raise _fail(path, f"'{key}' has non-finite values")
+            if np.any(np.isinf(c)):
+                raise _fail(path, f"'{key}' has infinite values (NaN marks a no-go cell)")
             components.append(c.astype(float).ravel())
         dt = (self.t[-1] - self.t[0]) / (self.t.size - 1) if self.t.size > 1 else 1.0
         dy = (self.y[-1] - self.y[0]) / (self.y.size - 1)

@@ -6,12 +6,18 @@ argument are not cached on disk, each process would add a cache entry).
 ``box`` is (xmin, xmax, ymin, ymax), walls numbered 0 xmin, 1 xmax, 2 ymin,
 3 ymax. A step that leaves is detected by its end point (``exit_wall``)
 and the crossing itself is solved on the RK4 step length (``wall_step``).
+A step whose velocity has no value (NaN: a gridded flow's land or masked
+cells) leaves the domain there, wall ``NO_GO``: the particle is held at the
+step's start.
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
+
+NO_GO = 4
+"""The wall code of a particle that reached a no-go (NaN) cell."""
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -115,15 +121,19 @@ def flow_map(kernel, p, x, y, t0, h, n, box, margin, chunks):
                     if wall >= 0:
                         _, xn, yn = wall_step(kernel, p, t, X[i], Y[i], h, box, wall)
                         alive[i - lo] = False
-                    X[i] = xn
-                    Y[i] = yn
+                    if xn != xn or yn != yn:  # a no-go cell: held at the step's start
+                        alive[i - lo] = False
+                    else:
+                        X[i] = xn
+                        Y[i] = yn
     return X, Y
 
 
 def _escape(kernel, p, x, y, t0, h, n, box):
     """Escape time from ``box`` (capped at n |h|) and exit wall per particle.
 
-    Wall -1 marks a particle still inside after ``n`` steps. Compiled twice:
+    Wall -1 marks a particle still inside after ``n`` steps, ``NO_GO`` one that reached a
+    no-go cell (escape time: the start of that step). Compiled twice:
     ``escape`` in parallel for many particles, ``escape_serial`` for the few
     of a PIM round, where waking a second thread cost more than the work
     (2 ms a call on a busy machine).
@@ -142,6 +152,10 @@ def _escape(kernel, p, x, y, t0, h, n, box):
             continue
         for k in range(n):
             xn, yn = rk4_step(kernel, p, t0 + k * h, xi, yi, h)
+            if xn != xn or yn != yn:  # a no-go cell, reached during this step
+                times[i] = k * abs(h)
+                walls[i] = NO_GO
+                break
             wall = exit_wall(xi, yi, xn, yn, box, 0.0)
             if wall >= 0:
                 f, xn, yn = wall_step(kernel, p, t0 + k * h, xi, yi, h, box, wall)

@@ -15,6 +15,9 @@ times its width and height on every side, and holds particles there: the
 boundary flows' velocity grows without bound away from their curve, and a
 fixed step that suits the arena cannot follow them (their FTLE turns to
 noise). The step is chosen from the rates sampled over that whole box.
+A particle whose velocity has no value (a gridded flow's NaN cells: land,
+masked PIV vectors) leaves the domain there, under every policy: it is held
+at the start of that step, and its escape wall is ``NO_GO`` (4).
 ``"auto"`` stops gridded flows and extends analytic ones, the double gyres
 included: their walls are invariant (mu = 0) or inflowing (mu > 0), so only
 integration error crosses them, and stopping there froze wall-hugging
@@ -34,6 +37,7 @@ import numpy as np
 from testbed.flows import GriddedFlow
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth import _kernels
+from testbed.groundtruth._kernels import NO_GO
 from testbed.signals import held
 
 __all__ = [
@@ -84,10 +88,13 @@ def integration_box(flow: Flow, boundary: str = "auto", reach: float = 1.0) -> B
 
 def flow_rate(flow: Flow, t0: float, T: float, box: Box | None = None) -> float:
     """Largest spectral norm of the Jacobian (and relative time rate of the velocity)
-    sampled at the cell centres of a 10 x 10 grid of ``box`` (default the domain)
+    sampled at the cell centres of a 10 x 10 grid of ``box`` (default the domain; NaN
+    samples, a gridded flow's no-go cells, left out)
     at five times of [t0, t0 + T]; cell centres keep off the singular centre of
-    the star flow. Memoized per (flow object, t0, T, box): the PIM refinement
-    asks for the same rate hundreds of times."""
+    the star flow. The time rate is a difference that never leaves [t0, t0 + T]
+    (one-sided at its ends), so a gridded flow is not asked for a time outside
+    its span when the integration lies inside it. Memoized per (flow object, t0,
+    T, box): the PIM refinement asks for the same rate hundreds of times."""
     return _flow_rate(flow, float(t0), float(T), flow.domain if box is None else box)
 
 
@@ -99,13 +106,18 @@ def _flow_rate(flow: Flow, t0: float, T: float, box: Box) -> float:
     times = [t0] if flow.steady else list(t0 + T * np.linspace(0.0, 1.0, 5))
     rate = 0.0
     for t in times:
-        rate = max(rate, float(np.max(np.linalg.norm(flow.jacobian(t, xy), ord=2, axis=(-2, -1)))))
+        jac = flow.jacobian(t, xy)
+        jac = jac[np.isfinite(jac).all(axis=(-2, -1))]
+        rate = max(rate, float(np.max(np.linalg.norm(jac, ord=2, axis=(-2, -1)), initial=0.0)))
     if not flow.steady:
-        dt = 1e-6 * max(abs(T), 1.0)
-        speed = max(float(np.max(np.linalg.norm(flow.velocity(t, xy), axis=-1))) for t in times)
+        dt = min(1e-6 * max(abs(T), 1.0), abs(T) / 8)
+        lo, hi = min(t0, t0 + T), max(t0, t0 + T)
+        speed = max(float(np.nanmax(np.linalg.norm(flow.velocity(t, xy), axis=-1)))
+                    for t in times)
         change = max(
-            float(np.max(np.linalg.norm(flow.velocity(t + dt, xy) - flow.velocity(t - dt, xy),
-                                        axis=-1))) / (2 * dt)
+            float(np.nanmax(np.linalg.norm(flow.velocity(min(t + dt, hi), xy)
+                                        - flow.velocity(max(t - dt, lo), xy), axis=-1)))
+            / (min(t + dt, hi) - max(t - dt, lo))
             for t in times
         )
         if speed > 0:
@@ -261,6 +273,9 @@ def advect(
         if left.any():
             _, new[left] = _wall_step_numpy(flow, t0 + k * h, old[left], h, wall[left], box)
             alive[idx[left]] = False
+        no_go = ~np.isfinite(new).all(axis=1)
+        new[no_go] = old[no_go]
+        alive[idx[no_go]] = False
         out[idx] = new
     return out.reshape(xy.shape)
 
@@ -278,8 +293,8 @@ def escape_times(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(T_E, wall) for points (..., 2): the escape time from the closed ``region`` D
     (paper Sec. III-A), capped at ``t_max``, and the wall crossed (0 xmin, 1 xmax,
-    2 ymin, 3 ymax; -1 still inside at the cap). ``backward`` integrates toward
-    t0 - t_max, i.e. escape under the time-reversed flow.
+    2 ymin, 3 ymax; -1 still inside at the cap; ``NO_GO`` reached a NaN cell).
+    ``backward`` integrates toward t0 - t_max, i.e. escape under the time-reversed flow.
     """
     xy = _points(xy)
     if not (t_max > 0 and math.isfinite(t_max)):
@@ -309,6 +324,10 @@ def escape_times(
             break
         new = _rk4_numpy(flow, t0 + k * h, pos[idx], h)
         wall = _exit_wall_numpy(pos[idx], new, region, 0.0)
+        no_go = ~np.isfinite(new).all(axis=1)
+        times[idx[no_go]] = k * abs(h)
+        walls[idx[no_go]] = NO_GO
+        idx, new, wall = idx[~no_go], new[~no_go], wall[~no_go]
         left = wall >= 0
         if left.any():
             frac, _ = _wall_step_numpy(flow, t0 + k * h, pos[idx[left]], h, wall[left], region)

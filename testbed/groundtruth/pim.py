@@ -29,8 +29,8 @@ __all__ = [
     "manifold_point", "propagate_triple", "refine_triple",
 ]
 
-WALLS = ("xmin", "xmax", "ymin", "ymax")
-"""Names of the walls of D, indexed by the wall codes of ``escape_times``."""
+WALLS = ("xmin", "xmax", "ymin", "ymax", "no-go (NaN) cell")
+"""Names of the walls of D, indexed by the wall codes of ``escape_times`` (the last: ``NO_GO``)."""
 
 _CAP_DOUBLINGS = 6
 """How often the escape-time cap may double (64 x the first cap) before giving up."""

@@ -529,7 +529,7 @@ def _write(path, **arrays):
         ({"y": np.array([0.0, 0.5, 1.0, 2.0])}, "'y' must be uniformly spaced"),
         ({"t": np.zeros((2, 1))}, "'t' must be a 1-D numeric array"),
         ({"x": np.array([0.0])}, "'x' must be a 1-D numeric array of at least 2"),
-        ({"v": np.full((2, 4, 3), np.nan)}, "'v' has non-finite values"),
+        ({"v": np.full((2, 4, 3), np.inf)}, "'v' has infinite values"),
     ],
 )
 def test_malformed_grid_files_name_the_file_and_key(tmp_path, arrays, message):
