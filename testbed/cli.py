@@ -12,7 +12,8 @@ from testbed.errors import UsageError
 from testbed.flows.base import FlowError
 from testbed.signals import Interrupted, interruptible
 
-COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "assets")
+COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "report",
+                   "assets")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 

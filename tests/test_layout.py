@@ -34,14 +34,16 @@ LAYERS = (
     ("scoring",),
     ("figures",),
     ("run",),
+    ("envs",),
     ("studies",),
+    ("report",),
     ("commands", "cli", "__main__"),
 )
 """testbed's parts (subpackages and top-level modules; "" is ``testbed/__init__.py``) by
 layer, low to high: the errors, the one validation mechanism and the signals; the components of the
 world, each with its own settings types; the scenario, which assembles those settings into one
-validated whole; scoring; figures; running a scenario; studies made of many runs; the command
-line."""
+validated whole; scoring; figures; running a scenario; the learning environments around one
+run; studies made of many runs; the report pages of their directories; the command line."""
 LAYER = {part: rank for rank, parts in enumerate(LAYERS) for part in parts}
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from robots.trackers import available_trackers
 from testbed.commands import add_batch_options
 from testbed.errors import UsageError
+from testbed.report import write_report
 from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 from testbed.studies.compare import SUITES, compare
@@ -46,6 +47,7 @@ def _compare(args) -> int:
     print(f"tables: {out / 'table.md'}, {out / 'table.csv'}; results: {out / 'results.csv'}; "
           f"runs: {out / 'runs'}"
           + ("" if args.no_figures else f"; figure: {out / 'trajectories.png'}"))
+    print(f"report: {write_report(out, progress=not args.quiet)}")
     failed = sum(r.failed for r in rows)
     if failed:
         print(f"testbed compare: {failed} of {sum(r.runs for r in rows)} runs failed (see "

@@ -7,6 +7,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from testbed.commands import FORCE_HELP
+from testbed.report import write_report
 from testbed.run.recorder import unique_directory
 from testbed.run.rundir import default_out, execute
 from testbed.settings.scenario import load_scenario, shipped_scenarios
@@ -47,6 +48,8 @@ def _run(args) -> int:
     _report(out, summary)
     if args.video:
         print(f"  video:   {out / 'video.mp4'}")
+    if not args.no_report:
+        print(f"  report:  {write_report(out)}")
     return 0
 
 
@@ -55,6 +58,7 @@ def _demo(args) -> int:
     with _out(args, scn) as out:
         summary = execute(scn, out, progress=True, force=args.force)
     _report(out, summary)
+    print(f"  report:  {write_report(out)}")
     return 0
 
 
@@ -81,6 +85,8 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", action="store_true",
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
+    p.add_argument("--no-report", action="store_true",
+                   help="do not write report.html (testbed report DIR writes it later)")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")

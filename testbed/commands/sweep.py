@@ -8,6 +8,7 @@ from pathlib import Path
 
 from testbed.commands import add_batch_options
 from testbed.errors import UsageError
+from testbed.report import write_report
 from testbed.studies.sweep import load_spec, run_sweep
 
 
@@ -29,6 +30,7 @@ def _sweep(args) -> int:
     print(f"  table:   {result.table}")
     for path in result.figures:
         print(f"  figure:  {path}")
+    print(f"  report:  {write_report(out, progress=not args.quiet)}")
     if result.errored:
         print(f"testbed sweep: {result.errored} of {result.total} points errored (see the error "
               "column; --retry-errors runs them again)", file=sys.stderr)

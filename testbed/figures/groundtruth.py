@@ -37,7 +37,6 @@ def plot_ftle(path: Path, x: np.ndarray, y: np.ndarray, field: np.ndarray,
     for line in ridges:
         ax.plot(line[:, 0], line[:, 1], color="w", linewidth=0.9)
     ax.set_title(f"{title} ({len(ridges)} ridges)")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
@@ -60,5 +59,4 @@ def plot_manifold(path: Path, flow: Flow, t: float, region: Box, segment: np.nda
     ax.plot(segment[:, 0], segment[:, 1], "g-o", markersize=3, linewidth=1.2, label="segment J")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -50,7 +50,6 @@ def plot_trajectories(path: Path, series: dict, truth: Truth, title: str,
     ax.set_ylabel("y")
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -84,6 +83,5 @@ def plot_gyre_panels(path: Path, series: dict, fields: list[tuple[float, np.ndar
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

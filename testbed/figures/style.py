@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (pyplot only once the backend is chosen)
 
 __all__ = ["ESTIMATE_COLOUR", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE", "TRUTH_COLOUR",
-           "Units", "plt", "scenario_units"]
+           "Units", "flow_units", "plt"]
 
 ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange", "S": "tab:purple"}
 """The colour of each robot role: straddlers L and R, tracker C, and S for a chain's
@@ -34,10 +34,15 @@ STYLE = {
     "axes.labelsize": "medium",
     "legend.fontsize": 8.0,
     "figure.dpi": 100.0,
+    "figure.constrained_layout.use": True,
     "savefig.dpi": 110.0,
     "image.cmap": "viridis",
+    "svg.fonttype": "none",
+    "pdf.fonttype": 42,
 }
-"""rcParams every figure is drawn with (sizes in points, resolutions in dots per inch)."""
+"""rcParams every figure is drawn with (sizes in points, resolutions in dots per inch):
+constrained layout, so that titles, labels and colour bars never overlap; text kept as text in
+SVG and PDF copies."""
 
 PAPER_UNIT_FLOWS = ("double-gyre", "wind-double-gyre")
 """Flows defined in the paper's own units (docs/design.md "Units, frames, rates"); every other
@@ -55,12 +60,10 @@ class Units(NamedTuple):
         return f"{what} ({unit})" if unit else f"{what} (paper units)"
 
 
-def scenario_units(scn) -> Units:
-    """The units of ``scn`` (a ``testbed.settings.scenario.Scenario``): metres and seconds, or
-    the paper's units for a gyre that is not mapped into the arena."""
-    if scn.flow.slug in PAPER_UNIT_FLOWS and scn.flow.transform is None:
-        return Units("", "")
-    return Units("m", "s")
+def flow_units(slug: str, mapped: bool) -> Units:
+    """The units of a scenario whose flow is ``slug``, ``mapped`` into the arena or not:
+    metres and seconds, or the paper's units for a gyre in its own frame."""
+    return Units("", "") if slug in PAPER_UNIT_FLOWS and not mapped else Units("m", "s")
 
 
 plt.style.use("default")

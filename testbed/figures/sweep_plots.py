@@ -77,7 +77,6 @@ def plot_summary(spec, rows: list[dict[str, str]], out: Path) -> list[Path]:
                 ax.grid(alpha=0.3)
             row_axes[0].legend(fontsize=6)
         fig.suptitle(f"sweep {spec.name}: mean and std over seeds", fontsize=9)
-        fig.tight_layout()
         path = out / f"sweep-{param.replace('.', '_')}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)

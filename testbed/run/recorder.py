@@ -24,7 +24,7 @@ import shlex
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
@@ -230,11 +230,13 @@ def open_directory(out: Path, resume: bool = False) -> bool:
 
 
 @contextmanager
-def atomic_file(out: Path) -> Iterator[Path]:
+def atomic_file(out: Path, mine: Callable[[Path], bool] | None = None) -> Iterator[Path]:
     """Yield a temporary name beside ``out``, with its suffix, that becomes ``out`` only if the
-    block succeeds; an existing ``out`` is refused, never overwritten."""
+    block succeeds; an existing ``out`` is refused, never overwritten, unless ``mine(out)``
+    says the testbed wrote it (a file that carries its own marker, as a report does)."""
     out = Path(out)
-    if os.path.lexists(out):
+    replace = mine is not None and out.is_file() and not out.is_symlink() and mine(out)
+    if os.path.lexists(out) and not replace:
         raise UsageError(f"{out} already exists (choose another --out)")
     _place(out)
     if not out.parent.is_dir():
@@ -251,7 +253,7 @@ def atomic_file(out: Path) -> Iterator[Path]:
             tmp = Path(name)
         yield tmp
         follow_umask(tmp)
-        if os.path.lexists(out):
+        if os.path.lexists(out) and not (replace and mine(out)):
             raise UsageError(f"{out} appeared while it was written (choose another --out)")
         os.replace(tmp, out)
     finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included

@@ -1,0 +1,115 @@
+"""The report page of one run directory (docs/design.md "Reports"): the run's status and
+faults as a timeline, its metrics, the error over time, every figure, the video and the
+resolved scenario, everything either drawn into the page or linked relatively."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from html import escape
+from pathlib import Path
+
+import numpy as np
+
+from testbed.figures.errors import draw_errors
+from testbed.figures.style import Units, flow_units, plt
+from testbed.figures.timeline import draw_timeline
+from testbed.report.html import embedded_figure, figure, file_links, page, pairs, table
+
+__all__ = ["FIGURE_SUFFIXES", "VIDEO_TYPES", "is_run", "run_page", "status_badge"]
+
+FIGURE_SUFFIXES = (".png", ".svg")
+"""Figures shown in the page; other copies (``.pdf``) are listed with the files."""
+VIDEO_TYPES = {".mp4": "video/mp4", ".webm": "video/webm"}
+RUN_FILES = ("summary.json", "scenario.toml", "run.npz")
+
+
+def is_run(directory: Path) -> bool:
+    """Whether ``directory`` is a run directory (``testbed run``)."""
+    return all((directory / name).is_file() for name in RUN_FILES)
+
+
+def status_badge(status: str) -> str:
+    kind = status if status in ("completed", "reached_edge", "diverged", "error") else "other"
+    return f'<span class="status {kind}">{escape(status)}</span>'
+
+
+def _units(scenario: dict) -> Units:
+    """The units of a resolved ``scenario.toml`` (``figures.style.flow_units``)."""
+    flow = scenario.get("flow", {})
+    return flow_units(flow.get("slug", ""), "transform" in flow)
+
+
+def _timeline(summary: dict, units: Units) -> str:
+    roles = summary["team"]["roles"]
+    fig, ax = plt.subplots(figsize=(8.0, 0.9 + 0.32 * len(roles)))
+    draw_timeline(ax, summary["faults"], roles, summary["simulated_seconds"], summary["status"],
+                  units)
+    text = embedded_figure(fig, "Faults over time, one row per robot (docs/design.md, "
+                                "\"Faults and statuses\")")
+    plt.close(fig)
+    return text
+
+
+def _errors(series: dict, units: Units, d_min: float | None) -> str:
+    fig, ax = plt.subplots(figsize=(8.0, 3.2))
+    draw_errors(ax, series, units, d_min)
+    text = embedded_figure(fig, "Error over time: each tracker C's distance to the truth, the "
+                                "team's estimate's, and the periods with a straddle lost (grey)")
+    plt.close(fig)
+    return text
+
+
+def _faults(faults: list[dict]) -> str:
+    if not faults:
+        return "<p>No fault was recorded.</p>"
+    rows = [(f["t"], f["robot"], f["kind"], f.get("detail", "")) for f in faults]
+    return table(("t", "robot", "kind", "detail"), rows)
+
+
+def run_page(directory: Path, up: str | None = None) -> str:
+    """The page of the run in ``directory``; ``up``, a relative link to the index page of the
+    set the run belongs to, if any."""
+    summary = json.loads((directory / "summary.json").read_text())
+    scenario_text = (directory / "scenario.toml").read_text()
+    scenario = tomllib.loads(scenario_text)
+    units = _units(scenario)
+    with np.load(directory / "run.npz") as npz:
+        series = {key: npz[key] for key in npz.files if key in
+                  ("t", "c_error", "estimate_error", "straddle_ok")}
+    d_min = scenario.get("strategy", {}).get("d_min")
+    title = f"{summary['scenario']} ({summary['strategy']}, seed {summary['seed']})"
+    files = sorted(p.name for p in directory.iterdir()
+                   if p.is_file() and not p.name.startswith(".") and p.name != "report.html")
+    figures = [name for name in files if Path(name).suffix in FIGURE_SUFFIXES]
+    videos = [name for name in files if Path(name).suffix in VIDEO_TYPES]
+    rtf = summary.get("realtime_factor")
+    shown = [figure(name, name) for name in figures]
+    if videos:
+        sources = "".join(f'<source src="{escape(name)}" type="{VIDEO_TYPES[Path(name).suffix]}">'
+                          for name in videos)
+        shown.append(f'<figure><video controls muted playsinline preload="auto">{sources}'
+                     f"</video><figcaption>{escape(', '.join(videos))}</figcaption></figure>")
+    body = [
+        f'<p><a href="{escape(up)}">up: the whole set</a></p>' if up else "",
+        f"<h1>{escape(title)}</h1>",
+        f"<p>{status_badge(summary['status'])} {escape(summary['backend'])} backend, a team of "
+        f"{summary['team']['size']} ({escape(' '.join(summary['team']['roles']))}), "
+        f"{summary['simulated_seconds']:g} simulated {escape(units.time or 'time units')}"
+        + (f" at {rtf:.0f}x real time" if rtf else "") + f", {len(summary['faults'])} "
+        "fault(s).</p>",
+        "<h2>Metrics</h2>",
+        "<p class=muted>In the scenario's units; <code>*_dmin</code> divided by d_min "
+        "(docs/design.md, \"Ground truth and scores\").</p>",
+        pairs(summary["metrics"].items()),
+        "<h2>Figures and video</h2>" if shown else "",
+        f'<div class="row">{"".join(shown)}</div>',
+        "<h2>Error over time</h2>", _errors(series, units, d_min),
+        "<h2>Status and faults</h2>", _timeline(summary, units), _faults(summary["faults"]),
+        "<h2>Scenario</h2>",
+        "<p class=muted>The resolved scenario: <code>testbed run scenario.toml</code> in "
+        "this folder runs it again.</p>",
+        f"<pre>{escape(scenario_text)}</pre>",
+        "<h2>Files</h2>", file_links(directory, files),
+    ]
+    return page(title, body)

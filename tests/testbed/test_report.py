@@ -1,0 +1,100 @@
+"""report.html (docs/design.md "Reports"): written by every run unless --no-report, escaped,
+self-contained or relatively linked, replacing only a report the testbed wrote; the pages in
+a browser are tested in test_report_browser.py."""
+
+from html.parser import HTMLParser
+from urllib.parse import unquote
+
+import pytest
+
+from testbed.cli import main
+from testbed.report.html import GENERATOR, is_report
+
+
+class _Links(HTMLParser):
+    """Every src and href of a page."""
+
+    def __init__(self):
+        super().__init__()
+        self.found = []
+
+    def handle_starttag(self, tag, attrs):
+        self.found += [v for k, v in attrs if k in ("src", "href")]
+
+
+def _links(path):
+    parser = _Links()
+    parser.feed(path.read_text())
+    return parser.found
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "run"
+    assert main(["run", "star", "--set", "duration=4", "--set",
+                 'description="<script>alert(1)</script> & more"', "--out", str(out),
+                 "--quiet"]) == 0
+    return out
+
+
+def test_every_run_writes_its_report_and_escapes_what_it_shows(run_dir):
+    page = (run_dir / "report.html").read_text()
+    assert is_report(run_dir / "report.html") and GENERATOR in page
+    assert "<script>" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; more" in page
+    assert "c_error_mean" in page and "trajectories.png" in page
+
+
+def test_a_report_links_only_files_beside_it_or_data(run_dir):
+    links = _links(run_dir / "report.html")
+    assert "trajectories.png" in links and "summary.json" in links
+    for link in links:
+        if link.startswith("data:"):
+            continue
+        assert "://" not in link and not link.startswith("/"), link
+        assert (run_dir / unquote(link)).is_file(), link
+    # the drawn panels (fault timeline, error over time) are inside the page
+    assert sum(link.startswith("data:image/svg+xml;base64,") for link in links) == 2
+
+
+def test_no_report_writes_none(tmp_path):
+    assert main(["run", "star", "--set", "duration=1", "--out", str(tmp_path / "r"), "--quiet",
+                 "--no-report"]) == 0
+    assert not (tmp_path / "r" / "report.html").exists()
+    assert main(["report", str(tmp_path / "r"), "--quiet"]) == 0
+    assert is_report(tmp_path / "r" / "report.html")
+
+
+def test_a_report_replaces_only_its_own_page(run_dir, capsys):
+    before = (run_dir / "report.html").stat().st_mtime_ns
+    assert main(["report", str(run_dir), "--quiet"]) == 0
+    assert (run_dir / "report.html").stat().st_mtime_ns >= before
+    (run_dir / "report.html").write_text("<p>my notes</p>")
+    capsys.readouterr()
+    assert main(["report", str(run_dir), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not a report the testbed wrote" in err
+    assert (run_dir / "report.html").read_text() == "<p>my notes</p>"
+    assert not list(run_dir.glob(".report*"))
+    (run_dir / "report.html").unlink()
+    assert main(["report", str(run_dir), "--quiet"]) == 0
+
+
+def test_report_refuses_what_is_not_a_result(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "missing")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a run, sweep or compare directory" in capsys.readouterr().err
+    assert not (tmp_path / "report.html").exists()
+
+
+def test_a_set_page_links_each_run_page(run_dir, tmp_path):
+    # a folder of runs (as a reproduction holds them) gets an index and a page per run
+    for name in ("a", "b"):
+        assert main(["run", "star", "--set", "duration=1", "--seed", "3", "--out",
+                     str(tmp_path / "set" / name), "--quiet", "--no-report"]) == 0
+    assert main(["report", str(tmp_path / "set"), "--quiet"]) == 0
+    links = _links(tmp_path / "set" / "report.html")
+    assert [lk for lk in links if lk.endswith("report.html")] == ["a/report.html",
+                                                                   "b/report.html"]
+    assert "../report.html" in _links(tmp_path / "set" / "a" / "report.html")

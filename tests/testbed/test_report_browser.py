@@ -1,0 +1,132 @@
+"""The report pages in a real browser (docs/design.md "Reports"): the system's Chromium,
+headless, driven by Playwright, loads a run's page and a sweep's index page served from their
+folders on localhost; no console error, every image decodes, and the video becomes playable.
+
+On a machine without ``/usr/bin/chromium`` these tests fail and say so (``.ci/run`` installs
+it). ``LCS_REPORT_SCREENSHOT=docs/figures/report.png`` also saves the run page as the test
+browser shows it (the README's screenshot).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import tempfile
+import threading
+from contextlib import contextmanager
+from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+
+import pytest
+
+from testbed.cli import main
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+SCREENSHOT = "LCS_REPORT_SCREENSHOT"
+SWEEP = """name = "tiny"
+seeds = [0, 1]
+metrics = ["straddle_fraction", "c_error_mean_dmin"]
+save_runs = true
+scenario = "star"
+set = ["duration=5"]
+[grid]
+"strategy.d_min" = [0.25, 0.3]
+"""
+
+
+class _Quiet(SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@contextmanager
+def _served(directory: Path):
+    """``http://127.0.0.1:PORT/`` serving ``directory`` from a thread."""
+    server = ThreadingHTTPServer(("127.0.0.1", 0),
+                                 functools.partial(_Quiet, directory=str(directory)))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@contextmanager
+def _browser():
+    """A fresh headless Chromium (an empty profile), one page, its console errors collected."""
+    if not CHROMIUM.is_file():
+        pytest.fail(f"{CHROMIUM} is missing: the report's browser test needs the system's "
+                    "Chromium (apt-get install -y chromium; .ci/run installs it)")
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
+        context = pw.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), headless=True, args=FLAGS,
+            viewport={"width": 1100, "height": 1400})
+        try:
+            page = context.new_page()
+            errors: list[str] = []
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("requestfailed", lambda r: errors.append(f"failed: {r.url}"))
+            yield page, errors
+        finally:
+            context.close()
+
+
+def _images(page) -> list[dict]:
+    return page.evaluate("""() => Array.from(document.images, i => ({
+        src: i.getAttribute('src').slice(0, 60), complete: i.complete, width: i.naturalWidth}))""")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "run"
+    assert main(["run", "star", "--set", "duration=20", "--out", str(out), "--quiet",
+                 "--video"]) == 0
+    return out
+
+
+def test_a_run_page_loads_its_images_and_plays_its_video(run_dir):
+    with _browser() as (page, errors), _served(run_dir) as url:
+        page.goto(url + "report.html", wait_until="load")
+        images = _images(page)
+        # the fault timeline, the error over time and trajectories.png
+        assert len(images) == 3
+        assert all(i["complete"] and i["width"] > 0 for i in images), images
+        page.wait_for_function("document.querySelector('video').readyState >= 3",
+                               timeout=30_000)
+        video = page.evaluate("""() => { const v = document.querySelector('video');
+            return {state: v.readyState, duration: v.duration, error: v.error && v.error.code,
+                    width: v.videoWidth}; }""")
+        assert video["error"] is None and video["width"] > 0
+        assert video["duration"] == pytest.approx(20.0, abs=0.2)
+        assert page.title() == "star (paper, seed 0)"
+        assert errors == []
+        if os.environ.get(SCREENSHOT):
+            page.set_viewport_size({"width": 1100, "height": 1500})
+            page.screenshot(path=os.environ[SCREENSHOT])
+
+
+def test_a_sweep_index_links_every_run_page(tmp_path):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(SWEEP)
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(spec), "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    with _browser() as (page, errors), _served(out) as url:
+        page.goto(url + "report.html", wait_until="load")
+        images = _images(page)
+        assert len(images) == 1  # sweep-strategy_d_min.png
+        assert all(i["complete"] and i["width"] > 0 for i in images), images
+        links = page.evaluate("""() => Array.from(document.querySelectorAll('a'),
+            a => a.getAttribute('href')).filter(h => h.endsWith('/report.html'))""")
+        assert len(links) == 4
+        page.goto(url + links[0], wait_until="load")
+        assert all(i["complete"] and i["width"] > 0 for i in _images(page))
+        page.click("text=up: the whole set")
+        page.wait_for_url(url + "report.html")
+        assert errors == []
