@@ -1,0 +1,219 @@
+"""One episode of a scenario for a learning agent: the run's own control loop
+(``testbed.run.runner.Stepper``) with the agent's (V, theta) in place of the onboard software,
+what the robots measure as observations, and rewards from the truth (docs/envs.md).
+
+Both environments (``testbed.envs.team``, ``testbed.envs.parallel``) are views of this one
+``Episode``: the team env sees every robot at once, the parallel env one robot per agent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from robots.trackers import make_team
+from testbed.run.runner import Sensing, Stepper
+from testbed.run.world import World, build_world
+from testbed.settings.scenario import ExplicitStart, Scenario, load_scenario
+
+__all__ = ["END_ON", "RENDER_VIEWS", "Episode", "Outcome"]
+
+END_ON = ("straddle_loss", "faults")
+"""What may end an episode early besides a robot leaving the flow's domain (which always
+does): the loss of any triple's straddle, any fault (``summary.json``'s kinds)."""
+RENDER_VIEWS = ("topdown", "camera")
+"""``render()``'s frames: a top-down map drawn like ``trajectories.png``, or what overhead
+camera 0 sees (the arena only; the planar renderer of ``testbed.cameras``)."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one period brought: the ``reward`` (docs/envs.md "Rewards") of its terms
+    ``straddle`` (every triple's straddlers on opposite sides of the truth) and ``c_distance``
+    (the trackers' mean distance to the truth, over d_min), whether the episode is
+    ``terminated`` (a robot left the domain, or what ``end_on`` names happened) or
+    ``truncated`` (the scenario's duration ran out), and the ``info`` both envs return."""
+
+    reward: float
+    straddle: bool
+    c_distance: float
+    terminated: bool
+    truncated: bool
+    info: dict
+
+
+class Episode:
+    """A scenario run period by period under an agent's commands (module docstring).
+
+    scenario: a shipped scenario's name or a scenario file, with ``overrides`` as ``--set``
+    takes them (``"duration=5"``, ``'strategy.name="hybrid"'``), validated once here.
+    ``reset(seed)`` builds a fresh world with the scenario's seed replaced (the same seed gives
+    the same observations bit for bit); ``step`` clips the commands to the robots' limits.
+    """
+
+    def __init__(self, scenario: str | Scenario, overrides: Sequence[str] = (),
+                 end_on: Collection[str] = END_ON, render_view: str = "topdown") -> None:
+        self.scenario = (scenario if isinstance(scenario, Scenario) else
+                         load_scenario(scenario, list(overrides), label="overrides"))
+        unknown = sorted(set(end_on) - set(END_ON))
+        if unknown:
+            raise ValueError(f"end_on {unknown}: allowed: {', '.join(END_ON)}")
+        if render_view not in RENDER_VIEWS:
+            raise ValueError(f"render_view {render_view!r}: allowed: {', '.join(RENDER_VIEWS)}")
+        if render_view == "camera" and self.scenario.backend != "pybullet":
+            raise ValueError("render_view 'camera' needs backend 'pybullet' (the arena's "
+                             "cameras); the kinematic backend renders 'topdown'")
+        self.end_on, self.render_view = frozenset(end_on), render_view
+        self.world: World | None = None
+        self.stepper: Stepper | None = None
+        self._renderer = None
+        scn = self.scenario
+        team = make_team(scn.strategy.name, scn.strategy.team, scn.strategy.tracker)
+        self.team_size = team.size
+        n_teams = (len(scn.start.positions) // team.size if isinstance(scn.start, ExplicitStart)
+                   else len(scn.start.points))
+        self.roles = team.roles * n_teams
+        self.teams = [slice(i * team.size, (i + 1) * team.size) for i in range(n_teams)]
+        self.top_speed = scn.strategy.team.top_speed
+        self.d_min = scn.strategy.team.d_min
+        self.n = len(self.roles)
+        self.sensing: Sensing | None = None
+
+    # --- the episode -------------------------------------------------------------------------
+
+    def reset(self, seed: int) -> dict[str, np.ndarray]:
+        """A fresh world of the scenario at ``seed``; the first period's observation."""
+        self.close_world()
+        self.world = build_world(replace(self.scenario, seed=int(seed)))
+        self.stepper = Stepper(self.world)
+        self.sensing = self.stepper.reset()
+        self._observation = self.observe(self.sensing)
+        return self._observation
+
+    def true_pose(self) -> np.ndarray:
+        """(N, 3) the true poses now: for scoring and ``info``, never for the policy."""
+        return self.world.simulator.poses()
+
+    def step(self, command: np.ndarray) -> tuple[dict[str, np.ndarray], Outcome]:
+        """Hold ``command`` (N, 2) of (V, theta) for one control period. V is clipped to
+        [0, top_speed] (``saturated`` where it was cut), theta to [-pi, pi]. Returns the next
+        observation (the last one again when the episode has ended: the run senses no further)
+        and the period's ``Outcome``."""
+        if self.stepper is None or self.stepper.done:
+            raise RuntimeError("the episode has ended (or never began); call reset()")
+        command = np.asarray(command, dtype=float).reshape(self.n, 2)
+        speed = np.clip(command[:, 0], 0.0, self.top_speed)
+        heading = np.clip(command[:, 1], -np.pi, np.pi)
+        self.sensing = self.stepper.step(speed, heading,
+                                         saturated=command[:, 0] > self.top_speed)
+        if self.sensing is not None:
+            self._observation = self.observe(self.sensing)
+        return self._observation, self._outcome()
+
+    def _outcome(self) -> Outcome:
+        stepper, world = self.stepper, self.world
+        t = world.simulator.t
+        xy = world.simulator.poses()[:, :2]
+        left, centre, right = world.triples.T
+        truth = world.truth
+        times = np.array([t])
+        straddle = bool((truth.side(times, xy[None, left]) *
+                         truth.side(times, xy[None, right]) < 0).all())
+        c_distance = float(np.mean(truth.distance(times, xy[None, centre]))) / self.d_min
+        reward = float(straddle) - c_distance
+        faults = [f.as_dict() for f in stepper.new_faults]
+        left_domain = stepper.done and stepper.status != "completed"
+        terminated = bool(left_domain or ("straddle_loss" in self.end_on and not straddle)
+                          or ("faults" in self.end_on and faults))
+        truncated = bool(stepper.done and not terminated)
+        info = {"t": t, "straddle": straddle, "c_distance": c_distance, "faults": faults,
+                "status": stepper.status if stepper.done else "running",
+                "true_pose": self.true_pose()}
+        return Outcome(reward, straddle, c_distance, terminated, truncated, info)
+
+    def observe(self, sensing: Sensing) -> dict[str, np.ndarray]:
+        """Every robot's observation (docs/envs.md "Observations"), team after team: ``t``
+        (1,), the localized ``pose`` (N, 3), the measured ``flow`` (N, 2) and ``stamp`` (N,),
+        and what each robot holds of its own team's samples, ``heard_position``,
+        ``heard_flow`` (N, n, 2) and ``heard_stamp`` (N, n), n the team's size: its own on
+        the diagonal, a teammate's as the radio delivered it (zeros, stamp -inf, until it
+        first arrives), everyone's at once where the radio is perfect."""
+        reading, n, m = sensing.reading, self.n, self.team_size
+        position = np.zeros((n, m, 2))
+        flow = np.zeros((n, m, 2))
+        stamp = np.zeros((n, m))
+        for team, heard in zip(self.teams, sensing.heard, strict=True):
+            if heard is None:
+                views = (np.broadcast_to(reading.pose[team, :2], (m, m, 2)),
+                         np.broadcast_to(sensing.flow[team], (m, m, 2)),
+                         np.broadcast_to(reading.stamp[team], (m, m)))
+            else:
+                views = heard
+            for out, view in zip((position, flow, stamp), views, strict=True):
+                out[team] = view
+        unheard = ~np.isfinite(stamp)
+        position[unheard], flow[unheard] = 0.0, 0.0
+        return {"t": np.array([sensing.t]), "pose": np.array(reading.pose, dtype=float),
+                "flow": np.array(sensing.flow, dtype=float),
+                "stamp": np.array(reading.stamp, dtype=float),
+                "heard_position": position, "heard_flow": flow, "heard_stamp": stamp}
+
+    # --- frames ------------------------------------------------------------------------------
+
+    def render(self) -> np.ndarray:
+        """(H, W, 3) uint8: the ``render_view`` frame of the true state now."""
+        if self.world is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_view == "camera":
+            return self._camera_frame()
+        return self._topdown_frame()
+
+    def _topdown_frame(self) -> np.ndarray:
+        from testbed.figures.plots import draw_tracks
+        from testbed.figures.style import TRUTH_COLOUR, plt
+
+        world = self.world
+        t = world.simulator.t
+        xy = np.concatenate([self.stepper.record().series["true_xy"],
+                             world.simulator.poses()[None, :, :2]])
+        fig, ax = plt.subplots(figsize=(4, 4), dpi=80)
+        try:
+            for line in world.truth.polylines(t):
+                ax.plot(line[:, 0], line[:, 1], "-", color=TRUTH_COLOUR, lw=1.5)
+            draw_tracks(ax, xy, self.roles)
+            box = world.truth.window
+            ax.set_xlim(box.xmin, box.xmax)
+            ax.set_ylim(box.ymin, box.ymax)
+            ax.set_aspect("equal")
+            ax.set_title(f"{self.scenario.name}, t = {t:.2f}", fontsize=9)
+            fig.canvas.draw()
+            return np.array(fig.canvas.buffer_rgba())[..., :3]
+        finally:
+            plt.close(fig)
+
+    def _camera_frame(self) -> np.ndarray:
+        from testbed.cameras import camera_setup, make_renderer
+
+        if self._renderer is None:
+            scn = self.scenario
+            setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+            # its own stream: drawing frames never changes the run's numbers
+            self._renderer = make_renderer("planar", setup, self.n,
+                                           np.random.default_rng(scn.seed))
+        frame = self._renderer.render(0, self.world.simulator.poses())
+        return np.repeat(frame[..., None], 3, axis=2) if frame.ndim == 2 else frame
+
+    def close_world(self) -> None:
+        """Close the episode's world (its simulator and localizer); harmless twice."""
+        if self.world is not None:
+            self.world.close()
+            self.world, self.stepper, self.sensing = None, None, None
+
+    def close(self) -> None:
+        """Close the world and the renderer."""
+        self.close_world()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

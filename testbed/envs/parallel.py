@@ -1,0 +1,102 @@
+"""The PettingZoo parallel environment: one agent per robot (docs/envs.md).
+
+Agents are named by role and row (``"L0"``, ``"C1"``, ``"R2"``, ``"L3"``, ... team after
+team). Each sees its own slice of the team observation (``Episode.observe``): ``t``, its
+localized ``pose`` (3,), its measured ``flow`` (2,) and ``stamp`` (1,), and what it holds of
+its team's samples, ``heard_position``, ``heard_flow`` (n, 2) and ``heard_stamp`` (n,). Each
+acts (V, theta). The reward is the team's, shared by every agent (the task is cooperative);
+an episode ends for every agent at once.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Collection, Sequence
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from testbed.envs.episode import END_ON, Episode
+from testbed.settings.scenario import Scenario
+
+__all__ = ["RobotsEnv", "parallel_env"]
+
+
+class RobotsEnv(ParallelEnv):
+    """The robots of ``scenario`` as agents (module docstring); the arguments and seeding as
+    ``testbed.envs.team.TeamEnv``."""
+
+    metadata = {"name": "lcs_testbed_robots_v0", "render_modes": ["rgb_array"],
+                "is_parallelizable": True}
+
+    def __init__(self, scenario: str | Scenario = "star", overrides: Sequence[str] = (),
+                 end_on: Collection[str] = END_ON, render_mode: str | None = None,
+                 render_view: str = "topdown") -> None:
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r}: allowed: None, 'rgb_array'")
+        self.episode = Episode(scenario, overrides, end_on, render_view)
+        self.render_mode = render_mode
+        self.possible_agents = [f"{role}{i}" for i, role in enumerate(self.episode.roles)]
+        self.agents: list[str] = []
+        self._rng = np.random.default_rng()
+        self._seeded = False
+
+    @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo asks
+    def observation_space(self, agent: str) -> spaces.Dict:
+        m = self.episode.team_size
+
+        def box(*shape):
+            return spaces.Box(-np.inf, np.inf, shape, np.float64)
+
+        return spaces.Dict({"t": spaces.Box(0.0, np.inf, (1,), np.float64), "pose": box(3),
+                            "flow": box(2), "stamp": box(1), "heard_position": box(m, 2),
+                            "heard_flow": box(m, 2), "heard_stamp": box(m)})
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Box:
+        return spaces.Box(np.array([0.0, -np.pi]), np.array([self.episode.top_speed, np.pi]),
+                          (2,), np.float64)
+
+    def _split(self, obs: dict[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
+        return {agent: {"t": obs["t"], "pose": obs["pose"][i], "flow": obs["flow"][i],
+                        "stamp": obs["stamp"][i:i + 1],
+                        "heard_position": obs["heard_position"][i],
+                        "heard_flow": obs["heard_flow"][i], "heard_stamp": obs["heard_stamp"][i]}
+                for i, agent in enumerate(self.possible_agents)}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng, run_seed = np.random.default_rng(seed), seed
+        elif not self._seeded:
+            run_seed = self.episode.scenario.seed
+        else:
+            run_seed = int(self._rng.integers(2**31))
+        self._seeded = True
+        self.agents = list(self.possible_agents)
+        obs = self._split(self.episode.reset(run_seed))
+        return obs, {agent: {"seed": run_seed} for agent in self.agents}
+
+    def step(self, actions: dict[str, np.ndarray]):
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agents {missing}")
+        command = np.stack([np.asarray(actions[a], dtype=float) for a in self.possible_agents])
+        obs, outcome = self.episode.step(command)
+        agents = self.agents
+        if outcome.terminated or outcome.truncated:
+            self.agents = []
+        return (self._split(obs), dict.fromkeys(agents, outcome.reward),
+                dict.fromkeys(agents, outcome.terminated), dict.fromkeys(agents, outcome.truncated),
+                {a: outcome.info for a in agents})
+
+    def render(self):
+        return self.episode.render() if self.render_mode == "rgb_array" else None
+
+    def close(self):
+        self.episode.close()
+
+
+def parallel_env(**kwargs) -> RobotsEnv:
+    """``RobotsEnv(**kwargs)``: ``testbed.envs.parallel_env(scenario="star")``."""
+    return RobotsEnv(**kwargs)
