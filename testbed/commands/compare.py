@@ -11,7 +11,7 @@ from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
-from testbed.studies.compare import SUITES, compare
+from testbed.studies.compare import SUITE_NAMES, compare, find_suite
 
 DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 
@@ -27,9 +27,9 @@ def _trackers(text: str) -> list[str]:
 
 
 def _compare(args) -> int:
-    if args.suite not in SUITES:
-        raise UsageError(f"--suite {args.suite!r}: allowed: {', '.join(SUITES)}")
-    suite = SUITES[args.suite]
+    if args.suite not in SUITE_NAMES:
+        raise UsageError(f"--suite {args.suite!r}: allowed: {', '.join(SUITE_NAMES)}")
+    suite = find_suite(args.suite)
     trackers = _trackers(args.strategies)
     seeds = parse_seeds(args.seeds)
     out = Path(args.out) if args.out else Path("runs") / f"compare-{suite.name}"
@@ -62,7 +62,7 @@ def register(sub) -> None:
                    help=f"comma-separated tracker names (strategy.name; default "
                         f"{','.join(DEFAULT_TRACKERS)})")
     p.add_argument("--suite", default="default",
-                   help=f"suite of cases (default 'default'; allowed: {', '.join(SUITES)})")
+                   help=f"suite of cases (default 'default'; allowed: {', '.join(SUITE_NAMES)})")
     p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP} (default 3)")
     p.add_argument("--backend", choices=BACKENDS,
                    help="replace every scenario's backend (default: each scenario's own)")

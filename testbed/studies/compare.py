@@ -25,6 +25,7 @@ import json
 import math
 import os
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -32,41 +33,29 @@ from pathlib import Path
 
 import numpy as np
 import tomli_w
+from scipy.stats import t as student_t
 
+from robots.team.contract import TeamObservation
+from robots.trackers import make_team
 from testbed.figures.plots import draw_tracks
 from testbed.figures.style import plt
 from testbed.flows.saddle import ARENA
-from testbed.run.recorder import follow_umask
+from testbed.run.recorder import atomic_file, follow_umask
 from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
+from testbed.studies.cases import SPLITS, Case, Suite, load_suite
 from testbed.studies.sweep import interrupt_first, run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
-__all__ = ["Case", "Suite", "SUITES", "Row", "GOAL_ERROR", "NOISE_SIGMA", "arena_misfit",
-           "not_applicable", "compare_spec", "aggregate", "write_tables", "plot_grid",
-           "compare"]
+__all__ = ["Case", "Suite", "SUITES", "SUITE_NAMES", "find_suite", "Row", "GOAL_ERROR",
+           "NOISE_SIGMA", "arena_misfit", "not_applicable", "compare_spec", "aggregate",
+           "write_tables", "plot_grid", "compare"]
 
 GOAL_ERROR = 0.1
 """The mean C error to reach, in d_min (docs/trackers.md "The comparison")."""
 
 NOISE_SIGMA = 0.005
 """Intensity (m / sqrt(s)) of the measurement and environmental noise of the noisy cases."""
-
-
-@dataclass(frozen=True)
-class Case:
-    """One scenario of a suite: a shipped name (or TOML path) and ``--set`` overrides."""
-
-    label: str
-    scenario: str
-    overrides: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class Suite:
-    name: str
-    description: str
-    cases: tuple[Case, ...]
 
 
 def _noisy(case: Case, sigma: float = NOISE_SIGMA, tag: str = "noise") -> Case:
@@ -111,7 +100,21 @@ SUITES: dict[str, Suite] = {
                                           f"noise.measurement={NOISE_SIGMA}"))),
     ),
 }
-"""Suites by the name ``testbed compare --suite`` uses."""
+"""The fixed suites by the name ``testbed compare --suite`` uses."""
+
+SUITE_NAMES = (*SUITES, *SPLITS)
+"""Every suite ``--suite`` takes: the fixed ones and the generated splits (``tuning``,
+``heldout``, committed in ``testbed/suites/``)."""
+
+
+def find_suite(name: str) -> Suite:
+    """The suite called ``name`` (one of SUITE_NAMES); a generated split is read from its
+    committed file (``testbed.studies.cases.load_suite``). KeyError for another name."""
+    if name in SUITES:
+        return SUITES[name]
+    if name in SPLITS:
+        return load_suite(name)
+    raise KeyError(name)
 
 
 def arena_misfit(case: Case) -> str:
@@ -185,6 +188,9 @@ class Row:
     first_loss: float | None = None
     lost_runs: int = 0
     arc_speed: float = math.nan
+    straddle_ci: float = math.nan
+    error_dmin_ci: float = math.nan
+    step_us: float = math.nan
 
     @property
     def holds(self) -> bool:
@@ -204,6 +210,52 @@ _EARLY = 0.99
 def _number(row: Mapping[str, str], key: str) -> float | None:
     text = row.get(key, "")
     return None if text in ("", None) else float(text)
+
+
+CONFIDENCE = 0.95
+"""The level of the intervals about the means over seeds."""
+
+
+def half_width(values: Sequence[float], level: float = CONFIDENCE) -> float:
+    """Half-width of the Student t interval about the mean of ``values`` at ``level`` (NaN for
+    fewer than two values): t_{(1+level)/2, n-1} s / sqrt(n)."""
+    n = len(values)
+    if n < 2:
+        return math.nan
+    return float(student_t.ppf(0.5 + level / 2, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
+
+
+STEP_COST = "step_cost.json"
+"""The file in a run directory that keeps its measured cost per step, so that a resumed
+comparison writes the same table."""
+
+
+def step_cost(run: Path, repeats: int = 3) -> float:
+    """Microseconds per control period of a run's team strategy alone: a fresh team built from
+    the run's ``scenario.toml`` is fed the observations the run recorded (``measured_xy``,
+    ``measured_uv`` at each ``t``), the best of ``repeats`` replays (NaN for a run with no
+    sample). A cost of the onboard software, apart from the simulator and the scoring. Measured
+    once and kept in the run's ``STEP_COST`` file."""
+    kept = run / STEP_COST
+    if kept.is_file():
+        return float(json.loads(kept.read_text())["us_per_step"])
+    scn = load_scenario(str(run / "scenario.toml"))
+    with np.load(run / "run.npz") as data:
+        t, xy, uv = data["t"], data["measured_xy"], data["measured_uv"]
+    if not len(t):
+        return math.nan
+    best = math.inf
+    for _ in range(repeats):
+        team = make_team(scn.strategy.name, scn.strategy.team, scn.strategy.tracker)
+        n = team.size
+        started = time.perf_counter()
+        for k in range(len(t)):
+            team.step(TeamObservation(float(t[k]), xy[k, :n], uv[k, :n], np.full(n, t[k])))
+        best = min(best, time.perf_counter() - started)
+    cost = 1e6 * best / len(t)
+    with atomic_file(kept) as tmp:
+        tmp.write_text(json.dumps({"us_per_step": cost, "steps": len(t), "repeats": repeats}))
+    return cost
 
 
 def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
@@ -226,6 +278,8 @@ def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
             row.ended_early, row.earliest_end = len(early), min(early) if early else None
             straddle = [_number(r, "straddle_fraction") for r in done]
             row.straddle_mean, row.straddle_min = float(np.mean(straddle)), float(min(straddle))
+            row.straddle_ci = half_width(straddle)
+            row.error_dmin_ci = half_width([_number(r, "c_error_mean_dmin") for r in done])
             for key, name in (("c_error_mean", "error_mean"), ("c_error_p95", "error_p95"),
                               ("c_error_mean_dmin", "error_mean_dmin"),
                               ("c_error_p95_dmin", "error_p95_dmin"),
@@ -245,6 +299,13 @@ def _percent(value: float) -> str:
     return "n/a" if not math.isfinite(value) else f"{100 * value:.1f}%"
 
 
+def _plus_minus(value: str, ci: float, scale: float = 1.0, digits: int = 2) -> str:
+    """``value`` with its interval half-width (``scale`` times ``ci``), when it has one."""
+    if not math.isfinite(ci):
+        return value
+    return f"{value} ± {100 * ci:.1f}%" if scale == 100 else f"{value} ± {ci:.{digits}g}"
+
+
 def _status(row: Row) -> str:
     if row.not_applicable:
         return f"not applicable: {row.not_applicable}"
@@ -257,9 +318,9 @@ def _status(row: Row) -> str:
 
 
 CSV_COLUMNS = ("strategy", "case", "runs", "failed", "ended_early", "earliest_end",
-               "straddle_mean", "straddle_min", "lost_runs", "first_loss", "error_mean",
-               "error_p95", "error_mean_dmin", "error_p95_dmin", "arc_speed", "holds",
-               "accurate", "status", "errors")
+               "straddle_mean", "straddle_ci", "straddle_min", "lost_runs", "first_loss",
+               "error_mean", "error_p95", "error_mean_dmin", "error_dmin_ci", "error_p95_dmin",
+               "arc_speed", "step_us", "holds", "accurate", "status", "errors")
 
 
 @contextmanager
@@ -318,18 +379,28 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         skipped = sum(r.strategy == s for r in rows) - len(mine)
         totals.append(f"{sum(r.holds for r in mine)} hold, {sum(r.accurate for r in mine)} "
                       f"accurate of {len(mine)}" + (f" ({skipped} n/a)" if skipped else ""))
-    lines += ["| **cases** | " + " | ".join(totals) + " |", "",
+    costs = []
+    for s in strategies:
+        mine = [r.step_us for r in rows if r.strategy == s and math.isfinite(r.step_us)]
+        costs.append(f"{np.mean(mine):.0f}" if mine else "n/a")
+    lines += ["| **cases** | " + " | ".join(totals) + " |",
+              "| **us per step** | " + " | ".join(costs) + " |", "",
+              f"Means over the seeds ± the half-width of the {100 * CONFIDENCE:.0f}% Student t "
+              "interval (with two seeds or more); us per step: the team strategy alone, "
+              "replayed on seed 0's recorded observations (best of 3).", "",
               "| strategy | case | straddle mean | straddle min | lost (runs) | first loss t | "
               "C err mean | C err p95 | C err mean / d_min | C err p95 / d_min | arc speed | "
-              "status |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "us per step | status |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in (r for r in rows if not r.not_applicable):  # listed with the reason below
         loss = "never" if r.first_loss is None else f"{r.first_loss:.3g}"
         lines.append(
-            f"| {r.strategy} | {r.case} | {_percent(r.straddle_mean)} | "
+            f"| {r.strategy} | {r.case} | "
+            f"{_plus_minus(_percent(r.straddle_mean), r.straddle_ci, 100)} | "
             f"{_percent(r.straddle_min)} | {r.lost_runs} | {loss} | {_cell(r.error_mean)} | "
-            f"{_cell(r.error_p95)} | {_cell(r.error_mean_dmin)} | {_cell(r.error_p95_dmin)} | "
-            f"{_cell(r.arc_speed)} | {_status(r)} |")
+            f"{_cell(r.error_p95)} | {_plus_minus(_cell(r.error_mean_dmin), r.error_dmin_ci)} | "
+            f"{_cell(r.error_p95_dmin)} | {_cell(r.arc_speed)} | {_cell(r.step_us)} | "
+            f"{_status(r)} |")
     failures = [(r, e) for r in rows for e in r.errors]
     if failures:
         lines += ["", "Failed runs:", ""]
@@ -400,6 +471,11 @@ def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Pa
     order = {p.point_id: k for k, p in enumerate(spec.points)}
     rows.sort(key=lambda r: order.get(r["point_id"], len(order)))
     scored = {(r.strategy, r.case): r for r in aggregate(rows)}
+    first = min(seeds)
+    for r in scored.values():
+        run = out / "runs" / r.strategy / f"{r.case}-seed{first}"
+        if (run / "run.npz").is_file():
+            r.step_us = step_cost(run)
     skipped = not_applicable(suite, backend)
     table = [Row(tracker, case.label, 0, 0, not_applicable=skipped[case.label])
              if case.label in skipped else scored[(tracker, case.label)]

@@ -122,7 +122,12 @@ def test_a_failing_run_is_recorded_and_the_comparison_goes_on(tmp_path, monkeypa
 def test_compare_writes_tables_runs_and_figures_the_same_in_parallel(tmp_path):
     serial, _ = compare(["paper", "hybrid"], TINY, (0, 1), tmp_path / "serial", workers=1)
     pooled, text = compare(["paper", "hybrid"], TINY, (0, 1), tmp_path / "pooled", workers=2)
-    assert [vars(r) for r in serial] == [vars(r) for r in pooled]
+    def scores(rows):  # the cost per step is a timing: measured, not repeatable
+        return [{k: v for k, v in vars(r).items() if k != "step_us"} for r in rows]
+
+    assert scores(serial) == scores(pooled)
+    assert all(0 < r.step_us < 1e5 for r in serial + pooled)
+    assert "± " in text and "us per step" in text
     out = tmp_path / "pooled"
     assert (out / "trajectories.png").stat().st_size > 0
     assert (out / "runs" / "hybrid" / "star-strong-5s-seed1" / "run.npz").is_file()
