@@ -13,6 +13,7 @@ coordinates, inverted by fixed-point iteration.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -75,13 +76,16 @@ class Camera:
             raise CameraError(f"camera {self.name!r}: distortion k1 = {self.k1}, k2 = {self.k2} "
                               "folds the image over (the radial map is not increasing)")
 
-    @property
+    @functools.cached_property
     def rotation(self) -> np.ndarray:
-        """(3, 3) camera-to-world rotation: its columns are the camera axes in the world."""
+        """(3, 3) camera-to-world rotation: its columns are the camera axes in the world
+        (computed once: every projection of every frame uses it)."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         nadir = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
         ct, st = math.cos(self.tilt), math.sin(self.tilt)
-        return nadir @ np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+        rotation = nadir @ np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+        rotation.setflags(write=False)
+        return rotation
 
     @property
     def intrinsics(self) -> np.ndarray:

@@ -10,12 +10,14 @@ import numpy as np
 
 from testbed.flows.base import CompiledFlow, Flow
 
-__all__ = ["FlowProbe"]
+__all__ = ["FlowProbe", "kernel_sampler"]
 
 
 @functools.cache
-def _sampler(kernel):
-    """The kernel at each of N points (N, 2), compiled once per process for ``kernel``."""
+def kernel_sampler(kernel):
+    """``sample(p, t, xy)``: the kernel at each of N points (N, 2), compiled once per process
+    for ``kernel``; bit for bit ``Flow.velocity`` of the analytic flows, at a fraction of its
+    per-call cost on a handful of points."""
 
     @numba.njit
     def sample(p, t, xy):
@@ -50,7 +52,7 @@ class FlowProbe:
     def measure(self, t: float, xy: np.ndarray) -> np.ndarray:
         """(N, 2) measured velocities at the true positions ``xy`` (N, 2)."""
         if self._compiled is not None:
-            uv = _sampler(self._compiled.kernel)(self._compiled.params, float(t),
+            uv = kernel_sampler(self._compiled.kernel)(self._compiled.params, float(t),
                                                  np.ascontiguousarray(xy, dtype=float))
         else:
             uv = self.flow.velocity(t, xy)

@@ -20,6 +20,7 @@ bit-identical poses.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import weakref
@@ -39,6 +40,7 @@ from testbed.arena.assets import (
 )
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
+from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.sim.settings import substeps
@@ -148,6 +150,12 @@ class PyBulletSimulator(Simulator):
         scratch = ScratchDir(prefix="lcs-arena-")
         self._finalizer = weakref.finalize(self, _release, self.client, scratch)
         self._urdf = str(robot_urdf_file(self.robot, scratch))
+        compiled = self.flow.compiled() if hasattr(self.flow, "compiled") else None
+        self._current = (self._flow_velocity if compiled is None else
+                         functools.partial(kernel_sampler(compiled.kernel), compiled.params))
+
+    def _flow_velocity(self, t: float, xy: np.ndarray) -> np.ndarray:
+        return np.asarray(self.flow.velocity(t, xy), dtype=float)
 
     # -- world building -------------------------------------------------------------
 
@@ -216,7 +224,8 @@ class PyBulletSimulator(Simulator):
         def emulate(dt: float) -> np.ndarray:
             t = start + next(updates) * dt
             believed = self.drive.odometry if self.gains.dead_reckoning else self.drive.fix
-            current = np.asarray(self.flow.velocity(t, believed[:, :2]), dtype=float)
+            # the flow's compiled kernel where it has one: the same numbers, far fewer calls
+            current = self._current(t, np.ascontiguousarray(believed[:, :2]))
             self.drive.set_ground_velocity(t, through_water + current)
             return self.drive.update(dt)
 
