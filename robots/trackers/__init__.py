@@ -19,7 +19,16 @@ from robots.team.contract import TeamStrategy
 from robots.team.engine import StraddleChain
 from robots.team.settings import TeamSettings
 from robots.team.tracker import TrackerSpec
-from robots.trackers import affine, drifter, hybrid, local_pim, normal, paper, psi_odometry
+from robots.trackers import (
+    affine,
+    drifter,
+    hybrid,
+    local_pim,
+    normal,
+    paper,
+    psi_kalman,
+    psi_odometry,
+)
 
 __all__ = ["ENTRY_POINTS", "TrackerSpec", "TRACKERS", "available_trackers", "make_team"]
 
@@ -34,6 +43,7 @@ TRACKERS: dict[str, TrackerSpec] = {
     "local-pim": local_pim.SPEC,
     "hybrid": hybrid.SPEC,
     "psi-odometry": psi_odometry.SPEC,
+    "psi-kalman": psi_kalman.SPEC,
 }
 """The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 

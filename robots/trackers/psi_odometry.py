@@ -116,35 +116,43 @@ class PsiOdometryTracker(Tracker):
         self.laps = 0
         """How often the loop was closed."""
 
-    def _update(self, view: TripleView) -> None:
-        """Grow E by the divergence and add this period's d psi along C's path."""
+    def update(self, view: TripleView) -> float | None:
+        """Grow E by the divergence and add this period's d psi along C's path; the period
+        dt, or None on C's first sample or a stale one."""
         t, x, u = view.t, view.position[1], view.flow[1]
         model = view.model(self.settings.ridge)
         if model is not None:
             self._divergence.add(float(np.trace(model.jacobian)))
         last = self._last
         if last is not None and t <= last[0]:
-            return
+            return None
         self._last = (t, x.copy(), u.copy())
         if last is None:
             self._loop.passes(x, u)
-            return
+            return None
         t0, x0, u0 = last
-        self.error = self.error * (1.0 + self._divergence.value * (t - t0))
+        self.error = self.error * (1.0 + self.divergence * (t - t0))
         self.error += increment(x0, u0, x, u)
         if self.settings.close_loop and self._loop.passes(x, u):
             start, start_flow = self._loop.start
             self.error = increment(start, start_flow, x, u)
             self.laps += 1
+        return t - t0
+
+    @property
+    def divergence(self) -> float:
+        """The local model's mean divergence tr J over ``div_memory`` periods."""
+        return self._divergence.value
 
     def _normal(self, view: TripleView) -> np.ndarray:
+        """The J_hat normal: C's flow normal, or the blended one where C's flow stalls."""
         half_difference = 0.5 * math.hypot(*(view.flow[2] - view.flow[0]))
         if math.hypot(*view.flow[1]) < self.settings.stall * half_difference:
             return view.blended_normal
         return view.flow_normal
 
-    def command(self, view: TripleView) -> TrackerCommand:
-        self._update(view)
+    def steer(self, view: TripleView) -> TrackerCommand:
+        """C's command for the current E: pulled to the reference level along L-C-R."""
         x = view.position[1]
         n = self._normal(view)
         point = level_point(view.position, across(view.position, view.flow), -self.error)
@@ -154,6 +162,10 @@ class PsiOdometryTracker(Tracker):
             pull = min(max(float((point - x) @ n), -cap), cap)
             velocity = self.team.gain * pull * n
         return TrackerCommand(velocity, drift_centre(view, self.team.gain), n)
+
+    def command(self, view: TripleView) -> TrackerCommand:
+        self.update(view)
+        return self.steer(view)
 
 
 SPEC = TrackerSpec(PsiOdometrySettings, PsiOdometryTracker,
