@@ -47,6 +47,18 @@ TRACKERS: dict[str, TrackerSpec] = {
 }
 """The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 
+RECOMMENDED = "hybrid"
+"""The tracker the README recommends: the one place to change what ``recommended`` means."""
+
+ALIASES: Mapping[str, str] = MappingProxyType({"recommended": RECOMMENDED})
+"""Names that stand for a tracker (``strategy.name = "recommended"``); a run records the
+tracker, never the alias (``resolve``)."""
+
+
+def resolve(name: str) -> str:
+    """The tracker's own name for ``name``: an alias's target, else ``name`` itself."""
+    return ALIASES.get(name, name)
+
 
 @functools.cache
 def available_trackers() -> Mapping[str, TrackerSpec]:
@@ -76,9 +88,11 @@ def make_team(name: str, team: TeamSettings | None = None,
     settings whose fields break a relation (their ``violations()``).
     """
     trackers = available_trackers()
+    name = resolve(name)
     spec = trackers.get(name)
     if spec is None:
-        raise ValueError(f"unknown tracker {name!r}; allowed: {', '.join(trackers)}")
+        raise ValueError(f"unknown tracker {name!r}; allowed: "
+                         f"{', '.join([*trackers, *ALIASES])}")
     team = TeamSettings(**spec.team_defaults) if team is None else team
     tracker_settings = spec.settings() if tracker_settings is None else tracker_settings
     if not isinstance(tracker_settings, spec.settings):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from robots.trackers import available_trackers
+from robots.trackers import ALIASES, available_trackers
 from testbed.commands import add_batch_options
 from testbed.errors import UsageError
 from testbed.report import write_report
@@ -17,7 +17,7 @@ DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid
 
 
 def _trackers(text: str) -> list[str]:
-    known = available_trackers()
+    known = [*available_trackers(), *ALIASES]
     names = [s.strip() for s in text.split(",") if s.strip()]
     unknown = [s for s in names if s not in known]
     if not names or unknown:

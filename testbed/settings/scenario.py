@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from robots.team.settings import TeamSettings
-from robots.trackers import TrackerSpec, available_trackers
+from robots.trackers import ALIASES, TrackerSpec, available_trackers, resolve
 from testbed.cameras.settings import CameraSettings
 from testbed.errors import UsageError
 from testbed.flows import FLOWS, ArenaTransform, Flow, ScaledFlow, TimeReversed
@@ -428,7 +428,8 @@ class _Reader:
 
     def strategy(self) -> StrategySettings:
         trackers = available_trackers()
-        name = self.choice("strategy", "name", list(trackers), "paper")
+        # an alias ("recommended") is resolved here, so a run records the tracker it ran
+        name = resolve(self.choice("strategy", "name", [*trackers, *ALIASES], "paper"))
         spec: TrackerSpec = trackers[name]
         team_keys, tracker_keys = fields_of(TeamSettings), fields_of(spec.settings)
         owners = _owners("tracker", {n: fields_of(s.settings) for n, s in trackers.items()},
