@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import time
 import tomllib
 from contextlib import nullcontext
 from pathlib import Path
 
 from testbed.commands import FORCE_HELP
+from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.run.recorder import unique_directory
 from testbed.run.rundir import default_out, execute
 from testbed.settings.scenario import load_scenario, shipped_scenarios
+from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 
 DEMO_SCENARIO = "arena-star"
 
@@ -41,7 +44,30 @@ def _out(args, scn):
     return nullcontext(Path(args.out)) if args.out else unique_directory(default_out(scn))
 
 
+def _run_seeds(args) -> int:
+    """``--seeds``: one process, the batch engine, one directory (``testbed.run.batch``)."""
+    from testbed.run.batch import execute_batch
+
+    if args.seed is not None or args.video:
+        raise UsageError("--seeds runs a batch: it takes neither --seed nor --video")
+    scns = [load_scenario(args.scenario, args.set or [], seed)
+            for seed in parse_seeds(args.seeds)]
+    base = Path("runs") / f"{scns[0].name}-seeds{args.seeds}-{time.strftime('%Y%m%d-%H%M%S')}"
+    with nullcontext(Path(args.out)) if args.out else unique_directory(base) as out:
+        summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force)
+    print(f"batch directory: {out} ({len(summaries)} runs, one per seed)")
+    for scn, summary in zip(scns, summaries, strict=True):
+        line = f"  seed {scn.seed}: {summary['status']}, {len(summary['faults'])} fault(s)"
+        if not args.no_report:
+            line += f", report {write_report(out / f'seed{scn.seed}')}"
+        print(line)
+    print(f"  results: {out / 'results.csv'}")
+    return 0
+
+
 def _run(args) -> int:
+    if args.seeds is not None:
+        return _run_seeds(args)
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
         summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
@@ -80,6 +106,9 @@ def register(sub) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario field by dotted key, e.g. strategy.d_min=0.4")
     p.add_argument("--seed", type=int, help="replace the scenario's seed")
+    p.add_argument("--seeds", metavar="SEEDS",
+                   help=f"run a batch of seeds in one process, {SEEDS_HELP}: a run directory "
+                        "per seed and results.csv in --out")
     p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")

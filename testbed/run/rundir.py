@@ -21,7 +21,7 @@ from testbed.scoring.metrics import compute_metrics, valid_samples
 from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import Scenario, resolved_table
 
-__all__ = ["execute", "simulate", "summarize", "default_out", "provenance"]
+__all__ = ["execute", "simulate", "summarize", "write_run", "default_out", "provenance"]
 
 PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
 
@@ -110,18 +110,25 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
     ``video.mp4`` (``testbed.figures.video``)."""
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
         record, summary = simulate(world, progress)
-        write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
-        write_series(tmp / "run.npz", record.series)
-        write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
-        write_json(tmp / "summary.json", summary)
-        truth = world.truth.record()
-        truth.save(tmp / "truth.npz")
-        if figures:
-            plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                              f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles)
-        if video and len(record.series["t"]):
-            from testbed.figures.video import write_video  # cv2 only when asked for
-
-            write_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
-                        progress=progress)
+        write_run(tmp, world, record, summary, progress=progress, figures=figures, video=video)
     return summary
+
+
+def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
+              progress: bool = False, figures: bool = True, video: bool = False) -> None:
+    """The files of a run directory, into ``tmp`` (the caller's ``atomic_directory``)."""
+    scn = world.scenario
+    write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
+    write_series(tmp / "run.npz", record.series)
+    write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
+    write_json(tmp / "summary.json", summary)
+    truth = world.truth.record()
+    truth.save(tmp / "truth.npz")
+    if figures:
+        plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
+                          f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles)
+    if video and len(record.series["t"]):
+        from testbed.figures.video import write_video  # cv2 only when asked for
+
+        write_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
+                    progress=progress)

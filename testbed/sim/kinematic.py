@@ -1,13 +1,17 @@
-"""The paper's kinematic model, eq. (kinematics), for a whole team at once.
+"""The paper's kinematic model, eq. (kinematics), for a whole team at once, or for the robots
+of many independent runs together (``advance_together``, the batch engine's physics).
 
 x_i' = V_i (cos theta_i, sin theta_i) + u(x_i, t) + sigma dW_i: the commands
 are held over each control period; the drift is integrated by fixed-step RK4
 and the environmental noise added by Euler-Maruyama (docs/paper-readings.md P9).
+Every robot is integrated on its own with its own flow parameters, so a run advanced in a
+batch is bit for bit the run advanced alone.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numba
@@ -17,14 +21,15 @@ from testbed.flows.base import Flow
 from testbed.sim.base import Simulator
 from testbed.sim.settings import substeps
 
-__all__ = ["KinematicSimulator"]
+__all__ = ["KinematicSimulator", "advance_together", "batch_key"]
 
 
 @functools.cache
 def _integrator(kernel):
     """RK4 drift plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place, compiled
-    once per process for ``kernel``: closing over the kernel spares numba the typing of
-    a function argument at every call (a fifth of the loop's time)."""
+    once per process for ``kernel``; robot i reads its flow's parameters from row i of
+    ``p`` (N, P). Closing over the kernel spares numba the typing of a function argument
+    at every call (a fifth of the loop's time)."""
 
     @numba.njit
     def integrate(p, xy, vel, t, h, dw):
@@ -32,12 +37,13 @@ def _integrator(kernel):
         for k in range(n_sub):
             tk = t + k * h
             for i in range(n_robots):
+                q = p[i]
                 x, y = xy[i, 0], xy[i, 1]
                 vx, vy = vel[i, 0], vel[i, 1]
-                u1, v1 = kernel(tk, x, y, p)
-                u2, v2 = kernel(tk + 0.5 * h, x + 0.5 * h * (u1 + vx), y + 0.5 * h * (v1 + vy), p)
-                u3, v3 = kernel(tk + 0.5 * h, x + 0.5 * h * (u2 + vx), y + 0.5 * h * (v2 + vy), p)
-                u4, v4 = kernel(tk + h, x + h * (u3 + vx), y + h * (v3 + vy), p)
+                u1, v1 = kernel(tk, x, y, q)
+                u2, v2 = kernel(tk + 0.5 * h, x + 0.5 * h * (u1 + vx), y + 0.5 * h * (v1 + vy), q)
+                u3, v3 = kernel(tk + 0.5 * h, x + 0.5 * h * (u2 + vx), y + 0.5 * h * (v2 + vy), q)
+                u4, v4 = kernel(tk + h, x + h * (u3 + vx), y + h * (v3 + vy), q)
                 xy[i, 0] = x + h * (vx + (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0) + dw[k, i, 0]
                 xy[i, 1] = y + h * (vy + (v1 + 2.0 * v2 + 2.0 * v3 + v4) / 6.0) + dw[k, i, 1]
 
@@ -77,24 +83,41 @@ class KinematicSimulator(Simulator):
     def __post_init__(self) -> None:
         self._n_sub = substeps(self.control_period, self.rk4_step)
         self._compiled = self.flow.compiled() if self.use_compiled else None
+        self._advanced: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self, poses: np.ndarray, t0: float) -> None:
         poses = np.asarray(poses, dtype=float)
         self._xy = poses[:, :2].copy()
         self._heading = poses[:, 2].copy()
         self._t0, self._steps = float(t0), 0
+        self._advanced = None
+        if self._compiled is not None:  # each robot's row of flow parameters
+            self._rows = np.repeat(self._compiled.params[None], len(self._xy), axis=0)
         self.faults.clear()
 
-    def step(self, speed: np.ndarray, heading: np.ndarray, localized: np.ndarray) -> None:
+    def _drift_and_noise(self, speed: np.ndarray, heading: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The through-water velocities (N, 2) held this period and the period's noise
+        increments (n_sub, N, 2), drawn from this run's own stream."""
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1)
-        h = self.rk4_step
         dw = np.zeros((self._n_sub, len(self._xy), 2))
         if self.environmental_sigma > 0:
-            dw = self.environmental_sigma * np.sqrt(h) * self.rng.standard_normal(dw.shape)
-        if self._compiled is not None:
-            _integrator(self._compiled.kernel)(self._compiled.params, self._xy, vel, self.t, h, dw)
+            dw = self.environmental_sigma * np.sqrt(self.rk4_step) * \
+                self.rng.standard_normal(dw.shape)
+        return vel, dw
+
+    def step(self, speed: np.ndarray, heading: np.ndarray, localized: np.ndarray) -> None:
+        if self._advanced is not None:  # ``advance_together`` integrated this period
+            if self._advanced[0] is not speed or self._advanced[1] is not heading:
+                raise ValueError("step: the commands differ from those advanced together")
+            self._advanced = None
         else:
-            _integrate_numpy(self.flow, self._xy, vel, self.t, h, dw)
+            vel, dw = self._drift_and_noise(speed, heading)
+            if self._compiled is not None:
+                _integrator(self._compiled.kernel)(self._rows, self._xy, vel, self.t,
+                                                   self.rk4_step, dw)
+            else:
+                _integrate_numpy(self.flow, self._xy, vel, self.t, self.rk4_step, dw)
         self._heading = np.asarray(heading, dtype=float).copy()
         self._steps += 1
 
@@ -105,3 +128,32 @@ class KinematicSimulator(Simulator):
 
     def poses(self) -> np.ndarray:
         return np.column_stack([self._xy, self._heading])
+
+
+def batch_key(sim: Simulator) -> tuple | None:
+    """What simulators must share to be advanced together (the compiled kernel, the time
+    now, the substeps and their length), or None for one that can only advance alone."""
+    if not isinstance(sim, KinematicSimulator) or sim._compiled is None:
+        return None
+    return (sim._compiled.kernel, len(sim._compiled.params), sim.t, sim._n_sub, sim.rk4_step)
+
+
+def advance_together(sims: Sequence[KinematicSimulator],
+                     commands: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
+    """Integrate one period of every simulator in ``sims`` (all of one ``batch_key``) holding
+    ``commands`` (speed, heading) in one compiled call; each simulator's ``step`` with the same
+    arrays then completes its period. Each draws its noise from its own stream, as alone."""
+    first = sims[0]
+    drawn = [sim._drift_and_noise(speed, heading)
+             for sim, (speed, heading) in zip(sims, commands, strict=True)]
+    xy = np.concatenate([sim._xy for sim in sims])
+    vel = np.concatenate([vel for vel, _ in drawn])
+    dw = np.concatenate([dw for _, dw in drawn], axis=1)
+    rows = np.concatenate([sim._rows for sim in sims])
+    _integrator(first._compiled.kernel)(rows, xy, vel, first.t, first.rk4_step, dw)
+    start = 0
+    for sim, command in zip(sims, commands, strict=True):
+        n = len(sim._xy)
+        sim._xy[:] = xy[start:start + n]
+        sim._advanced = command
+        start += n

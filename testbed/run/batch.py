@@ -1,0 +1,114 @@
+"""The batch engine: many independent runs (seeds, sweep points, suite cases) advanced together
+(docs/design.md "Performance").
+
+Runs whose simulators share a ``batch_key`` (kinematic, one compiled flow kernel, one period
+and RK4 step) go in lockstep: each period every run's teams decide on what their robots sensed
+(``runner.decide``: the ``robots/`` strategies themselves, one object per team as in a run
+alone), one compiled call integrates the robots of all of them (``advance_together``), and each
+run's ``Stepper`` records its period and senses the next. A run that ends leaves the batch; the
+others go on. A run no batch can take (the arena, a flow without a kernel) runs alone through
+``run_world``. Every run draws from its own random streams in its own order, so each record is
+bit for bit the record of the run done alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Sequence
+from contextlib import ExitStack
+from pathlib import Path
+
+from tqdm import tqdm
+
+from testbed.run.recorder import atomic_directory
+from testbed.run.rundir import summarize, write_run
+from testbed.run.runner import RunRecord, Stepper, decide, run_world
+from testbed.run.world import World, build_world
+from testbed.settings.scenario import Scenario
+from testbed.sim.kinematic import advance_together, batch_key
+
+__all__ = ["RESULTS_COLUMNS", "execute_batch", "run_batch"]
+
+RESULTS_COLUMNS = ("run", "scenario", "seed", "status", "faults", "simulated_seconds",
+                   "wall_seconds")
+"""The first columns of a batch's ``results.csv``; every scalar metric of ``summary.json``
+follows, in its order."""
+
+
+def run_batch(worlds: Sequence[World], progress: bool = False) -> list[RunRecord]:
+    """Run every world to its end, those that can in lockstep (module docstring); the records
+    in the order of ``worlds``. Each record's ``wall_seconds`` is its share of the wall time of
+    its group (the group's time over its runs)."""
+    records: list[RunRecord | None] = [None] * len(worlds)
+    groups: dict[tuple, list[int]] = {}
+    for i, world in enumerate(worlds):
+        key = batch_key(world.simulator)
+        groups.setdefault(("alone", i) if key is None else key, []).append(i)
+    with tqdm(total=len(worlds), desc="batch", unit="run", leave=False,
+              disable=not progress) as bar:
+        for key, members in groups.items():
+            if key[0] == "alone":
+                records[members[0]] = run_world(worlds[members[0]])
+            else:
+                for i, record in zip(members, _lockstep([worlds[i] for i in members]),
+                                     strict=True):
+                    records[i] = record
+            bar.update(len(members))
+    return records
+
+
+def _lockstep(worlds: list[World]) -> list[RunRecord]:
+    """The runs of one batch key, period by period."""
+    started = time.perf_counter()
+    steppers = [Stepper(world) for world in worlds]
+    sensing = [stepper.reset() for stepper in steppers]
+    running = [i for i, stepper in enumerate(steppers) if not stepper.done]
+    while running:
+        commands = [decide(worlds[i], sensing[i]) for i in running]
+        advance_together([worlds[i].simulator for i in running],
+                         [(speed, heading) for speed, heading, *_ in commands])
+        for i, command in zip(running, commands, strict=True):
+            sensing[i] = steppers[i].step(*command)
+        running = [i for i in running if sensing[i] is not None]
+    share = (time.perf_counter() - started) / len(worlds)
+    return [stepper.record(share) for stepper in steppers]
+
+
+def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = False,
+                  force: bool = False, figures: bool = True) -> list[dict]:
+    """Run ``scenarios`` with ``run_batch`` and write ``out`` atomically: one run directory per
+    scenario (``seedN``, or ``NAME-seedN`` when the scenarios differ in name) and
+    ``results.csv``, one row per run (``RESULTS_COLUMNS`` and the metrics); returns the
+    summaries in order."""
+    names = {scn.name for scn in scenarios}
+    dirs = [f"seed{scn.seed}" if len(names) == 1 else f"{scn.name}-seed{scn.seed}"
+            for scn in scenarios]
+    if len(set(dirs)) != len(dirs):
+        raise ValueError(f"two runs of the batch would share a directory: {dirs}")
+    with ExitStack() as worlds_open:
+        worlds = [worlds_open.enter_context(build_world(scn)) for scn in scenarios]
+        with atomic_directory(out, force=force) as tmp:
+            records = run_batch(worlds, progress=progress)
+            summaries = [summarize(world, record) for world, record in
+                         zip(worlds, records, strict=True)]
+            for name, world, record, summary in zip(dirs, worlds, records, summaries,
+                                                    strict=True):
+                (tmp / name).mkdir()
+                write_run(tmp / name, world, record, summary, figures=figures)
+            _write_results(tmp / "results.csv", dirs, summaries)
+    return summaries
+
+
+def _write_results(path: Path, dirs: list[str], summaries: list[dict]) -> None:
+    metrics = [key for key, value in summaries[0]["metrics"].items()
+               if value is None or isinstance(value, int | float | str)]
+    with path.open("w", newline="") as f:
+        table = csv.writer(f)
+        table.writerow([*RESULTS_COLUMNS, *metrics])
+        for name, s in zip(dirs, summaries, strict=True):
+            cells = [name, s["scenario"], s["seed"], s["status"], len(s["faults"]),
+                     s["simulated_seconds"], s["wall_seconds"],
+                     *(s["metrics"].get(key) for key in metrics)]
+            table.writerow(["" if c is None else repr(c) if isinstance(c, float) else c
+                            for c in cells])

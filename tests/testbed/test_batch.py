@@ -1,0 +1,105 @@
+"""The batch engine (testbed.run.batch): every run of a batch is the run done alone, bit for
+bit, array by array of run.npz; runs that end leave the batch, and runs it cannot take run
+alone."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from testbed.cli import main
+from testbed.run.batch import execute_batch, run_batch
+from testbed.run.rundir import execute
+from testbed.run.runner import run_world
+from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+from testbed.sim.kinematic import batch_key
+
+NOISY = ["duration=6", "noise.environmental=0.004", "noise.measurement=0.003",
+         "localizer.position_sigma=0.002", "localizer.dropout=0.2"]
+"""Every random stream of a kinematic run in use, so that a batch that shared or reordered one
+would show."""
+
+
+def _alone(name, sets, seed):
+    with build_world(load_scenario(name, sets, seed)) as world:
+        return run_world(world)
+
+
+def _same(a, b):
+    assert a.status == b.status
+    assert [f.as_dict() for f in a.faults] == [f.as_dict() for f in b.faults]
+    assert a.series.keys() == b.series.keys()
+    for key in a.series:
+        assert np.array_equal(a.series[key], b.series[key]), key
+
+
+def test_a_batch_of_seeds_writes_each_seed_run_alone_bit_for_bit(tmp_path):
+    scns = [load_scenario("star", NOISY, seed) for seed in (0, 1, 2)]
+    summaries = execute_batch(scns, tmp_path / "batch", figures=False)
+    for scn, summary in zip(scns, summaries, strict=True):
+        alone = execute(scn, tmp_path / f"alone{scn.seed}", figures=False)
+        with np.load(tmp_path / "batch" / f"seed{scn.seed}" / "run.npz") as a, \
+                np.load(tmp_path / f"alone{scn.seed}" / "run.npz") as b:
+            assert sorted(a.files) == sorted(b.files)
+            for key in a.files:
+                assert np.array_equal(a[key], b[key]), key
+        assert summary["metrics"] == alone["metrics"] and summary["status"] == alone["status"]
+    # the noise is on: the seeds differ, so equality above is not the same run three times
+    with np.load(tmp_path / "batch" / "seed0" / "run.npz") as a, \
+            np.load(tmp_path / "batch" / "seed1" / "run.npz") as b:
+        assert not np.array_equal(a["true_xy"], b["true_xy"])
+
+
+def test_runs_of_other_lengths_and_flows_leave_or_join_their_own_batch():
+    cases = [("star", ["duration=2"], 0), ("star", NOISY, 4), ("saddle", NOISY, 1),
+             ("sine", ["duration=3", "noise.environmental=0.01"], 2), ("star", NOISY, 5)]
+    worlds = [build_world(load_scenario(name, sets, seed)) for name, sets, seed in cases]
+    try:
+        keys = {batch_key(world.simulator) for world in worlds}
+        assert None not in keys and len(keys) < len(cases)  # some runs do share a batch
+        records = run_batch(worlds)
+    finally:
+        for world in worlds:
+            world.close()
+    assert [len(r.series["t"]) for r in records] == [20, 60, 60, 30, 60]
+    for record, (name, sets, seed) in zip(records, cases, strict=True):
+        _same(record, _alone(name, sets, seed))
+
+
+def test_an_arena_run_in_a_batch_runs_alone_with_its_own_result():
+    cases = [("arena-star", ["duration=1"], 0), ("star", NOISY, 3)]
+    worlds = [build_world(load_scenario(name, sets, seed)) for name, sets, seed in cases]
+    try:
+        assert batch_key(worlds[0].simulator) is None
+        records = run_batch(worlds)
+    finally:
+        for world in worlds:
+            world.close()
+    for record, (name, sets, seed) in zip(records, cases, strict=True):
+        _same(record, _alone(name, sets, seed))
+
+
+def test_run_seeds_writes_a_directory_per_seed_and_results_csv(tmp_path, capsys):
+    out = tmp_path / "seeds"
+    assert main(["run", "star", "--seeds", "3:5", "--set", "duration=2", "--out", str(out),
+                 "--quiet", "--no-report"]) == 0
+    assert "results.csv" in capsys.readouterr().out
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["run"], r["seed"], r["status"]) for r in rows] == [
+        ("seed3", "3", "completed"), ("seed4", "4", "completed")]
+    for row in rows:
+        summary = json.loads((out / row["run"] / "summary.json").read_text())
+        assert summary["seed"] == int(row["seed"])
+        assert float(row["straddle_fraction"]) == summary["metrics"]["straddle_fraction"]
+
+
+@pytest.mark.parametrize("args", [["--seeds", "2:1"], ["--seeds", "0:2", "--seed", "1"]])
+def test_run_seeds_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys, args):
+    out = tmp_path / "bad"
+    assert main(["run", "star", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--seed" in err
+    assert not out.exists()
