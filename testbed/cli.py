@@ -7,6 +7,7 @@ import importlib
 import signal
 import sys
 
+from robots.trackers import PluginError
 from testbed import __version__
 from testbed.errors import UsageError
 from testbed.flows.base import FlowError
@@ -51,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             command = f"testbed {args.command}"
             return int(args.func(args) or 0)
-        except (UsageError, FlowError, OSError) as err:  # OSError: a full disk, say
+        except (UsageError, FlowError, PluginError, OSError) as err:  # OSError: a full disk
             print(f"{command}: error: {err}", file=sys.stderr)
             return 2
         except KeyboardInterrupt as err:

@@ -30,10 +30,16 @@ from robots.trackers import (
     psi_odometry,
 )
 
-__all__ = ["ENTRY_POINTS", "TrackerSpec", "TRACKERS", "available_trackers", "make_team"]
+__all__ = ["ENTRY_POINTS", "PluginError", "TrackerSpec", "TRACKERS", "available_trackers",
+           "make_team"]
 
 ENTRY_POINTS = "lcs_testbed.trackers"
 """The entry point group of trackers that other packages provide."""
+
+
+class PluginError(ValueError):
+    """A tracker registered under ``ENTRY_POINTS`` that cannot be used: its module does not
+    load, its object is not a ``TrackerSpec``, or its name is taken."""
 
 TRACKERS: dict[str, TrackerSpec] = {
     "paper": paper.SPEC,
@@ -63,18 +69,23 @@ def resolve(name: str) -> str:
 @functools.cache
 def available_trackers() -> Mapping[str, TrackerSpec]:
     """The built-in trackers and those registered under ``ENTRY_POINTS``, built-ins first;
-    ValueError when a plug-in's name is taken, TypeError when its entry point is not a
+    ``PluginError`` when a plug-in's name is taken, its entry point does not load or is not a
     ``TrackerSpec``. The entry points are read once per process (a team is built per robot
     behind a radio); ``available_trackers.cache_clear()`` reads them again."""
     found = dict(TRACKERS)
     for entry in entry_points(group=ENTRY_POINTS):
         if entry.name in found:
-            raise ValueError(f"tracker {entry.name!r} of entry point {entry.value!r} clashes "
-                             f"with a tracker of that name already registered")
-        spec = entry.load()
+            raise PluginError(f"tracker {entry.name!r} of entry point {entry.value!r} clashes "
+                              f"with a tracker of that name already registered")
+        try:
+            spec = entry.load()
+        except Exception as err:  # whatever the plug-in's own import raises
+            raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} (group "
+                              f"{ENTRY_POINTS!r}) does not load: {type(err).__name__}: "
+                              f"{err}") from err
         if not isinstance(spec, TrackerSpec):
-            raise TypeError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
-                            f"TrackerSpec (got {type(spec).__name__})")
+            raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
+                              f"TrackerSpec (got {type(spec).__name__})")
         found[entry.name] = spec
     return MappingProxyType(found)
 
