@@ -6,9 +6,12 @@ and RK4 step) go in lockstep: each period every run's teams decide on what their
 (``runner.decide``: the ``robots/`` strategies themselves, one object per team as in a run
 alone), one compiled call integrates the robots of all of them (``advance_together``), and each
 run's ``Stepper`` records its period and senses the next. A run that ends leaves the batch; the
-others go on. A run no batch can take (the arena, a flow without a kernel) runs alone through
-``run_world``. Every run draws from its own random streams in its own order, so each record is
-bit for bit the record of the run done alone.
+others go on. A run no batch can take (the arena, a flow without a kernel), or that has no
+partner, runs alone through ``run_world``. Every run draws from its own random streams in its
+own order, so each record is bit for bit the record of the run done alone.
+
+What it buys is bounded: the strategies and each run's stepper stay Python per run (about nine
+tenths of a period, ``benchmarks/batch_engine.py``); only the physics is shared.
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ def run_batch(worlds: Sequence[World], progress: bool = False) -> list[RunRecord
     with tqdm(total=len(worlds), desc="batch", unit="run", leave=False,
               disable=not progress) as bar:
         for key, members in groups.items():
-            if key[0] == "alone":
+            if key[0] == "alone" or len(members) == 1:
                 records[members[0]] = run_world(worlds[members[0]])
             else:
                 for i, record in zip(members, _lockstep([worlds[i] for i in members]),
