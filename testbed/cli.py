@@ -38,6 +38,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _use_formats(text: str) -> None:
+    """Choose the figure formats of ``--format`` (matplotlib only when asked for)."""
+    from testbed.figures.style import use_formats
+
+    try:
+        use_formats(text)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Bad input or an operating-system error (a full disk): one line and
     exit 2. SIGINT or SIGTERM: one line and exit 130 or 143. Either way every output in
@@ -51,6 +61,8 @@ def main(argv: list[str] | None = None) -> int:
                 parser.print_help()
                 return 2
             command = f"testbed {args.command}"
+            if getattr(args, "format", "png") != "png":
+                _use_formats(args.format)
             return int(args.func(args) or 0)
         except (UsageError, FlowError, PluginError, OSError) as err:  # OSError: a full disk
             print(f"{command}: error: {err}", file=sys.stderr)

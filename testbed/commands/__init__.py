@@ -5,6 +5,17 @@ FORCE_HELP = "replace --out if the testbed wrote it (docs/design.md, \"The run d
 """The help of every ``--force``: the rule of ``testbed.run.recorder``."""
 
 
+FORMAT_HELP = ("figure formats, comma-separated: png (always written), pdf, svg (vector copies "
+               "beside each PNG); default png")
+"""The help of every ``--format`` (``testbed.figures.style.use_formats``, chosen in
+``testbed.cli.main``)."""
+
+
+def add_format_option(parser) -> None:
+    """``--format`` on a command that writes figures."""
+    parser.add_argument("--format", default="png", metavar="FORMATS", help=FORMAT_HELP)
+
+
 def add_batch_options(parser, what: str) -> None:
     """The options of a study on the batch engine (``testbed.studies.sweep``): where its runs go
     and how a results table of ``what`` ("sweep", "comparison") is finished."""

@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from testbed.commands import FORCE_HELP
+from testbed.commands import FORCE_HELP, add_format_option
 from testbed.errors import UsageError
 from testbed.figures.groundtruth import plot_ftle, plot_manifold
+from testbed.figures.style import flow_units
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
 from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
 from testbed.run.recorder import atomic_directory
@@ -130,7 +131,8 @@ def _ftle_cmd(args) -> int:
                             backward=args.backward)
         direction = "backward" if args.backward else "forward"
         plot_ftle(tmp / "ftle.png", grid.x, grid.y, field, lines,
-                  f"{args.flow}: {direction} FTLE, t0 = {args.t0:g}, T = {T:g}")
+                  f"{args.flow}: {direction} FTLE, t0 = {args.t0:g}, T = {T:g}",
+                  flow_units(args.flow, mapped=False))
     print(f"wrote {out / 'ftle.npz'} and {out / 'ftle.png'} ({grid.nx}x{grid.ny} grid, "
           f"T = {T:g}, {len(lines)} ridges)")
     return 0
@@ -151,7 +153,8 @@ def _pim_cmd(args) -> int:
         which = "unstable" if args.backward else "stable"
         plot_manifold(tmp / "manifold.png", flow, args.t0, region, segment, lines,
                       None if curve is None else curve.polyline(400),
-                      f"{args.flow}: {which} manifold by PIM triples, t = {args.t0:g}")
+                      f"{args.flow}: {which} manifold by PIM triples, t = {args.t0:g}",
+                      flow_units(args.flow, mapped=False))
     print(f"wrote {out / 'manifold.npz'} and {out / 'manifold.png'} ({len(points)} points)")
     return 0
 
@@ -162,6 +165,7 @@ def _common(p) -> None:
                    help="a flow parameter (repeatable); see 'testbed flows'")
     p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    add_format_option(p)
 
 
 def register(sub) -> None:

@@ -7,7 +7,7 @@ import tomllib
 from contextlib import nullcontext
 from pathlib import Path
 
-from testbed.commands import FORCE_HELP
+from testbed.commands import FORCE_HELP, add_format_option
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.run.recorder import unique_directory
@@ -116,12 +116,14 @@ def register(sub) -> None:
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
     p.add_argument("--no-report", action="store_true",
                    help="do not write report.html (testbed report DIR writes it later)")
+    add_format_option(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")
     p.add_argument("--out", default="runs/reproduce", help="output directory")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_format_option(p)
     p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("demo", help=f"run the default scenario ({DEMO_SCENARIO})")

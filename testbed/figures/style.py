@@ -10,6 +10,7 @@ figure comes out the same on every machine.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple
 
 import matplotlib
@@ -17,8 +18,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (pyplot only once the backend is chosen)
 
-__all__ = ["ESTIMATE_COLOUR", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE", "TRUTH_COLOUR",
-           "Units", "flow_units", "plt"]
+__all__ = ["ESTIMATE_COLOUR", "FORMATS", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE",
+           "TRUTH_COLOUR", "Units", "figure_paths", "flow_units", "plt", "save_figure",
+           "scenario_units", "use_formats"]
 
 ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange", "S": "tab:purple"}
 """The colour of each robot role: straddlers L and R, tracker C, and S for a chain's
@@ -66,5 +68,41 @@ def flow_units(slug: str, mapped: bool) -> Units:
     return Units("", "") if slug in PAPER_UNIT_FLOWS and not mapped else Units("m", "s")
 
 
+def scenario_units(scn) -> Units:
+    """The units of a ``testbed.settings.scenario.Scenario`` (``flow_units`` of its flow)."""
+    return flow_units(scn.flow.slug, scn.flow.transform is not None)
+
+
 plt.style.use("default")
 plt.rcParams.update(STYLE)
+
+FORMATS = ("png", "pdf", "svg")
+"""The formats a figure can be written in: PNG always (the reports show it), PDF and SVG as
+vector copies beside it (``--format png,pdf,svg``)."""
+_chosen: list[str] = ["png"]
+
+
+def use_formats(text: str) -> tuple[str, ...]:
+    """Choose the formats of every figure this process writes from ``--format`` (comma-
+    separated); ValueError names an unknown one and the allowed ones."""
+    names = [name.strip().lower() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in FORMATS]
+    if not names or unknown:
+        raise ValueError(f"--format {text!r}: allowed: {', '.join(FORMATS)} (comma-separated)")
+    _chosen[:] = ["png", *(name for name in FORMATS[1:] if name in names)]
+    return tuple(_chosen)
+
+
+def figure_paths(path: Path) -> list[Path]:
+    """``path`` and its copies in the other chosen formats (the same name, their suffixes)."""
+    path = Path(path)
+    own = path.suffix.lstrip(".")
+    return [path, *(path.with_suffix(f".{name}") for name in _chosen if name != own)]
+
+
+def save_figure(fig, path: Path, **options) -> list[Path]:
+    """Write ``fig`` to ``path`` and its copies in the chosen formats; returns their paths."""
+    paths = figure_paths(path)
+    for target in paths:
+        fig.savefig(target, format=target.suffix.lstrip("."), **options)
+    return paths

@@ -1,4 +1,5 @@
-"""The summary figures of a sweep: each metric against each swept parameter."""
+"""The summary figures of a sweep: each metric against each swept parameter, with each axis in
+its unit (the block's scenario's length and time units, ``testbed.figures.style``)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,40 @@ from typing import Any
 
 import numpy as np
 
-from testbed.figures.style import plt
-from testbed.settings.scenario import toml_literal
+from testbed.figures.style import Units, plt, save_figure, scenario_units
+from testbed.settings.scenario import load_scenario, toml_literal
 
-__all__ = ["plot_summary"]
+__all__ = ["plot_summary", "quantity_unit"]
+
+_UNITLESS = {"fraction": ("_fraction", "radio.drop", "radio.burst_"),
+             "d_min": ("_dmin",), "robots": ("strategy.robots",)}
+_DIMENSIONS = {
+    "time": ("first_straddle_loss_t", "duration", "radio_age", "radio.latency", "radio.jitter",
+             "radio.message_period", "radio.hold_after", "control_period"),
+    "length/time": ("arc_speed", "map_rate", "top_speed"),
+    "length": ("error", "map_length", "map_span", "d_min", "d_max", "lookahead", "spacing",
+               "radio.range"),
+}
+"""What each metric or swept key measures, by a piece of its name, first match wins."""
+
+
+def quantity_unit(key: str, units: Units) -> str:
+    """The unit of the metric or scenario key ``key`` in ``units`` ("" if it has none known):
+    "fraction", "d_min", "robots", or a length, time or speed unit."""
+    for unit, pieces in _UNITLESS.items():
+        if any(piece in key for piece in pieces):
+            return unit
+    for dimension, pieces in _DIMENSIONS.items():
+        if any(piece in key for piece in pieces):
+            if not units.length:
+                return "paper units"
+            return dimension.replace("length", units.length).replace("time", units.time)
+    return ""
+
+
+def _label(key: str, units: Units) -> str:
+    unit = quantity_unit(key, units)
+    return f"{key} ({unit})" if unit else key
 
 
 def _number(text: str) -> float | str:
@@ -59,6 +90,11 @@ def plot_summary(spec, rows: list[dict[str, str]], out: Path) -> list[Path]:
     ids = {p.point_id: p for p in spec.points}
     runs = [(ids[r["point_id"]], r) for r in rows
             if r["point_id"] in ids and r["status"] != "error"]
+    block_units = {}
+    for point in spec.points:
+        if point.block not in block_units:
+            scn = load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
+            block_units[point.block] = scenario_units(scn)
     paths = []
     for param in spec.parameters:
         curves = _curves(runs, param)
@@ -67,18 +103,19 @@ def plot_summary(spec, rows: list[dict[str, str]], out: Path) -> list[Path]:
         fig, axes = plt.subplots(len(curves), len(spec.metrics), squeeze=False,
                                  figsize=(4.2 * len(spec.metrics), 3.2 * len(curves)))
         for row_axes, (block, lines) in zip(axes, curves.items(), strict=True):
+            units = block_units[block]
             for ax, metric in zip(row_axes, spec.metrics, strict=True):
                 for others, by_value in lines.items():
                     label = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in others) or block
                     _draw(ax, by_value, metric, label)
-                ax.set_title(block, fontsize=9)
-                ax.set_xlabel(param)
-                ax.set_ylabel(metric)
+                ax.set_title(block)
+                ax.set_xlabel(_label(param, units))
+                ax.set_ylabel(_label(metric, units))
                 ax.grid(alpha=0.3)
-            row_axes[0].legend(fontsize=6)
-        fig.suptitle(f"sweep {spec.name}: mean and std over seeds", fontsize=9)
+            row_axes[0].legend(fontsize=7)
+        fig.suptitle(f"sweep {spec.name}: mean and one standard deviation over seeds")
         path = out / f"sweep-{param.replace('.', '_')}.png"
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
         plt.close(fig)
         paths.append(path)
     return paths

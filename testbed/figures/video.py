@@ -25,7 +25,7 @@ import imageio_ffmpeg
 import numpy as np
 from tqdm import tqdm
 
-from testbed.figures.style import flow_units
+from testbed.figures.style import scenario_units
 from testbed.flows.saddle import ARENA
 from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import Scenario, build_flow
@@ -234,7 +234,7 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
         raise ValueError(f"view {view!r} is not one of {', '.join(map(repr, VIEWS))}")
     if view == "auto":
         view = "mosaic" if scn.localizer.mode in CAMERA_MODES else "topdown"
-    units = flow_units(scn.flow.slug, scn.flow.transform is not None)
+    units = scenario_units(scn)
     overlay = _Overlay(series, truth, build_flow(scn), roles, units.length)
     if view == "mosaic":
         from testbed.cameras import camera_setup, make_renderer

@@ -13,6 +13,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from testbed.figures.plots import plot_trajectories
+from testbed.figures.style import scenario_units
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
@@ -126,7 +127,8 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     truth.save(tmp / "truth.npz")
     if figures:
         plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                          f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles)
+                          f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles,
+                          scenario_units(scn), world.d_min)
     if video and len(record.series["t"]):
         from testbed.figures.video import write_video  # cv2 only when asked for
 

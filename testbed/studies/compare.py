@@ -37,11 +37,10 @@ from scipy.stats import t as student_t
 
 from robots.team.contract import TeamObservation
 from robots.trackers import make_team
-from testbed.figures.plots import draw_tracks
-from testbed.figures.style import plt
+from testbed.figures.studies import compare_grid
+from testbed.figures.style import figure_paths, plt
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
-from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.studies.cases import SPLITS, Case, Suite, load_suite
 from testbed.studies.sweep import interrupt_first, run_sweep
@@ -415,39 +414,13 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     return text
 
 
-def plot_grid(path: Path, rows: Sequence[Mapping[str, str]], runs: Path,
-              panel: float = 2.6) -> None:
-    """Seed 0 of every (case, tracker) run: the truth it recorded at its end, and the tracks."""
-    first = {(r["block"], r["strategy.name"]): r for r in rows if r["seed"] == "0"}
-    cases = list(dict.fromkeys(k[0] for k in first))
-    trackers = list(dict.fromkeys(k[1] for k in first))
-    fig, axes = plt.subplots(len(cases), len(trackers), squeeze=False,
-                             figsize=(panel * len(trackers), panel * len(cases)))
-    for i, case in enumerate(cases):
-        for j, tracker in enumerate(trackers):
-            ax, row = axes[i, j], first.get((case, tracker))
-            ax.set_xticks([])
-            ax.set_yticks([])
-            run = runs / f"{tracker}/{case}-seed0"
-            if row is None or row["status"] == "error" or not (run / "run.npz").is_file():
-                ax.set_title(f"{case} / {tracker}: failed", fontsize=7)
-                continue
-            series = dict(np.load(run / "run.npz"))
-            roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
-            truth = TruthRecord.load(run / "truth.npz")
-            t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
-            for line in truth.polylines(t_end):
-                ax.plot(line[:, 0], line[:, 1], "k-", lw=1.0)
-            draw_tracks(ax, series["true_xy"], roles)
-            box = truth.window
-            ax.set_xlim(box.xmin, box.xmax)
-            ax.set_ylim(box.ymin, box.ymax)
-            ax.set_aspect("equal")
-            ax.set_title(f"{case} / {tracker}\n{100 * float(row['straddle_fraction']):.0f}%, "
-                         f"{float(row['c_error_mean_dmin']):.2f} d_min", fontsize=7)
-    fig.tight_layout()
-    with _replacing(path) as tmp:
-        fig.savefig(tmp)
+def plot_grid(path: Path, rows: Sequence[Mapping[str, str]], runs: Path) -> None:
+    """Seed 0 of every (case, tracker) run (``testbed.figures.studies.compare_grid``), with
+    its copies in the chosen ``--format``s."""
+    fig = compare_grid(rows, runs)
+    for target in figure_paths(path):
+        with _replacing(target) as tmp:
+            fig.savefig(tmp, format=target.suffix.lstrip("."))
     plt.close(fig)
 
 

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from testbed.figures.style import plt
+from testbed.figures.studies import localization_figure
+from testbed.figures.style import plt, save_figure
 from testbed.run.recorder import atomic_directory
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
@@ -132,36 +133,8 @@ def _table(rows: list[dict]) -> str:
 
 
 def _plot(path: Path, rows: list[dict]) -> None:
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-    noise = [r for r in rows if r["sweep"] == "noise"]
-    late = [r for r in rows if r["sweep"] == "latency"]
-    late += [r for r in noise if r["pixel_noise"] == BASE_NOISE and r["latency"] == 0]
-    sweeps = [("pixel_noise", "corner pixel noise (px)", noise), ("latency", "latency (s)", late)]
-    modes = [r for r in rows if r["sweep"] == "mode"]
-    for col, (key, label, sweep) in enumerate(sweeps):
-        sweep = sorted(sweep, key=lambda r: r[key])
-        x = [r[key] for r in sweep]
-        ax = axes[0, col]
-        ax.plot(x, [1e3 * r["position_error_mean"] for r in sweep], "o-", label="position (mm)")
-        ax.plot(x, [r["heading_error_mean_deg"] for r in sweep], "s-", label="heading (deg)")
-        ax.set_xlabel(label)
-        ax.set_title("localizer error, analytic mode (mean)")
-        ax.legend(fontsize=8)
-        ax = axes[1, col]
-        ax.plot(x, [1e3 * r["c_error_mean"] for r in sweep], "o-", label="C error mean (mm)")
-        ax.set_xlabel(label)
-        ax.set_ylabel("C error mean (mm)")
-        twin = ax.twinx()
-        twin.plot(x, [100 * r["straddle_fraction"] for r in sweep], "s--", color="tab:red")
-        twin.set_ylabel("straddle (%)", color="tab:red")
-        twin.set_ylim(0, 105)
-        for r in modes:
-            ax.axhline(1e3 * r["c_error_mean"], lw=0.8, ls=":", color="grey")
-            ax.text(x[-1] if x else 0, 1e3 * r["c_error_mean"], r["mode"], fontsize=7,
-                    va="bottom", ha="right")
-        ax.set_title("tracking (dotted: each mode at its defaults)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig = localization_figure(rows, BASE_NOISE)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 

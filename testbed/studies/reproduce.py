@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.figures.plots import plot_gyre_panels
-from testbed.figures.style import plt
+from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
+from testbed.figures.style import scenario_units
 from testbed.groundtruth.ftle import Grid, ftle
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import execute
@@ -31,21 +31,10 @@ periods of the gyre's oscillation, about three turnovers)."""
 
 def _phase_portrait(path: Path) -> None:
     """Fig. 4: streamlines of the steady wind-driven gyre (A = 10, mu = 0.005, s = 50)."""
-    flow = build_flow(load_scenario("double-gyre-static"))
-    box = flow.domain
-    x = np.linspace(box.xmin, box.xmax, 101)
-    y = np.linspace(box.ymin, box.ymax, 51)
-    grid = np.stack(np.meshgrid(x, y), axis=-1)
-    uv = flow.velocity(0.0, grid)
-    fig, ax = plt.subplots(figsize=(8, 4))
-    ax.streamplot(x, y, uv[..., 0], uv[..., 1], density=1.4, color="k", linewidth=0.7)
-    ax.set_aspect("equal")
-    ax.set_xlim(box.xmin, box.xmax)
-    ax.set_ylim(box.ymin, box.ymax)
-    ax.set_title("Fig. 4: steady wind-driven double gyre (A=10, mu=0.005, eps=0, s=50)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    scn = load_scenario("double-gyre-static")
+    plot_phase_portrait(path, build_flow(scn),
+                        "Fig. 4: steady wind-driven double gyre\n(A = 10, mu = 0.005, eps = 0, "
+                        "s = 50)", scenario_units(scn))
 
 
 def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
@@ -55,7 +44,8 @@ def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
     series = dict(np.load(run_dir / "run.npz"))
     fields = [(t, grid.x, grid.y, ftle(flow, grid, t, FIG5_FTLE_T)) for t in FIG5_TIMES]
     plot_gyre_panels(path, series, fields,
-                     "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles)
+                     "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles,
+                     scenario_units(scn))
 
 
 def _verdict(summary: dict) -> str:

@@ -1,0 +1,150 @@
+"""Figures fit for a paper (docs/design.md "Figures"): units on every axis, legends and colour
+bars, the paper's Fig. 5 layout, no overlapping text, --format vector copies."""
+
+import numpy as np
+import pytest
+from matplotlib.text import Text
+
+from testbed.cli import main
+from testbed.figures import style
+from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
+from testbed.figures.style import Units, plt, use_formats
+from testbed.figures.sweep_plots import quantity_unit
+from testbed.run.world import build_flow
+from testbed.settings.scenario import load_scenario
+
+PAPER = Units("", "")
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the plot functions draw, kept open instead of closed."""
+    figures = []
+    monkeypatch.setattr(plt, "close", figures.append)
+    return figures
+
+
+@pytest.fixture(autouse=True)
+def _png_only():
+    yield
+    use_formats("png")
+
+
+def _texts(fig):
+    """Every visible piece of text of ``fig`` with its extent in pixels."""
+    renderer = fig.canvas.get_renderer()
+    found = {id(t): t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()}
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in found.values()]
+
+
+def _no_overlap(fig):
+    texts = [(s, box) for s, box in _texts(fig) if box.width > 0]
+    for i, (a, box_a) in enumerate(texts):
+        for b, box_b in texts[i + 1:]:
+            assert not box_a.overlaps(box_b), f"{a!r} overlaps {b!r}"
+
+
+def test_a_run_figure_has_units_a_legend_and_the_error_over_time(tmp_path, drawn):
+    from testbed.run.rundir import execute
+
+    execute(load_scenario("star", ["duration=10"]), tmp_path / "run")
+    fig = drawn[-1]
+    plane, errors = fig.axes
+    assert (plane.get_xlabel(), plane.get_ylabel()) == ("x (m)", "y (m)")
+    assert errors.get_xlabel() == "time t (s)"
+    assert errors.get_ylabel() == "distance to the truth (m)"
+    labels = [t.get_text() for t in plane.get_legend().get_texts()]
+    assert labels == ["boundary", "estimate", "L", "C", "R"]
+    series = np.load(tmp_path / "run" / "run.npz")
+    line = next(ln for ln in errors.get_lines() if ln.get_label() == "C (tracker)")
+    assert np.array_equal(line.get_ydata(), series["c_error"][:, 0])
+    _no_overlap(fig)
+
+
+def test_fig5_is_laid_out_as_the_papers_panels(tmp_path, drawn):
+    times = (0.8, 1.4, 1.8, 2.6, 3.0, 3.2, 3.6, 4.0)
+    x, y = np.linspace(0, 100, 21), np.linspace(0, 50, 11)
+    field = np.outer(np.ones(11), np.linspace(0, 1, 21))
+    t = np.linspace(0, 4, 401)
+    series = {"t": t, "true_xy": np.zeros((401, 3, 2)) + 50, "estimate_xy": np.zeros((401, 1, 2))}
+    plot_gyre_panels(tmp_path / "fig5.png", series, [(s, x, y, field) for s in times], "Fig. 5",
+                     ["L", "C", "R"], PAPER)
+    fig = drawn[-1]
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(panels) == 8 and len(fig.axes) == 9  # eight panels and one colour bar
+    rows = sorted({round(ax.get_position().y0, 3) for ax in panels})
+    assert len(rows) == 2  # two rows of four, as in the paper
+    captions = [ax.get_xlabel().splitlines()[-1] for ax in panels]
+    assert captions == [f"({c}) t = {s:g}" for c, s in zip("abcdefgh", times, strict=True)]
+    assert panels[4].get_xlabel().startswith("x (paper units)")
+    assert panels[0].get_ylabel() == "y (paper units)" and panels[1].get_ylabel() == ""
+    assert fig.axes[-1].get_ylabel() == "forward FTLE (paper units)"
+    _no_overlap(fig)
+
+
+def test_fig4_has_axes_and_a_colour_bar(tmp_path, drawn):
+    flow = build_flow(load_scenario("double-gyre-static"))
+    plot_phase_portrait(tmp_path / "fig4.png", flow, "Fig. 4\n(A = 10)", PAPER)
+    fig = drawn[-1]
+    ax, bar = fig.axes
+    assert ax.get_xlabel() == "x (paper units)" and ax.get_ylabel() == "y (paper units)"
+    assert bar.get_ylabel() == "speed |u| (paper units)"
+    _no_overlap(fig)
+
+
+def test_sweep_axes_name_their_units():
+    metres, paper = Units("m", "s"), PAPER
+    assert quantity_unit("straddle_fraction", metres) == "fraction"
+    assert quantity_unit("c_error_mean_dmin", metres) == "d_min"
+    assert quantity_unit("c_error_mean", metres) == "m"
+    assert quantity_unit("arc_speed", metres) == "m/s"
+    assert quantity_unit("radio.latency", metres) == "s"
+    assert quantity_unit("radio.latency", paper) == "paper units"
+    assert quantity_unit("radio.drop", metres) == "fraction"
+    assert quantity_unit("strategy.robots", metres) == "robots"
+    assert quantity_unit("flow.a", metres) == ""
+
+
+def test_format_writes_vector_copies_and_refuses_unknown_ones(tmp_path, capsys):
+    assert main(["run", "star", "--set", "duration=2", "--out", str(tmp_path / "r"), "--quiet",
+                 "--no-report", "--format", "png,pdf,svg"]) == 0
+    out = tmp_path / "r"
+    assert (out / "trajectories.pdf").read_bytes().startswith(b"%PDF")
+    assert b"<svg" in (out / "trajectories.svg").read_bytes()[:2000]
+    assert (out / "trajectories.png").read_bytes().startswith(b"\x89PNG")
+    use_formats("png")
+    assert main(["run", "star", "--set", "duration=2", "--out", str(tmp_path / "s"),
+                 "--format", "png,eps"]) == 2
+    assert capsys.readouterr().err.strip().endswith("allowed: png, pdf, svg (comma-separated)")
+    assert not (tmp_path / "s").exists()
+    assert style.figure_paths(tmp_path / "a.png") == [tmp_path / "a.png"]
+
+
+def test_the_compare_grid_has_a_legend_and_a_readable_width(tmp_path, drawn):
+    from testbed.studies.compare import compare
+    from tests.testbed.test_compare import TINY
+
+    compare(["paper"], TINY, (0,), tmp_path / "c", workers=1)
+    fig = drawn[-1]
+    assert fig.get_size_inches()[0] >= 9.0  # one tracker is not a 416 px thumbnail
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["truth", "L", "C", "R", "start", "end"]
+    panels = fig.axes  # one column: the tracker under the last case, each case at its left
+    assert panels[-1].get_xlabel() == "paper"
+    assert [ax.get_ylabel() for ax in panels] == [case.label for case in TINY.cases]
+    _no_overlap(fig)
+
+
+def test_the_localization_figure_keeps_mm_and_degrees_apart(drawn):
+    from testbed.figures.studies import localization_figure
+
+    rows = [{"sweep": "noise", "pixel_noise": p, "latency": 0.0, "mode": "analytic",
+             "position_error_mean": 1e-4 * (1 + p), "heading_error_mean_deg": 0.1 * (1 + p),
+             "c_error_mean": 1e-3, "straddle_fraction": 1.0} for p in (0.0, 0.1, 1.0)]
+    fig = localization_figure(rows, 0.1)
+    for ax in fig.axes:
+        label = ax.get_ylabel()
+        assert label, "every axis says what it shows"
+        assert not ("mm" in label and "degree" in label)
+    assert fig.axes[0].get_lines()[0].get_ydata()[-1] == pytest.approx(0.2)  # mm
+    assert fig.axes[2].get_lines()[0].get_ydata()[-1] == pytest.approx(0.2)  # degrees
