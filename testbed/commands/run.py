@@ -57,11 +57,10 @@ def _run_seeds(args) -> int:
         summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force)
     print(f"batch directory: {out} ({len(summaries)} runs, one per seed)")
     for scn, summary in zip(scns, summaries, strict=True):
-        line = f"  seed {scn.seed}: {summary['status']}, {len(summary['faults'])} fault(s)"
-        if not args.no_report:
-            line += f", report {write_report(out / f'seed{scn.seed}')}"
-        print(line)
+        print(f"  seed {scn.seed}: {summary['status']}, {len(summary['faults'])} fault(s)")
     print(f"  results: {out / 'results.csv'}")
+    if not args.no_report:  # the batch's index page and each seed's page
+        print(f"  report:  {write_report(out)}")
     return 0
 
 
