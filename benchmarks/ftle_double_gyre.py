@@ -1,72 +1,67 @@
-"""Seconds per FTLE field of the standard double gyre, and its error.
+"""Seconds per FTLE field of the standard double gyre, its error on every node, numbacs beside.
 
-Case: A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on [0, 2] x [0, 1],
-t0 = 0, T = 16 (forward). Prints the compile/warm-up time apart from the
-median of several runs, at the default accuracy (tol = 1e-4), at tol = 1e-3
-and at tol = 5e-3 (the error model is about 8x conservative, so this one still
-meets the 1e-3 error bound of docs/design.md "Performance"), and the largest
-FTLE difference from a reference: scipy solve_ivp DOP853 at rtol = atol =
-1e-12 of the nodes that the grid differences of every 10th node (both axes,
-edges included) use, with the same difference formula. If numbacs is
-importable its time on the same case is printed beside ours (anchor: 0.21 s
-per field on this 2-core machine). The machine is shared: the fastest run is
-printed beside the median, as the median of a run next to other jobs can be
-2-4x the quiet figure.
+Case (docs/design.md "Performance"): A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on
+[0, 2] x [0, 1], t0 = 0, T = 16, forward. The reference is one full-field flow map by scipy
+DOP853 at rtol = atol = 1e-12 (all nodes as one system), turned into FTLE by the same grid
+differences (``ftle_from_flow_map``), so the errors printed are integration errors only. Errors
+are over the interior (every node but the outermost ring, where numbacs leaves 0): the max and the
+99th percentile. numbacs (the ``bench`` extra, ``pip install -e '.[bench]'``) runs in this process
+at its default settings when it is importable. Goal: testbed time <= 0.5 x numbacs' time at an
+interior max error <= numbacs'. Times are after warm-up, the fastest and the median of RUNS (the
+machine is shared: the median next to other jobs can be several times the quiet figure; the load
+is printed). The larger grids (801 x 401, 2001 x 1001) each run in a fresh process that warms up on
+the small grid, so their peak resident memory (``resource.getrusage``) is that field's alone.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import resource
 import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from testbed.flows import make_flow
-from testbed.groundtruth import Grid, ftle, ftle_from_flow_map, rk4_steps
+from testbed.groundtruth import Grid, ftle, ftle_from_flow_map
 
-T, T0, RUNS, EVERY = 16.0, 0.0, 7, 10
-NUMBACS_ANCHOR = 0.21
+T, T0, RUNS = 16.0, 0.0, 7
+SIZES = ((801, 401), (2001, 1001))
+INTERIOR = (slice(1, -1), slice(1, -1))
+
+
+def gyre():
+    return make_flow("double-gyre", A=0.1, eps=0.25, omega=math.pi / 5)
 
 
 def timed(fn, runs=RUNS):
-    """(median seconds, fastest seconds, last result) of ``runs`` calls."""
-    times = []
+    """(fastest seconds, median seconds, last result) of ``runs`` calls."""
+    times, result = [], None
     for _ in range(runs):
         start = time.perf_counter()
         result = fn()
         times.append(time.perf_counter() - start)
-    return statistics.median(times), min(times), result
+    return min(times), statistics.median(times), result
 
 
-def reference(flow, grid: Grid):
-    """FTLE at every EVERY-th node from DOP853 flow maps of the nodes its stencil uses."""
-    rows = np.arange(0, grid.ny, EVERY)
-    cols = np.arange(0, grid.nx, EVERY)
-    need = np.zeros((grid.ny, grid.nx), dtype=bool)
-    for j in rows:
-        for i in cols:
-            for jj in (j - 1, j, j + 1, 2 if j == 0 else j, grid.ny - 3 if j == grid.ny - 1 else j):
-                if 0 <= jj < grid.ny:
-                    need[jj, i] = True
-            for ii in (i - 1, i, i + 1, 2 if i == 0 else i, grid.nx - 3 if i == grid.nx - 1 else i):
-                if 0 <= ii < grid.nx:
-                    need[j, ii] = True
-    start = grid.points()[need]
+def reference(flow, grid: Grid) -> np.ndarray:
+    """The FTLE field from one DOP853 flow map of every node at rtol = atol = 1e-12."""
+    start = grid.points().reshape(-1, 2)
 
     def rhs(t, z):
         return flow.velocity(t, z.reshape(-1, 2)).ravel()
 
     sol = solve_ivp(rhs, (T0, T0 + T), start.ravel(), method="DOP853", rtol=1e-12, atol=1e-12)
-    phi = np.full((grid.ny, grid.nx, 2), np.nan)
-    phi[need] = sol.y[:, -1].reshape(-1, 2)
-    field = ftle_from_flow_map(phi, grid.x, grid.y, T)
-    return rows, cols, field[np.ix_(rows, cols)], int(need.sum()), sol.nfev
+    return ftle_from_flow_map(sol.y[:, -1].reshape(grid.ny, grid.nx, 2), grid.x, grid.y, T)
 
 
-def numbacs_case(grid: Grid):
-    """numbacs' time and field (ny, nx) on the same case, or None if it is not installed."""
+def numbacs_field():
+    """A function (nx, ny) -> numbacs' FTLE field (ny, nx) at its defaults, or None."""
     try:
         from numbacs.diagnostics import ftle_grid_2D
         from numbacs.flows import get_predefined_flow
@@ -74,47 +69,92 @@ def numbacs_case(grid: Grid):
     except ImportError:
         return None
     funcptr, params, _ = get_predefined_flow("double_gyre", int_direction=1.0)
-    dx, dy = grid.x[1] - grid.x[0], grid.y[1] - grid.y[0]
 
-    def field():
-        return ftle_grid_2D(flowmap_grid_2D(funcptr, T0, T, grid.x, grid.y, params), T, dx, dy)
+    def field(grid: Grid) -> np.ndarray:
+        dx, dy = grid.x[1] - grid.x[0], grid.y[1] - grid.y[0]
+        flowmap = flowmap_grid_2D(funcptr, T0, T, grid.x, grid.y, params)
+        return np.asarray(ftle_grid_2D(flowmap, T, dx, dy)).T
 
-    warm = time.perf_counter()
-    field()
-    warm = time.perf_counter() - warm
-    seconds, _, values = timed(field)
-    return warm, seconds, np.asarray(values).T
+    return field
+
+
+def errors(field: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    """(max, 99th percentile) of |field - ref| over the interior nodes."""
+    diff = np.abs(field - ref)[INTERIOR]
+    return float(np.max(diff)), float(np.percentile(diff, 99))
+
+
+def load() -> str:
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def large(tool: str, nx: int, ny: int) -> dict:
+    """Child process: warm up on 201 x 101, then time one field on nx x ny; peak RSS."""
+    flow = gyre()
+    if tool == "testbed":
+        def field(grid):
+            return ftle(flow, grid, T0, T)
+    else:
+        field = numbacs_field()
+    field(Grid(flow.domain, 201, 101))
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.perf_counter()
+    field(Grid(flow.domain, nx, ny))
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"seconds": seconds, "peak_mb": peak / 1024, "added_mb": (peak - base) / 1024}
+
+
+def run_large(tool: str, nx: int, ny: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--large", tool, str(nx), str(ny)],
+                         check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.splitlines()[-1])
 
 
 def main() -> None:
-    flow = make_flow("double-gyre", A=0.1, eps=0.25, omega=math.pi / 5)
+    flow = gyre()
     grid = Grid(flow.domain, 201, 101)
-    print(f"double gyre FTLE: {grid.nx} x {grid.ny} grid, t0 = {T0:g}, T = {T:g}")
+    print(f"double gyre FTLE: {grid.nx} x {grid.ny} grid, t0 = {T0:g}, T = {T:g}; {load()}")
     start = time.perf_counter()
-    ref_rows, ref_cols, ref, nodes, nfev = reference(flow, grid)
-    print(f"reference: DOP853 rtol = atol = 1e-12 on {nodes} nodes ({len(ref_rows)} x "
-          f"{len(ref_cols)} samples), {nfev} evaluations, {time.perf_counter() - start:.1f} s")
-    warm = time.perf_counter()
+    ref = reference(flow, grid)
+    print(f"reference: scipy DOP853 rtol = atol = 1e-12, every node, "
+          f"{time.perf_counter() - start:.1f} s")
+
+    start = time.perf_counter()
     ftle(flow, grid, T0, T)
-    print(f"compile + first field: {time.perf_counter() - warm:.2f} s")
-    for tol in (1e-4, 1e-3, 5e-3):
-        n, h = rk4_steps(flow, T0, T, tol)
-        seconds, fastest, field = timed(lambda tol=tol: ftle(flow, grid, T0, T, tol=tol))
-        error = np.max(np.abs(field[np.ix_(ref_rows, ref_cols)] - ref))
-        print(f"testbed  tol = {tol:g}: RK4 {n} steps of {h:.4f}, {seconds:.3f} s per field "
-              f"(median of {RUNS}, fastest {fastest:.3f} s), max |FTLE error| = {error:.2e}, "
-              f"anchor / median = {NUMBACS_ANCHOR / seconds:.2f}")
-    theirs = numbacs_case(grid)
+    print(f"testbed: compile + first field {time.perf_counter() - start:.2f} s")
+    ours_best, ours_median, field = timed(lambda: ftle(flow, grid, T0, T))
+    ours_max, ours_p99 = errors(field, ref)
+    print(f"testbed: {ours_best:.3f} s per field (median {ours_median:.3f} s of {RUNS}), "
+          f"interior max |error| {ours_max:.2e}, p99 {ours_p99:.1e}")
+
+    theirs = numbacs_field()
     if theirs is None:
-        print("numbacs: not installed (anchor 0.21 s per field on this machine)")
-        return
-    warm, seconds, field = theirs
-    inner = (slice(1, -1), slice(1, -1))
-    error = np.max(np.abs(field[np.ix_(ref_rows, ref_cols)][inner] - ref[inner]))
-    ours, _, _ = timed(lambda: ftle(flow, grid, T0, T))
-    print(f"numbacs: warm-up {warm:.2f} s, {seconds:.3f} s per field, max |FTLE error| "
-          f"(interior samples) = {error:.2e}; testbed / numbacs time = {ours / seconds:.2f}")
+        print("numbacs: not installed (pip install -e '.[bench]'); no ratio")
+    else:
+        start = time.perf_counter()
+        theirs(grid)
+        print(f"numbacs: compile + first field {time.perf_counter() - start:.2f} s")
+        nb_best, nb_median, nb = timed(lambda: theirs(grid))
+        nb_max, nb_p99 = errors(nb, ref)
+        print(f"numbacs: {nb_best:.3f} s per field (median {nb_median:.3f} s of {RUNS}), "
+              f"interior max |error| {nb_max:.2e}, p99 {nb_p99:.1e}")
+        ratio = ours_best / nb_best
+        met = ratio <= 0.5 and ours_max <= nb_max
+        print(f"figure: testbed / numbacs time = {ratio:.2f} (fastest runs; medians "
+              f"{ours_median / nb_median:.2f}), error {ours_max:.2e} vs {nb_max:.2e}; "
+              f"goal: time <= 0.50 at error <= numbacs' -> {'met' if met else 'NOT met'}")
+
+    for nx, ny in SIZES:
+        for tool in ("testbed", "numbacs") if theirs is not None else ("testbed",):
+            r = run_large(tool, nx, ny)
+            print(f"{tool:8s} {nx} x {ny}: {r['seconds']:.2f} s, peak RSS {r['peak_mb']:.0f} MB "
+                  f"({r['added_mb']:+.0f} MB for the field)")
+    print(f"done; {load()}")
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) == 5 and sys.argv[1] == "--large":
+        print(json.dumps(large(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))))
+    else:
+        main()
