@@ -19,14 +19,17 @@ Figures per configuration:
   About omega dt / 2 when turning at omega: PyBullet's explicit integrator
   drifts a turning body outward by (v dt)^2 / (2 R) per physics step.
 
-Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive,
-physics, recorder) on ``arena-star`` with 1, 3 and 10 teams of three, for the
-goal of 30x real time for one team and cost linear in the robots (docs/design.md
-"Performance").
+Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
+recorder) on ``arena-star``, each figure beside its goal (issue 14) and the anchor measured in
+the same run: bare ``stepSimulation`` of the same world (the robots standing at their start,
+motors holding still), the most the whole loop can reach. Goals: 3 robots 50x with the truth
+localizer, 40x with the analytic camera localizer, 25x with planar frames; 9 robots 25x and 30
+robots 8x (truth localizer). The load average is printed first: the machine is shared.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -113,16 +116,40 @@ def star_points(teams: int) -> list[list[float]]:
     return np.column_stack([2.4 + r * np.cos(theta), 2.7 + r * np.sin(theta)]).round(4).tolist()
 
 
-def measure_run(teams: int, seconds: float = 30.0) -> tuple[float, str]:
-    """(real-time factor, status) of a whole ``arena-star`` run with ``teams`` teams of 3."""
-    scn = load_scenario("arena-star", [f"duration={seconds}",
-                                       f"start.points={star_points(teams)}"])
-    with build_world(scn) as world:
+def _scenario(name: str, teams: int, seconds: float):
+    return load_scenario(name, [f"duration={seconds}", f"start.points={star_points(teams)}"])
+
+
+def measure_run(name: str, teams: int, seconds: float = 30.0) -> tuple[float, str]:
+    """(real-time factor, status) of a whole run of scenario ``name`` with ``teams`` teams of 3."""
+    with build_world(_scenario(name, teams, seconds)) as world:
         record = run_world(world)
     return seconds / record.wall_seconds, record.status
 
 
+def physics_alone(teams: int, seconds: float = 10.0) -> float:
+    """Real-time factor of bare ``stepSimulation`` in the ``arena-star`` world of ``teams``
+    teams of 3 (the anchor: the whole loop's ceiling)."""
+    with build_world(_scenario("arena-star", teams, seconds)) as world:
+        sim = world.simulator
+        sim.reset(world.initial_poses, 0.0)
+        steps = int(round(seconds * sim.physics_rate))
+        started = time.perf_counter()
+        for _ in range(steps):
+            p.stepSimulation(physicsClientId=sim.client)
+        return seconds / (time.perf_counter() - started)
+
+
+WHOLE_LOOP = (("arena-star", 1, "truth localizer", 50.0),
+              ("arena-star-analytic", 1, "analytic cameras", 40.0),
+              ("arena-star-planar", 1, "planar frames", 25.0),
+              ("arena-star", 3, "truth localizer", 25.0),
+              ("arena-star", 10, "truth localizer", 8.0))
+"""(scenario, teams of 3, localizer, goal in x real time) of each whole-loop figure."""
+
+
 def main() -> None:
+    print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     print(f"PyBullet arena, physics 240 Hz, control period 0.1 s; {ANCHOR}")
     print(f"{'robots':>6} {'iters':>5} {'drive Hz':>8} {'rtf':>7} {'physics rtf':>11} "
           f"{'unicycle err %':>14} {'faults':>6}")
@@ -133,11 +160,15 @@ def main() -> None:
         f = max(runs, key=lambda r: r.rtf)
         print(f"{f.n_robots:>6} {f.solver_iterations:>5} {f.drive_rate:>8.0f} {f.rtf:>6.1f}x "
               f"{f.physics_rtf:>10.1f}x {f.unicycle_error_pct:>14.3f} {f.faults:>6}")
-    print("whole loop (runner: localizer, strategy, drive, physics, recorder), arena-star, 30 s:")
-    for teams in (1, 3, 10):
-        rtf, status = max(measure_run(teams) for _ in range(2))
-        print(f"  {3 * teams:>2} robots ({teams} teams): {rtf:.1f}x real time ({status})"
-              + ("; goal 30x" if teams == 1 else ""))
+    print("whole loop (runner: localizer, strategy, drive, physics, recorder), 30 s, best of 2;"
+          " anchor = bare physics of the same world, this run:")
+    anchors = {teams: max(physics_alone(teams) for _ in range(2))
+               for teams in sorted({t for _, t, _, _ in WHOLE_LOOP})}
+    for name, teams, localizer, goal in WHOLE_LOOP:
+        rtf, status = max(measure_run(name, teams) for _ in range(2))
+        print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x real time, goal {goal:g}x "
+              f"({'met' if rtf >= goal else 'not met'}), physics alone {anchors[teams]:.1f}x "
+              f"({status})")
 
 
 if __name__ == "__main__":
