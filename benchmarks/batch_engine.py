@@ -125,7 +125,8 @@ def main() -> None:
               f"{rate / limit:>7.1%} {m['decide'] / m['wall']:>8.0%} "
               f"{m['advance'] / m['wall']:>7.0%} {rest / m['wall']:>7.0%} "
               f"{m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB")
-    print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s (issue 14, quiet machine)")
+    print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s on a quiet machine "
+          '(docs/design.md "Performance")')
 
 
 if __name__ == "__main__":

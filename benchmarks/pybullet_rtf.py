@@ -20,11 +20,12 @@ Figures per configuration:
   drifts a turning body outward by (v dt)^2 / (2 R) per physics step.
 
 Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
-recorder) on ``arena-star``, each figure beside its goal (issue 14) and the anchor measured in
-the same run: bare ``stepSimulation`` of the same world (the robots standing at their start,
-motors holding still), the most the whole loop can reach. Goals: 3 robots 50x with the truth
-localizer, 40x with the analytic camera localizer, 25x with planar frames; 9 robots 25x and 30
-robots 8x (truth localizer). The load average is printed first: the machine is shared.
+recorder) on ``arena-star``, each figure beside its goal (docs/design.md "Performance") and
+the anchor measured in the same run: bare ``stepSimulation`` of the same world (the robots
+standing at their start, motors holding still), the most the whole loop can reach. Goals:
+3 robots 50x with the truth localizer, 40x with the analytic camera localizer, 25x with planar
+frames; 9 robots 25x and 30 robots 8x (truth localizer). The load average is printed first:
+the machine is shared.
 """
 
 from __future__ import annotations
