@@ -14,7 +14,7 @@ from testbed.run.rundir import execute
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
-from testbed.sim.kinematic import batch_key
+from testbed.sim.kinematic import advance_together, batch_key
 
 NOISY = ["duration=6", "noise.environmental=0.004", "noise.measurement=0.003",
          "localizer.position_sigma=0.002", "localizer.dropout=0.2"]
@@ -103,3 +103,20 @@ def test_run_seeds_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--seed" in err
     assert not out.exists()
+
+
+def test_a_simulator_advanced_together_refuses_other_commands_than_it_was_advanced_with():
+    worlds = [build_world(load_scenario("star", ["duration=1"], seed)) for seed in (0, 1)]
+    try:
+        sims = [world.simulator for world in worlds]
+        for world in worlds:
+            world.simulator.reset(world.initial_poses, 0.0)
+        speed, heading = np.full(3, 0.1), np.zeros(3)
+        advance_together(sims, [(speed, heading), (speed, heading)])
+        with pytest.raises(ValueError, match="differ from those advanced together"):
+            sims[0].step(speed.copy(), heading, np.zeros((3, 3)))
+        sims[1].step(speed, heading, np.zeros((3, 3)))  # the same arrays complete the period
+        assert sims[1].t == pytest.approx(0.1)
+    finally:
+        for world in worlds:
+            world.close()
