@@ -8,7 +8,8 @@ the arithmetic limit: the flow evaluations of one robot control step (4 per RK4 
 goes is printed too: the teams' strategies (``runner.decide``), the one compiled
 integration of the batch (``advance_together``) and the rest of each run's ``Stepper``
 (sensing, recording, domain checks). Memory: the recorded series per run and the process's
-peak resident set so far.
+peak resident set so far. On a shared machine the wall-clock figures carry the others' load;
+the CPU-time figures (``time.process_time``) beside them are this process's own.
 
     .venv/bin/python benchmarks/batch_engine.py
 """
@@ -87,19 +88,22 @@ def measure(size: int) -> dict:
     worlds = [build_world(scn) for scn in scns]
     try:
         with Timers() as timers:
-            started = time.perf_counter()
+            started, cpu = time.perf_counter(), time.process_time()
             records = batch.run_batch(worlds)
-            wall = time.perf_counter() - started
+            wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     finally:
         for world in worlds:
             world.close()
-    started = time.perf_counter()
+    alone = alone_cpu = 0.0
     for scn in scns:
         with build_world(scn) as world:
+            started, used = time.perf_counter(), time.process_time()
             run_world(world)
-    alone = time.perf_counter() - started
+            alone += time.perf_counter() - started
+            alone_cpu += time.process_time() - used
     steps = sum(len(r.series["t"]) * r.series["true_xy"].shape[1] for r in records)
-    return {"size": size, "steps": steps, "wall": wall, "alone": alone,
+    return {"size": size, "steps": steps, "wall": wall, "alone": alone, "cpu": cpu,
+            "alone_cpu": alone_cpu,
             "decide": timers.decide, "advance": timers.advance,
             "series_mb": sum(v.nbytes for v in records[0].series.values()) / 1e6,
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3}
@@ -109,21 +113,27 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     scn = load_scenario("star")
     evaluations = 4 * substeps(scn.control_period, scn.kinematic.rk4_step) + 1
-    cost = evaluation_cost()
+    cost = evaluation_cost()  # CPU-bound and short: the best of a few takes the load out
+    cost = min([cost] + [evaluation_cost() for _ in range(4)])
     limit = 1.0 / (evaluations * cost)
     print(f"arithmetic limit: {evaluations} flow evaluations per robot control step x "
           f"{cost * 1e9:.0f} ns = {limit:.3g} robot control steps/s")
     measure(1)  # compile
-    print(f"{'batch':>5} {'steps/s':>9} {'alone':>9} {'speedup':>7} {'goal':>7} "
+    print("steps/s: robot control steps per second, wall clock (CPU time); the shares are of the "
+          "lockstep batch's wall time")
+    print(f"{'batch':>5} {'steps/s':>18} {'alone':>18} {'speedup':>7} {'goal':>6} "
           f"{'of limit':>8} {'strategy':>8} {'physics':>7} {'stepper':>7} "
           f"{'series/run':>10} {'peak RSS':>8}")
     for size in SIZES:
         m = measure(size)
         rate, alone = m["steps"] / m["wall"], m["steps"] / m["alone"]
-        rest = m["wall"] - m["decide"] - m["advance"]
-        print(f"{size:>5} {rate:>9.3g} {alone:>9.3g} {rate / alone:>6.2f}x {GOAL:>7.0e} "
-              f"{rate / limit:>7.1%} {m['decide'] / m['wall']:>8.0%} "
-              f"{m['advance'] / m['wall']:>7.0%} {rest / m['wall']:>7.0%} "
+        cpu_rate, alone_cpu = m["steps"] / m["cpu"], m["steps"] / m["alone_cpu"]
+        shares = [m["decide"], m["advance"], m["wall"] - m["decide"] - m["advance"]]
+        cells = (" ".join(f"{x / m['wall']:>{w}.0%}"
+                          for x, w in zip(shares, (8, 7, 7), strict=True))
+                 if m["decide"] else f"{'(alone: no lockstep)':>24}")
+        print(f"{size:>5} {rate:>8.3g} ({cpu_rate:>7.3g}) {alone:>8.3g} ({alone_cpu:>7.3g}) "
+              f"{rate / alone:>6.2f}x {GOAL:>6.0e} {cpu_rate / limit:>7.1%} {cells} "
               f"{m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB")
     print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s on a quiet machine "
           '(docs/design.md "Performance")')

@@ -121,24 +121,28 @@ def _scenario(name: str, teams: int, seconds: float):
     return load_scenario(name, [f"duration={seconds}", f"start.points={star_points(teams)}"])
 
 
-def measure_run(name: str, teams: int, seconds: float = 30.0) -> tuple[float, str]:
-    """(real-time factor, status) of a whole run of scenario ``name`` with ``teams`` teams of 3."""
+def measure_run(name: str, teams: int, seconds: float = 30.0) -> tuple[float, float, str]:
+    """(real-time factor by the wall clock, by this process's CPU time, status) of a whole run
+    of scenario ``name`` with ``teams`` teams of 3."""
     with build_world(_scenario(name, teams, seconds)) as world:
+        cpu = time.process_time()
         record = run_world(world)
-    return seconds / record.wall_seconds, record.status
+        cpu = time.process_time() - cpu
+    return seconds / record.wall_seconds, seconds / cpu, record.status
 
 
-def physics_alone(teams: int, seconds: float = 10.0) -> float:
-    """Real-time factor of bare ``stepSimulation`` in the ``arena-star`` world of ``teams``
-    teams of 3 (the anchor: the whole loop's ceiling)."""
+def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float]:
+    """Real-time factors (wall clock, CPU time) of bare ``stepSimulation`` in the ``arena-star``
+    world of ``teams`` teams of 3 (the anchor: the whole loop's ceiling)."""
     with build_world(_scenario("arena-star", teams, seconds)) as world:
         sim = world.simulator
         sim.reset(world.initial_poses, 0.0)
         steps = int(round(seconds * sim.physics_rate))
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         for _ in range(steps):
             p.stepSimulation(physicsClientId=sim.client)
-        return seconds / (time.perf_counter() - started)
+        return (seconds / (time.perf_counter() - started),
+                seconds / (time.process_time() - cpu))
 
 
 WHOLE_LOOP = (("arena-star", 1, "truth localizer", 50.0),
@@ -162,14 +166,16 @@ def main() -> None:
         print(f"{f.n_robots:>6} {f.solver_iterations:>5} {f.drive_rate:>8.0f} {f.rtf:>6.1f}x "
               f"{f.physics_rtf:>10.1f}x {f.unicycle_error_pct:>14.3f} {f.faults:>6}")
     print("whole loop (runner: localizer, strategy, drive, physics, recorder), 30 s, best of 2;"
-          " anchor = bare physics of the same world, this run:")
+          " anchor = bare physics of the same world, this run; x real time by the wall clock "
+          "(by this process's CPU time):")
     anchors = {teams: max(physics_alone(teams) for _ in range(2))
                for teams in sorted({t for _, t, _, _ in WHOLE_LOOP})}
     for name, teams, localizer, goal in WHOLE_LOOP:
-        rtf, status = max(measure_run(name, teams) for _ in range(2))
-        print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x real time, goal {goal:g}x "
-              f"({'met' if rtf >= goal else 'not met'}), physics alone {anchors[teams]:.1f}x "
-              f"({status})")
+        rtf, cpu_rtf, status = max(measure_run(name, teams) for _ in range(2))
+        wall_anchor, cpu_anchor = anchors[teams]
+        print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x ({cpu_rtf:5.1f}x), goal "
+              f"{goal:g}x ({'met' if rtf >= goal else 'not met'}), physics alone "
+              f"{wall_anchor:.1f}x ({cpu_anchor:.1f}x) ({status})")
 
 
 if __name__ == "__main__":
