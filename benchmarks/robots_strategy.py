@@ -1,5 +1,6 @@
 """Time the team's ``step`` (robots/team/engine.py) on a 120 s run: the paper tracker in a
-chain of 3 (robots/trackers/paper.py), and the hybrid tracker for comparison.
+chain of 3 (robots/trackers/paper.py), and the hybrid, psi-odometry and psi-kalman trackers
+for comparison.
 
 A kinematic run calls ``step`` 1200 times (control period 0.1 s); the goal is
 the whole run in about 0.12 s, so ``step`` should stay well under 100 us. The
@@ -51,6 +52,8 @@ def main() -> None:
         ("paper", "M=41 h=3", {"history": 3}, {}),
         ("paper", "M=81 h=5", {"history": 5}, {"segment_points": 81}),
         ("hybrid", "h=8 (its default)", {}, {}),
+        ("psi-odometry", "h=8 (its default)", {}, {}),
+        ("psi-kalman", "h=8 (its default)", {}, {}),
     ]
     for tracker, name, team, settings in cases:
         best = min(run(tracker, team, settings) for _ in range(5))

@@ -60,8 +60,12 @@ class PsiKalmanSettings(PsiOdometrySettings):
     bias_memory: periods over which the squared bias is averaged (along the boundary the
         shear changes sign, the bias of the zero does not vanish with it); >= 2.
 
-    Chosen on the shipped default suite (the tuning suite had not landed) by
-    ``python -m testbed compare --suite default --strategies psi-kalman --seeds 3``.
+    ``model_noise`` was chosen on the tuning split between 0.01 and 0.3 (``testbed compare
+    --suite tuning --strategies psi-kalman --seeds 1``: 0.3 pulled the sine of the split to
+    0.47 d_min, 0.01 left it at 0.10); ``bias_weight`` between 1 and 10 on cases of the
+    shipped default suite before the split existed (10: the weak star 0.03 d_min against 0.34,
+    the strong star 0.19 against 0.17); ``noise_memory`` and ``bias_memory`` are the drifter's
+    memories, not fitted.
     """
 
     noise_memory: float = field(default=50.0, metadata={"ge": 2})

@@ -46,7 +46,7 @@ import numpy as np
 from robots.estimators.kick_meter import RunningMean
 from robots.estimators.stream_function import across, increment, level_point
 from robots.team.settings import TeamSettings
-from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
+from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView, flow_normal
 from robots.trackers.restoring import MODEL_TEAM, LocalModelSettings, drift_centre
 
 __all__ = ["PsiOdometrySettings", "PsiOdometryTracker", "LoopCloser", "SPEC"]
@@ -61,15 +61,21 @@ class PsiOdometrySettings(LocalModelSettings):
     stall: below this ratio of |u_C| to the straddlers' half velocity difference the J_hat
         normal is the team's blended one; >= 0.
     close_loop: reset the error when C passes its own start on a closed boundary.
+    smooth_normal: take C's flow normal from the local model's velocity at C, fitted to the
+        triple's buffered samples, rather than from C's newest sample alone.
 
-    Chosen on the shipped default suite (H-protocol's tuning suite had not landed) by
-    ``python -m testbed compare --suite default --strategies psi-odometry --seeds 3``.
+    ``div_memory`` (about the kick meter's memory), ``max_pull`` (half the straddle) and
+    ``stall`` (C's flow as slow as the velocity difference across) were set by reasoning, not
+    fitted, and checked on the tuning split (``testbed compare --suite tuning --strategies
+    psi-odometry --seeds 1``); ``smooth_normal`` was chosen there, with and without it (the
+    noisy chain of 9 straddled 99.7% with it, 76% without).
     """
 
     div_memory: float = field(default=50.0, metadata={"ge": 2})
     max_pull: float = field(default=0.5, metadata={"gt": 0})
     stall: float = field(default=1.0, metadata={"ge": 0})
     close_loop: bool = True
+    smooth_normal: bool = True
 
 
 class LoopCloser:
@@ -149,6 +155,11 @@ class PsiOdometryTracker(Tracker):
         half_difference = 0.5 * math.hypot(*(view.flow[2] - view.flow[0]))
         if math.hypot(*view.flow[1]) < self.settings.stall * half_difference:
             return view.blended_normal
+        model = view.model(self.settings.ridge) if self.settings.smooth_normal else None
+        if model is not None:
+            normal = flow_normal(model.u0, view.position[2] - view.position[0])
+            if normal is not None:
+                return normal
         return view.flow_normal
 
     def steer(self, view: TripleView) -> TrackerCommand:
