@@ -20,6 +20,7 @@ from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.figures.style import flow_units
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
 from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
+from testbed.groundtruth.pim import progress as pim_progress
 from testbed.run.recorder import atomic_directory
 from testbed.settings.scenario import parse_value
 
@@ -146,7 +147,8 @@ def _pim_cmd(args) -> int:
     region = _region(args.region, flow)
     out = Path(args.out) if args.out else _default_out("pim", args)
     with atomic_directory(out, force=args.force) as tmp:
-        lines = manifold(flow, segment, region, args.t0, backward=args.backward)
+        with pim_progress(f"pim {args.flow}"):
+            lines = manifold(flow, segment, region, args.t0, backward=args.backward)
         points = np.vstack(lines)
         np.savez_compressed(tmp / "manifold.npz", points=points)
         curve = flow.analytic_boundary(stable=not args.backward)

@@ -17,16 +17,19 @@ manifold B_U (paper Sec. II).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth.integrate import advect, escape_times, flow_rate
 
 __all__ = [
     "WALLS", "PimError", "PimTriple", "TriplePath", "as_segment", "default_t_max",
-    "manifold_point", "propagate_triple", "refine_triple",
+    "manifold_point", "progress", "propagate_triple", "refine_triple",
 ]
 
 WALLS = ("xmin", "xmax", "ymin", "ymax", "no-go (NaN) cell")
@@ -218,9 +221,30 @@ def manifold_point(flow: Flow, segment, t: float = 0.0, region: Box | None = Non
     PimError with the reason when the refinement does not converge.
     """
     triple = refine_triple(flow, segment, t, region, **options)
+    for bar in _BARS:
+        bar.update()
     if not triple.converged:
         raise PimError(f"PIM refinement did not converge: {triple.reason}")
     return triple.centre.copy()
+
+
+_BARS: list = []
+"""The progress bars open in this process (``progress``); each refinement ticks them."""
+PROGRESS_DELAY = 3.0
+"""Seconds of PIM work before its progress bar shows: short work stays silent."""
+
+
+@contextmanager
+def progress(desc: str, enabled: bool = True) -> Iterator[None]:
+    """Count the refinements (``manifold_point``) done inside the block on a tqdm bar on
+    stderr, shown once the work has taken ``PROGRESS_DELAY`` seconds."""
+    with tqdm(desc=desc, unit="triple", disable=not enabled, delay=PROGRESS_DELAY,
+              leave=False) as bar:
+        _BARS.append(bar)
+        try:
+            yield
+        finally:
+            _BARS.remove(bar)
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,7 @@ import os
 import re
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
@@ -226,11 +227,14 @@ def _client(scheduler: str | None, workers: int | None):
             client.close()
             raise UsageError(f"--scheduler {scheduler}: no worker joined the scheduler within "
                              f"{WORKER_TIMEOUT:g} s") from None
+        tqdm.write(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
         return client, None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address="127.0.0.1:0")
-    return Client(cluster), cluster
+    client = Client(cluster)
+    tqdm.write(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
+    return client, cluster
 
 
 @contextmanager

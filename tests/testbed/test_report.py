@@ -2,6 +2,7 @@
 self-contained or relatively linked, replacing only a report the testbed wrote; the pages in
 a browser are tested in test_report_browser.py."""
 
+import re
 from html.parser import HTMLParser
 from urllib.parse import unquote
 
@@ -98,3 +99,14 @@ def test_a_set_page_links_each_run_page(run_dir, tmp_path):
     assert [lk for lk in links if lk.endswith("report.html")] == ["a/report.html",
                                                                    "b/report.html"]
     assert "../report.html" in _links(tmp_path / "set" / "a" / "report.html")
+
+
+def test_a_sweep_on_dask_prints_its_dashboard_address(tmp_path, capsys):
+    spec = tmp_path / "two.toml"
+    spec.write_text('name = "two"\nseeds = [0, 1]\nmetrics = ["straddle_fraction"]\n'
+                    'scenario = "star"\nset = ["duration=1"]\n[grid]\n"strategy.d_min" = [0.3]\n')
+    assert main(["sweep", str(spec), "--workers", "2", "--out", str(tmp_path / "s"),
+                 "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert re.search(r"^Dask dashboard: http://127\.0\.0\.1:\d+/status$", err, re.M), err
+    assert is_report(tmp_path / "s" / "report.html")
