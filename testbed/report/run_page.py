@@ -96,7 +96,7 @@ def run_page(directory: Path, up: str | None = None) -> str:
         f"<p>{status_badge(summary['status'])} {escape(summary['backend'])} backend, a team of "
         f"{summary['team']['size']} ({escape(' '.join(summary['team']['roles']))}), "
         f"{summary['simulated_seconds']:g} simulated {escape(units.time or 'time units')}"
-        + (f" at {rtf:.0f}x real time" if rtf else "") + f", {len(summary['faults'])} "
+        + (f" at {rtf:.3g}x real time" if rtf else "") + f", {len(summary['faults'])} "
         "fault(s).</p>",
         "<h2>Metrics</h2>",
         "<p class=muted>In the scenario's units; <code>*_dmin</code> divided by d_min "
