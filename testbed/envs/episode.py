@@ -24,8 +24,9 @@ END_ON = ("straddle_loss", "faults")
 """What may end an episode early besides a robot leaving the flow's domain (which always
 does): the loss of any triple's straddle, any fault (``summary.json``'s kinds)."""
 RENDER_VIEWS = ("topdown", "camera")
-"""``render()``'s frames: a top-down map drawn like ``trajectories.png``, or what overhead
-camera 0 sees (the arena only; the planar renderer of ``testbed.cameras``)."""
+"""``render()``'s frames: a top-down map drawn like ``trajectories.png``, or what the overhead
+camera that sees the most robots sees (the arena only; the planar renderer of
+``testbed.cameras``)."""
 
 
 @dataclass(frozen=True)
@@ -199,10 +200,14 @@ class Episode:
         if self._renderer is None:
             scn = self.scenario
             setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+            self._cameras = setup.cameras
             # its own stream: drawing frames never changes the run's numbers
             self._renderer = make_renderer("planar", setup, self.n,
                                            np.random.default_rng(scn.seed))
-        frame = self._renderer.render(0, self.world.simulator.poses())
+        poses = self.world.simulator.poses()
+        floor = np.column_stack([poses[:, :2], np.zeros(len(poses))])
+        seen = [int(camera.sees(floor).sum()) for camera in self._cameras]
+        frame = self._renderer.render(int(np.argmax(seen)), poses)
         return np.repeat(frame[..., None], 3, axis=2) if frame.ndim == 2 else frame
 
     def close_world(self) -> None:

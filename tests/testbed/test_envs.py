@@ -47,6 +47,8 @@ def test_team_env_passes_gymnasiums_checker(scenario, overrides, view):
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # something is drawn
+    if view == "camera":  # the camera that sees the robots: their black markers on the floor
+        assert frame.min() < 60 and np.median(frame) > 150
     env.close()
 
 
