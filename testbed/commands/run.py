@@ -93,6 +93,7 @@ def _reproduce(args) -> int:
     out = reproduce(Path(args.out), progress=not args.quiet, force=args.force)
     print(f"figures and report.md in {out}")
     print((out / "report.md").read_text())
+    print(f"report: {write_report(out, progress=not args.quiet)}")
     return 0
 
 
