@@ -52,7 +52,8 @@ def _run_seeds(args) -> int:
         raise UsageError("--seeds runs a batch: it takes neither --seed nor --video")
     scns = [load_scenario(args.scenario, args.set or [], seed)
             for seed in parse_seeds(args.seeds)]
-    base = Path("runs") / f"{scns[0].name}-seeds{args.seeds}-{time.strftime('%Y%m%d-%H%M%S')}"
+    named = args.seeds.replace(":", "-").replace(",", "_").replace(" ", "")
+    base = Path("runs") / f"{scns[0].name}-seeds{named}-{time.strftime('%Y%m%d-%H%M%S')}"
     with nullcontext(Path(args.out)) if args.out else unique_directory(base) as out:
         summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force)
     print(f"batch directory: {out} ({len(summaries)} runs, one per seed)")

@@ -89,17 +89,22 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
             for scn in scenarios]
     if len(set(dirs)) != len(dirs):
         raise ValueError(f"two runs of the batch would share a directory: {dirs}")
-    with ExitStack() as worlds_open:
-        worlds = [worlds_open.enter_context(build_world(scn)) for scn in scenarios]
-        with atomic_directory(out, force=force) as tmp:
-            records = run_batch(worlds, progress=progress)
-            summaries = [summarize(world, record) for world, record in
-                         zip(worlds, records, strict=True)]
-            for name, world, record, summary in zip(dirs, worlds, records, summaries,
-                                                    strict=True):
-                (tmp / name).mkdir()
-                write_run(tmp / name, world, record, summary, figures=figures)
-            _write_results(tmp / "results.csv", dirs, summaries)
+    # kinematic worlds are built together to run in lockstep; an arena world (a physics
+    # client each) is built, run and closed one at a time
+    together = [i for i, scn in enumerate(scenarios) if scn.backend == "kinematic"]
+    chunks = [together] * bool(together) + [[i] for i in range(len(scenarios))
+                                            if i not in together]
+    summaries: list[dict | None] = [None] * len(scenarios)
+    with atomic_directory(out, force=force) as tmp:
+        for chunk in chunks:
+            with ExitStack() as worlds_open:
+                worlds = [worlds_open.enter_context(build_world(scenarios[i])) for i in chunk]
+                records = run_batch(worlds, progress=progress)
+                for i, world, record in zip(chunk, worlds, records, strict=True):
+                    summaries[i] = summarize(world, record)
+                    (tmp / dirs[i]).mkdir()
+                    write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
+        _write_results(tmp / "results.csv", dirs, summaries)
     return summaries
 
 

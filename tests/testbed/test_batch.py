@@ -120,3 +120,18 @@ def test_a_simulator_advanced_together_refuses_other_commands_than_it_was_advanc
     finally:
         for world in worlds:
             world.close()
+
+
+def test_a_batch_of_named_scenarios_writes_name_seed_directories_arena_runs_alone(tmp_path):
+    scns = [load_scenario("arena-star", ["duration=1"], 0), load_scenario("star", NOISY, 2)]
+    summaries = execute_batch(scns, tmp_path / "mixed", figures=False)
+    assert [s["backend"] for s in summaries] == ["pybullet", "kinematic"]
+    for scn in scns:
+        alone = tmp_path / f"alone-{scn.name}"
+        execute(scn, alone, figures=False)
+        with np.load(tmp_path / "mixed" / f"{scn.name}-seed{scn.seed}" / "run.npz") as a, \
+                np.load(alone / "run.npz") as b:
+            assert sorted(a.files) == sorted(b.files)
+            assert all(np.array_equal(a[key], b[key]) for key in a.files)
+    with (tmp_path / "mixed" / "results.csv").open() as f:
+        assert [r["run"] for r in csv.DictReader(f)] == ["arena-star-seed0", "star-seed2"]
