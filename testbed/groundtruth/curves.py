@@ -2,7 +2,8 @@
 
 A polyline is an (n, 2) array of vertices; segment i runs from vertex i to
 i + 1. Consecutive duplicate vertices are dropped. A polyline whose last
-vertex equals its first is closed (the star boundary): it has no ends.
+vertex equals its first is closed (the star boundary): it has no ends, and
+``inside_closed`` tells its inside by the winding number.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from scipy.spatial import cKDTree
 
 from testbed.flows.base import FlowError
 
-__all__ = ["METHODS", "Projection", "distance_to_polyline", "project", "side_of_polyline"]
+__all__ = ["METHODS", "Projection", "distance_to_polyline", "hausdorff", "inside_closed",
+           "project", "resample", "side_of_polyline"]
 
 METHODS = ("auto", "brute", "tree")
 _BRUTE_PAIRS = 2_000_000
@@ -129,14 +131,15 @@ def distance_to_polyline(polyline, points, *, method: str = "auto") -> np.ndarra
     return project(polyline, points, method=method).distance
 
 
-def side_of_polyline(polyline, points, *, atol: float = 0.0) -> np.ndarray:
+def side_of_polyline(polyline, points, *, atol: float = 0.0, extend: bool = True) -> np.ndarray:
     """+1 left of the oriented ``polyline``, -1 right, 0 within ``atol`` of it; int (...).
 
     The side is taken at the closest point: across its segment there; at a
     vertex, against the bisector of the two segments' left normals (the
     pseudo-normal, correct at convex and reflex corners alike); beyond an end
     of an open polyline, against the end segment's line extended, so points
-    past the ends keep a meaningful side.
+    past the ends keep a meaningful side, or, with ``extend=False``, 0 there
+    (no normal projection onto the polyline is defined).
     """
     line = _polyline(polyline)
     pts = _queries(points)
@@ -160,4 +163,58 @@ def side_of_polyline(polyline, points, *, atol: float = 0.0) -> np.ndarray:
     value = np.sum(use * (flat - proj.point.reshape(-1, 2)), axis=-1)
     out = np.sign(value).astype(np.int8)
     out[proj.distance.reshape(-1) <= atol] = 0
+    if not extend and not closed:
+        along = np.sum((flat - line[seg]) * d[seg], axis=-1)
+        beyond = ((seg == 0) & (along < 0)) | ((seg == last) & (along > np.sum(d[seg] ** 2,
+                                                                               axis=-1)))
+        out[beyond] = 0
     return out.reshape(pts.shape[:-1])
+
+
+def inside_closed(polyline, points) -> np.ndarray:
+    """True (...) where ``points`` (..., 2) have a nonzero winding number about the closed
+    ``polyline`` (n, 2) (its last vertex is joined to its first if they differ)."""
+    line = _polyline(polyline)
+    if not np.array_equal(line[0], line[-1]):
+        line = np.vstack([line, line[:1]])
+    pts = _queries(points)
+    flat = pts.reshape(-1, 1, 2)
+    a, b = line[None, :-1], line[None, 1:]
+    cross = (b[..., 0] - a[..., 0]) * (flat[..., 1] - a[..., 1]) \
+        - (flat[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])
+    up = (a[..., 1] <= flat[..., 1]) & (b[..., 1] > flat[..., 1]) & (cross > 0)
+    down = (a[..., 1] > flat[..., 1]) & (b[..., 1] <= flat[..., 1]) & (cross < 0)
+    winding = up.sum(axis=-1) - down.sum(axis=-1)
+    return (winding != 0).reshape(pts.shape[:-1])
+
+
+def resample(polyline, n: int) -> np.ndarray:
+    """(n, 2) points of ``polyline`` equally spaced in arc length, both ends kept."""
+    line = _polyline(polyline)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    s = np.linspace(0.0, arc[-1], n)
+    return np.column_stack([np.interp(s, arc, line[:, 0]), np.interp(s, arc, line[:, 1])])
+
+
+def _dense(line: np.ndarray, per_segment: int) -> np.ndarray:
+    w = np.linspace(0.0, 1.0, per_segment, endpoint=False)[:, None, None]
+    inner = (line[:-1] + w * np.diff(line, axis=0)).transpose(1, 0, 2).reshape(-1, 2)
+    return np.vstack([inner, line[-1:]])
+
+
+def _one_way(a: np.ndarray, b: np.ndarray, per_segment: int, common: bool) -> float:
+    proj = project(b, _dense(a, per_segment))
+    keep = np.ones(proj.distance.shape, dtype=bool)
+    if common and not np.array_equal(b[0], b[-1]):  # past b's ends: not on the common part
+        keep = ~(((proj.segment == 0) & (proj.t == 0.0))
+                 | ((proj.segment == len(b) - 2) & (proj.t == 1.0)))
+    return float(proj.distance[keep].max()) if keep.any() else 0.0
+
+
+def hausdorff(a, b, *, per_segment: int = 8, common: bool = False) -> float:
+    """The Hausdorff distance between polylines ``a`` and ``b`` (each (n, 2)), each side
+    sampled at ``per_segment`` points per segment (exact to the sampling). ``common=True``
+    leaves out the points of either whose closest point is an end of the other: the distance
+    over the part of the curve both cover, for two tracings that stop at different places."""
+    a, b = _polyline(a), _polyline(b)
+    return max(_one_way(a, b, per_segment, common), _one_way(b, a, per_segment, common))

@@ -18,7 +18,7 @@ from testbed.run.recorder import atomic_directory, write_csv, write_json, write_
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
 from testbed.scoring.map_metrics import map_metrics
-from testbed.scoring.metrics import compute_metrics, valid_samples
+from testbed.scoring.metrics import compute_metrics, error_series, valid_samples
 from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import Scenario, resolved_table
 
@@ -74,8 +74,11 @@ def default_out(scn: Scenario) -> Path:
 def summarize(world: World, record: RunRecord) -> dict:
     """``summary.json``: the verdict, the metrics of the valid samples with their
     ``valid_fraction`` (``testbed.scoring.metrics``) and the team's shape, so that a figure
-    drawn from the run directory later needs no guess."""
+    drawn from the run directory later needs no guess. The metrics are computed from the
+    run's error series (``testbed.scoring.metrics.error_series``), which this adds to
+    ``record.series`` for ``run.npz``."""
     scn = world.scenario
+    record.series.update(error_series(record.series, world.truth, world.triples, world.teams))
     valid = valid_samples(record.series, world.flow.domain)
     series = {key: value[valid] for key, value in record.series.items()}
     metrics = compute_metrics(series, world.truth, world.d_min, world.triples,

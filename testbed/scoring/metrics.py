@@ -10,6 +10,11 @@ domain, where the truth is defined (``valid_samples``). ``valid_fraction`` is
 their share of the samples the scenario's duration asks for, so that a run
 that ended early never counts as holding the straddle over time it did not
 run; with no valid sample every score is None.
+
+The scores are computed from the run's error series (``error_series``), which
+``run.npz`` also holds: ``c_error`` (T, trackers), ``side`` (T, N),
+``straddle_ok`` (T, teams) and ``estimate_error`` (T, teams) (docs/design.md
+"The run directory").
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from robots.team import Mode
 from testbed.flows.base import Box
 from testbed.scoring.truth import Truth
 
-__all__ = ["compute_metrics", "valid_samples"]
+__all__ = ["ERROR_SERIES", "compute_metrics", "error_series", "valid_samples"]
 
 
 def _arc_speed(t: np.ndarray, arc: np.ndarray, period: float | None) -> float:
@@ -39,6 +44,35 @@ SCORES = ("c_error_mean", "c_error_p95", "c_error_max", "estimate_error_mean",
 """The metrics of ``compute_metrics`` besides ``d_min``, ``valid_fraction`` and ``*_dmin``."""
 
 
+ERROR_SERIES = ("c_error", "side", "straddle_ok", "estimate_error")
+"""The arrays of ``error_series``, written to ``run.npz`` beside the recorded series."""
+
+
+def error_series(series: dict[str, np.ndarray], truth: Truth, triples: np.ndarray,
+                 teams: list[slice]) -> dict[str, np.ndarray]:
+    """The run's errors against ``truth`` at every recorded sample, from ``true_xy`` and
+    ``estimate_xy``: ``c_error`` (T, trackers) each triple's tracker's distance to the truth, in
+    the order of ``triples`` (K, 3) (rows of the robots, ``World.triples``); ``side`` (T, N) int8,
+    the sign of each robot's signed distance, 0 where the truth is not defined (outside its
+    window); ``straddle_ok`` (T, teams) bool, every triple of the team (its rows ``teams``) with
+    its two straddlers on opposite sides; ``estimate_error`` (T, teams)."""
+    t, xy = series["t"], series["true_xy"]
+    triples = np.asarray(triples, dtype=int).reshape(-1, 3)
+    side = np.asarray(truth.side(t, xy)).astype(np.int8)
+    side[~truth.window.contains(xy)] = 0
+    held = side[:, triples[:, 0]].astype(int) * side[:, triples[:, 2]] < 0
+    team_of = np.array([next(k for k, rows in enumerate(teams) if rows.start <= c < rows.stop)
+                        for c in triples[:, 1]], dtype=int)
+    straddle_ok = np.stack([held[:, team_of == k].all(axis=1) for k in range(len(teams))],
+                           axis=1).reshape(len(t), len(teams))
+    return {
+        "c_error": np.asarray(truth.distance(t, xy[:, triples[:, 1]]), dtype=float),
+        "side": side,
+        "straddle_ok": straddle_ok,
+        "estimate_error": np.asarray(truth.distance(t, series["estimate_xy"]), dtype=float),
+    }
+
+
 def valid_samples(series: dict[str, np.ndarray], domain: Box) -> np.ndarray:
     """(T,) True where every robot of ``series["true_xy"]`` is inside the flow's ``domain``."""
     return domain.contains(series["true_xy"]).all(axis=1)
@@ -49,17 +83,17 @@ def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,
     """The metrics of ``summary.json``: means over every triple (left, tracker, right) of
     ``triples`` (K, 3), rows of the series' robots (``TeamStrategy.triples`` of each team),
     and over the teams' estimates, of the samples of ``series`` (the valid ones, module
-    docstring); ``valid_fraction`` is their number over ``planned`` (default: their number)."""
+    docstring), computed from its error series (``ERROR_SERIES``, by ``error_series`` with the
+    same ``triples``); ``valid_fraction`` is their number over ``planned`` (default: their
+    number)."""
     t, xy = series["t"], series["true_xy"]
     valid_fraction = len(t) / planned if planned else float(len(t) > 0)
     if not len(t):
         return {"d_min": d_min, "valid_fraction": 0.0, **dict.fromkeys(SCORES),
                 **{f"{key}_dmin": None for key in SCORES[:4]}}
     left, centre, right = np.asarray(triples).T
-    estimate = series["estimate_xy"]
-    c_error = truth.distance(t, xy[:, centre])
-    estimate_error = truth.distance(t, estimate)
-    straddle = truth.side(t, xy[:, left]) * truth.side(t, xy[:, right]) < 0
+    c_error, estimate_error, side = series["c_error"], series["estimate_error"], series["side"]
+    straddle = side[:, left].astype(int) * side[:, right] < 0
     lost = np.flatnonzero(~straddle.all(axis=1))
     straddlers = np.unique(np.concatenate([left, right]))
     metrics = {

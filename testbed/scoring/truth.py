@@ -4,6 +4,10 @@
 the saddle), static. ``ManifoldTruth``: the stable manifold of a possibly
 time-dependent flow from the PIM-triple procedure, recomputed every
 ``every`` time units inside a region D (for the double gyre).
+``PolylineTruth``: a curve given as a polyline, closed or open, static or
+moving (``kind = "curve"``, a file). ``LevelSetTruth``: the zero level of a
+gridded scalar field (``kind = "levelset"``, a file). The kinds are
+described in docs/design.md "Ground truth and scores".
 """
 
 from __future__ import annotations
@@ -15,11 +19,20 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
-from testbed.groundtruth.curves import project, side_of_polyline
-from testbed.groundtruth.pim import manifold_point
+from testbed.groundtruth.curves import (
+    hausdorff,
+    inside_closed,
+    project,
+    resample,
+    side_of_polyline,
+)
+from testbed.groundtruth.levelset import LevelSet
+from testbed.groundtruth.manifold import manifold
+from testbed.groundtruth.pim import PimError
 from testbed.settings.scenario import Scenario
 
-__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "TruthRecord", "build_truth"]
+__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "PolylineTruth", "LevelSetTruth",
+           "TruthRecord", "build_truth", "read_curve"]
 
 
 class Truth(ABC):
@@ -91,63 +104,69 @@ class CurveTruth(Truth):
         return c, grad / np.linalg.norm(grad)
 
 
-class ManifoldTruth(Truth):
-    """The PIM-triple stable manifold of a time-dependent flow, as a graph x(y).
+def _right_normal(line: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point of ``line`` nearest ``point`` and the unit normal to the right of it there."""
+    hit = project(line, point)
+    k = int(hit.segment)
+    tangent = line[k + 1] - line[k]
+    return hit.point, np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
 
-    At times 0, every, 2 every, ... the manifold point is refined on horizontal
-    segments of half-width ``half_width`` at ``levels`` heights spanning the
-    region D, each centred where the manifold crossed that height one step
-    before (it moves: docs/design.md "Ground truth and scores"); escape times are capped at
-    ``horizon``. Between those times x(y) is interpolated linearly in time.
-    Valid for a manifold that crosses each height once inside D, like the
-    double gyre's separatrix; a height where the refinement finds no PIM
-    triple (the manifold bends out of D there) is left out of the line.
+
+class PolylineTruth(Truth):
+    """A boundary given as a polyline: ``points`` (K, n, 2) at ``times`` (K,), interpolated
+    linearly in time vertex by vertex (K = 1: static); NaN vertices are left out.
+
+    Signed side: of a ``closed`` curve, -1 inside (nonzero winding number) and +1 outside, as
+    gamma of the star; of an open one, +1 right of its direction and -1 left where a normal
+    projection onto it exists, and beyond its ends 0, where the truth says nothing, or with
+    ``extend`` the side of its end segments' lines extended. A closed curve is turned
+    counter-clockwise, so that its right is its outside.
     """
 
-    def __init__(self, flow: Flow, region: Box, start_x: float, half_width: float,
-                 every: float, duration: float, horizon: float, levels: int, window: Box):
-        self.window, self.every = window, every
-        self.times = every * np.arange(int(np.ceil(duration / every)) + 1)
-        # close to the walls: the separatrix meets the bottom one at the saddle point,
-        # where the team ends up, and points beyond the last level are scored to its end
-        margin = 0.001 * region.height
-        self.heights = np.linspace(region.ymin + margin, region.ymax - margin, levels)
-        self.x = np.empty((len(self.times), levels))
-        centre = np.full(levels, float(start_x))
-        for j, t in enumerate(self.times):
-            for k, y in enumerate(self.heights):
-                segment = np.array([[centre[k] - half_width, y], [centre[k] + half_width, y]])
-                try:
-                    self.x[j, k] = manifold_point(flow, segment, float(t), region,
-                                                  t_max=horizon, tol=1e-6 * region.width)[0]
-                    centre[k] = self.x[j, k]
-                except FlowError:
-                    self.x[j, k] = np.nan
-        if np.isfinite(self.x).sum(axis=1).min() < 2:
-            raise FlowError(f"the PIM truth found fewer than 2 manifold points inside {region} "
-                            "at some time; widen the region or half_width")
+    def __init__(self, window: Box, times: np.ndarray, points: np.ndarray, closed: bool,
+                 extend: bool = False):
+        self.window, self.closed, self.extend = window, bool(closed), extend
+        self.times = np.asarray(times, dtype=float).reshape(-1)
+        self.points = np.asarray(points, dtype=float).reshape(len(self.times), -1, 2).copy()
+        if self.closed:
+            first = self.line(float(self.times[0]))
+            x, y = first[:, 0], first[:, 1]
+            if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) < 0:
+                self.points = self.points[:, ::-1].copy()
+        lengths = np.linalg.norm(np.diff(self.line(float(self.times[0])), axis=0), axis=1)
+        self.period = float(lengths.sum()) if self.closed else None
 
     def line(self, t: float) -> np.ndarray:
-        """(levels, 2) the manifold at time t, interpolated between computed times."""
-        s = np.clip(t / self.every, 0, len(self.times) - 1)
-        j = min(int(s), len(self.times) - 2) if len(self.times) > 1 else 0
-        w = s - j
-        x = self.x[j] if len(self.times) == 1 else (1 - w) * self.x[j] + w * self.x[j + 1]
-        found = np.isfinite(x)
-        return np.column_stack([x[found], self.heights[found]])
+        """(n, 2) the polyline at time ``t``, closed ones with their first vertex last too."""
+        k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 1))
+        line = self.points[k]
+        if k + 1 < len(self.times):
+            w = min(max((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0), 1.0)
+            line = (1 - w) * line + w * self.points[k + 1]
+        line = line[np.isfinite(line).all(axis=1)]
+        if self.closed and len(line) and not np.array_equal(line[0], line[-1]):
+            line = np.vstack([line, line[:1]])
+        return line
 
     def _each_time(self, t, xy, fn):
+        t = np.asarray(t, dtype=float)
+        if len(self.times) == 1:
+            return fn(xy, self.line(float(self.times[0])))
         out = np.empty(xy.shape[:-1])
-        for k, tk in enumerate(np.asarray(t, dtype=float)):
-            out[k] = fn(xy[k], self.line(tk))
+        for k, tk in enumerate(t):
+            out[k] = fn(xy[k], self.line(float(tk)))
         return out
+
+    def _side(self, p, line):
+        if self.closed:
+            return np.where(inside_closed(line, p), -1, 1) * (project(line, p).distance > 0)
+        return -side_of_polyline(line, p, extend=self.extend)
 
     def distance(self, t, xy):
         return self._each_time(t, xy, lambda p, line: project(line, p).distance)
 
     def side(self, t, xy):
-        # negative on the side ``anchor``'s normal points away from, as for a curve's gamma
-        return self._each_time(t, xy, lambda p, line: -side_of_polyline(line, p))
+        return self._each_time(t, xy, self._side)
 
     def arc_position(self, t, xy):
         return self._each_time(t, xy, lambda p, line: project(line, p).arclength)
@@ -156,23 +175,157 @@ class ManifoldTruth(Truth):
         return [self.line(t)]
 
     def record(self):
-        heights = np.broadcast_to(self.heights, self.x.shape)
-        return TruthRecord(self.window, self.times, np.stack([self.x, heights], axis=-1))
+        points = np.concatenate([self.points, self.points[:, :1]], axis=1) if self.closed \
+            else self.points
+        return TruthRecord(self.window, self.times, points)
 
     def anchor(self, point):
-        line = self.line(0.0)
-        hit = project(line, point)
-        k = int(hit.segment)
-        tangent = line[k + 1] - line[k]
-        return hit.point, np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
+        return _right_normal(self.line(float(self.times[0])), np.asarray(point, dtype=float))
+
+
+class ManifoldTruth(PolylineTruth):
+    """The PIM-triple stable manifold of a possibly time-dependent flow inside a region D.
+
+    At times 0, every, 2 every, ... the manifold at that time is traced by PIM continuation
+    (``testbed.groundtruth.manifold``, escape times capped at ``horizon``) from a segment of
+    half-width ``half_width`` across it: at t = 0 the horizontal one centred on ``start``, later
+    the one along the normal of the previous time's manifold at its point nearest ``start``
+    (the manifold moves: docs/design.md "Ground truth and scores"). Ordered along the curve,
+    it may be a closed loop or fold back across a height. Between those times the manifold is
+    interpolated linearly, each time's polyline resampled to a common number of vertices by arc
+    length. Beyond its ends, where D's edge cuts it, the side is that of the end segments'
+    lines extended (the manifold goes on outside D).
+
+    Resolution, the check: points are at most D's height / (``levels`` - 1) apart, closer where
+    the manifold bends, so that each chord stays within a tolerance of its arc
+    (``manifold``'s ``chord``). Starting from ``accuracy`` d_min, the tolerance is halved until
+    two successive tracings at t = 0 lie within ``accuracy`` d_min of each other (Hausdorff
+    distance over the part both cover, ``curves.hausdorff``); the finer of the two is kept and
+    its tolerance used at every time. The chord error falls as h^2, so the kept polyline is
+    within about ``accuracy`` / 3 d_min of the converged one. ``chord`` and ``converged_by``
+    (that last Hausdorff distance) say what the check found.
+    """
+
+    HALVINGS = 6
+    """The most halvings of the chord tolerance before the resolution check gives up."""
+
+    def __init__(self, flow: Flow, region: Box, start, half_width: float, every: float,
+                 duration: float, horizon: float, levels: int, window: Box, d_min: float,
+                 accuracy: float = 0.01):
+        self.every = every
+        start = np.asarray(start, dtype=float)
+        options = {"t_max": horizon, "tol": 1e-6 * region.width,
+                   "spacing": region.height / (levels - 1)}
+        self.chord, self.converged_by = self._resolve(flow, region, start, half_width,
+                                                      accuracy * d_min, options)
+        options["chord"] = self.chord
+        times = every * np.arange(int(np.ceil(duration / every)) + 1)
+        lines, normal, point = [], np.array([1.0, 0.0]), start
+        for t in times:
+            seg = np.stack([point - half_width * normal, point + half_width * normal])
+            line = self._trace(flow, seg, region, float(t), options)
+            lines.append(line)
+            point, normal = _right_normal(line, start)
+        closed = all(np.array_equal(line[0], line[-1]) for line in lines)
+        # one vertex count for all times, at most the shortest chord apart: the resampled
+        # vertices lie on each polyline, which they follow as closely as its own vertices do
+        lengths = [np.linalg.norm(np.diff(line, axis=0), axis=1) for line in lines]
+        shortest = max(min(float(d.min()) for d in lengths), options["spacing"] / 16)
+        count = int(np.ceil(max(float(d.sum()) for d in lengths) / shortest)) + 1
+        points = np.stack([resample(line, count + 1)[:-1] if closed else resample(line, count)
+                           for line in lines])
+        super().__init__(window, times, points, closed, extend=True)
+
+    @staticmethod
+    def _trace(flow, segment, region, t, options) -> np.ndarray:
+        """(n, 2) the manifold at ``t`` through ``segment``, its second end on its right."""
+        try:
+            lines = manifold(flow, segment, region, t, **options)
+        except PimError as err:
+            raise FlowError(f"the PIM truth found no manifold across the segment "
+                            f"{np.round(segment, 6).tolist()} at t = {t:g}: {err}") from None
+        line = lines[0]
+        if len(line) < 2:
+            raise FlowError(f"the PIM truth found fewer than 2 manifold points inside {region} "
+                            f"at t = {t:g}; widen the region or half_width")
+        return line[::-1].copy() if side_of_polyline(line, segment[1]) > 0 else line
+
+    @classmethod
+    def _resolve(cls, flow, region, start, half_width, tolerance, options):
+        """The chord tolerance that passes the resolution check (class docstring), and the
+        Hausdorff distance of its tracing to the coarser one."""
+        segment = np.stack([start - [half_width, 0.0], start + [half_width, 0.0]])
+        chord = tolerance
+        coarse = cls._trace(flow, segment, region, 0.0, {**options, "chord": chord})
+        for _ in range(cls.HALVINGS):
+            fine = cls._trace(flow, segment, region, 0.0, {**options, "chord": chord / 2})
+            gap = hausdorff(coarse, fine, common=True)
+            if gap < tolerance:
+                return chord / 2, gap
+            coarse, chord = fine, chord / 2
+        raise FlowError(f"the PIM truth did not converge to {tolerance:g} (accuracy x d_min) "
+                        f"in {cls.HALVINGS} halvings of its chord tolerance: successive "
+                        f"tracings at {chord:g} are {gap:g} apart; raise truth.levels")
+
+
+class LevelSetTruth(Truth):
+    """The zero level of a gridded field (``testbed.groundtruth.levelset.LevelSet``), static:
+    the side is the sign of the interpolated field (0 outside its grid), the distance is to the
+    nearest of its zero contours, the arc position along that contour (the contours one after
+    another)."""
+
+    def __init__(self, levelset: LevelSet, window: Box):
+        self.levelset, self.window = levelset, window
+        lines = levelset.lines
+        self.offsets = np.concatenate([[0.0], np.cumsum(
+            [np.linalg.norm(np.diff(line, axis=0), axis=1).sum() for line in lines])])
+        closed = len(lines) == 1 and np.array_equal(lines[0][0], lines[0][-1])
+        self.period = float(self.offsets[-1]) if closed else None
+
+    def _nearest(self, xy):
+        hits = [project(line, xy) for line in self.levelset.lines]
+        distance = np.stack([h.distance for h in hits])
+        best = np.argmin(distance, axis=0)
+        arc = np.stack([h.arclength for h in hits]) + self.offsets[:-1].reshape(
+            (-1,) + (1,) * best.ndim)
+        return np.take_along_axis(distance, best[None], 0)[0], \
+            np.take_along_axis(arc, best[None], 0)[0]
+
+    def distance(self, t, xy):
+        return self._nearest(xy)[0]
+
+    def side(self, t, xy):
+        return np.nan_to_num(np.sign(self.levelset.value(xy)), nan=0.0)
+
+    def arc_position(self, t, xy):
+        return self._nearest(xy)[1]
+
+    def polylines(self, t):
+        return list(self.levelset.lines)
+
+    def record(self):
+        lines = self.levelset.lines
+        width = max(len(line) for line in lines)
+        points = np.full((1, sum(width + 1 for _ in lines), 2), np.nan)
+        for k, line in enumerate(lines):  # one NaN row between contours
+            points[0, k * (width + 1):k * (width + 1) + len(line)] = line
+        return TruthRecord(self.window, np.zeros(1), points)
+
+    def anchor(self, point):
+        point = np.asarray(point, dtype=float)
+        line = min(self.levelset.lines, key=lambda ln: float(project(ln, point).distance))
+        c = project(line, point).point
+        grad = self.levelset.gradient(c)
+        return c, grad / np.linalg.norm(grad)
 
 
 class TruthRecord:
     """The truth's boundary at the times it was computed, written with a run (``truth.npz``)
     so that figures and videos drawn later need not compute it again.
 
-    ``times`` (K,); ``points`` (K, M, 2), NaN where the boundary was not found at that time;
-    between two times the boundary is interpolated linearly, as ``ManifoldTruth`` does.
+    ``times`` (K,); ``points`` (K, M, 2), NaN where the boundary was not found at that time
+    (a row of NaN between two pieces of the boundary ends one and starts the other); between
+    two times the boundary is interpolated linearly, as ``ManifoldTruth`` does.
     """
 
     def __init__(self, window: Box, times: np.ndarray, points: np.ndarray) -> None:
@@ -186,7 +339,9 @@ class TruthRecord:
         if k + 1 < len(self.times):
             w = (t - self.times[k]) / (self.times[k + 1] - self.times[k])
             line = (1 - w) * line + w * self.points[k + 1]
-        return [line[np.isfinite(line).all(axis=1)]]
+        finite = np.isfinite(line).all(axis=1)
+        pieces = np.split(np.arange(len(line)), np.flatnonzero(~finite))
+        return [line[i[finite[i]]] for i in pieces if finite[i].sum() >= 2]
 
     def save(self, path) -> None:
         w = self.window
@@ -199,9 +354,75 @@ class TruthRecord:
             return cls(Box(*data["window"]), data["times"], data["points"])
 
 
+def _array(data, name: str, path: str, what: str) -> np.ndarray:
+    if name not in data.files:
+        raise UsageError(f"[truth] {path}: no array '{name}' ({what}); the file holds "
+                         f"{', '.join(data.files) or 'nothing'}")
+    value = np.asarray(data[name])
+    if value.dtype.kind not in "fiub":
+        raise UsageError(f"[truth] {path}: array '{name}' must be numeric, got {value.dtype}")
+    return value.astype(float) if value.dtype.kind != "b" else value
+
+
+def _load(path: str):
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise UsageError(f"[truth] {path}: not an .npz archive of named arrays ({err})") from None
+
+
+def read_curve(path: str, window: Box) -> PolylineTruth:
+    """A ``kind = "curve"`` file: ``points`` (n, 2), the format ``testbed pim`` writes, or
+    (nt, n, 2) with ``t`` (nt) increasing for a moving curve; ``closed`` (a boolean scalar,
+    default: whether the first vertex equals the last)."""
+    with _load(path) as data:
+        points = _array(data, "points", path, "(n, 2) vertices, or (nt, n, 2) with t (nt)")
+        if points.ndim == 2:
+            points, times = points[None], np.zeros(1)
+        elif points.ndim == 3:
+            times = _array(data, "t", path, "(nt) times of a moving curve's points (nt, n, 2)")
+            if times.shape != (len(points),) or not np.all(np.diff(times) > 0) \
+                    or not np.all(np.isfinite(times)):
+                raise UsageError(f"[truth] {path}: 't' must be {len(points)} increasing finite "
+                                 f"times, one per row of 'points', got shape {times.shape}")
+        else:
+            points, times = np.zeros((1, 0, 2)), np.zeros(1)
+        if points.shape[-1] != 2 or points.shape[1] < 2:
+            raise UsageError(f"[truth] {path}: 'points' must be (n, 2) or (nt, n, 2) with n >= 2,"
+                             f" got shape {_array(data, 'points', path, '').shape}")
+        if np.isfinite(points).all(axis=-1).sum(axis=1).min() < 2:
+            raise UsageError(f"[truth] {path}: 'points' has fewer than 2 finite vertices at some "
+                             "time")
+        first, last = points[0, 0], points[0, -1]
+        closed = bool(_array(data, "closed", path, "")) if "closed" in data.files \
+            else bool(np.array_equal(first, last))
+    if closed and np.array_equal(first, last):
+        points = points[:, :-1]
+    return PolylineTruth(window, times, points, closed)
+
+
+def read_levelset(path: str, window: Box) -> LevelSetTruth:
+    """A ``kind = "levelset"`` file: ``x`` (nx), ``y`` (ny) and ``field`` (ny, nx)."""
+    with _load(path) as data:
+        x, y = _array(data, "x", path, "(nx) node x"), _array(data, "y", path, "(ny) node y")
+        field = _array(data, "field", path, "(ny, nx) the scalar field whose zero is the truth")
+    try:
+        levelset = LevelSet(x, y, field)
+    except FlowError as err:
+        raise UsageError(f"[truth] {path}: {err}") from None
+    box = levelset.box
+    inner = Box(max(window.xmin, box.xmin), min(window.xmax, box.xmax),
+                max(window.ymin, box.ymin), min(window.ymax, box.ymax))
+    return LevelSetTruth(levelset, inner)
+
+
 def build_truth(scn: Scenario, flow: Flow) -> Truth:
     """The truth a scenario names, for the flow the robots live in (already
     time-reversed for an unstable manifold, whose stable manifold it then is)."""
+    if scn.truth.kind == "curve":
+        return read_curve(scn.truth.path, flow.domain)
+    if scn.truth.kind == "levelset":
+        return read_levelset(scn.truth.path, flow.domain)
     if scn.truth.kind == "analytic":
         curve = flow.analytic_boundary(stable=True)
         if curve is None:
@@ -211,7 +432,8 @@ def build_truth(scn: Scenario, flow: Flow) -> Truth:
     spec = scn.truth
     start = scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
     try:
-        return ManifoldTruth(flow, Box(*spec.region), start[0], spec.half_width, spec.every,
-                             scn.duration, spec.horizon, spec.levels, flow.domain)
+        return ManifoldTruth(flow, Box(*spec.region), start, spec.half_width, spec.every,
+                             scn.duration, spec.horizon, spec.levels, flow.domain,
+                             scn.strategy.team.d_min, spec.accuracy)
     except FlowError as err:
         raise UsageError(f"{scn.source}: [truth] {err}") from None

@@ -56,6 +56,7 @@ from testbed.validation import (
 
 __all__ = [
     "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "PimTruth",
+    "CurveFileTruth", "LevelsetTruth",
     "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
@@ -113,8 +114,10 @@ class AnalyticTruth:
 @dataclass(frozen=True, kw_only=True)
 class PimTruth(AnalyticTruth):
     """``kind = "pim"``: the manifold of the PIM-triple procedure inside ``region`` D
-    [xmin, xmax, ymin, ymax], found on segments of half-width ``half_width`` at ``levels`` heights,
-    recomputed every ``every`` time units with escape times capped at ``horizon``
+    [xmin, xmax, ymin, ymax], traced along the curve from a segment of half-width
+    ``half_width`` across it, recomputed every ``every`` time units with escape times capped at
+    ``horizon``; its point spacing starts at D's height / (``levels`` - 1) and is halved until
+    the polyline is within ``accuracy`` d_min of a converged one
     (``testbed.scoring.truth.ManifoldTruth``)."""
 
     kind: str = "pim"
@@ -123,17 +126,41 @@ class PimTruth(AnalyticTruth):
     every: float = field(metadata={"gt": 0})
     horizon: float = field(metadata={"gt": 0})
     levels: int = field(default=15, metadata={"ge": 2})
+    accuracy: float = field(default=0.01, metadata={"gt": 0})
+
+
+@dataclass(frozen=True, kw_only=True)
+class CurveFileTruth(AnalyticTruth):
+    """``kind = "curve"``: a polyline from the ``.npz`` file ``path``, in the format ``testbed
+    pim`` writes: ``points`` (n, 2), optionally ``closed``, or a moving curve ``points``
+    (nt, n, 2) at times ``t`` (nt) (``testbed.scoring.truth.PolylineTruth``)."""
+
+    kind: str = "curve"
+    path: str = field(metadata={DATA_FILE: True})
+
+
+@dataclass(frozen=True, kw_only=True)
+class LevelsetTruth(AnalyticTruth):
+    """``kind = "levelset"``: the zero level of a gridded scalar field in the ``.npz`` file
+    ``path``: ``x`` (nx), ``y`` (ny), ``field`` (ny, nx)
+    (``testbed.scoring.truth.LevelSetTruth``)."""
+
+    kind: str = "levelset"
+    path: str = field(metadata={DATA_FILE: True})
 
 
 @dataclass(frozen=True)
 class Assumption1Start:
     """``kind = "assumption1"``: one team per point of ``points``; its middle tracker on the truth
     nearest the point, its trackers ``spacing`` apart along the truth and its straddlers at d_min
-    on either side along the normal (paper Assumption 1, ``testbed.run.start``)."""
+    on either side along the normal (paper Assumption 1, ``testbed.run.start``). ``disable``:
+    [robot, t] pairs, robots (indices over all teams) whose motors and radio die at time t: the
+    robot drifts and its chain re-forms without it (``testbed.run.disable``)."""
 
     kind: str = "assumption1"
     points: tuple[tuple[float, float], ...] = ()
     spacing: float = field(default=1.0, metadata={"gt": 0})
+    disable: tuple[tuple[int, float], ...] | None = None
 
     def violations(self) -> list[tuple[str, str]]:
         return [] if self.points else [("points", "needs at least one [x, y]")]
@@ -210,7 +237,8 @@ class Scenario:
     """The data files by the dotted key that names them (``flow.path``)."""
 
 
-TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth}
+TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth, "curve": CurveFileTruth,
+          "levelset": LevelsetTruth}
 STARTS = {"assumption1": Assumption1Start, "explicit": ExplicitStart}
 LOCALIZERS = {"truth": TruthLocalizerSettings, **dict.fromkeys(CAMERA_MODES,
                                                                CameraLocalizerSettings)}
@@ -369,7 +397,15 @@ class _Reader:
         owners = _owners(key, {v: fields_of(c) for v, c in variants.items()}, fields_of(cls))
         table = self.prune(where, self.table(where), fields_of(cls), f"{where}.{key}",
                            f" of {where}.{key} {value!r}", owners)
-        return build(cls, table, where, self.origins, defaults={key: value})
+        return build(cls, self.data_files_of(where, cls, table), where, self.origins,
+                     defaults={key: value})
+
+    def data_files_of(self, where: str, cls: type, table: dict) -> dict:
+        """``table`` with the data-file fields of ``cls`` resolved (``data_file``)."""
+        for f in dataclasses.fields(cls):
+            if f.metadata.get(DATA_FILE) and isinstance(table.get(f.name), str):
+                table[f.name] = self.data_file(f"{where}.{f.name}", table[f.name])
+        return table
 
     def optional(self, name: str, cls: type, wanted: bool, switch: str, reason: str):
         """A table read only when ``wanted`` (the backend or localizer mode reads it)."""
@@ -418,9 +454,7 @@ class _Reader:
         table = self.prune("flow", table, ["slug", "transform", *fields_of(params_cls)],
                            "flow.slug", f" of flow {slug!r}", owners)
         table.pop("slug")
-        for f in dataclasses.fields(params_cls):
-            if f.metadata.get(DATA_FILE) and isinstance(table.get(f.name), str):
-                table[f.name] = self.data_file(f"flow.{f.name}", table[f.name])
+        table = self.data_files_of("flow", params_cls, table)
         params = build(params_cls, table, "flow", self.origins, context=f" of flow {slug!r}")
         if transform is not None:
             transform = build(ArenaTransform, transform, "flow.transform", self.origins)

@@ -24,7 +24,7 @@ from testbed.figures.style import plt, save_figure
 from testbed.run.recorder import atomic_directory
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
-from testbed.scoring.metrics import compute_metrics
+from testbed.scoring.metrics import compute_metrics, error_series
 from testbed.sensors.localizer import Localizer, LocalizerReading
 from testbed.settings.scenario import load_scenario
 
@@ -100,7 +100,9 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
     told, true = np.array(recording.told), np.array(recording.true)
     position = np.linalg.norm(told[..., :2] - true[..., :2], axis=-1)
     heading = np.degrees(np.abs((told[..., 2] - true[..., 2] + np.pi) % (2 * np.pi) - np.pi))
-    metrics = compute_metrics(record.series, world.truth, world.d_min, world.triples)
+    series = record.series | error_series(record.series, world.truth, world.triples,
+                                          world.teams)
+    metrics = compute_metrics(series, world.truth, world.d_min, world.triples)
     spec = world.scenario
     simulated = len(record.series["t"]) * spec.control_period
     return {
