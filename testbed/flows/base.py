@@ -7,6 +7,7 @@ Noise is never part of a flow (docs/paper-readings.md P9): simulators and probes
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -107,6 +108,12 @@ class Flow(ABC):
             step[j] = h
             cols.append((self.velocity(t, xy + step) - self.velocity(t, xy - step)) / (2 * h))
         return np.stack(cols, axis=-1)
+
+    @property
+    def time_span(self) -> tuple[float, float]:
+        """The times at which the flow has values: every time (an analytic flow, a steady
+        grid) unless it is data over a time span (an unsteady gridded flow)."""
+        return (-math.inf, math.inf)
 
     def compiled(self) -> CompiledFlow | None:
         """The numba kernel of this flow, or None when it has none."""

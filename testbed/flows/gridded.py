@@ -1,26 +1,37 @@
-"""A velocity field given on a regular grid in an ``.npz`` file, interpolated trilinearly.
+"""A velocity field given on a regular grid, read from a file and interpolated trilinearly.
 
-File layout (what ``sample_grid`` writes and ``GriddedFlow`` reads):
+The file (``GriddedParams.path``) is read into one in-memory ``testbed.flows.data.Grid`` by the
+reader of its ``format`` (``"auto"``: by the name, ``.nc``/``.nc4``/``.cdf`` NetCDF, a glob
+pattern or ``.txt``/``.dat``/``.vec`` PIV, any other ``.npz``):
 
-- ``t`` (nt,): sample times, strictly increasing and uniform; nt = 1 makes a
-  steady field, valid at every time;
-- ``x`` (nx,), ``y`` (ny,): node coordinates, strictly increasing and uniform,
-  nx, ny >= 2;
-- ``u``, ``v`` (nt, ny, nx): the velocity components at (t[k], y[j], x[i]).
+- ``.npz`` (``testbed.flows.data.npz``, what ``sample_grid`` writes): arrays ``t`` (nt,), ``x``
+  (nx,), ``y`` (ny,), ``u``, ``v`` (nt, ny, nx), in the flow's own units;
+- NetCDF (``testbed.flows.data.netcdf``): CF velocity, lon/lat or x/y, CF times, depth levels,
+  read lazily, in metres, seconds and m/s;
+- PIV (``testbed.flows.data.piv``): OpenPIV-style text files, one per frame, ``frame_interval``
+  apart.
 
-Interpolation is linear in x, y and t (bilinear in space for nt = 1), exact
-at the nodes. Outside the grid (space, or time when nt > 1) the checked
-Python API either raises FlowError (``extrapolate="error"``, naming the
-coordinate and the span) or holds the nearest edge value
-(``extrapolate="clamp"``). The compiled kernel cannot raise: it always clamps,
-and it returns NaN for NaN inputs.
+``region`` [xmin, xmax, ymin, ymax] (the file's coordinates) and ``time_window`` [t0, t1] (the
+file's times; NetCDF: seconds, see its reader) keep the nodes that cover them; a NetCDF file is
+cut before it is read. ``GriddedFlow.from_grid(grid)`` interpolates a grid made in memory.
+
+Axes: strictly increasing and uniform, nx, ny >= 2; nt = 1 makes a steady field, valid at every
+time. Interpolation is linear in x, y and t (bilinear in space for nt = 1), exact at the nodes.
+A NaN node (land, a masked PIV vector) makes every cell it is a corner of a no-go cell: the
+interpolant is NaN there; a robot that reaches one runs aground (``testbed.sim.faults``) and
+ground truth takes it as leaving the domain (``testbed.groundtruth.integrate``). Outside the grid
+(space, or time when nt > 1) the checked Python API either raises FlowError (``extrapolate =
+"error"``, naming the time or point and the grid's span) or holds the nearest edge value
+(``extrapolate="clamp"``). The compiled kernel cannot raise: it always clamps, and it returns NaN
+for NaN inputs; a run is checked against the grid's time span before it starts
+(``testbed.run.world``), and PIM escape times are capped at its end (``time_span``).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import typing
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -30,29 +41,97 @@ import numpy as np
 
 from testbed.flows._kernels import as_points, leading_shape, stack_matrix, stack_vector
 from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
+from testbed.flows.data import Grid, read_netcdf, read_npz, read_piv
+from testbed.flows.data.grid import fail
 
-__all__ = ["EXTRAPOLATE", "GriddedFlow", "GriddedParams", "sample_grid"]
+__all__ = ["EXTRAPOLATE", "FORMATS", "GriddedFlow", "GriddedParams", "grid_format",
+           "sample_grid"]
 
 Extrapolate = Literal["error", "clamp"]
 EXTRAPOLATE = typing.get_args(Extrapolate)
 """What the Python API does outside the grid."""
+Format = Literal["auto", "npz", "netcdf", "piv"]
+FORMATS = typing.get_args(Format)
+"""The readers of ``GriddedParams.format``."""
+
+_SUFFIXES = {".npz": "npz", ".nc": "netcdf", ".nc4": "netcdf", ".cdf": "netcdf",
+             ".txt": "piv", ".dat": "piv", ".vec": "piv"}
+_NETCDF_KEYS = ("u_var", "v_var", "depth", "origin_lon", "origin_lat", "epoch")
+"""Settings read by the NetCDF reader only (``frame_interval``: the PIV reader only)."""
 
 _HEADER = 9
 """Packed parameters: [nt, ny, nx, t0, dt, y0, dy, x0, dx, u.ravel(), v.ravel()]."""
 
-_UNIFORM_RTOL = 1e-8
 _EDGE_RTOL = 1e-9
 """Points this close to the edge (relative to the span) count as inside."""
 
 
+def grid_format(path: str, format: str = "auto") -> str:
+    """The reader of ``path``: ``format`` itself, or for ``"auto"`` the one its name says (a
+    glob pattern is PIV frames; any other name is read as ``.npz``)."""
+    if format != "auto":
+        return format
+    if any(c in Path(path).name for c in "*?["):
+        return "piv"
+    return _SUFFIXES.get(Path(path).suffix.lower(), "npz")
+
+
 @dataclass(frozen=True)
 class GriddedParams:
-    """``path`` of the .npz file and the ``extrapolate`` policy (one of EXTRAPOLATE). A scenario
-    resolves a ``"data_file"`` field against the file that names it and records its sha256
-    (``testbed.settings.scenario``)."""
+    """``path`` of the data file (a glob pattern for PIV frames) and the ``extrapolate`` policy
+    (one of EXTRAPOLATE); the reader (``format``) and its settings as in the module docstring
+    and the readers': ``region``, ``time_window`` (every format), ``u_var``, ``v_var``,
+    ``depth``, ``origin_lon``, ``origin_lat``, ``epoch`` (NetCDF), ``frame_interval`` (PIV). A
+    scenario resolves a ``"data_file"`` field against the file that names it and records its
+    sha256 (``testbed.settings.scenario``)."""
 
     path: str = field(metadata={"data_file": True})
     extrapolate: Extrapolate = "error"
+    format: Format = "auto"
+    region: tuple[float, float, float, float] | None = None
+    time_window: tuple[float, float] | None = None
+    u_var: str = ""
+    v_var: str = ""
+    depth: float | None = None
+    origin_lon: float | None = field(default=None, metadata={"ge": -180.0, "le": 360.0})
+    origin_lat: float | None = field(default=None, metadata={"gt": -90.0, "lt": 90.0})
+    epoch: str = ""
+    frame_interval: float | None = field(default=None, metadata={"gt": 0.0})
+
+    def violations(self) -> list[tuple[str, str]]:
+        found = []
+        if self.region is not None and not (self.region[0] < self.region[1]
+                                            and self.region[2] < self.region[3]):
+            found.append(("region", "must be [xmin, xmax, ymin, ymax] with xmin < xmax and "
+                                    "ymin < ymax"))
+        if self.time_window is not None and not self.time_window[0] <= self.time_window[1]:
+            found.append(("time_window", "must be [t0, t1] with t0 <= t1"))
+        kind = grid_format(self.path, self.format)
+        defaults = GriddedParams(self.path)
+        unread = [k for k in _NETCDF_KEYS if kind != "netcdf"
+                  and getattr(self, k) != getattr(defaults, k)]
+        if kind != "piv" and self.frame_interval is not None:
+            unread.append("frame_interval")
+        found += [(k, f"is read only for {'PIV' if k == 'frame_interval' else 'NetCDF'} files, "
+                      f"not for format {kind!r}") for k in unread]
+        return found
+
+
+def read_grid(params: GriddedParams) -> Grid:
+    """The grid of ``params.path`` by its format's reader, cut to the region and time window."""
+    kind = grid_format(params.path, params.format)
+    if kind == "netcdf":
+        return read_netcdf(params.path, u_var=params.u_var, v_var=params.v_var,
+                           depth=params.depth, origin_lon=params.origin_lon,
+                           origin_lat=params.origin_lat, region=params.region,
+                           time_window=params.time_window, epoch=params.epoch)
+    if kind == "piv":
+        grid = read_piv(params.path, params.frame_interval)
+    else:
+        grid = read_npz(params.path)
+    if params.region is None and params.time_window is None:
+        return grid
+    return grid.cut(params.region, params.time_window)
 
 
 @numba.njit(cache=True)
@@ -127,41 +206,6 @@ def _interpolate_many(t, x, y, p):
     return out
 
 
-def _fail(path, message: str) -> FlowError:
-    return FlowError(f"gridded flow {path}: {message}")
-
-
-def _read(path: str) -> dict[str, np.ndarray]:
-    try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise _fail(path, f"cannot read the file ({err})") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise _fail(path, "not an .npz archive of named arrays (t, x, y, u, v)")
-    with data:
-        try:
-            return {key: np.asarray(data[key]) for key in data.files}
-        except (OSError, ValueError, zipfile.BadZipFile) as err:
-            raise _fail(path, f"cannot read the arrays ({err})") from None
-
-
-def _axis(path, arrays: dict, key: str, minimum: int) -> np.ndarray:
-    axis = arrays[key]
-    if axis.ndim != 1 or axis.size < minimum or not np.issubdtype(axis.dtype, np.number):
-        raise _fail(path, f"'{key}' must be a 1-D numeric array of at least {minimum} "
-                          f"value(s), got dtype {axis.dtype} shape {axis.shape}")
-    axis = axis.astype(float)
-    if not np.all(np.isfinite(axis)):
-        raise _fail(path, f"'{key}' has non-finite values")
-    steps = np.diff(axis)
-    if np.any(steps <= 0):
-        raise _fail(path, f"'{key}' must be strictly increasing")
-    if steps.size and np.ptp(steps) > _UNIFORM_RTOL * steps.mean():
-        raise _fail(path, f"'{key}' must be uniformly spaced (steps range "
-                          f"{steps.min():.6g} .. {steps.max():.6g})")
-    return axis
-
-
 class GriddedFlow(Flow):
     """Trilinear interpolation of a gridded (t, y, x) velocity file (see the module docstring)."""
 
@@ -170,30 +214,25 @@ class GriddedFlow(Flow):
 
     def __init__(self, params: GriddedParams):
         self.params = params
-        path = params.path
-        arrays = _read(path)
-        missing = [key for key in ("t", "x", "y", "u", "v") if key not in arrays]
-        if missing:
-            raise _fail(path, f"missing array(s) {', '.join(missing)}; needed: t (nt,), "
-                              f"x (nx,), y (ny,), u and v (nt, ny, nx)")
-        self.t = _axis(path, arrays, "t", 1)
-        self.x = _axis(path, arrays, "x", 2)
-        self.y = _axis(path, arrays, "y", 2)
+        self._load(read_grid(params))
+
+    @classmethod
+    def from_grid(cls, grid: Grid, extrapolate: str = "error") -> GriddedFlow:
+        """The interpolant of an in-memory ``grid`` (``testbed.flows.data.Grid``)."""
+        flow = cls.__new__(cls)
+        flow.params = GriddedParams(grid.source, extrapolate)
+        flow._load(grid)
+        return flow
+
+    def _load(self, grid: Grid) -> None:
+        self.grid = grid
+        self.t, self.x, self.y = grid.t, grid.x, grid.y
         shape = (self.t.size, self.y.size, self.x.size)
-        components = []
-        for key in ("u", "v"):
-            c = arrays[key]
-            if c.shape != shape or not np.issubdtype(c.dtype, np.number):
-                raise _fail(path, f"'{key}' must be numeric of shape (nt, ny, nx) = {shape}, "
-                                  f"got dtype {c.dtype} shape {c.shape}")
-            if np.any(np.isinf(c)):
-                raise _fail(path, f"'{key}' has infinite values (NaN marks a no-go cell)")
-            components.append(c.astype(float).ravel())
         dt = (self.t[-1] - self.t[0]) / (self.t.size - 1) if self.t.size > 1 else 1.0
         dy = (self.y[-1] - self.y[0]) / (self.y.size - 1)
         dx = (self.x[-1] - self.x[0]) / (self.x.size - 1)
         header = [*shape, self.t[0], dt, self.y[0], dy, self.x[0], dx]
-        self._p = np.concatenate([np.array(header, dtype=float), *components])
+        self._p = np.concatenate([np.array(header, dtype=float), grid.u.ravel(), grid.v.ravel()])
         self._domain = Box(float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1]))
 
     @property
@@ -206,8 +245,8 @@ class GriddedFlow(Flow):
 
     @property
     def time_span(self) -> tuple[float, float]:
-        """First and last sample time (equal for a steady field, valid at any time)."""
-        return float(self.t[0]), float(self.t[-1])
+        """First and last sample time; every time for a steady field."""
+        return (-math.inf, math.inf) if self.steady else (float(self.t[0]), float(self.t[-1]))
 
     def _check(self, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
         spans = [("x", x, self.x), ("y", y, self.y)]
@@ -218,11 +257,13 @@ class GriddedFlow(Flow):
             tol = _EDGE_RTOL * (hi - lo)
             outside = (values < lo - tol) | (values > hi + tol)
             if np.any(outside):
-                first = values[outside].flat[0]
-                raise _fail(self.params.path,
-                            f"{name} = {first:.6g} is outside the grid's {name} span "
-                            f"[{lo:.6g}, {hi:.6g}] ({np.count_nonzero(outside)} of {values.size} "
-                            f"point(s)); extrapolate='clamp' holds the edge values instead")
+                k = int(np.flatnonzero(outside.ravel())[0])
+                raise fail(self.params.path,
+                           f"{name} = {values.flat[k]:.6g} is outside the grid's {name} span "
+                           f"[{lo:.6g}, {hi:.6g}] (at t = {t.flat[k]:.6g}, point "
+                           f"({x.flat[k]:.6g}, {y.flat[k]:.6g}); {np.count_nonzero(outside)} of "
+                           f"{values.size} point(s)); extrapolate='clamp' holds the edge values "
+                           f"instead")
 
     def _evaluate(self, t, xy) -> tuple[tuple[int, ...], np.ndarray]:
         xy = as_points(xy)

@@ -145,6 +145,11 @@ class ScaledFlow(Flow):
     def steady(self) -> bool:
         return self.flow.steady
 
+    @property
+    def time_span(self) -> tuple[float, float]:
+        lo, hi = self.flow.time_span
+        return lo * self.transform.time_scale, hi * self.transform.time_scale
+
     def velocity(self, t: float | np.ndarray, xy: np.ndarray) -> np.ndarray:
         tr = self.transform
         uv = self.flow.velocity(np.asarray(t, dtype=float) / tr.time_scale, tr.to_flow(xy))
@@ -188,6 +193,11 @@ class TimeReversed(Flow):
     @property
     def steady(self) -> bool:
         return self.flow.steady
+
+    @property
+    def time_span(self) -> tuple[float, float]:
+        lo, hi = self.flow.time_span
+        return -hi, -lo
 
     def velocity(self, t: float | np.ndarray, xy: np.ndarray) -> np.ndarray:
         return -self.flow.velocity(-np.asarray(t, dtype=float), xy)

@@ -95,16 +95,24 @@ class _Escape:
         self.flow, self.t, self.region, self.backward = flow, t, region, backward
         self.tol, self.engine = tol, engine
         self.t_max = default_t_max(flow, t, region) if t_max is None else float(t_max)
-        self.limit = self.t_max * 2**_CAP_DOUBLINGS
+        # never past the end of the flow's data (a gridded flow's time span)
+        lo, hi = flow.time_span
+        left = t - lo if backward else hi - t
+        if not left > 0:
+            raise PimError(f"t = {t:g} leaves no time to escape in: the flow's data spans "
+                           f"[{lo:g}, {hi:g}]")
+        self.t_max = min(self.t_max, left)
+        self.limit = min(self.t_max * 2**_CAP_DOUBLINGS, left)
 
     def __call__(self, q: np.ndarray, need: int) -> tuple[np.ndarray, np.ndarray]:
-        """(T_E, wall) of points q, doubling the cap while fewer than ``need`` escape."""
+        """(T_E, wall) of points q, doubling the cap (up to ``limit``) while fewer than
+        ``need`` escape."""
         while True:
             times, walls = escape_times(self.flow, q, self.t, self.region, self.t_max,
                                         backward=self.backward, tol=self.tol, engine=self.engine)
-            if np.sum(walls < 0) <= len(q) - need or self.t_max * 2 > self.limit:
+            if np.sum(walls < 0) <= len(q) - need or self.t_max >= self.limit:
                 return times, walls
-            self.t_max *= 2
+            self.t_max = min(2 * self.t_max, self.limit)
 
 
 def refine_triple(

@@ -19,7 +19,7 @@ from robots.team import TeamStrategy
 from robots.team.decentralized import DecentralizedTeam, StaleHandling
 from robots.trackers import make_team
 from testbed.errors import UsageError
-from testbed.flows.base import Flow
+from testbed.flows.base import Flow, FlowError
 from testbed.run.start import chain_start, check_start
 from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
@@ -154,9 +154,22 @@ def _teams(scn: Scenario, rng: np.random.Generator
     return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
 
 
+def _check_time_span(scn: Scenario, flow: Flow) -> None:
+    """Refuse a run longer than the flow's data: a gridded flow (``extrapolate = "error"``)
+    asked at the run's first and last time names the time and the grid's span."""
+    box = flow.domain
+    centre = np.array([[(box.xmin + box.xmax) / 2, (box.ymin + box.ymax) / 2]] * 2)
+    try:
+        flow.velocity(np.array([0.0, scn.duration]), centre)
+    except FlowError as err:
+        raise UsageError(f"scenario {scn.name!r}: the run's time [0, {scn.duration:g}] is not "
+                         f"covered by the flow (key 'duration'): {err}") from None
+
+
 def build_world(scn: Scenario) -> World:
     """The world of ``scn``, to be used as a context manager (module docstring)."""
     flow = build_flow(scn)
+    _check_time_span(scn, flow)
     streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in
                                  np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
                        strict=True))

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import errno
+import glob
 import hashlib
 import json
 import math
@@ -340,7 +342,14 @@ def _owners(kind: str, readers: dict[str, list[str]], allowed: list[str]) -> dic
 
 
 def sha256_of(path: str | Path) -> str:
-    """The sha256 of a file's bytes, read in chunks (a data file may be large)."""
+    """The sha256 of a file's bytes, read in chunks (a data file may be large). A glob pattern
+    (PIV frames) hashes the lines ``<sha256>  <name>`` of the files it matches, sorted."""
+    if glob.has_magic(str(path)):
+        files = sorted(glob.glob(str(path)))
+        if not files:
+            raise FileNotFoundError(errno.ENOENT, "no file matches the pattern", str(path))
+        lines = "".join(f"{sha256_of(f)}  {Path(f).name}\n" for f in files)
+        return hashlib.sha256(lines.encode()).hexdigest()
     with open(path, "rb") as f:
         return hashlib.file_digest(f, "sha256").hexdigest()
 

@@ -17,7 +17,10 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.sim.base import Fault
 
-__all__ = ["FaultLimits", "EpisodeTracker", "StuckDetector"]
+__all__ = ["AGROUND", "FaultLimits", "EpisodeTracker", "Grounding", "StuckDetector"]
+
+AGROUND = "aground"
+"""The fault of a robot that reached a no-go cell, where the flow has no value."""
 
 
 @dataclass(frozen=True)
@@ -95,3 +98,25 @@ class StuckDetector:
         self.timer = np.where(stalled, self.timer + dt, 0.0)
         # a tolerance so that stuck_time = k * dt trips after exactly k periods
         return self.timer >= lim.stuck_time - 1e-9 * dt
+
+
+class Grounding:
+    """Robots aground: a robot that reaches a no-go cell, where the flow has no value (a
+    gridded flow's NaN cells: land, masked PIV vectors; ``testbed.flows.gridded``), stops there
+    for the rest of the run (``stopped``), its ``aground`` fault recorded once. The backends
+    decide where a robot is held (docs/design.md "Faults and statuses")."""
+
+    def __init__(self, n: int) -> None:
+        self.stopped = np.zeros(n, dtype=bool)
+
+    def reset(self) -> None:
+        self.stopped[:] = False
+
+    def observe(self, t: float, no_value: np.ndarray, xy: np.ndarray) -> list[Fault]:
+        """Faults for the robots not yet aground where ``no_value`` (n,) holds at time ``t``,
+        stopped at ``xy`` (n, 2) from now on."""
+        onset = np.flatnonzero(np.asarray(no_value, dtype=bool) & ~self.stopped)
+        self.stopped[onset] = True
+        return [Fault(t, int(i), AGROUND, f"reached a no-go cell (the flow has no value there); "
+                                          f"stopped at ({xy[i, 0]:.3g}, {xy[i, 1]:.3g})")
+                for i in onset]

@@ -19,6 +19,7 @@ import numpy as np
 
 from testbed.flows.base import Flow
 from testbed.sim.base import Simulator
+from testbed.sim.faults import Grounding
 from testbed.sim.settings import substeps
 
 __all__ = ["KinematicSimulator", "advance_together", "batch_key"]
@@ -66,7 +67,9 @@ class KinematicSimulator(Simulator):
     """Point robots of eq. (kinematics); the heading is the commanded theta.
 
     environmental_sigma: the noise intensity sigma (units / sqrt(time)) of
-    the white noise eta of eq. (doubleGyre), sigma = sqrt(2 I).
+    the white noise eta of eq. (doubleGyre), sigma = sqrt(2 I). A robot whose
+    flow has no value during a period (a no-go cell) runs aground: it is held
+    where the period began, for the rest of the run (``testbed.sim.faults.Grounding``).
     """
 
     flow: Flow
@@ -90,6 +93,8 @@ class KinematicSimulator(Simulator):
         self._xy = poses[:, :2].copy()
         self._heading = poses[:, 2].copy()
         self._t0, self._steps = float(t0), 0
+        self._grounding = Grounding(len(self._xy))
+        self._held = self._xy.copy()  # where each robot began the period
         self._advanced = None
         if self._compiled is not None:  # each robot's row of flow parameters
             self._rows = np.repeat(self._compiled.params[None], len(self._xy), axis=0)
@@ -120,6 +125,12 @@ class KinematicSimulator(Simulator):
                 _integrate_numpy(self.flow, self._xy, vel, self.t, self.rk4_step, dw)
         self._heading = np.asarray(heading, dtype=float).copy()
         self._steps += 1
+        # a NaN position from finite commands: the flow had no value on the way
+        no_value = ~np.isfinite(self._xy).all(axis=-1) & np.isfinite(speed) & np.isfinite(heading)
+        self.faults += self._grounding.observe(self.t, no_value, self._held)
+        stopped = self._grounding.stopped
+        self._xy[stopped] = self._held[stopped]
+        self._held = self._xy.copy()
 
     @property
     def t(self) -> float:

@@ -42,7 +42,7 @@ from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
-from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
+from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
 from testbed.sim.settings import substeps
 
 __all__ = ["PyBulletSimulator"]
@@ -141,6 +141,7 @@ class PyBulletSimulator(Simulator):
         self.drive = DiffDrive(self.robot, self.gains, self.n_robots)
         self._episodes = EpisodeTracker(self.n_robots)
         self._stuck = StuckDetector(self.n_robots, self.limits)
+        self._grounding = Grounding(self.n_robots)
         self._poses = np.zeros((self.n_robots, 3))
         self._wheel_speed = np.zeros((self.n_robots, 2))
         self._motor_torque = np.zeros((self.n_robots, 2))
@@ -200,6 +201,7 @@ class PyBulletSimulator(Simulator):
         self.drive.reset(poses)
         self._episodes.reset()
         self._stuck.reset()
+        self._grounding.reset()
         self.faults.clear()
         self._t0, self._steps = float(t0), 0
         self._read_states()
@@ -212,6 +214,9 @@ class PyBulletSimulator(Simulator):
         since): held over the whole period instead, the emulated current is a
         forward-Euler step that drifts off curved streamlines by about
         kappa (|u| dt)^2 / 2 per period (4 cm over a lap of the star at 10 Hz).
+        A robot whose current has no value there, or at its true position at the
+        end of a period (a no-go cell), runs aground: its drive is told to stand
+        still for the rest of the run (``testbed.sim.faults.Grounding``).
         """
         n = self.n_robots
         speed = self._check("speed", speed, (n,))
@@ -226,7 +231,12 @@ class PyBulletSimulator(Simulator):
             believed = self.drive.odometry if self.gains.dead_reckoning else self.drive.fix
             # the flow's compiled kernel where it has one: the same numbers, far fewer calls
             current = self._current(t, np.ascontiguousarray(believed[:, :2]))
-            self.drive.set_ground_velocity(t, through_water + current)
+            # a robot whose current has no value (a no-go cell) runs aground: it stops
+            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
+                                                   believed)
+            ground = through_water + current
+            ground[self._grounding.stopped] = 0.0
+            self.drive.set_ground_velocity(t, ground)
             return self.drive.update(dt)
 
         self._period(emulate)
@@ -336,6 +346,8 @@ class PyBulletSimulator(Simulator):
             return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"
 
         ep = self._episodes
+        no_value = ~np.isfinite(self._current(t, np.ascontiguousarray(end[:, :2]))).all(axis=-1)
+        self.faults += self._grounding.observe(t, no_value, end)
         self.faults += ep.observe(t, "wall_contact", walls, at)
         self.faults += ep.observe(
             t, "robot_contact", [bool(s) for s in touching],

@@ -447,7 +447,10 @@ def test_registry_builds_every_registered_flow_with_defaults(tmp_path):
         defaults = flow_parameters(slug)
         assert list(defaults) == [f for f in vars(flow.params)]
     assert flow_parameters("star")["lobes"] == 5
-    assert flow_parameters("gridded") == {"path": None, "extrapolate": "error"}
+    assert flow_parameters("gridded") == {
+        "path": None, "extrapolate": "error", "format": "auto", "region": None,
+        "time_window": None, "u_var": "", "v_var": "", "depth": None, "origin_lon": None,
+        "origin_lat": None, "epoch": "", "frame_interval": None}
     assert make_flow("sine", a=1).params.a == 1.0
 
 

@@ -1,0 +1,109 @@
+"""The in-memory grid every reader returns, and the cut of a grid to a region and time window.
+
+``Grid(t, x, y, u, v, source)``: ``t`` (nt,) sample times, strictly increasing and uniform (nt = 1
+is a steady field); ``x`` (nx,), ``y`` (ny,) node coordinates, strictly increasing and uniform,
+nx, ny >= 2; ``u``, ``v`` (nt, ny, nx) the velocity at (t[k], y[j], x[i]), NaN where the field
+has no value (land, masked PIV vectors: no-go cells). ``source`` names where it came from in
+error messages. ``GriddedFlow.from_grid`` interpolates one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from testbed.flows.base import FlowError
+
+__all__ = ["Grid", "covering", "fail"]
+
+_UNIFORM_RTOL = 1e-8
+
+
+def fail(source: str, message: str) -> FlowError:
+    """The one-line error of a gridded flow read from ``source``."""
+    return FlowError(f"gridded flow {source}: {message}")
+
+
+def _axis(source: str, key: str, axis, minimum: int) -> np.ndarray:
+    axis = np.asarray(axis)
+    if axis.ndim != 1 or axis.size < minimum or not np.issubdtype(axis.dtype, np.number):
+        raise fail(source, f"'{key}' must be a 1-D numeric array of at least {minimum} "
+                           f"value(s), got dtype {axis.dtype} shape {axis.shape}")
+    axis = axis.astype(float)
+    if not np.all(np.isfinite(axis)):
+        raise fail(source, f"'{key}' has non-finite values")
+    steps = np.diff(axis)
+    if np.any(steps <= 0):
+        raise fail(source, f"'{key}' must be strictly increasing")
+    if steps.size and np.ptp(steps) > _UNIFORM_RTOL * steps.mean():
+        raise fail(source, f"'{key}' must be uniformly spaced (steps range "
+                           f"{steps.min():.6g} .. {steps.max():.6g})")
+    return axis
+
+
+def _component(source: str, key: str, values, shape: tuple[int, ...]) -> np.ndarray:
+    values = np.asarray(values)
+    if values.shape != shape or not np.issubdtype(values.dtype, np.number):
+        raise fail(source, f"'{key}' must be numeric of shape (nt, ny, nx) = {shape}, "
+                           f"got dtype {values.dtype} shape {values.shape}")
+    values = values.astype(float)
+    if np.any(np.isinf(values)):
+        raise fail(source, f"'{key}' has infinite values (NaN marks a no-go cell)")
+    return values
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A (t, y, x) velocity grid, checked on construction (module docstring)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    source: str = "<in memory>"
+
+    def __post_init__(self) -> None:
+        src = self.source
+        set_ = object.__setattr__
+        set_(self, "t", _axis(src, "t", self.t, 1))
+        set_(self, "x", _axis(src, "x", self.x, 2))
+        set_(self, "y", _axis(src, "y", self.y, 2))
+        shape = (self.t.size, self.y.size, self.x.size)
+        set_(self, "u", _component(src, "u", self.u, shape))
+        set_(self, "v", _component(src, "v", self.v, shape))
+
+    @property
+    def steady(self) -> bool:
+        return self.t.size == 1
+
+    def cut(self, region: tuple[float, float, float, float] | None,
+            time_window: tuple[float, float] | None) -> Grid:
+        """The nodes that cover ``region`` [xmin, xmax, ymin, ymax] and ``time_window``
+        [t0, t1] (``covering``); None keeps an axis whole."""
+        keep = [slice(None)] * 3
+        if time_window is not None:
+            keep[0] = covering(self.source, "flow.time_window", self.t, *time_window)
+        if region is not None:
+            keep[2] = covering(self.source, "flow.region (x)", self.x, *region[:2])
+            keep[1] = covering(self.source, "flow.region (y)", self.y, *region[2:])
+        it, iy, ix = keep
+        return Grid(self.t[it], self.x[ix], self.y[iy], self.u[it, iy, ix], self.v[it, iy, ix],
+                    self.source)
+
+
+def covering(source: str, key: str, axis: np.ndarray, lo: float, hi: float) -> slice:
+    """The nodes of the increasing ``axis`` that cover [lo, hi]: the nodes inside it and the
+    nearest node beyond each end, where the axis has one. At least two nodes where the axis
+    has two, so that a window between two nodes keeps the cell around it."""
+    axis = np.asarray(axis, dtype=float)
+    if hi < axis[0] or lo > axis[-1]:
+        raise fail(source, f"key '{key}': [{lo:.6g}, {hi:.6g}] does not meet the file's span "
+                           f"[{axis[0]:.6g}, {axis[-1]:.6g}]")
+    first = max(int(np.searchsorted(axis, lo, side="right")) - 1, 0)
+    last = min(int(np.searchsorted(axis, hi, side="left")), axis.size - 1)
+    if last == first and axis.size > 1:
+        last = min(first + 1, axis.size - 1)
+        first = last - 1
+    return slice(first, last + 1)
