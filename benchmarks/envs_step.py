@@ -1,0 +1,56 @@
+"""The learning environment's cost per control period on `star` (docs/envs.md), against the
+run's own loop: one 120 s episode of ``lcs_testbed/Team-v0`` driven by the paper's strategy
+(``examples/paper_through_env.py``) and one ``run_world`` of the same scenario, both on the one
+stepper; the difference is the env's observations, clipping and rewards (the truth's distance
+and side each period). Medians of 3 after a warm-up.
+
+    .venv/bin/python benchmarks/envs_step.py
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import statistics
+import time
+from pathlib import Path
+
+from testbed.run.runner import control_periods, run_world
+from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_through_env.py"
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("paper_through_env", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run() -> float:
+    with build_world(load_scenario("star", seed=0)) as world:
+        return run_world(world).wall_seconds
+
+
+def _env(example) -> float:
+    started = time.perf_counter()
+    example.paper_through_env("star", 0)
+    return time.perf_counter() - started
+
+
+def main() -> None:
+    print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
+    example = _example()
+    _run(), _env(example)  # compile and import once
+    periods = control_periods(load_scenario("star"))
+    run = statistics.median(_run() for _ in range(3))
+    env = statistics.median(_env(example) for _ in range(3))
+    print(f"star, {periods} periods: run_world {run * 1e3:.0f} ms ({run / periods * 1e6:.0f} us "
+          f"per period); through the env {env * 1e3:.0f} ms ({env / periods * 1e6:.0f} us per "
+          f"period, world building included), {env / run:.1f}x the run")
+
+
+if __name__ == "__main__":
+    main()
