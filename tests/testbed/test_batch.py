@@ -53,8 +53,11 @@ def test_a_batch_of_seeds_writes_each_seed_run_alone_bit_for_bit(tmp_path):
 
 
 def test_runs_of_other_lengths_and_flows_leave_or_join_their_own_batch():
+    radio_teams = [*NOISY, "radio.latency=0.3", "radio.drop=0.3",
+                   "start.points=[[4.05, 2.7], [0.75, 2.7]]"]  # two teams behind a lossy radio
     cases = [("star", ["duration=2"], 0), ("star", NOISY, 4), ("saddle", NOISY, 1),
-             ("sine", ["duration=3", "noise.environmental=0.01"], 2), ("star", NOISY, 5)]
+             ("sine", ["duration=3", "noise.environmental=0.01"], 2), ("star", NOISY, 5),
+             ("star", radio_teams, 6)]
     worlds = [build_world(load_scenario(name, sets, seed)) for name, sets, seed in cases]
     try:
         keys = {batch_key(world.simulator) for world in worlds}
@@ -63,7 +66,8 @@ def test_runs_of_other_lengths_and_flows_leave_or_join_their_own_batch():
     finally:
         for world in worlds:
             world.close()
-    assert [len(r.series["t"]) for r in records] == [20, 60, 60, 30, 60]
+    assert [len(r.series["t"]) for r in records] == [20, 60, 60, 30, 60, 60]
+    assert records[-1].series["estimate_xy"].shape[1] == 2
     for record, (name, sets, seed) in zip(records, cases, strict=True):
         _same(record, _alone(name, sets, seed))
 
