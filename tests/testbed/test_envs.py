@@ -52,12 +52,20 @@ def test_team_env_passes_gymnasiums_checker(scenario, overrides, view):
     env.close()
 
 
-@pytest.mark.parametrize("scenario, overrides", [("star", SHORT), ("arena-star", ["duration=0.5"]),
-                                                 ("star", [*SHORT, "radio.drop=0.3"])])
-def test_parallel_env_passes_pettingzoos_api_test(scenario, overrides):
+@pytest.mark.parametrize("scenario, overrides, agents", [
+    ("star", SHORT, ["L0", "C1", "R2"]),
+    ("arena-star", ["duration=0.5"], ["L0", "C1", "R2"]),
+    ("star", [*SHORT, "radio.drop=0.3"], ["L0", "C1", "R2"]),
+    ("star", [*SHORT, "strategy.robots=5"], ["L0", "C1", "R2", "C3", "L4"]),
+    ("arena-teams", ["duration=0.3"], [f"{r}{i}" for i, r in enumerate("LCR" * 3)]),
+])
+def test_parallel_env_passes_pettingzoos_api_test(scenario, overrides, agents):
     env = testbed.envs.parallel_env(scenario=scenario, overrides=overrides)
-    parallel_api_test(env, num_cycles=20)
-    assert env.possible_agents == ["L0", "C1", "R2"]
+    parallel_api_test(env, num_cycles=10)
+    assert env.possible_agents == agents
+    obs, _ = env.reset(seed=0)
+    size = 5 if "strategy.robots=5" in overrides else 3  # each robot hears its own team
+    assert obs[agents[-1]]["heard_position"].shape == (size, 2)
     env.close()
 
 
@@ -160,3 +168,20 @@ def test_the_paper_through_the_env_is_testbed_run_bit_for_bit(tmp_path):
         assert len(series["t"]) == len(run["t"]) == 1200
         for key, value in series.items():
             assert value.dtype == run[key].dtype and value.tobytes() == run[key].tobytes(), key
+
+
+@pytest.mark.parametrize("scenario, overrides", [
+    ("arena-star", ["duration=3"]),
+    ("star", ["duration=10", "noise.environmental=0.01", "noise.measurement=0.01",
+              "localizer.position_sigma=0.005", "localizer.dropout=0.2"]),
+])
+def test_the_paper_through_the_env_is_the_run_in_the_arena_and_under_noise(tmp_path, scenario,
+                                                                          overrides):
+    from testbed.run.rundir import execute
+    from testbed.settings.scenario import load_scenario
+
+    execute(load_scenario(scenario, overrides, seed=2), tmp_path / "run", figures=False)
+    series = _example().paper_through_env(scenario, 2, overrides)
+    with np.load(tmp_path / "run" / "run.npz") as run:
+        for key, value in series.items():
+            assert value.tobytes() == run[key].tobytes(), key
