@@ -6,7 +6,8 @@ time-dependent flow from the PIM-triple procedure, recomputed every
 ``every`` time units inside a region D (for the double gyre).
 ``PolylineTruth``: a curve given as a polyline, closed or open, static or
 moving (``kind = "curve"``, a file). ``LevelSetTruth``: the zero level of a
-gridded scalar field (``kind = "levelset"``, a file). The kinds are
+gridded scalar field (``kind = "levelset"``, a file). ``RidgeTruth``: the
+flow's own FTLE ridge near the team (``kind = "ftle-ridge"``). The kinds are
 described in docs/design.md "Ground truth and scores".
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
+from testbed.groundtruth.crest import crest
 from testbed.groundtruth.curves import (
     hausdorff,
     inside_closed,
@@ -26,13 +28,14 @@ from testbed.groundtruth.curves import (
     resample,
     side_of_polyline,
 )
+from testbed.groundtruth.ftle import Grid, ftle
 from testbed.groundtruth.levelset import LevelSet
 from testbed.groundtruth.manifold import manifold
 from testbed.groundtruth.pim import PimError
 from testbed.settings.scenario import Scenario
 
-__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "PolylineTruth", "LevelSetTruth",
-           "TruthRecord", "build_truth", "read_curve"]
+__all__ = ["Truth", "CurveTruth", "ManifoldTruth", "PolylineTruth", "RidgeTruth",
+           "LevelSetTruth", "TruthRecord", "build_truth", "read_curve", "read_levelset"]
 
 
 class Truth(ABC):
@@ -102,6 +105,19 @@ class CurveTruth(Truth):
             c = c - g * grad / (grad @ grad)
         grad = self.curve.grad(c)
         return c, grad / np.linalg.norm(grad)
+
+
+def _common_vertices(lines: list[np.ndarray], floor: float) -> tuple[np.ndarray, bool]:
+    """Polylines traced at several times on one vertex count, (K, n, 2), and whether all are
+    closed (their repeated last vertex dropped). The vertices are equally spaced in arc length,
+    at most the shortest chord of any (but at least ``floor``) apart: they lie on each polyline
+    and follow it as closely as its own vertices do."""
+    closed = all(np.array_equal(line[0], line[-1]) for line in lines)
+    lengths = [np.linalg.norm(np.diff(line, axis=0), axis=1) for line in lines]
+    shortest = max(min(float(d.min()) for d in lengths), floor)
+    count = int(np.ceil(max(float(d.sum()) for d in lengths) / shortest)) + 1
+    return np.stack([resample(line, count + 1)[:-1] if closed else resample(line, count)
+                     for line in lines]), closed
 
 
 def _right_normal(line: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -226,14 +242,7 @@ class ManifoldTruth(PolylineTruth):
             line = self._trace(flow, seg, region, float(t), options)
             lines.append(line)
             point, normal = _right_normal(line, start)
-        closed = all(np.array_equal(line[0], line[-1]) for line in lines)
-        # one vertex count for all times, at most the shortest chord apart: the resampled
-        # vertices lie on each polyline, which they follow as closely as its own vertices do
-        lengths = [np.linalg.norm(np.diff(line, axis=0), axis=1) for line in lines]
-        shortest = max(min(float(d.min()) for d in lengths), options["spacing"] / 16)
-        count = int(np.ceil(max(float(d.sum()) for d in lengths) / shortest)) + 1
-        points = np.stack([resample(line, count + 1)[:-1] if closed else resample(line, count)
-                           for line in lines])
+        points, closed = _common_vertices(lines, options["spacing"] / 16)
         super().__init__(window, times, points, closed, extend=True)
 
     @staticmethod
@@ -266,6 +275,41 @@ class ManifoldTruth(PolylineTruth):
         raise FlowError(f"the PIM truth did not converge to {tolerance:g} (accuracy x d_min) "
                         f"in {cls.HALVINGS} halvings of its chord tolerance: successive "
                         f"tracings at {chord:g} are {gap:g} apart; raise truth.levels")
+
+
+class RidgeTruth(PolylineTruth):
+    """The flow's own FTLE ridge near the team (``kind = "ftle-ridge"``), for data with no other
+    truth: at times 0, every, 2 every, ... the forward FTLE field over ``horizon``
+    (``groundtruth.ftle.ftle``; the stable manifold's analogue, the unstable one's on the
+    time-reversed flow) on a grid of ``nodes`` along the longer side of ``region``, and its crest
+    line (``groundtruth.crest``) through a segment of half-width ``half_width`` across it: at
+    t = 0 the horizontal one centred on ``start``, later the one along the normal of the
+    previous time's ridge at its point nearest ``start``. Interpolated in time as
+    ``ManifoldTruth``; no side past the ridge's ends. An FTLE ridge is as sharp as its grid: it
+    lies within about one grid spacing of the manifold (tests/testbed/test_truth_kinds.py).
+    """
+
+    def __init__(self, flow: Flow, region: Box, start, half_width: float, every: float,
+                 duration: float, horizon: float, nodes: int, window: Box):
+        self.every, self.grid = every, Grid.covering(region, nodes)
+        start = np.asarray(start, dtype=float)
+        times = every * np.arange(int(np.ceil(duration / every)) + 1)
+        lines, normal, point = [], np.array([1.0, 0.0]), start
+        x, y = self.grid.x, self.grid.y
+        for t in times:
+            field = ftle(flow, self.grid, float(t), horizon)
+            seg = np.stack([point - half_width * normal, point + half_width * normal])
+            try:
+                line = crest(field, x, y, seg)
+            except FlowError as err:
+                raise FlowError(f"the FTLE-ridge truth at t = {t:g}: {err}") from None
+            if len(line) < 2:
+                raise FlowError(f"the FTLE-ridge truth at t = {t:g}: the ridge through "
+                                f"{np.round(seg, 6).tolist()} is a single point")
+            lines.append(line)
+            point, normal = _right_normal(line, start)
+        points, closed = _common_vertices(lines, 0.25 * float(x[1] - x[0]))
+        super().__init__(window, times, points, closed)
 
 
 class LevelSetTruth(Truth):
@@ -423,14 +467,20 @@ def build_truth(scn: Scenario, flow: Flow) -> Truth:
         return read_curve(scn.truth.path, flow.domain)
     if scn.truth.kind == "levelset":
         return read_levelset(scn.truth.path, flow.domain)
+    spec = scn.truth
+    start = scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
+    if spec.kind == "ftle-ridge":
+        try:
+            return RidgeTruth(flow, Box(*spec.region), start, spec.half_width, spec.every,
+                              scn.duration, spec.horizon, spec.nodes, flow.domain)
+        except FlowError as err:
+            raise UsageError(f"{scn.source}: [truth] {err}") from None
     if scn.truth.kind == "analytic":
         curve = flow.analytic_boundary(stable=True)
         if curve is None:
             raise UsageError(f"{scn.source}: key 'truth.kind': flow {scn.flow.slug!r} has no "
                              "analytic boundary; use kind = \"pim\"")
         return CurveTruth(curve, flow.domain)
-    spec = scn.truth
-    start = scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
     try:
         return ManifoldTruth(flow, Box(*spec.region), start, spec.half_width, spec.every,
                              scn.duration, spec.horizon, spec.levels, flow.domain,

@@ -58,7 +58,7 @@ from testbed.validation import (
 
 __all__ = [
     "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "PimTruth",
-    "CurveFileTruth", "LevelsetTruth",
+    "CurveFileTruth", "LevelsetTruth", "FtleRidgeTruth",
     "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
@@ -151,6 +151,21 @@ class LevelsetTruth(AnalyticTruth):
     path: str = field(metadata={DATA_FILE: True})
 
 
+@dataclass(frozen=True, kw_only=True)
+class FtleRidgeTruth(AnalyticTruth):
+    """``kind = "ftle-ridge"``: the crest of the forward FTLE field over ``horizon`` on a grid
+    of ``nodes`` along the longer side of ``region`` [xmin, xmax, ymin, ymax], traced from a
+    segment of half-width ``half_width`` across it, recomputed every ``every`` time units
+    (``testbed.scoring.truth.RidgeTruth``)."""
+
+    kind: str = "ftle-ridge"
+    region: tuple[float, float, float, float]
+    half_width: float = field(metadata={"gt": 0})
+    every: float = field(metadata={"gt": 0})
+    horizon: float = field(metadata={"gt": 0})
+    nodes: int = field(default=161, metadata={"ge": 3})
+
+
 @dataclass(frozen=True)
 class Assumption1Start:
     """``kind = "assumption1"``: one team per point of ``points``; its middle tracker on the truth
@@ -240,7 +255,7 @@ class Scenario:
 
 
 TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth, "curve": CurveFileTruth,
-          "levelset": LevelsetTruth}
+          "levelset": LevelsetTruth, "ftle-ridge": FtleRidgeTruth}
 STARTS = {"assumption1": Assumption1Start, "explicit": ExplicitStart}
 LOCALIZERS = {"truth": TruthLocalizerSettings, **dict.fromkeys(CAMERA_MODES,
                                                                CameraLocalizerSettings)}

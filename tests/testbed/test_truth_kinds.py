@@ -2,9 +2,10 @@
 
 A closed curve file of the star boundary scores a run as the analytic truth does; the zero level
 of gamma sampled on a grid does too, to the grid's interpolation error; a moving curve is
-interpolated in time; the PIM truth follows a manifold that folds back across a height, to the
-accuracy its resolution check promises; ``run.npz`` holds ``c_error``, ``side``,
-``straddle_ok`` and ``estimate_error``, from which the summary is computed.
+interpolated in time; the PIM truth follows a manifold that crosses a height three times, to the
+accuracy its resolution check promises; the FTLE-ridge truth lies on the gyre's manifold;
+``run.npz`` holds ``c_error``, ``side``, ``straddle_ok`` and ``estimate_error``, from which the
+summary is computed.
 """
 
 import json
@@ -14,12 +15,20 @@ import pytest
 
 from testbed.errors import UsageError
 from testbed.flows import make_flow
-from testbed.flows.base import Box, Flow
+from testbed.flows.base import Box
 from testbed.groundtruth.curves import hausdorff, project
+from testbed.groundtruth.manifold import manifold
 from testbed.run.rundir import execute, simulate
 from testbed.run.world import build_world
 from testbed.scoring.metrics import ERROR_SERIES, error_series, valid_samples
-from testbed.scoring.truth import CurveTruth, ManifoldTruth, PolylineTruth, read_curve
+from testbed.scoring.truth import (
+    CurveTruth,
+    ManifoldTruth,
+    PolylineTruth,
+    RidgeTruth,
+    build_truth,
+    read_curve,
+)
 from testbed.settings.scenario import build_flow, load_scenario
 
 STAR = make_flow("star")
@@ -118,47 +127,41 @@ def test_bad_curve_files_are_one_line_errors(tmp_path, content, message):
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
-class FoldedSaddle(Flow):
-    """A saddle at the origin whose stable manifold is the parabola y = C x^2: the linear
-    saddle xi' = xi, eta' = -eta in x = eta, y = xi + C eta^2 (so it crosses each height
-    y > 0 twice)."""
-
-    slug = "folded-saddle"
-    params = None
-    C = 0.5
-
-    @property
-    def domain(self) -> Box:
-        return Box(-2.0, 2.0, -1.0, 3.0)
-
-    @property
-    def steady(self) -> bool:
-        return True
-
-    def velocity(self, t, xy):
-        xy = np.asarray(xy, dtype=float)
-        x, y = xy[..., 0], xy[..., 1]
-        return np.stack([-x, y - 3 * self.C * x**2], axis=-1)
-
-
-def test_the_pim_truth_follows_a_manifold_that_folds_across_a_height_to_its_accuracy():
-    flow, d_min = FoldedSaddle(), 0.1
-    region = Box(-1.5, 1.5, -0.5, 2.0)
-    truth = ManifoldTruth(flow, region, [1.0, 0.5], 0.4, every=1.0, duration=0.5, horizon=20.0,
-                          levels=6, window=flow.domain, d_min=d_min)
+def test_the_pim_truth_follows_a_manifold_that_crosses_a_height_three_times_to_its_accuracy():
+    # the sine boundary, strongly repelling (a = 1): its stable manifold is y = y0 + A sin(k x)
+    flow, d_min = make_flow("sine", a=1.0), 0.3
+    curve = flow.analytic_boundary(stable=True)
+    truth = ManifoldTruth(flow, Box(0.3, 4.5, 1.9, 3.5), [1.2, 2.7], 0.3, every=1.0,
+                          duration=0.5, horizon=5.0, levels=6, window=flow.domain, d_min=d_min)
     line = truth.line(0.0)
-    xs = np.linspace(-1.5, 1.5, 30001)
-    exact = np.column_stack([xs, FoldedSaddle.C * xs**2])
     # the resolution check's promise: within 0.01 d_min of the converged (exact) curve
     assert truth.converged_by < 0.01 * d_min
-    assert hausdorff(line, exact, common=True) < 0.01 * d_min
-    assert line[:, 0].min() < -1.4 and line[:, 0].max() > 1.4  # both arms, to D's side walls
-    # one height, three sides: above the fold is one side, both arms' outsides the other
-    probe = np.array([[[0.0, 0.3], [1.2, 0.3], [-1.2, 0.3], [0.0, 1.5]]])
-    np.testing.assert_array_equal(truth.side(np.zeros(1), probe), [[-1, 1, 1, -1]])
-    point, normal = truth.anchor(np.array([1.0, 0.5]))
-    assert abs(point[1] - FoldedSaddle.C * point[0] ** 2) < 1e-3
-    assert normal[0] > 0 > normal[1]  # toward the outside of the fold, where +1 lies
+    assert hausdorff(line, curve.polyline(20001), common=True) < 0.01 * d_min
+    assert np.count_nonzero(np.diff(np.sign(line[:, 1] - 2.7))) >= 3
+    # one height, both sides, each as the sign of gamma
+    probe = np.array([[[0.6, 3.0], [1.8, 3.0], [3.0, 3.0], [1.8, 2.4]]])
+    np.testing.assert_array_equal(truth.side(np.zeros(1), probe), np.sign(curve.gamma(probe)))
+    np.testing.assert_array_equal(np.sign(curve.gamma(probe)), [[-1, 1, -1, 1]])
+    point, normal = truth.anchor(np.array([1.2, 2.7]))
+    assert abs(curve.gamma(point)) < 1e-3 and normal @ curve.grad(point) > 0
+
+
+def test_the_ftle_ridge_truth_lies_on_the_gyre_manifold_within_one_and_a_half_grid_spacings():
+    scn = load_scenario("double-gyre", ['truth.kind="ftle-ridge"', "truth.horizon=8.0",
+                                        "duration=0.3"])
+    flow = build_flow(scn)
+    truth = build_truth(scn, flow)
+    assert isinstance(truth, RidgeTruth) and len(truth.times) == 3
+    spacing = truth.grid.x[1] - truth.grid.x[0]
+    # PIM points of the same manifold, exact to 1e-6 of D, away from the walls of D (whose FTLE
+    # is high too: the ridge bends into the bottom wall within a few spacings of it)
+    (pim,) = manifold(flow, [[38.0, 40.0], [62.0, 40.0]], Box(30, 70, 0, 50), 0.0,
+                      spacing=2.0, t_max=10.0, tol=4e-5)
+    inner = pim[(pim[:, 1] > 2.0) & (pim[:, 1] < 45.0)]
+    assert len(inner) > 15
+    gap = truth.distance(np.zeros(1), inner[None])
+    assert gap.max() < 1.5 * spacing
+    assert np.median(gap) < 0.5 * spacing
 
 
 def test_a_closed_truth_has_its_winding_inside_and_its_perimeter():
