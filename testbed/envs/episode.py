@@ -99,12 +99,14 @@ class Episode:
 
     def step(self, command: np.ndarray) -> tuple[dict[str, np.ndarray], Outcome]:
         """Hold ``command`` (N, 2) of (V, theta) for one control period. V is clipped to
-        [0, top_speed] (``saturated`` where it was cut), theta to [-pi, pi]. Returns the next
-        observation (the last one again when the episode has ended: the run senses no further)
-        and the period's ``Outcome``."""
+        [0, top_speed] (``saturated`` where it was cut), theta to [-pi, pi]; NaN or inf is a
+        ValueError. Returns the next observation (the last one again when the episode has
+        ended: the run senses no further) and the period's ``Outcome``."""
         if self.stepper is None or self.stepper.done:
             raise RuntimeError("the episode has ended (or never began); call reset()")
         command = np.asarray(command, dtype=float).reshape(self.n, 2)
+        if not np.isfinite(command).all():
+            raise ValueError(f"the action must be finite (V, theta) per robot, got {command}")
         speed = np.clip(command[:, 0], 0.0, self.top_speed)
         heading = np.clip(command[:, 1], -np.pi, np.pi)
         self.sensing = self.stepper.step(speed, heading,

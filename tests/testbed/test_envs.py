@@ -145,6 +145,9 @@ def test_actions_are_clipped_to_the_robots_limits_and_recorded_so():
     assert record["command"][0].tolist() == [[0.3, np.pi], [0.0, -np.pi], [0.2, 1.0]]
     assert record["saturated"][0].tolist() == [True, False, False]
     assert (record["mode"][0] == -1).all() and np.isnan(record["estimate_xy"][0]).all()
+    with pytest.raises(ValueError, match="must be finite"):
+        env.step(np.full((3, 2), np.nan))
+    assert env.episode.stepper.k == 1  # nothing was stepped
     env.close()
 
 
