@@ -245,9 +245,10 @@ PROGRESS_DELAY = 3.0
 @contextmanager
 def progress(desc: str, enabled: bool = True) -> Iterator[None]:
     """Count the refinements (``manifold_point``) done inside the block on a tqdm bar on
-    stderr, shown once the work has taken ``PROGRESS_DELAY`` seconds."""
-    with tqdm(desc=desc, unit="triple", disable=not enabled, delay=PROGRESS_DELAY,
-              leave=False) as bar:
+    stderr, shown once the work has taken ``PROGRESS_DELAY`` seconds, and only to a terminal
+    (a person watching)."""
+    with tqdm(desc=desc, unit="triple", disable=None if enabled else True,
+              delay=PROGRESS_DELAY, leave=False) as bar:
         _BARS.append(bar)
         try:
             yield
