@@ -2,12 +2,15 @@
 
 Outputs are written atomically (``testbed.run.recorder.atomic_directory``):
 ``ftle`` writes ``DIR/ftle.npz`` (``x`` (nx), ``y`` (ny), ``ftle`` (ny, nx),
-and the scalars ``t0``, ``T``, ``backward``) and ``DIR/ftle.png``; ``pim``
+and the scalars ``t0``, ``T``, ``backward``) and ``DIR/ftle.png``; with
+``--t0 START:STOP:STEP`` one field per t0 (``ftle_series``): ``t0`` (nt) and
+``ftle`` (nt, ny, nx), the picture of the first; ``pim``
 writes ``DIR/manifold.npz`` (``points`` (n, 2)) and ``DIR/manifold.png``.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -19,7 +22,7 @@ from testbed.errors import UsageError
 from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.figures.style import flow_units
 from testbed.flows import FLOWS, Box, Flow, flow_parameters, make_flow
-from testbed.groundtruth import Grid, flow_rate, ftle, manifold, ridges
+from testbed.groundtruth import Grid, flow_rate, ftle_series, manifold, ridges
 from testbed.groundtruth.pim import progress as pim_progress
 from testbed.run.recorder import atomic_directory
 from testbed.settings.scenario import parse_value
@@ -42,6 +45,9 @@ boundary flows: 40 s, one to two e-foldings of the default repulsion
 while the particles stay near the arena. Other flows: 10 / their largest rate."""
 
 _GRID = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+T0_HELP = "start time, or START:STOP:STEP for one field per t0 (STOP excluded, like --seeds A:B)"
+MAX_SERIES_VALUES = 50_000_000
+"""The most FTLE values of one ``--t0 START:STOP:STEP`` series (fields x nodes): 400 MB."""
 MAX_GRID_NODES = 4_000_000
 """The largest ``--grid`` NX x NY (2000 x 2000): the FTLE field and its flow map hold a few
 float64 arrays of this many nodes (about 200 MB)."""
@@ -116,26 +122,57 @@ def _finite_t0(args) -> None:
         raise UsageError(f"--t0 must be finite, got {args.t0!r}")
 
 
+def parse_t0s(text: str) -> tuple[float, list[float] | None]:
+    """``--t0``: (t0, None) for one time, (START, [START, START + STEP, ...]) for
+    START:STOP:STEP (STOP excluded); UsageError in one line otherwise."""
+    form = "a time or START:STOP:STEP with START < STOP and STEP > 0 (e.g. 0:10:0.5)"
+    try:
+        values = [float(p) for p in text.split(":")]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 3) or not all(np.isfinite(values)):
+        raise UsageError(f"--t0 expects {form}, got {text!r}")
+    if len(values) == 1:
+        return values[0], None
+    start, stop, step = values
+    if not (start < stop and step > 0):
+        raise UsageError(f"--t0 expects {form}, got {text!r}")
+    count = math.ceil((stop - start) / step - 1e-9)
+    return start, [start + k * step for k in range(count)]
+
+
 def _ftle_cmd(args) -> int:
-    _finite_t0(args)
+    t0, series = parse_t0s(args.t0)
     flow = _flow(args)
     if args.T is not None and not args.T > 0:
         raise UsageError(f"--T must be > 0, got {args.T!r}")
     T = args.T if args.T is not None else DEFAULT_T.get(args.flow) or \
-        10.0 / max(flow_rate(flow, args.t0, 1.0), 1e-12)
+        10.0 / max(flow_rate(flow, t0, 1.0), 1e-12)
     grid = _grid(args.grid, flow.domain)
+    t0s = [t0] if series is None else series
+    if len(t0s) * grid.nx * grid.ny > MAX_SERIES_VALUES:
+        raise UsageError(f"--t0 {args.t0}: {len(t0s)} fields of {grid.nx}x{grid.ny} nodes, more "
+                         f"than the {MAX_SERIES_VALUES} FTLE values accepted; take a larger STEP "
+                         "or a smaller --grid")
     out = Path(args.out) if args.out else _default_out("ftle", args)
     with atomic_directory(out, force=args.force) as tmp:
-        field = ftle(flow, grid, args.t0, T, backward=args.backward)
-        lines = ridges(field, grid.x, grid.y)
-        np.savez_compressed(tmp / "ftle.npz", x=grid.x, y=grid.y, ftle=field, t0=args.t0, T=T,
-                            backward=args.backward)
+        fields = ftle_series(flow, grid, t0s, T, backward=args.backward,
+                             progress=series is not None)
+        lines = ridges(fields[0], grid.x, grid.y)
+        if series is None:
+            np.savez_compressed(tmp / "ftle.npz", x=grid.x, y=grid.y, ftle=fields[0], t0=t0, T=T,
+                                backward=args.backward)
+        else:
+            np.savez_compressed(tmp / "ftle.npz", x=grid.x, y=grid.y, ftle=fields,
+                                t0=np.array(t0s), T=T, backward=args.backward)
         direction = "backward" if args.backward else "forward"
-        plot_ftle(tmp / "ftle.png", grid.x, grid.y, field, lines,
-                  f"{args.flow}: {direction} FTLE, t0 = {args.t0:g}, T = {T:g}",
+        which = "" if series is None else f" (first of {len(t0s)})"
+        plot_ftle(tmp / "ftle.png", grid.x, grid.y, fields[0], lines,
+                  f"{args.flow}: {direction} FTLE, t0 = {t0:g}{which}, T = {T:g}",
                   flow_units(args.flow, mapped=False))
+    fields_note = "" if series is None else f", {len(t0s)} fields"
     print(f"wrote {out / 'ftle.npz'} and {out / 'ftle.png'} ({grid.nx}x{grid.ny} grid, "
-          f"T = {T:g}, {len(lines)} ridges)")
+          f"T = {T:g}{fields_note}, {len(lines)} ridges in the first)")
     return 0
 
 
@@ -161,11 +198,14 @@ def _pim_cmd(args) -> int:
     return 0
 
 
-def _common(p) -> None:
+def _common(p, series: bool = False) -> None:
     p.add_argument("flow", metavar="FLOW", help=f"one of: {', '.join(FLOWS)}")
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="a flow parameter (repeatable); see 'testbed flows'")
-    p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
+    if series:
+        p.add_argument("--t0", default="0", help=f"{T0_HELP} (default 0)")
+    else:
+        p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     add_format_option(p)
 
@@ -175,7 +215,7 @@ def register(sub) -> None:
     p.set_defaults(func=_flows_cmd)
 
     p = sub.add_parser("ftle", help="FTLE field and its ridges (ftle.npz, ftle.png)")
-    _common(p)
+    _common(p, series=True)
     p.add_argument("--T", type=float, help="integration time |T| (default per flow)")
     p.add_argument("--grid", metavar="NXxNY",
                    help=f"grid nodes (default 201 along the long side; at most {MAX_GRID_NODES} "

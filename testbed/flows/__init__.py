@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from testbed.flows._kernels import KernelFlow
 from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
 from testbed.flows.boundary import (
     BoundaryFlow,
@@ -49,6 +50,7 @@ __all__ = [
     "FlowError",
     "GriddedFlow",
     "GriddedParams",
+    "KernelFlow",
     "LineCurve",
     "MappedCurve",
     "SaddleFlow",

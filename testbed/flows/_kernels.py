@@ -3,12 +3,16 @@
 An analytic flow writes its velocity once as ``fn(t, x, y, p) -> (u, v)`` using
 only numpy ufuncs and indexing of the float64 parameter vector ``p``. The same
 function then runs on arrays (``Flow.velocity``) and, compiled by numba, on
-scalars (``Flow.compiled``), so the two cannot drift apart.
+scalars (``Flow.compiled``), so the two cannot drift apart. The ground truth's
+lock-step loops compile it once more (``lanes``): inlined, with sin and cos from a
+branch-free polynomial that LLVM vectorizes over particles (numba's own call libm one
+value at a time, 10x slower on this machine's AVX2 cores).
 """
 
 from __future__ import annotations
 
 import functools
+import types
 from abc import abstractmethod
 from collections.abc import Callable
 
@@ -52,6 +56,64 @@ def jit(fn: Callable) -> Callable:
     return numba.njit(cache=True)(fn)
 
 
+# fdlibm's pi/2 in three parts (Cody-Waite reduction) and its k_sin.c / k_cos.c minimax
+# polynomials on [-pi/4, pi/4].
+_PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624871116645580e-21)
+_S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+      2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def sincos(x):
+    """(sin x, cos x) in float64, within 2.3e-16 of libm for |x| < 1e5, without branches:
+    x = k pi/2 + r, polynomials in r, the quadrant k mod 4 picks and signs them."""
+    k = np.rint(x * (2.0 / np.pi))
+    r = ((x - k * _PIO2[0]) - k * _PIO2[1]) - k * _PIO2[2]
+    z = r * r
+    s = r + r * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
+    c = 1.0 - 0.5 * z + z * z * (
+        _C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
+    q = k - 4.0 * np.floor(0.25 * k)
+    odd = (q == 1.0) | (q == 3.0)
+    sin = c if odd else s
+    cos = s if odd else c
+    return (-sin if q >= 2.0 else sin), (-cos if (q == 1.0) | (q == 2.0) else cos)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _lane_sin(x):
+    return sincos(x)[0]
+
+
+@numba.njit(inline="always", error_model="numpy")
+def _lane_cos(x):
+    return sincos(x)[1]
+
+
+class _LaneNumpy(types.ModuleType):
+    """numpy as the formulas see it in ``lanes``: sin and cos are ``sincos``'s."""
+
+    sin = _lane_sin
+    cos = _lane_cos
+
+    def __getattr__(self, name):
+        return getattr(np, name)
+
+
+_LANE_NUMPY = _LaneNumpy("numpy")
+
+
+@functools.cache
+def lanes(fn: Callable) -> Callable:
+    """``fn`` compiled to be inlined into a loop over particles, ``np.sin`` / ``np.cos``
+    read as ``sincos`` so that the loop vectorizes; the same source as ``jit(fn)``."""
+    scope = dict(fn.__globals__, np=_LANE_NUMPY)
+    clone = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__, fn.__closure__)
+    return numba.njit(inline="always", error_model="numpy")(clone)
+
+
 class KernelFlow(Flow):
     """A flow given by a shared formula ``velocity_fn(t, x, y, p) -> (u, v)``.
 
@@ -79,5 +141,8 @@ class KernelFlow(Flow):
         t = np.asarray(t, dtype=float)
         return stack_matrix(shape, *self.jacobian_fn(t, xy[..., 0], xy[..., 1], self.packed()))
 
-    def compiled(self) -> CompiledFlow:
-        return CompiledFlow(jit(type(self).velocity_fn), self.packed())
+    def compiled(self, inline: bool = False) -> CompiledFlow:
+        """The kernel ``jit(velocity_fn)``; ``inline``: ``lanes(velocity_fn)``, for loops
+        that run many particles in lock-step (its sin and cos differ from libm's by 2e-16)."""
+        fn = type(self).velocity_fn
+        return CompiledFlow(lanes(fn) if inline else jit(fn), self.packed())

@@ -5,7 +5,7 @@ nothing here is visible to the robots (docs/design.md "The one rule of the layou
 """
 
 from testbed.groundtruth.curves import Projection, distance_to_polyline, project, side_of_polyline
-from testbed.groundtruth.ftle import Grid, ftle, ftle_from_flow_map
+from testbed.groundtruth.ftle import Grid, ftle, ftle_from_flow_map, ftle_series
 from testbed.groundtruth.integrate import (
     advect,
     escape_times,
@@ -39,6 +39,7 @@ __all__ = [
     "flow_rate",
     "ftle",
     "ftle_from_flow_map",
+    "ftle_series",
     "integration_box",
     "manifold",
     "manifold_point",

@@ -5,7 +5,7 @@ specializes each loop on it (per process: loops specialized on a function
 argument are not cached on disk, each process would add a cache entry).
 ``box`` is (xmin, xmax, ymin, ymax), walls numbered 0 xmin, 1 xmax, 2 ymin,
 3 ymax. A step that leaves is detected by its end point (``exit_wall``)
-and the crossing itself is solved on the RK4 step length (``wall_step``).
+and the crossing itself is solved on the step length (``wall_step``).
 A step whose velocity has no value (NaN: a gridded flow's land or masked
 cells) leaves the domain there, wall ``NO_GO``: the particle is held at the
 step's start.
@@ -13,8 +13,11 @@ step's start.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
+from scipy.integrate import DOP853
 
 NO_GO = 4
 """The wall code of a particle that reached a no-go (NaN) cell."""
@@ -31,6 +34,36 @@ def rk4_step(kernel, p, t, x, y, h):
         x + h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4),
         y + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4),
     )
+
+
+DOP853_STAGES = DOP853.n_stages
+DOP853_A = np.ascontiguousarray(DOP853.A)
+DOP853_B = np.ascontiguousarray(DOP853.B)
+DOP853_C = np.ascontiguousarray(DOP853.C)
+"""The eighth-order step of Dormand and Prince's DOP853 (Hairer, Norsett, Wanner, Solving
+ODEs I, Sec. II.10; scipy's coefficients), used here with a fixed step: 12 stages."""
+
+
+@numba.njit(error_model="numpy")
+def dop853_step(kernel, p, t, x, y, h):
+    """One fixed DOP853 step of length ``h`` (signed), in the same order of operations as
+    ``lockstep_flow_map``'s vector loops, so both give the same bits."""
+    kx = np.empty(DOP853_STAGES)
+    ky = np.empty(DOP853_STAGES)
+    for s in range(DOP853_STAGES):
+        ax, ay = x, y
+        for j in range(s):
+            w = h * DOP853_A[s, j]
+            if w != 0.0:
+                ax += w * kx[j]
+                ay += w * ky[j]
+        kx[s], ky[s] = kernel(t + DOP853_C[s] * h, ax, ay, p)
+    for j in range(DOP853_STAGES):
+        w = h * DOP853_B[j]
+        if w != 0.0:
+            x += w * kx[j]
+            y += w * ky[j]
+    return x, y
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -51,9 +84,9 @@ def exit_wall(x, y, xn, yn, box, margin):
 
 
 @numba.njit(inline="always", error_model="numpy")
-def wall_step(kernel, p, t, x, y, h, box, wall):
-    """(f, x, y): the fraction f of the step h after which the RK4 step from (x, y)
-    ends on ``wall`` of ``box``, and that end point (on the wall).
+def wall_step(step, kernel, p, t, x, y, h, box, wall):
+    """(f, x, y): the fraction f of the step h after which the step (``rk4_step`` or
+    ``dop853_step``) from (x, y) ends on ``wall`` of ``box``, and that end point (on the wall).
 
     Regula falsi (Illinois variant) on the step length, so the crossing is as
     accurate as the integration; a start already beyond the wall gives f = 0.
@@ -61,7 +94,7 @@ def wall_step(kernel, p, t, x, y, h, box, wall):
     bound = box[wall]
     axis = wall // 2
     g_lo = (x if axis == 0 else y) - bound
-    xe, ye = rk4_step(kernel, p, t, x, y, h)
+    xe, ye = step(kernel, p, t, x, y, h)
     g_hi = (xe if axis == 0 else ye) - bound
     if g_lo == 0.0 or g_lo * g_hi > 0.0:
         return 0.0, x, y
@@ -70,7 +103,7 @@ def wall_step(kernel, p, t, x, y, h, box, wall):
     scale = abs(bound) + abs(g_hi - g_lo)
     for _ in range(30):
         f = hi - g_hi * (hi - lo) / (g_hi - g_lo)
-        xf, yf = rk4_step(kernel, p, t, x, y, f * h)
+        xf, yf = step(kernel, p, t, x, y, f * h)
         g = (xf if axis == 0 else yf) - bound
         if abs(g) <= 1e-14 * scale:
             break
@@ -119,7 +152,8 @@ def flow_map(kernel, p, x, y, t0, h, n, box, margin, chunks):
                     xn, yn = rk4_step(kernel, p, t, X[i], Y[i], h)
                     wall = exit_wall(X[i], Y[i], xn, yn, box, margin)
                     if wall >= 0:
-                        _, xn, yn = wall_step(kernel, p, t, X[i], Y[i], h, box, wall)
+                        _, xn, yn = wall_step(rk4_step, kernel, p, t, X[i], Y[i], h, box,
+                                              wall)
                         alive[i - lo] = False
                     if xn != xn or yn != yn:  # a no-go cell: held at the step's start
                         alive[i - lo] = False
@@ -127,6 +161,79 @@ def flow_map(kernel, p, x, y, t0, h, n, box, margin, chunks):
                         X[i] = xn
                         Y[i] = yn
     return X, Y
+
+
+@functools.cache
+def lockstep_flow_map(kernel):
+    """``flow_map`` by fixed DOP853 steps, specialized on (and inlining) ``kernel``.
+
+    Each thread advances blocks of ``LOCKSTEP_BLOCK`` particles stage by stage: every
+    stage is one loop over the block with no branch, which LLVM vectorizes (4 lanes with
+    AVX2) when the kernel inlines without calls (``KernelFlow.compiled(inline=True)``);
+    the time-only terms of the velocity are then computed once per stage, hoisted out of
+    the loop. Steps that leave ``box`` or reach NaN are handled after each step, one
+    particle at a time, as in ``flow_map``. The block is a function of its own: numba's
+    parallel passes over the whole loop took 20 s to compile.
+    """
+    S, A, B, C = DOP853_STAGES, DOP853_A, DOP853_B, DOP853_C
+
+    @numba.njit(error_model="numpy")
+    def block(p, xs, ys, t0, h, n, box, margin):
+        m = xs.size
+        kx, ky = np.empty((S, m)), np.empty((S, m))
+        ax, ay = np.empty(m), np.empty(m)
+        alive = np.empty(m, dtype=np.bool_)
+        for i in range(m):
+            alive[i] = box[0] <= xs[i] <= box[1] and box[2] <= ys[i] <= box[3]
+        for k in range(n):
+            t = t0 + k * h
+            for s in range(S + 1):  # the stages, then the step's end (s == S)
+                for i in range(m):
+                    ax[i] = xs[i]
+                    ay[i] = ys[i]
+                for j in range(s):
+                    w = h * (A[s, j] if s < S else B[j])
+                    if w != 0.0:
+                        kxj, kyj = kx[j], ky[j]
+                        for i in range(m):
+                            ax[i] += w * kxj[i]
+                            ay[i] += w * kyj[i]
+                if s < S:
+                    ts = t + C[s] * h
+                    kxs, kys = kx[s], ky[s]
+                    for i in range(m):
+                        kxs[i], kys[i] = kernel(ts, ax[i], ay[i], p)
+            for i in range(m):
+                if alive[i]:
+                    xn, yn = ax[i], ay[i]
+                    wall = exit_wall(xs[i], ys[i], xn, yn, box, margin)
+                    if wall >= 0:
+                        _, xn, yn = wall_step(dop853_step, kernel, p, t, xs[i], ys[i], h, box,
+                                              wall)
+                        alive[i] = False
+                    if xn != xn or yn != yn:  # a no-go cell: held at the step's start
+                        alive[i] = False
+                    else:
+                        xs[i] = xn
+                        ys[i] = yn
+
+    @numba.njit(parallel=True, error_model="numpy")
+    def run(p, x, y, t0, h, n, box, margin):
+        X = x.copy()
+        Y = y.copy()
+        blocks = (X.size + LOCKSTEP_BLOCK - 1) // LOCKSTEP_BLOCK
+        for b in numba.prange(blocks):
+            lo = b * LOCKSTEP_BLOCK
+            hi = min(X.size, lo + LOCKSTEP_BLOCK)
+            block(p, X[lo:hi], Y[lo:hi], t0, h, n, box, margin)
+        return X, Y
+
+    return run
+
+
+LOCKSTEP_BLOCK = 256
+"""Particles per block of ``lockstep_flow_map``: its 12 stages of 2 x 256 float64 stay in
+the core's L2 cache."""
 
 
 def _escape(kernel, p, x, y, t0, h, n, box):
@@ -158,7 +265,7 @@ def _escape(kernel, p, x, y, t0, h, n, box):
                 break
             wall = exit_wall(xi, yi, xn, yn, box, 0.0)
             if wall >= 0:
-                f, xn, yn = wall_step(kernel, p, t0 + k * h, xi, yi, h, box, wall)
+                f, xn, yn = wall_step(rk4_step, kernel, p, t0 + k * h, xi, yi, h, box, wall)
                 times[i] = (k + f) * abs(h)
                 walls[i] = wall
                 break

@@ -11,14 +11,16 @@ the analogues of B_U (paper Sec. I and Sec. V).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth.integrate import advect
 
-__all__ = ["Grid", "ftle", "ftle_from_flow_map"]
+__all__ = ["Grid", "ftle", "ftle_from_flow_map", "ftle_series"]
 
 
 @dataclass(frozen=True)
@@ -86,21 +88,56 @@ def ftle(
     T: float,
     *,
     backward: bool = False,
-    tol: float = 1e-4,
+    tol: float | None = None,
     boundary: str = "auto",
     reach: float = 1.0,
     engine: str = "auto",
+    scheme: str = "auto",
 ) -> np.ndarray:
     """The FTLE field sigma (ny, nx) of ``flow`` on ``grid`` from ``t0`` over |T| = ``T`` > 0.
 
     ``backward`` integrates from t0 to t0 - T (attracting LCS). ``tol``,
-    ``boundary``, ``reach`` and ``engine`` go to ``integrate.advect``: by
-    default gridded flows stop at the grid's edge and analytic ones are
-    extended to one domain size beyond their domain, where particles are held.
+    ``boundary``, ``reach``, ``engine`` and ``scheme`` go to ``integrate.advect``: by
+    default gridded flows take RK4 steps and stop at the grid's edge, analytic ones
+    take DOP853 steps and are extended to one domain size beyond their domain, where
+    particles are held.
     """
     if not (T > 0 and math.isfinite(T)):
         raise FlowError(f"FTLE integration time T must be a finite number > 0, got {T!r}")
     signed = -T if backward else T
     phi = advect(flow, grid.points(), t0, signed, tol=tol, boundary=boundary, reach=reach,
-                 engine=engine)
+                 engine=engine, scheme=scheme)
     return ftle_from_flow_map(phi, grid.x, grid.y, T)
+
+
+def ftle_series(
+    flow: Flow,
+    grid: Grid,
+    t0s: Sequence[float],
+    T: float,
+    *,
+    backward: bool = False,
+    progress: bool = False,
+    **options,
+) -> np.ndarray:
+    """``ftle_series(flow, grid, t0s, T, *, backward=False, progress=False, **options)``:
+    the FTLE fields (nt, ny, nx) from each t0 of ``t0s`` over |T| = ``T``, field k equal bit
+    for bit to ``ftle(flow, grid, t0s[k], T, backward=backward, **options)``.
+
+    One process reuses the compiled kernels and loops, the grid's nodes and every t0's
+    step (memoized rates); a steady flow's fields are one field. Flow maps are not composed
+    from shared sub-intervals: the second map would be evaluated off the grid, by
+    interpolation, whose error is largest on the ridges the field is for. ``progress``
+    shows a tqdm bar (one tick a field) on stderr.
+    """
+    t0s = [float(t) for t in t0s]
+    if not t0s or not all(math.isfinite(t) for t in t0s):
+        raise FlowError(f"t0s must be one or more finite times, got {t0s!r}")
+    out = np.empty((len(t0s), grid.ny, grid.nx))
+    first = None
+    for k, t0 in enumerate(tqdm(t0s, desc="ftle", unit="field", disable=not progress,
+                                leave=False)):
+        if first is None or not flow.steady:
+            first = ftle(flow, grid, t0, T, backward=backward, **options)
+        out[k] = first
+    return out

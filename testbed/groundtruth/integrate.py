@@ -1,12 +1,17 @@
 """Particle integration for the ground truth: flow maps and escape times.
 
-One integrator everywhere, classical RK4 with a fixed step chosen per flow
-(``rk4_steps``). The evidence for it: on the double-gyre benchmark
-(``benchmarks/ftle_double_gyre.py``) the FTLE error against DOP853 at
-rtol = 1e-12 falls as h^4 (1.3e-3 at 40 steps over T = 16, 6.9e-5 at 80,
-4e-6 at 160), and a fixed step lets every particle of a grid advance in
-lock-step, which is what makes the compiled loop fast. Flows with a compiled
-kernel run in numba loops (``_kernels``); the others in vectorized numpy.
+Fixed steps chosen per flow from an error model (``SCHEMES``): classical RK4
+(``rk4_steps``) for escape times and PIM, and for the flow maps of gridded
+flows, whose interpolated velocity gains nothing from a higher order; the
+eighth-order DOP853 step (``dop853_steps``) for the FTLE flow maps of analytic
+flows (``scheme_for``). A fixed step lets every particle of a grid advance in
+lock-step, which is what makes the compiled loops fast. The evidence, on the
+double-gyre benchmark (``benchmarks/ftle_double_gyre.py``, interior max FTLE
+error against a full-field DOP853 at rtol = 1e-12): RK4 falls as h^4 (3.6e-4 at
+187 steps over T = 16, 3.8e-5 at 331), DOP853 as h^8 (1.4e-4 at 24 steps,
+1.6e-5 at 32, 7e-7 at 48), so DOP853 reaches the same error with 3x fewer
+velocity evaluations. Flows with a compiled kernel run in numba loops
+(``_kernels``); the others in vectorized numpy.
 
 Leaving the domain (``BOUNDARIES``): ``"stop"`` holds a particle where it
 crosses the domain's edge: gridded data ends there. ``"extend"`` integrates
@@ -34,19 +39,20 @@ import math
 import numba
 import numpy as np
 
-from testbed.flows import GriddedFlow
+from testbed.flows import GriddedFlow, KernelFlow
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth import _kernels
 from testbed.groundtruth._kernels import NO_GO
 from testbed.signals import held
 
 __all__ = [
-    "BOUNDARIES", "ENGINES", "advect", "escape_times", "flow_rate", "integration_box",
-    "rk4_steps", "wall_policy",
+    "BOUNDARIES", "ENGINES", "SCHEMES", "advect", "dop853_steps", "escape_times", "flow_rate",
+    "integration_box", "rk4_steps", "scheme_for", "wall_policy",
 ]
 
 BOUNDARIES = ("auto", "extend", "stop")
 ENGINES = ("auto", "numba", "numpy")
+SCHEMES = ("auto", "dop853", "rk4")
 
 _PARALLEL_MIN = 256
 """Fewest particles for which the escape-time loop runs on several threads."""
@@ -64,14 +70,26 @@ def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
+def _gridded(flow: Flow) -> bool:
+    """Whether ``flow`` is (a transform of) a ``GriddedFlow``."""
+    while hasattr(flow, "flow"):
+        flow = flow.flow
+    return isinstance(flow, GriddedFlow)
+
+
 def wall_policy(flow: Flow, boundary: str = "auto") -> str:
     """``"extend"`` or ``"stop"``: ``boundary`` resolved for ``flow`` (module docstring)."""
     if _choice("boundary", boundary, BOUNDARIES) != "auto":
         return boundary
-    inner = flow
-    while hasattr(inner, "flow"):
-        inner = inner.flow
-    return "stop" if isinstance(inner, GriddedFlow) else "extend"
+    return "stop" if _gridded(flow) else "extend"
+
+
+def scheme_for(flow: Flow, scheme: str = "auto") -> str:
+    """``"rk4"`` or ``"dop853"``: ``scheme`` resolved for ``flow``; ``"auto"`` is RK4 for
+    gridded flows and DOP853 for analytic ones (module docstring)."""
+    if _choice("scheme", scheme, SCHEMES) != "auto":
+        return scheme
+    return "rk4" if _gridded(flow) else "dop853"
 
 
 def integration_box(flow: Flow, boundary: str = "auto", reach: float = 1.0) -> Box:
@@ -149,6 +167,59 @@ def rk4_steps(flow: Flow, t0: float, T: float, tol: float = 1e-4,
     return n, T / n
 
 
+def _dop853_error(z: float) -> float:
+    """|log R(z) - z| / z: the relative FTLE error of fixed DOP853 steps of a linear saddle
+    with rate r at z = r h, from the step's stability function R(z) = 1 + z b^T (I - z A)^-1 1."""
+    stages = np.linalg.solve(np.eye(_kernels.DOP853_STAGES) - z * _kernels.DOP853_A,
+                             np.ones(_kernels.DOP853_STAGES))
+    return abs(math.log1p(z * float(_kernels.DOP853_B @ stages)) - z) / z
+
+
+_DOP853_Z_MAX = 3.0
+"""The largest r h taken: the model error there is 1.4e-4 r, well inside the step's stability."""
+
+
+@functools.lru_cache(maxsize=64)
+def _dop853_z(tol_over_rate: float) -> float:
+    """The largest z = r h <= ``_DOP853_Z_MAX`` whose model error is at most ``tol / r``."""
+    if _dop853_error(_DOP853_Z_MAX) <= tol_over_rate:
+        return _DOP853_Z_MAX
+    lo, hi = 0.0, _DOP853_Z_MAX
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _dop853_error(mid) <= tol_over_rate else (lo, mid)
+    return lo
+
+
+def dop853_steps(flow: Flow, t0: float, T: float, tol: float = 1e-5,
+                 box: Box | None = None) -> tuple[int, float]:
+    """(n, h): n fixed DOP853 steps of signed length h = T / n covering [t0, t0 + T].
+
+    As ``rk4_steps``, from the linear saddle: h is the longest step whose FTLE error
+    r |log R(r h) - r h| / (r h) (``_dop853_error``, about 4e-8 r (r h)^8) is ``tol`` at
+    the largest rate r sampled in ``box``. On the double-gyre benchmark the field's
+    interior max error is about 5x this model (the most sensitive trajectory).
+    """
+    if not (isinstance(tol, int | float) and tol > 0):
+        raise FlowError(f"tol must be a number > 0, got {tol!r}")
+    if not math.isfinite(T):
+        raise FlowError(f"integration time T must be finite, got {T!r}")
+    if T == 0:
+        return 1, 0.0
+    rate = flow_rate(flow, t0, T, box)
+    if rate == 0:
+        return 1, float(T)
+    n = max(1, math.ceil(abs(T) * rate / _dop853_z(tol / rate)))
+    return n, T / n
+
+
+STEPS = {"rk4": rk4_steps, "dop853": dop853_steps}
+"""The step count of each scheme."""
+DEFAULT_TOL = {"rk4": 1e-4, "dop853": 1e-5}
+"""Each scheme's default ``tol``: DOP853's meets the double-gyre benchmark's goal (an interior
+max FTLE error of 5e-5, below numbacs' 2e-4) in 27 steps."""
+
+
 def _points(xy) -> np.ndarray:
     xy = np.asarray(xy, dtype=float)
     if xy.ndim == 0 or xy.shape[-1] != 2:
@@ -164,8 +235,15 @@ def _batches(size: int, n: int) -> list[slice]:
     return [slice(lo, min(lo + batch, size)) for lo in range(0, size, batch)]
 
 
-def _compiled(flow: Flow, engine: str):
-    compiled = flow.compiled() if _choice("engine", engine, ENGINES) != "numpy" else None
+def _compiled(flow: Flow, engine: str, inline: bool = False):
+    """The flow's kernel for ``engine`` (None: numpy); ``inline`` asks a ``KernelFlow`` for
+    its lock-step kernel (``KernelFlow.compiled``)."""
+    if _choice("engine", engine, ENGINES) == "numpy":
+        compiled = None
+    elif inline and isinstance(flow, KernelFlow):
+        compiled = flow.compiled(inline=True)
+    else:
+        compiled = flow.compiled()
     if engine == "numba" and compiled is None:
         raise FlowError(f"{flow.slug} has no compiled kernel; use engine 'auto' or 'numpy'")
     return compiled
@@ -182,6 +260,29 @@ def _rk4_numpy(flow: Flow, t: float, xy: np.ndarray, h) -> np.ndarray:
     return xy + hx / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def _dop853_numpy(flow: Flow, t: float, xy: np.ndarray, h) -> np.ndarray:
+    """One fixed DOP853 step of points (N, 2) (``_kernels.dop853_step``'s order of
+    operations); ``h`` is a scalar or one step per point (N,)."""
+    h = np.asarray(h, dtype=float)
+    hx = h[:, None] if h.ndim else h
+    a, b, c = _kernels.DOP853_A, _kernels.DOP853_B, _kernels.DOP853_C
+    k = []
+    for s in range(_kernels.DOP853_STAGES):
+        at = xy.copy()
+        for j in range(s):
+            if a[s, j] != 0.0:
+                at += (hx * a[s, j]) * k[j]
+        k.append(flow.velocity(t + c[s] * h, at))
+    out = xy.copy()
+    for j in range(_kernels.DOP853_STAGES):
+        if b[j] != 0.0:
+            out += (hx * b[j]) * k[j]
+    return out
+
+
+_STEP_NUMPY = {"rk4": _rk4_numpy, "dop853": _dop853_numpy}
+
+
 def _exit_wall_numpy(old: np.ndarray, new: np.ndarray, box: Box, margin: float) -> np.ndarray:
     """Vectorized ``_kernels.exit_wall`` for steps old -> new (N, 2): wall or -1 per step."""
     bounds = np.array([box.xmin - margin, box.xmax + margin, box.ymin - margin, box.ymax + margin])
@@ -195,13 +296,14 @@ def _exit_wall_numpy(old: np.ndarray, new: np.ndarray, box: Box, margin: float) 
 
 
 def _wall_step_numpy(flow: Flow, t: float, old: np.ndarray, h: float, walls: np.ndarray,
-                     box: Box) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorized ``_kernels.wall_step`` for points ``old`` (N, 2) leaving by ``walls`` (N,)."""
+                     box: Box, step=_rk4_numpy) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorized ``_kernels.wall_step`` for points ``old`` (N, 2) leaving by ``walls`` (N,),
+    ``step`` one of ``_STEP_NUMPY``."""
     bound = np.array(box.as_tuple())[walls]
     axis = walls // 2
     rows = np.arange(len(old))
     g_lo = old[rows, axis] - bound
-    end = _rk4_numpy(flow, t, old, h)
+    end = step(flow, t, old, h)
     g_hi = end[rows, axis] - bound
     lo, hi = np.zeros(len(old)), np.ones(len(old))
     f, point = np.ones(len(old)), end
@@ -212,7 +314,7 @@ def _wall_step_numpy(flow: Flow, t: float, old: np.ndarray, h: float, walls: np.
         if not active.any():
             break
         f = np.where(active, hi - g_hi * (hi - lo) / np.where(active, g_hi - g_lo, 1.0), f)
-        point = np.where(active[:, None], _rk4_numpy(flow, t, old, f * h), point)
+        point = np.where(active[:, None], step(flow, t, old, f * h), point)
         g = point[rows, axis] - bound
         active &= np.abs(g) > 1e-14 * scale
         low = active & (g * g_lo > 0)
@@ -235,43 +337,53 @@ def advect(
     t0: float,
     T: float,
     *,
-    tol: float = 1e-4,
+    tol: float | None = None,
     boundary: str = "auto",
     reach: float = 1.0,
     engine: str = "auto",
+    scheme: str = "rk4",
 ) -> np.ndarray:
     """The flow map Phi_{t0}^{t0+T}(xy) of points (..., 2); T < 0 integrates backward.
 
-    RK4 with the step of ``rk4_steps``; particles are held where they leave
-    ``integration_box(flow, boundary, reach)`` (and never move if they start
-    outside it); non-finite velocities propagate as NaN.
+    Fixed steps of ``scheme`` (``SCHEMES``, resolved by ``scheme_for``) chosen by its
+    ``STEPS`` model at ``tol`` (default ``DEFAULT_TOL`` of the scheme); particles are held
+    where they leave ``integration_box(flow, boundary, reach)`` (and never move if they
+    start outside it) or reach a NaN velocity.
     """
     xy = _points(xy)
+    scheme = scheme_for(flow, scheme)
     box = integration_box(flow, boundary, reach)
-    n, h = rk4_steps(flow, t0, T, tol, box)
+    n, h = STEPS[scheme](flow, t0, T, DEFAULT_TOL[scheme] if tol is None else tol, box)
     margin = _WALL_MARGIN * max(box.width, box.height)
     flat = xy.reshape(-1, 2)
-    compiled = _compiled(flow, engine)
+    compiled = _compiled(flow, engine, inline=scheme == "dop853")
     if compiled is not None:
         out = np.empty_like(flat)
         bounds, threads = np.array(box.as_tuple()), 4 * numba.get_num_threads()
-        for rows in _batches(len(flat), n):
+        cost = 3 * n if scheme == "dop853" else n  # 12 stages against RK4's 4
+        for rows in _batches(len(flat), cost):
+            x, y = flat[rows, 0].copy(), flat[rows, 1].copy()
             with held():
-                out[rows, 0], out[rows, 1] = _kernels.flow_map(
-                    compiled.kernel, compiled.params, flat[rows, 0].copy(),
-                    flat[rows, 1].copy(), float(t0), float(h), int(n), bounds, margin, threads,
-                )
+                if scheme == "dop853":
+                    out[rows, 0], out[rows, 1] = _kernels.lockstep_flow_map(compiled.kernel)(
+                        compiled.params, x, y, float(t0), float(h), int(n), bounds, margin)
+                else:
+                    out[rows, 0], out[rows, 1] = _kernels.flow_map(
+                        compiled.kernel, compiled.params, x, y, float(t0), float(h), int(n),
+                        bounds, margin, threads)
         return out.reshape(xy.shape)
+    step = _STEP_NUMPY[scheme]
     out = flat.copy()
     alive = box.contains(out)
     for k in range(n):
         idx = np.flatnonzero(alive)
         old = out[idx]
-        new = _rk4_numpy(flow, t0 + k * h, old, h)
+        new = step(flow, t0 + k * h, old, h)
         wall = _exit_wall_numpy(old, new, box, margin)
         left = wall >= 0
         if left.any():
-            _, new[left] = _wall_step_numpy(flow, t0 + k * h, old[left], h, wall[left], box)
+            _, new[left] = _wall_step_numpy(flow, t0 + k * h, old[left], h, wall[left], box,
+                                            step)
             alive[idx[left]] = False
         no_go = ~np.isfinite(new).all(axis=1)
         new[no_go] = old[no_go]
