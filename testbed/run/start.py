@@ -2,7 +2,10 @@
 
 The paper's Assumption 1 puts C on the boundary and L, R at d_min on either side along its
 normal: that is the start of a chain of one tracker (N = 3), at the boundary point nearest the
-start point. A longer chain (``robots.team.formation``) puts its k trackers on the boundary
+start point; on a PIM manifold (``ManifoldTruth``, traced on horizontal sections) at the t = 0
+manifold's crossing of the start point's height nearest the point instead, so that the gyre's
+team starts at the height the scenario asks for (docs/paper-readings.md "The gyre start").
+A longer chain (``robots.team.formation``) puts its k trackers on the boundary
 ``start.spacing`` apart in arc length, centred on that point; its end straddlers across from
 the end trackers and every shared straddler across from the arc midpoint between its two
 trackers, each at d_min on its side (S_0 on the negative side, as L).
@@ -22,10 +25,10 @@ from testbed.errors import UsageError
 from testbed.flows.base import Box
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.curves import project
-from testbed.scoring.truth import Truth
+from testbed.scoring.truth import ManifoldTruth, Truth
 from testbed.settings.scenario import Scenario
 
-__all__ = ["chain_arcs", "chain_positions", "chain_start", "check_start"]
+__all__ = ["chain_arcs", "chain_positions", "chain_start", "check_start", "height_anchor"]
 
 
 def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
@@ -39,10 +42,37 @@ def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
     return arcs
 
 
+def height_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The crossing of the truth's t = 0 boundary with the horizontal line through ``point``
+    nearest it, exactly at its height, and the unit normal of the boundary's segment there,
+    turned as the truth's own normal (``anchor``); UsageError when the boundary does not cross
+    that height."""
+    point = np.asarray(point, dtype=float)
+    best = None
+    for line in truth.polylines(0.0):
+        d = line[:, 1] - point[1]  # NaN rows between pieces cross nothing
+        for k in np.nonzero(d[:-1] * d[1:] <= 0)[0]:
+            if d[k] == d[k + 1]:
+                continue  # a horizontal segment on that height: its ends are crossings too
+            a, b = line[k], line[k + 1]
+            c = np.array([a[0] + d[k] / (d[k] - d[k + 1]) * (b[0] - a[0]), point[1]])
+            if best is None or abs(c[0] - point[0]) < abs(best[0][0] - point[0]):
+                best = c, b - a
+    if best is None:
+        raise UsageError(f"the start point {tuple(point)}: the manifold does not cross the "
+                         f"height y = {point[1]:g} at t = 0")
+    c, tangent = best
+    normal = np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
+    return c, normal if normal @ truth.anchor(c)[1] >= 0 else -normal
+
+
 def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float,
                     d_min: float) -> np.ndarray:
-    """(N, 2) start positions of one chain centred on the boundary point nearest ``point``."""
-    c, normal = truth.anchor(np.asarray(point, dtype=float))
+    """(N, 2) start positions of one chain centred on the boundary point nearest ``point``, or
+    on a PIM manifold at its crossing of ``point``'s height (``height_anchor``)."""
+    point = np.asarray(point, dtype=float)
+    c, normal = (height_anchor(truth, point) if isinstance(truth, ManifoldTruth)
+                 else truth.anchor(point))
     if robots == 3:
         # one tracker: nothing to spread along the boundary, so no detour through its arc
         return np.array([c - d_min * normal, c, c + d_min * normal])

@@ -1,0 +1,58 @@
+"""``testbed reproduce`` reads the paper two ways, and the gyre's team starts where it is asked
+to (docs/paper-readings.md "Readings that change the reproduction", "The gyre start")."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+from testbed.studies.reproduce import READINGS, report, run_readings
+
+
+@pytest.mark.parametrize("name", ["double-gyre-static", "double-gyre"])
+def test_the_gyre_start_puts_c_on_the_manifold_at_the_requested_height(name):
+    scn = load_scenario(name, ["duration=0.1"])  # the truth at t = 0 is all the start needs
+    (x0, y0), = scn.start.points
+    with build_world(scn) as world:
+        left, c, right = world.initial_poses[:, :2]
+        truth = world.truth
+        assert c[1] == pytest.approx(y0, abs=1e-9) and y0 == 40.0
+        assert truth.distance(np.zeros(1), c[None])[0] < 1e-6
+        d_min = scn.strategy.team.d_min
+        assert np.linalg.norm(left - c) == pytest.approx(d_min, rel=1e-12)
+        np.testing.assert_allclose(left + right, 2 * c, atol=1e-12)
+        # along the manifold's normal there: L - C is perpendicular to the segment C is on
+        line = truth.polylines(0.0)[0]
+        d = line[:, 1] - y0
+        k = next(k for k in range(len(line) - 1) if d[k] * d[k + 1] <= 0
+                 and min(line[k, 0], line[k + 1, 0]) - 1e-9 <= c[0]
+                 <= max(line[k, 0], line[k + 1, 0]) + 1e-9)
+        tangent = line[k + 1] - line[k]
+        assert abs((left - c) @ tangent) < 1e-9 * d_min * np.linalg.norm(tangent)
+        sides = [truth.side(np.zeros(1), p[None])[0] for p in (left, right)]
+        assert sides[0] == -sides[1] != 0
+        assert abs(c[0] - x0) < 10  # the crossing nearest the requested point
+
+
+def test_reproduce_runs_both_readings_and_states_them(tmp_path):
+    rows = run_readings(tmp_path, ("sine",), ("duration=8.0",))
+    assert [(name, reading) for name, reading, _, _ in rows] == [("sine", r) for r in READINGS]
+    literal = tomllib.loads((tmp_path / "sine-literal-chord" / "scenario.toml").read_text())
+    assert literal["strategy"]["segment_path"] == "straddlers"
+    assert literal["strategy"]["switching"] == "memoryless"
+    default = tomllib.loads((tmp_path / "sine" / "scenario.toml").read_text())
+    assert (default["strategy"]["segment_path"], default["strategy"]["switching"]) == \
+        ("through_tracker", "hysteresis")
+    with np.load(tmp_path / "sine" / "run.npz") as a, \
+            np.load(tmp_path / "sine-literal-chord" / "run.npz") as b:
+        assert not np.array_equal(a["true_xy"], b["true_xy"]), "the readings steer differently"
+        # both start passive at exactly d_min, outside the open band: active in period one
+        assert (a["mode"][0, [0, 2]] == 1).all() and (b["mode"][0, [0, 2]] == 1).all()
+    assert [mode for *_, mode in rows] == ["active", "active"]
+    text = report(rows)
+    assert "| sine | through C | through_tracker | hysteresis | active |" in text
+    assert "| sine | literal chord | straddlers | memoryless | active |" in text
