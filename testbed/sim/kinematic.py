@@ -19,7 +19,7 @@ import numpy as np
 
 from testbed.flows.base import Flow
 from testbed.sim.base import Simulator
-from testbed.sim.faults import Grounding
+from testbed.sim.faults import EpisodeTracker, Grounding
 from testbed.sim.settings import substeps
 
 __all__ = ["KinematicSimulator", "advance_together", "batch_key"]
@@ -70,6 +70,7 @@ class KinematicSimulator(Simulator):
     the white noise eta of eq. (doubleGyre), sigma = sqrt(2 I). A robot whose
     flow has no value during a period (a no-go cell) runs aground: it is held
     where the period began, for the rest of the run (``testbed.sim.faults.Grounding``).
+    A robot outside the flow's domain is a ``left_domain`` fault naming the domain.
     """
 
     flow: Flow
@@ -94,6 +95,7 @@ class KinematicSimulator(Simulator):
         self._heading = poses[:, 2].copy()
         self._t0, self._steps = float(t0), 0
         self._grounding = Grounding(len(self._xy))
+        self._episodes = EpisodeTracker(len(self._xy))
         self._held = self._xy.copy()  # where each robot began the period
         self._advanced = None
         if self._compiled is not None:  # each robot's row of flow parameters
@@ -131,6 +133,14 @@ class KinematicSimulator(Simulator):
         stopped = self._grounding.stopped
         self._xy[stopped] = self._held[stopped]
         self._held = self._xy.copy()
+        box = self.flow.domain  # for gridded data, the grid's span
+
+        def outside(i: int) -> str:
+            return (f"at ({self._xy[i, 0]:.6g}, {self._xy[i, 1]:.6g}), outside the flow's domain "
+                    f"[{box.xmin:.6g}, {box.xmax:.6g}] x [{box.ymin:.6g}, {box.ymax:.6g}]")
+
+        self.faults += self._episodes.observe(self.t, "left_domain", ~box.contains(self._xy),
+                                              outside)
 
     @property
     def t(self) -> float:
