@@ -98,6 +98,9 @@ def test_a_run_page_loads_its_images_and_plays_its_video(run_dir):
         # the fault timeline, the error over time and trajectories.png
         assert len(images) == 3
         assert all(i["complete"] and i["width"] > 0 for i in images), images
+        # Debian's Chromium decodes H.264 (through its ffmpeg), so no WebM copy is needed
+        assert page.evaluate("""() => document.querySelector('video')
+            .canPlayType('video/mp4; codecs="avc1.42E01E"')""") == "probably"
         page.wait_for_function("document.querySelector('video').readyState >= 3",
                                timeout=30_000)
         video = page.evaluate("""() => { const v = document.querySelector('video');
