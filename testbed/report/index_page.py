@@ -43,10 +43,10 @@ def _csv_table(path: Path) -> str:
 
 
 def _kind(directory: Path) -> str:
+    if (directory / "table.csv").is_file():  # a comparison is a sweep with its own tables
+        return "comparison"
     if (directory / "spec.toml").is_file():
         return "sweep"
-    if (directory / "table.csv").is_file():
-        return "comparison"
     if (directory / "report.md").is_file():
         return "reproduction"
     return "set of runs"

@@ -110,3 +110,21 @@ def test_a_sweep_on_dask_prints_its_dashboard_address(tmp_path, capsys):
     err = capsys.readouterr().err
     assert re.search(r"^Dask dashboard: http://127\.0\.0\.1:\d+/status$", err, re.M), err
     assert is_report(tmp_path / "s" / "report.html")
+
+
+def test_a_comparison_index_links_every_run_and_shows_its_tables(tmp_path):
+    from testbed.report import write_report
+    from testbed.studies.compare import compare
+    from tests.testbed.test_compare import TINY
+
+    out = tmp_path / "c"
+    compare(["paper"], TINY, (0, 1), out, workers=1)
+    write_report(out)
+    page = (out / "report.html").read_text()
+    assert "<title>comparison c</title>" in page
+    links = [lk for lk in _links(out / "report.html") if lk.endswith("/report.html")]
+    assert links == [f"runs/paper/{case.label}-seed{seed}/report.html"
+                     for case in TINY.cases for seed in (0, 1)]
+    assert all((out / link).is_file() for link in links)
+    assert "<h2>table.csv</h2>" in page and "<h2>results.csv</h2>" in page
+    assert 'src="trajectories.png"' in page
