@@ -399,3 +399,21 @@ def test_a_robot_leaving_the_grid_is_a_fault_naming_the_point_and_the_span():
     faults = [(f.robot, f.kind, f.detail) for f in sim.faults]
     assert faults == [(0, "left_domain", "at (4.9, 1), outside the flow's domain [0, 4.8] x "
                                          "[0, 5.4]")]
+
+
+def test_piv_frames_named_by_a_glob_are_recorded_with_one_sha256(tmp_path):
+    import hashlib
+
+    for k in range(2):
+        _piv_frame(tmp_path / f"frame_{k}.txt", k * 0.5)
+    scenario = tmp_path / "piv.toml"
+    scenario.write_text(SADDLE.replace('path = "{path}"', 'path = "frame_*.txt"\n'
+                                                         'frame_interval = 0.5'))
+    scn = load_scenario(str(scenario))
+    lines = "".join(f"{hashlib.sha256((tmp_path / f'frame_{k}.txt').read_bytes()).hexdigest()}"
+                    f"  frame_{k}.txt\n" for k in range(2))
+    data = resolved_table(scn, {})["provenance"]["data"]["flow.path"]
+    assert data == {"path": str(tmp_path / "frame_*.txt"),
+                    "sha256": hashlib.sha256(lines.encode()).hexdigest()}
+    (tmp_path / "frame_*.txt").with_name("frame_2.txt").write_text("")
+    assert load_scenario(str(scenario)).data_files["flow.path"].sha256 != data["sha256"]
