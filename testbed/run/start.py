@@ -59,8 +59,8 @@ def height_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarr
             if best is None or abs(c[0] - point[0]) < abs(best[0][0] - point[0]):
                 best = c, b - a
     if best is None:
-        raise UsageError(f"the start point {tuple(point)}: the manifold does not cross the "
-                         f"height y = {point[1]:g} at t = 0")
+        raise UsageError(f"the start point ({point[0]:g}, {point[1]:g}): the manifold does not "
+                         f"cross the height y = {point[1]:g} at t = 0")
     c, tangent = best
     normal = np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
     return c, normal if normal @ truth.anchor(c)[1] >= 0 else -normal

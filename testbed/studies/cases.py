@@ -238,7 +238,8 @@ def _gyre(rng: np.random.Generator, k: int) -> Case:
     eps = _round(rng.uniform(0.0, 0.2))
     intensity = _round(rng.uniform(0.0, 0.02), 5)
     sigma = _round(np.sqrt(2 * intensity), 6)
-    height = _round(rng.uniform(25.0, 45.0))
+    # below 38: every t = 0 manifold of eps <= 0.2 that the PIM truth traces reaches that high
+    height = _round(rng.uniform(25.0, 38.0))
     overrides = [_set("flow.eps", eps), _set("noise.environmental", sigma),
                  _set("start.points", [[50.0, height]])]
     return Case(f"gyre{k}-eps{eps:.2g}I{intensity:.2g}y{height:.3g}", "double-gyre",

@@ -110,3 +110,17 @@ def test_the_confidence_interval_is_the_student_t_one():
     assert half_width([1.0, 2.0, 3.0]) == pytest.approx(4.302652729911275 / math.sqrt(3))
     assert math.isnan(half_width([1.0]))
     assert "tuning" not in SUITES and find_suite("heldout").name == "heldout"
+
+
+def test_every_gyre_case_starts_on_its_manifold_at_its_height():
+    from testbed.run.world import build_world
+
+    for split in SPLITS:
+        for case in load_suite(split).cases:
+            if case.scenario != "double-gyre":
+                continue
+            scn = load_scenario(case.scenario, [*case.overrides, "duration=0.1"])
+            with build_world(scn) as world:
+                c = world.initial_poses[1, :2]
+                assert c[1] == pytest.approx(scn.start.points[0][1], abs=1e-9)
+                assert world.truth.distance(np.zeros(1), c[None])[0] < 1e-6
