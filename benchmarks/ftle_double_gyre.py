@@ -10,7 +10,8 @@ at its default settings when it is importable. Goal: testbed time <= 0.5 x numba
 interior max error <= numbacs'. Times are after warm-up, the fastest and the median of RUNS (the
 machine is shared: the median next to other jobs can be several times the quiet figure; the load
 is printed). The larger grids (801 x 401, 2001 x 1001) each run in a fresh process that warms up on
-the small grid, so their peak resident memory (``resource.getrusage``) is that field's alone.
+the small grid; its peak resident memory is then reset (Linux ``/proc/self/clear_refs``), so the
+peak printed is the field's, not the compiler's (numba's arrays are not seen by tracemalloc).
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -88,8 +88,17 @@ def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
+def _memory_mb(key: str) -> float:
+    """``VmRSS`` (resident now) or ``VmHWM`` (peak resident) of this process, in MB."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) / 1024
+    raise RuntimeError(f"no {key} in /proc/self/status")
+
+
 def large(tool: str, nx: int, ny: int) -> dict:
-    """Child process: warm up on 201 x 101, then time one field on nx x ny; peak RSS."""
+    """Child process: warm up on 201 x 101, reset the peak RSS, time one field on nx x ny."""
     flow = gyre()
     if tool == "testbed":
         def field(grid):
@@ -97,12 +106,14 @@ def large(tool: str, nx: int, ny: int) -> dict:
     else:
         field = numbacs_field()
     field(Grid(flow.domain, 201, 101))
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with open("/proc/self/clear_refs", "w") as refs:
+        refs.write("5")  # resets VmHWM to the present VmRSS
+    base = _memory_mb("VmRSS")
     start = time.perf_counter()
     field(Grid(flow.domain, nx, ny))
     seconds = time.perf_counter() - start
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return {"seconds": seconds, "peak_mb": peak / 1024, "added_mb": (peak - base) / 1024}
+    peak = _memory_mb("VmHWM")
+    return {"seconds": seconds, "peak_mb": peak, "added_mb": peak - base}
 
 
 def run_large(tool: str, nx: int, ny: int) -> dict:
