@@ -56,8 +56,9 @@ def _branch(flow, start, tangent, t, region, spacing, chord, half, max_points, o
     With a ``chord`` tolerance, the steps shrink where the manifold bends so that each chord
     stays within ``chord`` of its arc (sagitta kappa h^2 / 8), down to ``spacing`` / 2^4; the
     first step, before any bend is known, is that shortest one, and a step whose chord would
-    bend more is retried at the step the new bend allows. The crossing segments are at most 10
-    steps long on either side, so that a short step near a bend crosses the manifold once."""
+    bend more is retried at the step the new bend allows. The crossing segments reach at most 3
+    steps to either side (the secant's prediction is off by about kappa step^2): a short step
+    near a bend or near D's edge then crosses the manifold once and stays inside D."""
     points, prev, before, kappa, travelled = [], start, None, 0.0, 0.0
     floor = spacing / 2**_HALVINGS
     for _ in range(max_points):
@@ -75,7 +76,7 @@ def _branch(flow, start, tangent, t, region, spacing, chord, half, max_points, o
         for _ in range(_HALVINGS + 2):
             centre = prev + step * tangent
             normal = np.array([-tangent[1], tangent[0]])
-            reach = min(half, 10.0 * step)
+            reach = min(half, 3.0 * step)
             across = np.stack([centre - reach * normal, centre + reach * normal])
             try:
                 p = manifold_point(flow, across, t, region, **options)
@@ -123,7 +124,7 @@ def manifold(
 
     ``spacing`` is the distance between points (default 1 % of D's diagonal), or with a
     ``chord`` tolerance the largest one, shorter where the manifold bends (``_branch``);
-    the crossing segments are as long as the user's, at most 10 ``spacing``.
+    the crossing segments are as long as the user's, at most 3 steps to either side.
     ``options`` go to ``pim.refine_triple`` (``tol``, ``m``, ``t_max``, ...).
     Raises PimError when ``segment`` does not straddle.
     """

@@ -232,16 +232,15 @@ class ManifoldTruth(PolylineTruth):
         start = np.asarray(start, dtype=float)
         options = {"t_max": horizon, "tol": 1e-6 * region.width,
                    "spacing": region.height / (levels - 1)}
-        self.chord, self.converged_by = self._resolve(flow, region, start, half_width,
-                                                      accuracy * d_min, options)
+        self.chord, self.converged_by, first = self._resolve(flow, region, start, half_width,
+                                                             accuracy * d_min, options)
         options["chord"] = self.chord
         times = every * np.arange(int(np.ceil(duration / every)) + 1)
-        lines, normal, point = [], np.array([1.0, 0.0]), start
-        for t in times:
+        lines = [first]
+        for t in times[1:]:
+            point, normal = _right_normal(lines[-1], start)
             seg = np.stack([point - half_width * normal, point + half_width * normal])
-            line = self._trace(flow, seg, region, float(t), options)
-            lines.append(line)
-            point, normal = _right_normal(line, start)
+            lines.append(self._trace(flow, seg, region, float(t), options))
         points, closed = _common_vertices(lines, options["spacing"] / 16)
         super().__init__(window, times, points, closed, extend=True)
 
@@ -261,8 +260,8 @@ class ManifoldTruth(PolylineTruth):
 
     @classmethod
     def _resolve(cls, flow, region, start, half_width, tolerance, options):
-        """The chord tolerance that passes the resolution check (class docstring), and the
-        Hausdorff distance of its tracing to the coarser one."""
+        """The chord tolerance that passes the resolution check (class docstring), the
+        Hausdorff distance of its tracing to the coarser one, and that tracing (at t = 0)."""
         segment = np.stack([start - [half_width, 0.0], start + [half_width, 0.0]])
         chord = tolerance
         coarse = cls._trace(flow, segment, region, 0.0, {**options, "chord": chord})
@@ -270,7 +269,7 @@ class ManifoldTruth(PolylineTruth):
             fine = cls._trace(flow, segment, region, 0.0, {**options, "chord": chord / 2})
             gap = hausdorff(coarse, fine, common=True)
             if gap < tolerance:
-                return chord / 2, gap
+                return chord / 2, gap, fine
             coarse, chord = fine, chord / 2
         raise FlowError(f"the PIM truth did not converge to {tolerance:g} (accuracy x d_min) "
                         f"in {cls.HALVINGS} halvings of its chord tolerance: successive "
