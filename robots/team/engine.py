@@ -15,6 +15,11 @@ Each control period:
    top speed (P1);
 4. the middle tracker's position feeds the low-pass boundary estimate (P7).
 
+A robot the team loses (``lose``) leaves the chain, which re-forms over the others two robots
+shorter (``robots.team.formation.reformed``): every robot keeps its side, those on the shorter
+side of the gap move one place towards it and change role, the one left over holds station
+(mode hold). ``formation`` stays the chain the team started as; ``chain`` is the current one.
+
 All positions and flows are used as sampled, with their stamps: a robot whose last message is
 old is steered from where it was when it sent it. The trackers' spacing along the boundary is
 set by the start formation and is not regulated: each tracker follows its own rule. With N = 3
@@ -32,15 +37,15 @@ import numpy as np
 from robots.estimators.history import SampleHistory
 from robots.estimators.lowpass import LowPass
 from robots.team.contract import Mode, TeamCommand, TeamObservation, TeamStrategy
-from robots.team.formation import Formation, chain
+from robots.team.formation import Formation, chain, chain_over, reformed
 from robots.team.goto import goto_velocity, saturate
 from robots.team.settings import TeamSettings
 from robots.team.straddler import SWITCHING, outrun
-from robots.team.tracker import Tracker, TripleSamples, TripleView
+from robots.team.tracker import Tracker, TripleView, triple_samples
 
 __all__ = ["StraddleChain"]
 
-_ACTIVE, _PASSIVE = int(Mode.ACTIVE), int(Mode.PASSIVE)
+_ACTIVE, _PASSIVE, _HOLD = int(Mode.ACTIVE), int(Mode.PASSIVE), int(Mode.HOLD)
 
 
 class StraddleChain(TeamStrategy):
@@ -51,26 +56,74 @@ class StraddleChain(TeamStrategy):
                  build: Callable[[Any, TeamSettings], Tracker]) -> None:
         self._settings = settings
         self._tracker_settings = tracker_settings
+        self._build = build
         self._formation = f = chain(settings.robots)
         self.tracker_for: dict[int, Tracker] = {c: build(tracker_settings, settings)
                                                 for c in f.trackers}
         """Each tracker robot's ``Tracker``, by robot index."""
         self._switch = SWITCHING[settings.switching]
         self._samples = SampleHistory(f.size, settings.history, settings.history_period)
-        self._parts = [TripleSamples(self._samples, triple) for triple in f.triples]
         self._filter = LowPass(settings.filter_tau)
-        self._active = [False] * len(f.straddlers)
-        self._modes = np.full(f.size, Mode.TRACKER, dtype=np.int8)
         self._ends = np.array([[-settings.d_min], [settings.d_min]])
         self._targets = np.full((f.size, 2), np.nan)
+        self._last_t: float | None = None
+        self._members, self._flipped = tuple(range(f.size)), False
+        self._normals: list[np.ndarray] = []
+        # after a loss: the triples (by tracker) whose J_hat normal is turned by the team's
+        # handedness, and the new trackers still going to their J_hat centre
+        self._handed, self._turned, self._arriving = 0.0, set(), set()
+        self._form(f, {i: False for i in f.straddlers}, {})
+
+    def _form(self, f: Formation, active: dict[int, bool],
+              held: dict[int, tuple[tuple[float, float], tuple[float, float]]]) -> None:
+        """Take ``f`` as the current chain; ``active`` the straddlers' switching state and
+        ``held`` the trackers' (held velocity, commanded displacement), by robot, where a robot
+        keeps its role."""
+        self._chain = f
+        self._parts = [triple_samples(self._samples, triple) for triple in f.triples]
+        self._active = [active.get(i, True) for i in f.straddlers]
+        self._modes = np.full(f.size, Mode.TRACKER, dtype=np.int8)
+        self._out = [i for i, role in enumerate(f.roles) if role == "-"]
+        self._modes[self._out] = _HOLD
         # per tracker, as (x, y) floats: its last command as a velocity, and the displacement
         # commanded since its last sample (what the view's ``commanded`` reports)
-        self._held = [(0.0, 0.0)] * len(f.trackers)
-        self._commanded = [(0.0, 0.0)] * len(f.trackers)
-        self._last_t: float | None = None
+        zero = ((0.0, 0.0), (0.0, 0.0))
+        self._held = [held.get(c, zero)[0] for c in f.trackers]
+        self._commanded = [held.get(c, zero)[1] for c in f.trackers]
         # per straddler, the (triple, end) pairs of the J_hat ends it is given (P4)
         self._given = [[(j, 0 if triple[0] == i else 1) for j, triple in enumerate(f.triples)
                         if i in (triple[0], triple[2])] for i in f.straddlers]
+
+    def lose(self, robot: int) -> bool:
+        """Re-form the chain without ``robot`` (module docstring); False, and no change, when
+        ``robot`` is not in the chain or fewer than three robots would remain."""
+        if robot not in self._members:
+            return False
+        found = reformed(self._members, self._flipped, robot)
+        if found is None:
+            return False
+        self._members, self._flipped, _ = found
+        old = self._chain
+        f = chain_over(self._members, old.size, self._flipped)
+        kept = [(j, c) for j, c in enumerate(old.trackers) if old.triples[j] in f.triples]
+        if kept and self._normals:  # the side R keeps of the flow, from a triple that stays
+            j, c = kept[0]
+            u, n = self._samples.flow[0, c], self._normals[j]
+            self._handed = math.copysign(1.0, u[1] * n[0] - u[0] * n[1])
+        changed = {i for i in self._members if (old.roles[i] == "C") != (f.roles[i] == "C")}
+        self._turned = {t[1] for t in f.triples if changed & set(t)}
+        self._arriving = {c for c in f.trackers if c in changed}
+        active = {i: a for i, a in zip(old.straddlers, self._active, strict=True)
+                  if i in f.straddlers}
+        held = {c: (h, m) for c, h, m in zip(old.trackers, self._held, self._commanded,
+                                             strict=True) if c in f.trackers}
+        for c in f.trackers:
+            if c not in old.trackers:  # a straddler that became a tracker: a fresh one
+                self.tracker_for[c] = self._build(self._tracker_settings, self._settings)
+        for c in [c for c in self.tracker_for if c not in f.trackers]:
+            del self.tracker_for[c]
+        self._form(f, active, held)
+        return True
 
     @property
     def settings(self) -> TeamSettings:
@@ -83,6 +136,11 @@ class StraddleChain(TeamStrategy):
     @property
     def tracker_settings(self) -> Any:
         return self._tracker_settings
+
+    @property
+    def chain(self) -> Formation:
+        """The current chain: ``formation`` until a robot is lost, then the re-formed one."""
+        return self._chain
 
     @property
     def samples(self) -> SampleHistory:
@@ -102,7 +160,7 @@ class StraddleChain(TeamStrategy):
 
     def step(self, obs: TeamObservation) -> TeamCommand:
         """Commands for the next control period (module docstring)."""
-        s, f = self._settings, self._formation
+        s, f = self._settings, self._chain
         n = f.size
         shapes = (obs.position.shape, obs.flow.shape, obs.stamp.shape)
         if shapes != ((n, 2), (n, 2), (n,)):
@@ -118,15 +176,28 @@ class StraddleChain(TeamStrategy):
         x, u = samples.position[0], samples.flow[0]
 
         targets = np.empty((n, 2))
-        ends, moves = [], []
+        ends, moves, normals = [], [], []
         for j, c in enumerate(f.trackers):
             view = TripleView(self._parts[j], np.array(self._commanded[j]))
             if fresh[c]:
                 self._commanded[j] = (0.0, 0.0)
             command = self.tracker_for[c].command(view)
+            normal, move = command.normal, command.velocity
+            if c in self._turned and self._handed:
+                # a triple re-formed after a loss: its straddlers are not yet across, so n is
+                # turned to the side R keeps of C's flow, as in the chain before the loss
+                uc = u[c]
+                if self._handed * (uc[1] * normal[0] - uc[0] * normal[1]) < 0:
+                    normal = -normal
+            if c in self._arriving:  # a new tracker first goes to its J_hat centre
+                if math.hypot(*(command.centre - x[c])) < 0.1 * s.d_min:
+                    self._arriving.discard(c)
+                else:
+                    move = s.gain * (command.centre - x[c])
             targets[c] = command.centre
-            ends.append(command.centre + self._ends * command.normal)  # p_C -/+ d_min n (P4)
-            moves.append(command.velocity)
+            normals.append(normal)
+            ends.append(command.centre + self._ends * normal)  # p_C -/+ d_min n (P4)
+            moves.append(move)
         for i, given in zip(f.straddlers, self._given, strict=True):
             if len(given) == 1:
                 (j, end), = given
@@ -134,6 +205,7 @@ class StraddleChain(TeamStrategy):
             else:
                 (j, end), (k, other) = given
                 targets[i] = 0.5 * (ends[j][end] + ends[k][other])
+        targets[self._out] = x[self._out]  # out of the chain: hold station
 
         velocity = goto_velocity(targets, x, u, s.gain)
         for c, move in zip(f.trackers, moves, strict=True):
@@ -162,4 +234,5 @@ class StraddleChain(TeamStrategy):
         e = f.estimator
         self._filter.update(samples.stamp[0, e], x[e])
         self._targets = targets
+        self._normals = normals
         return TeamCommand(speed=speed, heading=heading, mode=mode, saturated=saturated)

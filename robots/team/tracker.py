@@ -63,6 +63,31 @@ class TripleSamples:
         self.stamp = samples.stamp[:, columns]
 
 
+class GatheredTriple:
+    """The same reads as ``TripleSamples`` for a triple whose robots are not neighbours in the
+    team (a chain re-formed after a loss, ``robots.team.engine``): gathered from the buffer at
+    every read instead of views."""
+
+    def __init__(self, samples: SampleHistory, triple: tuple[int, int, int]) -> None:
+        self._samples = samples
+        self._rows, self._columns = list(triple), sorted(triple)
+
+    newest_position = property(lambda self: self._samples.position[0, self._rows])
+    newest_flow = property(lambda self: self._samples.flow[0, self._rows])
+    newest_stamp = property(lambda self: self._samples.stamp[0, self._rows])
+    position = property(lambda self: self._samples.position[:, self._columns])
+    flow = property(lambda self: self._samples.flow[:, self._columns])
+    stamp = property(lambda self: self._samples.stamp[:, self._columns])
+
+
+def triple_samples(samples: SampleHistory, triple: tuple[int, int, int]
+                   ) -> TripleSamples | GatheredTriple:
+    """The buffer's part for ``triple``: views where its robots are neighbours, else gathered."""
+    left, _, right = triple
+    return TripleSamples(samples, triple) if abs(left - right) == 2 else \
+        GatheredTriple(samples, triple)
+
+
 class TripleView:
     """What one tracker sees of its triple (left, C, right) this period, as sampled.
 

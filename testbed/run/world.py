@@ -20,6 +20,7 @@ from robots.team.decentralized import DecentralizedTeam, StaleHandling
 from robots.trackers import make_team
 from testbed.errors import UsageError
 from testbed.flows.base import Flow, FlowError
+from testbed.run.disable import Disabled
 from testbed.run.start import chain_start, check_start
 from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
@@ -148,10 +149,29 @@ def _teams(scn: Scenario, rng: np.random.Generator
     n_teams = len(start.points) if not isinstance(start, ExplicitStart) else \
         len(start.positions) // strategy.team.robots
     if scn.radio.perfect:
-        return [team() for _ in range(n_teams)], [None] * n_teams
+        return _disabled(scn, [team() for _ in range(n_teams)]), [None] * n_teams
+    if getattr(start, "disable", None):
+        raise UsageError(f"scenario {scn.name!r}: key 'start.disable': disabling a robot needs "
+                         "the perfect radio (the default [radio])")
     handling = StaleHandling(scn.radio.coping, scn.radio.hold_after)
     teams = [DecentralizedTeam(team, handling) for _ in range(n_teams)]
     return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
+
+
+def _disabled(scn: Scenario, teams: list[TeamStrategy]) -> list[TeamStrategy]:
+    """The teams with the robots of ``start.disable`` disabled at their times (``Disabled``);
+    a robot index beyond the teams is a UsageError."""
+    pairs = getattr(scn.start, "disable", None) or ()
+    if not pairs:
+        return teams
+    n = teams[0].size
+    at: list[dict[int, float]] = [{} for _ in teams]
+    for robot, t in pairs:
+        if not 0 <= robot < n * len(teams):
+            raise UsageError(f"scenario {scn.name!r}: key 'start.disable': robot {robot} is not "
+                             f"one of the {n * len(teams)} robots (0 ... {n * len(teams) - 1})")
+        at[robot // n][robot % n] = t
+    return [Disabled(team, a) if a else team for team, a in zip(teams, at, strict=True)]
 
 
 def _check_time_span(scn: Scenario, flow: Flow) -> None:
