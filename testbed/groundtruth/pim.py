@@ -82,9 +82,11 @@ def default_t_max(flow: Flow, t: float, region: Box) -> float:
     """First escape-time cap: 10 e-folding times of the flow's largest sampled rate.
 
     Points within tol of the manifold need about log(|D| / tol) / lambda; when
-    more than one point of a round hits the cap it doubles (up to 64 x).
+    more than one point of a round hits the cap it doubles (up to 64 x). The rate is
+    sampled over [t, t + 1], or the part of it (or of [t - 1, t]) the flow's data covers.
     """
-    rate = flow_rate(flow, t, 1.0, region)
+    lo, hi = flow.time_span
+    rate = flow_rate(flow, t, min(1.0, hi - t) if hi > t else -min(1.0, t - lo), region)
     return 10.0 / rate if rate > 0 else 1e3
 
 

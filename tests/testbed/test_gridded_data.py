@@ -16,7 +16,7 @@ import xarray as xr
 import testbed
 from testbed.cli import main
 from testbed.errors import UsageError
-from testbed.flows import FlowError, GriddedFlow, make_flow, sample_grid
+from testbed.flows import Box, FlowError, GriddedFlow, make_flow, sample_grid
 from testbed.flows.data import Grid, open_netcdf, read_netcdf, read_piv
 from testbed.groundtruth.ftle import Grid as FtleGrid
 from testbed.groundtruth.ftle import ftle
@@ -417,3 +417,17 @@ def test_piv_frames_named_by_a_glob_are_recorded_with_one_sha256(tmp_path):
                     "sha256": hashlib.sha256(lines.encode()).hexdigest()}
     (tmp_path / "frame_*.txt").with_name("frame_2.txt").write_text("")
     assert load_scenario(str(scenario)).data_files["flow.path"].sha256 != data["sha256"]
+
+
+def test_pim_escape_times_stop_at_the_end_of_the_data(tmp_path):
+    from testbed.groundtruth.pim import default_t_max, refine_triple
+
+    path = sample_grid(make_flow("saddle", rate=0.2), tmp_path / "saddle", 25, 28,
+                       np.linspace(0, 30, 31))
+    flow = make_flow("gridded", path=str(path))
+    assert math.isfinite(default_t_max(flow, 30.0, flow.domain))  # its rate from [29, 30]
+    region = Box(1.4, 3.4, 0.5, 5.4)  # the segment's ends leave it within the 5 s left
+    triple = refine_triple(flow, [[2.0, 4.5], [2.8, 4.5]], t=25.0, region=region, t_max=15.0,
+                           tol=1e-3)
+    assert triple.t_max == 5.0  # capped at the grid's last time, never asked beyond it
+    assert abs(triple.centre[0] - 2.4) < 0.05
