@@ -2,7 +2,7 @@
 
 The paper's Assumption 1 puts C on the boundary and L, R at d_min on either side along its
 normal: that is the start of a chain of one tracker (N = 3), at the boundary point nearest the
-start point; on a PIM manifold (``ManifoldTruth``, traced on horizontal sections) at the t = 0
+start point; on a PIM manifold (``ManifoldTruth``) at the t = 0
 manifold's crossing of the start point's height nearest the point instead, so that the gyre's
 team starts at the height the scenario asks for (docs/paper-readings.md "The gyre start").
 A longer chain (``robots.team.formation``) puts its k trackers on the boundary
