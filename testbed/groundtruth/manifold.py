@@ -101,7 +101,10 @@ def _branch(flow, start, tangent, t, region, spacing, chord, half, max_points, o
         travelled += before
         points.append(found)
         prev = found
-        if travelled > 4 * spacing and np.linalg.norm(found - origin) < spacing:
+        # a loop closes within one step of its origin (with ``chord``, the last step taken, so
+        # that the closing chord bends no more than the others)
+        if travelled > 4 * spacing and \
+                np.linalg.norm(found - origin) < (spacing if chord is None else before):
             points.append(origin.copy())
             return np.array(points), True
     return np.array(points).reshape(-1, 2), False

@@ -146,6 +146,26 @@ def test_the_pim_truth_follows_a_manifold_that_crosses_a_height_three_times_to_i
     assert abs(curve.gamma(point)) < 1e-3 and normal @ curve.grad(point) > 0
 
 
+def test_the_pim_truth_closes_a_loop_around_a_no_go_island(tmp_path):
+    # a repelling unit circle on a grid, with land (NaN cells) inside: inside points escape to
+    # the island, outside ones to D's walls, so the stable manifold is the closed circle
+    x = y = np.linspace(-2.0, 2.0, 81)
+    gx, gy = np.meshgrid(x, y)
+    r = np.hypot(gx, gy)
+    u, v = (r - 1) * gx, (r - 1) * gy
+    u[r < 0.3] = v[r < 0.3] = np.nan
+    np.savez(tmp_path / "island.npz", t=np.zeros(1), x=x, y=y, u=u[None], v=v[None])
+    flow, d_min = make_flow("gridded", path=str(tmp_path / "island.npz")), 0.2
+    truth = ManifoldTruth(flow, Box(-1.9, 1.9, -1.9, 1.9), [1.0, 0.0], 0.4, every=1.0,
+                          duration=0.5, horizon=20.0, levels=6, window=flow.domain, d_min=d_min)
+    assert truth.closed and truth.period == pytest.approx(2 * np.pi, rel=0.01)
+    line = truth.line(0.0)
+    assert np.array_equal(line[0], line[-1])
+    assert np.abs(np.hypot(*line.T) - 1).max() < 0.01 * d_min
+    probe = np.array([[[0.0, 0.5], [0.0, 1.5], [0.5, 0.0], [-1.5, 0.2]]])
+    np.testing.assert_array_equal(truth.side(np.zeros(1), probe), [[-1, 1, -1, 1]])
+
+
 def test_the_ftle_ridge_truth_lies_on_the_gyre_manifold_within_one_and_a_half_grid_spacings():
     scn = load_scenario("double-gyre", ['truth.kind="ftle-ridge"', "truth.horizon=8.0",
                                         "duration=0.3"])
