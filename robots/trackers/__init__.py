@@ -53,7 +53,7 @@ TRACKERS: dict[str, TrackerSpec] = {
 }
 """The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 
-RECOMMENDED = "hybrid"
+RECOMMENDED = "psi-odometry"
 """The tracker the README recommends: the one place to change what ``recommended`` means."""
 
 ALIASES: Mapping[str, str] = MappingProxyType({"recommended": RECOMMENDED})
