@@ -17,10 +17,11 @@ from testbed.scoring.truth import TruthRecord
 
 __all__ = ["compare_grid", "localization_figure"]
 
-GRID_WIDTH = 9.0
-"""The comparison grid's least width, inches: one tracker's column is not a thumbnail."""
-PANEL = 2.6
-"""A grid panel's side, inches, where the width allows."""
+GRID_WIDTH = 6.4
+"""The comparison grid's least width, inches, for its legend and titles: one tracker's column
+is not a 416 px strip."""
+PANEL = 3.0
+"""A grid panel's side, inches."""
 
 
 def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
@@ -30,9 +31,9 @@ def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
     first = {(r["block"], r["strategy.name"]): r for r in rows if r["seed"] == "0"}
     cases = list(dict.fromkeys(k[0] for k in first))
     trackers = list(dict.fromkeys(k[1] for k in first))
-    panel = max(PANEL, GRID_WIDTH / max(len(trackers), 1))
     fig, axes = plt.subplots(len(cases), len(trackers), squeeze=False,
-                             figsize=(panel * len(trackers), panel * len(cases) + 0.6))
+                             figsize=(max(PANEL * len(trackers), GRID_WIDTH),
+                                      PANEL * len(cases) + 0.8))
     roles_seen: dict[str, None] = {}
     for i, case in enumerate(cases):
         for j, tracker in enumerate(trackers):

@@ -126,7 +126,7 @@ def test_the_compare_grid_has_a_legend_and_a_readable_width(tmp_path, drawn):
 
     compare(["paper"], TINY, (0,), tmp_path / "c", workers=1)
     fig = drawn[-1]
-    assert fig.get_size_inches()[0] >= 9.0  # one tracker is not a 416 px thumbnail
+    assert fig.get_size_inches()[0] >= 6.4  # one tracker is not a 416 px strip
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["truth", "L", "C", "R", "start", "end"]
     panels = fig.axes  # one column: the tracker under the last case, each case at its left
