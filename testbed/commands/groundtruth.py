@@ -5,7 +5,8 @@ Outputs are written atomically (``testbed.run.recorder.atomic_directory``):
 and the scalars ``t0``, ``T``, ``backward``) and ``DIR/ftle.png``; with
 ``--t0 START:STOP:STEP`` one field per t0 (``ftle_series``): ``t0`` (nt) and
 ``ftle`` (nt, ny, nx), the picture of the first; ``pim``
-writes ``DIR/manifold.npz`` (``points`` (n, 2)) and ``DIR/manifold.png``.
+writes ``DIR/manifold.npz`` (``points`` (n, 2), and ``closed``: a loop, whose last point is
+its first) and ``DIR/manifold.png``; it is a ``[truth] kind = "curve"`` file.
 """
 
 from __future__ import annotations
@@ -187,7 +188,8 @@ def _pim_cmd(args) -> int:
         with pim_progress(f"pim {args.flow}"):
             lines = manifold(flow, segment, region, args.t0, backward=args.backward)
         points = np.vstack(lines)
-        np.savez_compressed(tmp / "manifold.npz", points=points)
+        closed = len(lines) == 1 and np.array_equal(points[0], points[-1])
+        np.savez_compressed(tmp / "manifold.npz", points=points, closed=closed)
         curve = flow.analytic_boundary(stable=not args.backward)
         which = "unstable" if args.backward else "stable"
         plot_manifold(tmp / "manifold.png", flow, args.t0, region, segment, lines,

@@ -13,6 +13,7 @@ import json
 import numpy as np
 import pytest
 
+from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.flows import make_flow
 from testbed.flows.base import Box
@@ -112,6 +113,19 @@ def test_a_moving_open_curve_is_interpolated_in_time_and_has_no_side_past_its_en
     np.testing.assert_array_equal(truth.side(t, probe), [[1, 1, 0], [1, -1, 0], [1, -1, 0],
                                                          [1, -1, 0]])
     np.testing.assert_allclose(truth.line(5.0), [[0.5, 0.0], [0.5, 2.0]])
+
+
+def test_what_testbed_pim_writes_is_a_curve_truth(tmp_path):
+    out = tmp_path / "pim"
+    assert main(["pim", "saddle", "--segment", "1.9,3.5,2.95,3.6", "--region", "0,4.8,0.5,5.4",
+                 "--out", str(out)]) == 0
+    with np.load(out / "manifold.npz") as data:
+        assert not bool(data["closed"])
+    truth = read_curve(str(out / "manifold.npz"), Box(0, 4.8, 0, 5.4))
+    assert not truth.closed
+    probe = np.array([[[2.5, 3.0], [2.2, 3.0]]])
+    np.testing.assert_allclose(truth.distance(np.zeros(1), probe), [[0.1, 0.2]], atol=1e-4)
+    assert truth.side(np.zeros(1), probe)[0, 0] == -truth.side(np.zeros(1), probe)[0, 1] != 0
 
 
 @pytest.mark.parametrize("content, message", [
