@@ -50,11 +50,9 @@ def level_point(position: np.ndarray, psi: np.ndarray, level: float) -> np.ndarr
     along the polyline (a stagnation point)."""
     best: tuple[float, np.ndarray] | None = None
     for end in (0, 2):
-        rise = psi[end] - psi[1]
-        if rise == 0.0:
-            continue
-        share = (level - psi[1]) / rise
-        if 0.0 <= share <= 1.0:
+        rise, need = psi[end] - psi[1], level - psi[1]
+        if (0.0 <= need <= rise) if rise > 0.0 else (rise <= need <= 0.0 and rise < 0.0):
+            share = need / rise
             point = position[1] + share * (position[end] - position[1])
             if best is None or share < best[0]:
                 best = (share, point)
