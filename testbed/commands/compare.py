@@ -27,9 +27,10 @@ def _trackers(text: str) -> list[str]:
 
 
 def _compare(args) -> int:
-    if args.suite not in SUITE_NAMES:
-        raise UsageError(f"--suite {args.suite!r}: allowed: {', '.join(SUITE_NAMES)}")
-    suite = find_suite(args.suite)
+    try:
+        suite = find_suite(args.suite)
+    except KeyError:
+        raise UsageError(f"--suite {args.suite!r}: allowed: {', '.join(SUITE_NAMES)}") from None
     trackers = _trackers(args.strategies)
     seeds = parse_seeds(args.seeds)
     out = Path(args.out) if args.out else Path("runs") / f"compare-{suite.name}"

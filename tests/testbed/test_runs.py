@@ -81,7 +81,7 @@ def test_run_directory_holds_the_documented_files(tmp_path):
     assert main(["run", "star", "--set", "duration=3", "--out", str(out), "--quiet"]) == 0
     assert {p.name for p in out.iterdir()} == {"scenario.toml", "run.npz", "run.csv",
                                                "summary.json", "trajectories.png", "truth.npz",
-                                               ".lcs-testbed"}
+                                               "report.html", ".lcs-testbed"}
     truth = TruthRecord.load(out / "truth.npz")
     star = truth.polylines(0.0)[0]
     radius = np.hypot(star[:, 0] - 2.4, star[:, 1] - 2.7)

@@ -65,7 +65,8 @@ def test_overrides_and_seed_replace_fields():
     ('strategy.name="nope"', "key 'strategy.name' must be one of 'paper', "),
     ("strategy.robots=4", "key 'strategy.robots' must be odd"),
     ("strategy.noise_memory=3", "key 'strategy.noise_memory' is not a setting of tracker "
-                                "'paper' (it is read by tracker 'drifter', 'hybrid'); "),
+                                "'paper' (it is read by tracker 'drifter', 'hybrid', "
+                                "'psi-kalman'); "),
     ('localizer.mode="truth"', None),
 ])
 def test_a_bad_set_is_refused_at_load_naming_the_argument(setting, message):

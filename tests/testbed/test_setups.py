@@ -173,16 +173,19 @@ def test_a_run_with_no_valid_sample_has_no_straddle_fraction(make_world):
 # -- the manifold's end ------------------------------------------------------------------------
 
 def test_the_static_gyre_team_reaches_the_edge_where_its_separatrix_meets_the_wall(tmp_path):
-    """The separatrix of the steady gyre meets the bottom wall y = 0 near x = 50; the team
-    descends it, straddling, and its L leaves the domain there at t = 4."""
+    """The separatrix of the steady gyre meets the bottom wall y = 0 near x = 50; the team,
+    started on it at y = 40, descends it, straddling, and its L leaves the domain there just
+    after t = 4 (the shipped run ends at t = 4, so it is run a little longer)."""
     out = tmp_path / "run"
-    assert main(["run", "double-gyre-static", "--quiet", "--out", str(out)]) == 0
+    assert main(["run", "double-gyre-static", "--set", "duration=4.5", "--quiet", "--no-report",
+                 "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "reached_edge"
     fault = summary["faults"][0]
     assert [(f["kind"], f["robot"]) for f in summary["faults"]] == [("left_domain", 0)]
-    assert fault["t"] == pytest.approx(4.0)
-    x, y = (float(v) for v in fault["detail"].strip("at ()").split(","))
+    assert 4.0 < fault["t"] < 4.1
+    x, y = (float(v) for v in fault["detail"].split(")")[0].strip("at (").split(","))
     assert y < 0 and np.hypot(x - 50.0, y) < EDGE_REACH * 2.0
     m = summary["metrics"]
-    assert m["valid_fraction"] == 1.0 and m["straddle_fraction"] == 1.0
+    assert m["valid_fraction"] == pytest.approx(4.02 / 4.5, abs=0.01)
+    assert m["straddle_fraction"] == 1.0

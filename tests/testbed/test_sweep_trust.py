@@ -156,6 +156,7 @@ def test_one_process_at_a_time_writes_a_table_and_the_lock_goes_with_it(tmp_path
 
     def second_writer(row):
         if not second:
+            capsys.readouterr()  # the first writer's own output (its Dask dashboard address)
             code = main(["sweep", str(spec_path), "--out", str(out), "--resume", *QUIET])
             second.append((code, capsys.readouterr().err))
 
