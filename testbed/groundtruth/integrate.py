@@ -145,6 +145,20 @@ def _flow_rate(flow: Flow, t0: float, T: float, box: Box) -> float:
     return rate
 
 
+def _checked_rate(flow: Flow, t0: float, T: float, tol: float, box: Box | None) -> float | None:
+    """The largest rate sampled in ``box`` over [t0, t0 + T] (``flow_rate``) that a step rule
+    sizes its step by, after checking ``tol`` and ``T``; None where one step covers the span
+    (T = 0 or a flow at rest)."""
+    if not (isinstance(tol, int | float) and tol > 0):
+        raise FlowError(f"tol must be a number > 0, got {tol!r}")
+    if not math.isfinite(T):
+        raise FlowError(f"integration time T must be finite, got {T!r}")
+    if T == 0:
+        return None
+    rate = flow_rate(flow, t0, T, box)
+    return rate if rate != 0 else None
+
+
 def rk4_steps(flow: Flow, t0: float, T: float, tol: float = 1e-4,
               box: Box | None = None) -> tuple[int, float]:
     """(n, h): n RK4 steps of signed length h = T / n covering [t0, t0 + T].
@@ -153,14 +167,8 @@ def rk4_steps(flow: Flow, t0: float, T: float, tol: float = 1e-4,
     (r h)^5 / 120 per step, an FTLE error of r (r h)^4 / 120; h is chosen so
     that this is ``tol`` at the largest rate sampled in ``box`` (``flow_rate``).
     """
-    if not (isinstance(tol, int | float) and tol > 0):
-        raise FlowError(f"tol must be a number > 0, got {tol!r}")
-    if not math.isfinite(T):
-        raise FlowError(f"integration time T must be finite, got {T!r}")
-    if T == 0:
-        return 1, 0.0
-    rate = flow_rate(flow, t0, T, box)
-    if rate == 0:
+    rate = _checked_rate(flow, t0, T, tol, box)
+    if rate is None:
         return 1, float(T)
     h = (120.0 * tol / rate) ** 0.25 / rate
     n = max(1, math.ceil(abs(T) / h))
@@ -200,14 +208,8 @@ def dop853_steps(flow: Flow, t0: float, T: float, tol: float = 1e-5,
     the largest rate r sampled in ``box``. On the double-gyre benchmark the field's
     interior max error is about 5x this model (the most sensitive trajectory).
     """
-    if not (isinstance(tol, int | float) and tol > 0):
-        raise FlowError(f"tol must be a number > 0, got {tol!r}")
-    if not math.isfinite(T):
-        raise FlowError(f"integration time T must be finite, got {T!r}")
-    if T == 0:
-        return 1, 0.0
-    rate = flow_rate(flow, t0, T, box)
-    if rate == 0:
+    rate = _checked_rate(flow, t0, T, tol, box)
+    if rate is None:
         return 1, float(T)
     n = max(1, math.ceil(abs(T) * rate / _dop853_z(tol / rate)))
     return n, T / n
