@@ -55,7 +55,10 @@ class Episode:
     """
 
     def __init__(self, scenario: str | Scenario, overrides: Sequence[str] = (),
-                 end_on: Collection[str] = END_ON, render_view: str = "topdown") -> None:
+                 end_on: Collection[str] = END_ON, render_view: str = "topdown",
+                 render_mode: str | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: allowed: None, 'rgb_array'")
         self.scenario = (scenario if isinstance(scenario, Scenario) else
                          load_scenario(scenario, list(overrides), label="overrides"))
         unknown = sorted(set(end_on) - set(END_ON))

@@ -33,9 +33,7 @@ class RobotsEnv(ParallelEnv):
     def __init__(self, scenario: str | Scenario = "star", overrides: Sequence[str] = (),
                  end_on: Collection[str] = END_ON, render_mode: str | None = None,
                  render_view: str = "topdown") -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode {render_mode!r}: allowed: None, 'rgb_array'")
-        self.episode = Episode(scenario, overrides, end_on, render_view)
+        self.episode = Episode(scenario, overrides, end_on, render_view, render_mode)
         self.render_mode = render_mode
         self.possible_agents = [f"{role}{i}" for i, role in enumerate(self.episode.roles)]
         self.agents: list[str] = []

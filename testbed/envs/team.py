@@ -44,9 +44,7 @@ class TeamEnv(gym.Env):
     def __init__(self, scenario: str | Scenario = "star", overrides: Sequence[str] = (),
                  end_on: Collection[str] = END_ON, render_mode: str | None = None,
                  render_view: str = "topdown") -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode {render_mode!r}: allowed: None, 'rgb_array'")
-        self.episode = Episode(scenario, overrides, end_on, render_view)
+        self.episode = Episode(scenario, overrides, end_on, render_view, render_mode)
         self.render_mode = render_mode
         n, top = self.episode.n, self.episode.top_speed
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.episode.scenario.control_period}
