@@ -265,7 +265,8 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
     fps = max(1.0, 1.0 / scn.control_period)
     writer = imageio_ffmpeg.write_frames(
         str(path), (w, h), fps=fps, codec=CODEC, pix_fmt_out=PIXEL_FORMAT, quality=None,
-        macro_block_size=2, output_params=["-crf", str(CRF), "-movflags", "+faststart"])
+        macro_block_size=2, output_params=["-crf", str(CRF), "-movflags", "+faststart"],
+        ffmpeg_log_level="fatal")  # an interrupted video's cut-off last frame is not an error
     writer.send(None)  # start ffmpeg
     try:
         if progress:
