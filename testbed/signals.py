@@ -6,10 +6,15 @@ the way out removes what it started and the command exits 128 + the signal's num
 line. ``held`` delays both across a step that must not stop halfway: a call of a compiled loop
 (numba calls back into Python, where an exception crashes the process) or putting an output in
 place. Handlers can be set and run only in the main thread; elsewhere both are no-ops.
+
+A signal that lands while numba compiles a function on first call is delivered again a moment
+later: the compiler runs Python inside ctypes callbacks (llvmlite's object cache), where a raised
+exception is printed and dropped, and the command would go on as if never interrupted.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -19,6 +24,11 @@ __all__ = ["SIGNALS", "Interrupted", "held", "interruptible"]
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 """The signals that stop a command cleanly."""
+
+REDELIVERY_DELAY = 0.05
+"""Seconds after which a signal that landed inside the JIT compiler is sent again."""
+
+_COMPILER_MODULES = ("llvmlite.",)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -37,6 +47,22 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+def _in_compiler(frame) -> bool:
+    """Whether ``frame`` or a caller of it is llvmlite's code, where ctypes calls back."""
+    while frame is not None:
+        if frame.f_globals.get("__name__", "").startswith(_COMPILER_MODULES):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _redeliver(signum: int) -> None:
+    """Send ``signum`` to this process again after ``REDELIVERY_DELAY``."""
+    timer = threading.Timer(REDELIVERY_DELAY, os.kill, (os.getpid(), signum))
+    timer.daemon = True
+    timer.start()
+
+
 def _restore(handlers: dict) -> None:
     for sig, old in handlers.items():
         signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: set outside Python
@@ -46,16 +72,21 @@ def _restore(handlers: dict) -> None:
 def interruptible() -> Iterator[None]:
     """Within the block, the first SIGINT or SIGTERM raises ``Interrupted``; later ones are
     ignored while the way out cleans up. A signal ignored when the block starts (SIGINT of a
-    background job, ``nohup``) stays ignored. The previous handlers come back at the end."""
+    background job, ``nohup``) stays ignored; one that lands in the JIT compiler comes again
+    (module docstring). The previous handlers come back at the end."""
     if not _main_thread():
         yield
         return
     fired: list[int] = []
 
     def handler(signum, frame):
-        if not fired:
-            fired.append(signum)
-            raise Interrupted(signum)
+        if fired:
+            return
+        if _in_compiler(frame):
+            _redeliver(signum)
+            return
+        fired.append(signum)
+        raise Interrupted(signum)
 
     before = {sig: signal.getsignal(sig) for sig in SIGNALS}
     try:

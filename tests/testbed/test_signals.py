@@ -1,6 +1,7 @@
 """SIGINT and SIGTERM: exit 130 / 143 with one line, no traceback, no temporary folder or partial
 file (testbed.signals, the recorder's clean-up); the compiled loops in batches, bit for bit."""
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from testbed import signals
 from testbed.errors import UsageError
 from testbed.flows import Box, make_flow
 from testbed.groundtruth import Grid, escape_times, ftle, integrate
@@ -80,6 +82,23 @@ def test_a_signal_ignored_at_start_stays_ignored():
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+def test_a_signal_inside_the_jit_compilers_ctypes_callback_comes_again(capfd):
+    # numba's compiler runs llvmlite's Python inside ctypes callbacks (its object cache), where a
+    # raised Interrupted is printed and dropped: the run went on as if never interrupted
+    namespace = {"__name__": "llvmlite.binding.executionengine", "os": os, "signal": signal}
+    exec("def notify():\n    os.kill(os.getpid(), signal.SIGTERM)\n"
+         "    for _ in range(10000):\n        pass\n", namespace)
+    callback = ctypes.CFUNCTYPE(None)(namespace["notify"])
+    reached = []
+    with interruptible(), pytest.raises(Interrupted) as caught:
+        callback()
+        reached.append("after the callback")
+        time.sleep(20 * signals.REDELIVERY_DELAY)
+        reached.append("after the wait")
+    assert reached == ["after the callback"] and caught.value.signum == signal.SIGTERM
+    assert capfd.readouterr().err == ""  # nothing dropped by ctypes
 
 
 # --- the recorder on any exception ---------------------------------------------------------------
