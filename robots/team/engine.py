@@ -112,14 +112,20 @@ class StraddleChain(TeamStrategy):
             self._handed = math.copysign(1.0, u[1] * n[0] - u[0] * n[1])
         changed = {i for i in self._members if (old.roles[i] == "C") != (f.roles[i] == "C")}
         self._turned = {t[1] for t in f.triples if changed & set(t)}
-        self._arriving = {c for c in f.trackers if c in changed}
         active = {i: a for i, a in zip(old.straddlers, self._active, strict=True)
                   if i in f.straddlers}
         held = {c: (h, m) for c, h, m in zip(old.trackers, self._held, self._commanded,
                                              strict=True) if c in f.trackers}
-        for c in f.trackers:
-            if c not in old.trackers:  # a straddler that became a tracker: a fresh one
-                self.tracker_for[c] = self._build(self._tracker_settings, self._settings)
+        samples, self._arriving = self._samples, set()
+        for triple in f.triples:
+            c = triple[1]
+            if c not in old.trackers:  # a straddler that became a tracker: a fresh one, handed
+                fresh = self._build(self._tracker_settings, self._settings)  # what they knew
+                if not fresh.take_over([self.tracker_for[i] for i in triple if i in old.trackers],
+                                       float(samples.stamp[0, c]), samples.position[0, c].copy(),
+                                       samples.flow[0, c].copy()):
+                    self._arriving.add(c)
+                self.tracker_for[c] = fresh
         for c in [c for c in self.tracker_for if c not in f.trackers]:
             del self.tracker_for[c]
         self._form(f, active, held)

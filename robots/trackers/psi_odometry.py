@@ -38,6 +38,7 @@ grows at the error's rate times e^(div t), so strongly repelling boundaries with
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -144,6 +145,22 @@ class PsiOdometryTracker(Tracker):
             self.error = increment(start, start_flow, x, u)
             self.laps += 1
         return t - t0
+
+    def take_over(self, donors: list[Tracker], t: float, x: np.ndarray, u: np.ndarray) -> bool:
+        """Start from the boundary's psi, not this robot's own (docs/trackers.md "A chain that
+        loses a robot"): E is the mean, over the donors that dead-reckon psi, of the donor's E
+        plus the trapezoid integral from its newest sample to (x, u), the integral across the
+        formation that re-anchors L and R each period; the divergence's running mean and the
+        loop's start, on the boundary, are the first such donor's."""
+        known = [d for d in donors if isinstance(d, PsiOdometryTracker) and d._last is not None]
+        if not known or not math.isfinite(t):
+            return False
+        self.error = float(np.mean([d.error + increment(d._last[1], d._last[2], x, u)
+                                    for d in known]))
+        self._last = (t, x.copy(), u.copy())
+        self._divergence = copy.deepcopy(known[0]._divergence)
+        self._loop.start = known[0]._loop.start
+        return True
 
     @property
     def divergence(self) -> float:
