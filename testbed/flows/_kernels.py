@@ -20,6 +20,7 @@ import numba
 import numpy as np
 
 from testbed.flows.base import CompiledFlow, Flow, FlowError
+from testbed.flows.compiled import cached_jit
 
 
 def as_points(xy: np.ndarray) -> np.ndarray:
@@ -52,8 +53,8 @@ def stack_matrix(shape: tuple[int, ...], ux, uy, vx, vy) -> np.ndarray:
 
 @functools.cache
 def jit(fn: Callable) -> Callable:
-    """``fn`` compiled by numba once per process (and cached on disk)."""
-    return numba.njit(cache=True)(fn)
+    """``fn`` compiled by numba once per process (and cached on disk, ``cached_jit``)."""
+    return cached_jit(fn)
 
 
 # fdlibm's pi/2 in three parts (Cody-Waite reduction) and its k_sin.c / k_cos.c minimax

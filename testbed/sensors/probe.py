@@ -5,10 +5,10 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from testbed.flows.base import CompiledFlow, Flow
+from testbed.flows.compiled import cached_jit
 
 __all__ = ["FlowProbe", "kernel_sampler"]
 
@@ -17,16 +17,15 @@ __all__ = ["FlowProbe", "kernel_sampler"]
 def kernel_sampler(kernel):
     """``sample(p, t, xy)``: the kernel at each of N points (N, 2), compiled once per process
     for ``kernel``; bit for bit ``Flow.velocity`` of the analytic flows, at a fraction of its
-    per-call cost on a handful of points."""
+    per-call cost on a handful of points; cached on disk (``cached_jit``)."""
 
-    @numba.njit
     def sample(p, t, xy):
         out = np.empty_like(xy)
         for i in range(xy.shape[0]):
             out[i, 0], out[i, 1] = kernel(t, xy[i, 0], xy[i, 1], p)
         return out
 
-    return sample
+    return cached_jit(sample)
 
 
 @dataclass

@@ -14,10 +14,10 @@ import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from testbed.flows.base import Flow
+from testbed.flows.compiled import cached_jit
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, Grounding
 from testbed.sim.settings import substeps
@@ -30,9 +30,8 @@ def _integrator(kernel):
     """RK4 drift plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place, compiled
     once per process for ``kernel``; robot i reads its flow's parameters from row i of
     ``p`` (N, P). Closing over the kernel spares numba the typing of a function argument
-    at every call (a fifth of the loop's time)."""
+    at every call (a fifth of the loop's time); cached on disk (``cached_jit``)."""
 
-    @numba.njit
     def integrate(p, xy, vel, t, h, dw):
         n_sub, n_robots = dw.shape[0], xy.shape[0]
         for k in range(n_sub):
@@ -48,7 +47,7 @@ def _integrator(kernel):
                 xy[i, 0] = x + h * (vx + (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0) + dw[k, i, 0]
                 xy[i, 1] = y + h * (vy + (v1 + 2.0 * v2 + 2.0 * v3 + v4) / 6.0) + dw[k, i, 1]
 
-    return integrate
+    return cached_jit(integrate)
 
 
 def _integrate_numpy(flow: Flow, xy, vel, t, h, dw):

@@ -1,0 +1,78 @@
+"""Compiled loops over a flow's kernel, cached on disk across processes.
+
+A loop that calls a flow's kernel (the kinematic integrator, the probe's sampler) is built per
+kernel as a closure over it, so that numba does not type a function argument at every call.
+numba keys a closure's on-disk cache by the pickle of its cells, which holds each dispatcher's
+per-process id, so such a cache is written and never read: every run paid seconds of compiling
+at its start (docs/design.md "Performance"); and it keys a function by its own bytecode only, so
+a change in a function it calls goes unseen. ``cached_jit`` keys the cache by what the machine
+code depends on instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+import types
+from collections.abc import Callable
+
+import numba
+import numpy as np
+from numba.core.caching import FunctionCache
+from numba.core.registry import CPUDispatcher
+
+__all__ = ["cached_jit"]
+
+
+def _fingerprint(fn: Callable, hasher, seen: set) -> None:
+    """Feed ``hasher`` what ``fn``'s compiled code depends on: its module, name, bytecode and
+    constants, its source file's bytes, and the same of every compiled function it reaches
+    through its closure cells and globals (with their numba options); the cell and global
+    values numba freezes as constants by pickle, others by type; modules by name and kind (the
+    ground truth's lock-step numpy is not numpy)."""
+    if fn in seen:
+        return
+    seen.add(fn)
+    code = fn.__code__
+    hasher.update(f"{fn.__module__}.{fn.__qualname__}".encode())
+    hasher.update(code.co_code)
+    hasher.update(repr([c for c in code.co_consts if not isinstance(c, types.CodeType)]).encode())
+    with open(code.co_filename, "rb") as source:
+        hasher.update(hashlib.sha256(source.read()).digest())
+    cells = [cell.cell_contents for cell in fn.__closure__ or ()]
+    names = [fn.__globals__[name] for name in code.co_names if name in fn.__globals__]
+    for value in cells + names:
+        if isinstance(value, CPUDispatcher):
+            hasher.update(repr(sorted(value.targetoptions.items())).encode())
+            _fingerprint(value.py_func, hasher, seen)
+        elif isinstance(value, types.FunctionType):
+            _fingerprint(value, hasher, seen)
+        elif isinstance(value, types.ModuleType):
+            hasher.update(f"{type(value).__qualname__}:{value.__name__}".encode())
+        elif isinstance(value, (bool, int, float, complex, str, bytes, tuple, np.ndarray)):
+            hasher.update(pickle.dumps(value))  # numba freezes these into the code
+        else:
+            hasher.update(type(value).__qualname__.encode())
+
+
+class _Cache(FunctionCache):
+    """numba's on-disk cache, keyed by ``_fingerprint`` instead of numba's key."""
+
+    def _index_key(self, sig, codegen):
+        hasher = hashlib.sha256()
+        _fingerprint(self._py_func, hasher, set())
+        return sig, codegen.magic_tuple(), hasher.hexdigest()
+
+
+def cached_jit(fn: Callable, **options) -> Callable:
+    """``numba.njit(**options)(fn)`` cached on disk: a later process loads the machine code
+    instead of compiling it again, also for a closure over compiled kernels, and a change in a
+    function it calls compiles it anew (numba's own key misses both). Where the package folder
+    is not writable numba caches in NUMBA_CACHE_DIR or the user's cache folder; where nothing
+    is, each process compiles, as without a cache."""
+    dispatcher = numba.njit(**options)(fn)
+    try:
+        dispatcher._cache = _Cache(dispatcher.py_func)
+    except RuntimeError:  # numba: "no locator available" (no writable cache folder)
+        pass
+    return dispatcher

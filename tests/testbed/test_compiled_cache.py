@@ -1,0 +1,68 @@
+"""The loops compiled per flow kernel (``testbed.flows.compiled.cached_jit``) are cached on
+disk: a second process loads them instead of compiling, and runs bit for bit the same."""
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+
+from testbed.flows.compiled import _fingerprint
+from testbed.flows.gyres import DoubleGyreFlow
+from testbed.run.world import build_world
+from testbed.sensors.probe import kernel_sampler
+from testbed.settings.scenario import load_scenario
+from testbed.sim.kinematic import _integrator
+
+RUN = """
+import hashlib, json
+from testbed.run.runner import run_world
+from testbed.run.world import build_world
+from testbed.sensors.probe import kernel_sampler
+from testbed.settings.scenario import load_scenario
+from testbed.sim.kinematic import _integrator
+
+with build_world(load_scenario("star", overrides=["duration=2"])) as world:
+    record = run_world(world)
+    kernel = world.simulator._compiled.kernel
+loops = {"integrator": _integrator(kernel), "sampler": kernel_sampler(kernel)}
+print(json.dumps({
+    "hashes": {k: hashlib.sha256(v.tobytes()).hexdigest() for k, v in record.series.items()},
+    "hits": {k: sum(d.stats.cache_hits.values()) for k, d in loops.items()},
+    "misses": {k: sum(d.stats.cache_misses.values()) for k, d in loops.items()},
+}))
+"""
+
+
+def _run_star(cache_dir) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    out = subprocess.run([sys.executable, "-c", RUN], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.splitlines()[-1])
+
+
+def test_a_second_process_loads_the_run_loops_from_disk_and_runs_the_same(tmp_path):
+    first, second = _run_star(tmp_path), _run_star(tmp_path)
+    assert first["misses"] == {"integrator": 1, "sampler": 1}
+    assert first["hits"] == {"integrator": 0, "sampler": 0}
+    assert second["hits"] == {"integrator": 1, "sampler": 1}
+    assert second["misses"] == {"integrator": 0, "sampler": 0}
+    assert second["hashes"] == first["hashes"]
+    assert any(path.name.startswith("kinematic._integrator") for path in tmp_path.rglob("*.nbi"))
+
+
+def _key(dispatcher) -> str:
+    hasher = hashlib.sha256()
+    _fingerprint(dispatcher.py_func, hasher, set())
+    return hasher.hexdigest()
+
+
+def test_the_cache_key_tells_kernels_apart_and_is_stable():
+    with build_world(load_scenario("star")) as world:
+        star_kernel = world.simulator._compiled.kernel
+    gyre = DoubleGyreFlow()
+    gyre_kernel, lane_kernel = gyre.compiled().kernel, gyre.compiled(inline=True).kernel
+    keys = {_key(_integrator(k)) for k in (star_kernel, gyre_kernel, lane_kernel)}
+    assert len(keys) == 3  # the lock-step clone of the gyre's formula is another kernel
+    assert _key(_integrator(gyre_kernel)) == _key(_integrator(gyre_kernel))
+    assert _key(kernel_sampler(gyre_kernel)) != _key(_integrator(gyre_kernel))
