@@ -114,19 +114,25 @@ class AnalyticTruth:
 
 
 @dataclass(frozen=True, kw_only=True)
-class PimTruth(AnalyticTruth):
-    """``kind = "pim"``: the manifold of the PIM-triple procedure inside ``region`` D
-    [xmin, xmax, ymin, ymax], traced along the curve from a segment of half-width
-    ``half_width`` across it, recomputed every ``every`` time units with escape times capped at
-    ``horizon``; its point spacing starts at D's height / (``levels`` - 1) and is halved until
-    the polyline is within ``accuracy`` d_min of a converged one
-    (``testbed.scoring.truth.ManifoldTruth``)."""
+class TracedTruth(AnalyticTruth):
+    """What the truths traced from the flow share: the structure inside ``region`` D
+    [xmin, xmax, ymin, ymax], traced from a segment of half-width ``half_width`` across it,
+    recomputed every ``every`` time units over ``horizon`` (escape times, or the FTLE's)."""
 
-    kind: str = "pim"
     region: tuple[float, float, float, float]
     half_width: float = field(metadata={"gt": 0})
     every: float = field(metadata={"gt": 0})
     horizon: float = field(metadata={"gt": 0})
+
+
+@dataclass(frozen=True, kw_only=True)
+class PimTruth(TracedTruth):
+    """``kind = "pim"``: the manifold of the PIM-triple procedure (``TracedTruth``), traced along
+    the curve, with escape times capped at ``horizon``; its point spacing starts at D's height /
+    (``levels`` - 1) and is halved until the polyline is within ``accuracy`` d_min of a converged
+    one (``testbed.scoring.truth.ManifoldTruth``)."""
+
+    kind: str = "pim"
     levels: int = field(default=15, metadata={"ge": 2})
     accuracy: float = field(default=0.01, metadata={"gt": 0})
 
@@ -152,17 +158,12 @@ class LevelsetTruth(AnalyticTruth):
 
 
 @dataclass(frozen=True, kw_only=True)
-class FtleRidgeTruth(AnalyticTruth):
-    """``kind = "ftle-ridge"``: the crest of the forward FTLE field over ``horizon`` on a grid
-    of ``nodes`` along the longer side of ``region`` [xmin, xmax, ymin, ymax], traced from a
-    segment of half-width ``half_width`` across it, recomputed every ``every`` time units
+class FtleRidgeTruth(TracedTruth):
+    """``kind = "ftle-ridge"``: the crest of the forward FTLE field over ``horizon``
+    (``TracedTruth``) on a grid of ``nodes`` along the longer side of ``region``
     (``testbed.scoring.truth.RidgeTruth``)."""
 
     kind: str = "ftle-ridge"
-    region: tuple[float, float, float, float]
-    half_width: float = field(metadata={"gt": 0})
-    every: float = field(metadata={"gt": 0})
-    horizon: float = field(metadata={"gt": 0})
     nodes: int = field(default=161, metadata={"ge": 3})
 
 
