@@ -4,7 +4,13 @@ Everything returns plain arrays (or small frozen results holding arrays);
 nothing here is visible to the robots (docs/design.md "The one rule of the layout").
 """
 
-from testbed.groundtruth.curves import Projection, distance_to_polyline, project, side_of_polyline
+from testbed.groundtruth.curves import (
+    Projection,
+    Segments,
+    distance_to_polyline,
+    project,
+    side_of_polyline,
+)
 from testbed.groundtruth.ftle import Grid, ftle, ftle_from_flow_map, ftle_series
 from testbed.groundtruth.integrate import (
     advect,
@@ -32,6 +38,7 @@ __all__ = [
     "PimError",
     "PimTriple",
     "Projection",
+    "Segments",
     "TriplePath",
     "advect",
     "distance_to_polyline",

@@ -15,8 +15,8 @@ from scipy.spatial import cKDTree
 
 from testbed.flows.base import FlowError
 
-__all__ = ["METHODS", "Projection", "distance_to_polyline", "hausdorff", "inside_closed",
-           "project", "resample", "side_of_polyline"]
+__all__ = ["METHODS", "Projection", "Segments", "distance_to_polyline", "hausdorff",
+           "inside_closed", "project", "resample", "side_of_polyline"]
 
 METHODS = ("auto", "brute", "tree")
 _BRUTE_PAIRS = 2_000_000
@@ -75,14 +75,12 @@ def _brute(a, d, p):
     return seg
 
 
-def _tree(a, d, p):
-    """Exact: a first guess (the segment of the nearest midpoint) bounds the distance r;
-    any closer segment has its midpoint within r + (longest segment) / 2."""
-    mid = a + 0.5 * d
-    tree = cKDTree(mid)
+def _tree(a, d, p, tree: cKDTree, half: float):
+    """Exact: a first guess (the segment of the nearest midpoint, ``tree`` of the midpoints)
+    bounds the distance r; any closer segment has its midpoint within r + ``half``, half the
+    longest segment."""
     _, guess = tree.query(p)
     _, bound2 = _closest_on(a[guess], d[guess], p)
-    half = 0.5 * float(np.max(np.linalg.norm(d, axis=-1)))
     lists = tree.query_ball_point(p, np.sqrt(bound2) * (1 + 1e-12) + half + 1e-300)
     counts = np.fromiter((len(c) for c in lists), dtype=np.int64, count=len(p))
     cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in lists])
@@ -93,37 +91,58 @@ def _tree(a, d, p):
     return cand[order[first]]
 
 
+class Segments:
+    """A polyline's segments, checked and measured once for many projections (a truth's
+    static curve): ``project`` then skips the checks, and its ``"tree"`` method builds its
+    cKDTree on first use and keeps it."""
+
+    def __init__(self, polyline):
+        self.line = _polyline(polyline)
+        self.a, self.d = self.line[:-1], np.diff(self.line, axis=0)
+        self.lengths = np.linalg.norm(self.d, axis=-1)
+        self.start = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])
+        self._tree: tuple[cKDTree, float] | None = None
+
+    def tree(self) -> tuple[cKDTree, float]:
+        """The cKDTree of segment midpoints and half the longest segment (``_tree``)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.a + 0.5 * self.d), 0.5 * float(np.max(self.lengths))
+        return self._tree
+
+    def project(self, points, *, method: str = "auto") -> Projection:
+        """Closest points of ``points`` (..., 2), as the function ``project``."""
+        if method not in METHODS:
+            raise FlowError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+        a, d = self.a, self.d
+        pts = _queries(points)
+        flat = pts.reshape(-1, 2)
+        if flat.shape[0] == 0:
+            seg = np.zeros(0, dtype=np.int64)
+        elif method == "tree" or (method == "auto" and len(flat) * len(a) > _BRUTE_PAIRS):
+            seg = _tree(a, d, flat, *self.tree())
+        else:
+            seg = _brute(a, d, flat)
+        t, dist2 = _closest_on(a[seg], d[seg], flat)
+        closest = a[seg] + t[:, None] * d[seg]
+        shape = pts.shape[:-1]
+        return Projection(
+            distance=np.sqrt(dist2).reshape(shape),
+            point=closest.reshape(pts.shape),
+            segment=seg.reshape(shape),
+            t=t.reshape(shape),
+            arclength=(self.start[seg] + t * self.lengths[seg]).reshape(shape),
+        )
+
+
 def project(polyline, points, *, method: str = "auto") -> Projection:
     """Closest points on ``polyline`` (n, 2) of ``points`` (..., 2), exactly.
 
     ``method`` ``"brute"`` checks every segment (in chunks); ``"tree"`` preselects
     segments with a cKDTree of segment midpoints; ``"auto"`` uses the tree when
-    points x segments exceeds a few million. Ties go to the lower segment index.
+    points x segments exceeds a few million. Ties go to the lower segment index, so
+    both give the same segment and the same numbers.
     """
-    if method not in METHODS:
-        raise FlowError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    line = _polyline(polyline)
-    pts = _queries(points)
-    flat = pts.reshape(-1, 2)
-    a, d = line[:-1], np.diff(line, axis=0)
-    if flat.shape[0] == 0:
-        seg = np.zeros(0, dtype=np.int64)
-    elif method == "tree" or (method == "auto" and len(flat) * len(a) > _BRUTE_PAIRS):
-        seg = _tree(a, d, flat)
-    else:
-        seg = _brute(a, d, flat)
-    t, dist2 = _closest_on(a[seg], d[seg], flat)
-    closest = a[seg] + t[:, None] * d[seg]
-    lengths = np.linalg.norm(d, axis=-1)
-    start = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
-    shape = pts.shape[:-1]
-    return Projection(
-        distance=np.sqrt(dist2).reshape(shape),
-        point=closest.reshape(pts.shape),
-        segment=seg.reshape(shape),
-        t=t.reshape(shape),
-        arclength=(start[seg] + t * lengths[seg]).reshape(shape),
-    )
+    return Segments(polyline).project(points, method=method)
 
 
 def distance_to_polyline(polyline, points, *, method: str = "auto") -> np.ndarray:

@@ -22,6 +22,7 @@ from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
 from testbed.groundtruth.crest import crest
 from testbed.groundtruth.curves import (
+    Segments,
     hausdorff,
     inside_closed,
     project,
@@ -79,18 +80,19 @@ class CurveTruth(Truth):
     def __init__(self, curve: AnalyticCurve, window: Box, samples: int = 20001):
         self.curve, self.window = curve, window
         self.line = curve.polyline(samples)
+        self.segments = Segments(self.line)
         closed = np.allclose(self.line[0], self.line[-1])
         self.period = float(np.sum(np.linalg.norm(np.diff(self.line, axis=0), axis=1))) \
             if closed else None
 
     def distance(self, t, xy):
-        return project(self.line, xy).distance
+        return self.segments.project(xy, method="tree").distance
 
     def side(self, t, xy):
         return np.sign(self.curve.gamma(xy))
 
     def arc_position(self, t, xy):
-        return project(self.line, xy).arclength
+        return self.segments.project(xy, method="tree").arclength
 
     def polylines(self, t):
         return [self.line]
@@ -99,7 +101,7 @@ class CurveTruth(Truth):
         return TruthRecord(self.window, np.zeros(1), self.line[None])
 
     def anchor(self, point):
-        c = project(self.line, point).point
+        c = self.segments.project(point, method="tree").point
         for _ in range(3):  # Newton steps onto gamma = 0 from the polyline's chord
             g, grad = self.curve.gamma(c), self.curve.grad(c)
             c = c - g * grad / (grad @ grad)
@@ -320,13 +322,14 @@ class LevelSetTruth(Truth):
     def __init__(self, levelset: LevelSet, window: Box):
         self.levelset, self.window = levelset, window
         lines = levelset.lines
+        self.segments = [Segments(line) for line in lines]
         self.offsets = np.concatenate([[0.0], np.cumsum(
             [np.linalg.norm(np.diff(line, axis=0), axis=1).sum() for line in lines])])
         closed = len(lines) == 1 and np.array_equal(lines[0][0], lines[0][-1])
         self.period = float(self.offsets[-1]) if closed else None
 
     def _nearest(self, xy):
-        hits = [project(line, xy) for line in self.levelset.lines]
+        hits = [segments.project(xy, method="tree") for segments in self.segments]
         distance = np.stack([h.distance for h in hits])
         best = np.argmin(distance, axis=0)
         arc = np.stack([h.arclength for h in hits]) + self.offsets[:-1].reshape(

@@ -12,6 +12,7 @@ from testbed.flows import Box, FlowError, TimeReversed, make_flow, sample_grid
 from testbed.groundtruth import (
     Grid,
     PimError,
+    Segments,
     advect,
     distance_to_polyline,
     escape_times,
@@ -287,6 +288,22 @@ def test_tree_and_brute_force_agree_exactly():
     brute, tree = project(line, points, method="brute"), project(line, points, method="tree")
     np.testing.assert_array_equal(brute.distance, tree.distance)
     np.testing.assert_array_equal(brute.segment, tree.segment)
+
+
+def test_prepared_segments_answer_as_one_shot_projections_bit_for_bit_ties_included():
+    # a truth's Segments keep their tree across calls; ties (the square's centre, points
+    # beside a vertex) must still go to the lower segment, as the brute force's argmin does
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [0.0, 0.0]])
+    ties = np.array([[1.0, 1.0], [2.5, -0.5], [1.0, -1.0], [-0.5, 2.5], [1.0, 3.0]])
+    rng = np.random.default_rng(4)
+    points = np.concatenate([ties, rng.uniform(-1, 3, size=(500, 2))])
+    segments = Segments(square)
+    for _ in range(2):  # the second call reuses the tree
+        kept = segments.project(points, method="tree")
+        brute = project(square, points, method="brute")
+        for name in ("distance", "point", "segment", "t", "arclength"):
+            np.testing.assert_array_equal(getattr(kept, name), getattr(brute, name))
+    assert kept.segment[:5].tolist() == [0, 0, 0, 2, 2]
 
 
 def test_duplicate_vertices_and_bad_polylines():
