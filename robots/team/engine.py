@@ -97,8 +97,6 @@ class StraddleChain(TeamStrategy):
     def lose(self, robot: int) -> bool:
         """Re-form the chain without ``robot`` (module docstring); False, and no change, when
         ``robot`` is not in the chain or fewer than three robots would remain."""
-        if robot not in self._members:
-            return False
         found = reformed(self._members, self._flipped, robot)
         if found is None:
             return False
@@ -121,9 +119,10 @@ class StraddleChain(TeamStrategy):
             c = triple[1]
             if c not in old.trackers:  # a straddler that became a tracker: a fresh one, handed
                 fresh = self._build(self._tracker_settings, self._settings)  # what they knew
-                if not fresh.take_over([self.tracker_for[i] for i in triple if i in old.trackers],
-                                       float(samples.stamp[0, c]), samples.position[0, c].copy(),
-                                       samples.flow[0, c].copy()):
+                donors = {place: self.tracker_for[i] for place, i in enumerate(triple)
+                          if i in old.trackers}
+                if not fresh.take_over(donors, float(samples.stamp[0, c]),
+                                       samples.position[0, c].copy(), samples.flow[0, c].copy()):
                     self._arriving.add(c)
                 self.tracker_for[c] = fresh
         for c in [c for c in self.tracker_for if c not in f.trackers]:

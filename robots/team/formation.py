@@ -90,13 +90,14 @@ def chain_over(members: tuple[int, ...], size: int, flipped: bool = False) -> Fo
 def reformed(members: tuple[int, ...], flipped: bool, lost: int
              ) -> tuple[tuple[int, ...], bool, int] | None:
     """The chain a chain over ``members`` (``flipped`` as in ``chain_over``) re-forms into when
-    robot ``lost`` is gone: (members, flipped, spare), two robots fewer, or None when fewer than
-    three would remain. Every robot keeps its side of the boundary: the robots on the shorter
-    side of the gap move one place towards it, each straddler becoming a tracker and each
-    tracker a straddler (about d_min to go), and the robot at that far end is left over as the
-    spare. A loss at an end changes no role: the end pair goes (end straddler and tracker)."""
+    robot ``lost`` is gone: (members, flipped, spare), two robots fewer, or None when ``lost`` is
+    not a member or fewer than three would remain. Every robot keeps its side of the boundary:
+    the robots on the shorter side of the gap move one place towards it, each straddler
+    becoming a tracker and each tracker a straddler (about d_min to go), and the robot at that
+    far end is left over as the spare. A loss at an end changes no role: the end pair goes (end
+    straddler and tracker)."""
     members = tuple(members)
-    if len(members) < 5:
+    if lost not in members or len(members) < 5:
         return None
     p = members.index(lost)
     left, right = members[:p], members[p + 1:]

@@ -188,13 +188,14 @@ class Tracker(ABC):
     def command(self, view: TripleView) -> TrackerCommand:
         """C's command for the next period."""
 
-    def take_over(self, donors: list[Tracker], t: float, x: np.ndarray, u: np.ndarray) -> bool:
+    def take_over(self, donors: Mapping[int, Tracker], t: float, x: np.ndarray,
+                  u: np.ndarray) -> bool:
         """Called once on a fresh tracker whose robot, a straddler until now, becomes a tracker
         when the chain re-forms after a loss (``robots.team.engine``): ``donors`` the trackers of
-        its new straddlers that were trackers until now, on the boundary; (t, x, u) its robot's
-        newest sample. True when it now knows where the boundary is relative to its robot, so
-        that the engine need not first send it to its J_hat centre; by default nothing is
-        handed over (False)."""
+        its new straddlers that were trackers until now, on the boundary, by their place in its
+        triple (0 left, 2 right); (t, x, u) its robot's newest sample. True when it now knows
+        where the boundary is relative to its robot, so that the engine need not first send it
+        to its J_hat centre; by default nothing is handed over (False)."""
         return False
 
 

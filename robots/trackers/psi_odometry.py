@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -122,6 +123,10 @@ class PsiOdometryTracker(Tracker):
         """E = psi_C - psi_ref, C's stream function above its reference."""
         self.laps = 0
         """How often the loop was closed."""
+        # after a loss, the donors' E carried along their robots' paths, by place in the
+        # triple, with their newest samples, and the longest chord of the last hand-over
+        self._carried: dict[int, tuple[float, tuple[float, np.ndarray, np.ndarray]]] = {}
+        self._chord, self._shrinking = math.inf, False
 
     def update(self, view: TripleView) -> float | None:
         """Grow E by the divergence and add this period's d psi along C's path; the period
@@ -140,26 +145,61 @@ class PsiOdometryTracker(Tracker):
         t0, x0, u0 = last
         self.error = self.error * (1.0 + self.divergence * (t - t0))
         self.error += increment(x0, u0, x, u)
+        if self._carried:
+            self._carry(view)
         if self.settings.close_loop and self._loop.passes(x, u):
             start, start_flow = self._loop.start
             self.error = increment(start, start_flow, x, u)
             self.laps += 1
+            self._carried = {}
         return t - t0
 
-    def take_over(self, donors: list[Tracker], t: float, x: np.ndarray, u: np.ndarray) -> bool:
+    def take_over(self, donors: Mapping[int, Tracker], t: float, x: np.ndarray,
+                  u: np.ndarray) -> bool:
         """Start from the boundary's psi, not this robot's own (docs/trackers.md "A chain that
-        loses a robot"): E is the mean, over the donors that dead-reckon psi, of the donor's E
-        plus the trapezoid integral from its newest sample to (x, u), the integral across the
-        formation that re-anchors L and R each period; the divergence's running mean and the
-        loop's start, on the boundary, are the first such donor's."""
-        known = [d for d in donors if isinstance(d, PsiOdometryTracker) and d._last is not None]
+        loses a robot"). Each donor that dead-reckons psi knows the boundary's psi relative to
+        its robot (its E); this tracker carries that value along the donor robot's own path,
+        now one of its straddlers (``_carry``), and takes E as the mean over the donors of the
+        carried value plus the trapezoid integral across to C, as long as the longest of those
+        chords shrinks: the straddlers walk from the boundary to across C, so the last value
+        comes from the shortest chords, where the trapezoid rule and the flux's path dependence
+        in a divergent flow err least. The divergence's running mean and the loop's start, on
+        the boundary, are the first such donor's."""
+        known = {place: d for place, d in donors.items()
+                 if isinstance(d, PsiOdometryTracker) and d._last is not None}
         if not known or not math.isfinite(t):
             return False
-        self.error = float(np.mean([d.error + increment(d._last[1], d._last[2], x, u)
-                                    for d in known]))
+        first = next(iter(known.values()))
+        self._divergence = copy.deepcopy(first._divergence)
+        self._loop.start = first._loop.start
+        self._carried = {place: (d.error, d._last) for place, d in known.items()}
         self._last = (t, x.copy(), u.copy())
-        self._divergence = copy.deepcopy(known[0]._divergence)
-        self._loop.start = known[0]._loop.start
+        self._hand_over(x, u)
+        return True
+
+    def _carry(self, view: TripleView) -> None:
+        """Carry each donor's E along its robot's path (as C's own, ``update``) and hand it
+        over while the chords to C shrink; stop carrying when they first grow after shrinking
+        (the straddlers have come across C)."""
+        for place, (error, (t0, x0, u0)) in self._carried.items():
+            t, x, u = view.stamp[place], view.position[place], view.flow[place]
+            if t > t0:
+                error = error * (1.0 + self.divergence * (t - t0)) + increment(x0, u0, x, u)
+                self._carried[place] = (error, (float(t), x.copy(), u.copy()))
+        if self._hand_over(view.position[1], view.flow[1]):
+            self._shrinking = True
+        elif self._shrinking:
+            self._carried = {}
+
+    def _hand_over(self, x: np.ndarray, u: np.ndarray) -> bool:
+        """E from the carried values if their longest chord to C is shorter than at the last
+        hand-over; whether it was."""
+        chord = max(math.hypot(*(last[1] - x)) for _, last in self._carried.values())
+        if chord >= self._chord:
+            return False
+        self._chord = chord
+        self.error = float(np.mean([error + increment(last[1], last[2], x, u)
+                                    for error, last in self._carried.values()]))
         return True
 
     @property
