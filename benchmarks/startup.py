@@ -1,5 +1,6 @@
-"""Start-up of one short run: ``testbed run star --set duration=1``, wall time of the whole
-process, median of 5, in three states of numba's on-disk cache (a fresh NUMBA_CACHE_DIR each):
+"""Start-up of one short run: ``testbed run star --set duration=1``, wall time of the
+whole process (and its CPU time, steadier on a shared machine), median of 5, in three states of
+numba's on-disk cache (a fresh NUMBA_CACHE_DIR each):
 
 - nothing cached (the first run after installing),
 - before (the state every run was in until the per-kernel loops were cached: the flow formulas
@@ -14,7 +15,9 @@ docs/design.md "Performance".
 
 from __future__ import annotations
 
+import itertools
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -24,17 +27,24 @@ from pathlib import Path
 
 REPEATS = 5
 RUN = ["run", "star", "--set", "duration=1", "--quiet", "--no-report"]
+_RUNS = itertools.count()
 
 
-def _wall(args: list[str], cache: Path) -> float:
-    """Wall seconds of ``testbed ARGS`` with numba's cache in ``cache``; a run writes its
-    directory beside it."""
+def _wall(args: list[str], cache: Path) -> tuple[float, float]:
+    """Wall and CPU seconds of ``testbed ARGS`` with numba's cache in ``cache``; a run writes
+    its directory beside it."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    out = ["--out", str(tempfile.mkdtemp(dir=cache.parent))] if args[0] == "run" else []
+    out = ["--out", str(cache.parent / f"run{next(_RUNS)}")] if args[0] == "run" else []
     command = [sys.executable, "-m", "testbed", *args, *out]
+    cpu = _children_cpu()
     started = time.perf_counter()
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - started
+    return time.perf_counter() - started, _children_cpu() - cpu
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _per_kernel_loops(cache: Path) -> list[Path]:
@@ -60,9 +70,11 @@ def main() -> None:
         figures["warm (all cached)"] = [_wall(RUN, primed) for _ in range(REPEATS)]
         figures["testbed --help (no run)"] = [_wall(["--help"], primed) for _ in range(REPEATS)]
     print(f"per-kernel loop cache files: {', '.join(loops)}")
-    for label, walls in figures.items():
-        print(f"{label:36s} median {statistics.median(walls):.2f} s "
-              f"(min {min(walls):.2f}, max {max(walls):.2f})")
+    for label, times in figures.items():
+        walls, cpus = zip(*times, strict=True)
+        print(f"{label:36s} wall median {statistics.median(walls):.2f} s "
+              f"(min {min(walls):.2f}, max {max(walls):.2f}), CPU median "
+              f"{statistics.median(cpus):.2f} s")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import pickle
+import sys
 import types
 from collections.abc import Callable
 
@@ -24,12 +25,17 @@ from numba.core.registry import CPUDispatcher
 __all__ = ["cached_jit"]
 
 
+def _source(path: str, hasher) -> None:
+    with open(path, "rb") as source:
+        hasher.update(hashlib.sha256(source.read()).digest())
+
+
 def _fingerprint(fn: Callable, hasher, seen: set) -> None:
     """Feed ``hasher`` what ``fn``'s compiled code depends on: its module, name, bytecode and
     constants, its source file's bytes, and the same of every compiled function it reaches
     through its closure cells and globals (with their numba options); the cell and global
     values numba freezes as constants by pickle, others by type; modules by name and kind (the
-    ground truth's lock-step numpy is not numpy)."""
+    ground truth's lock-step numpy is not numpy, and its class's source counts)."""
     if fn in seen:
         return
     seen.add(fn)
@@ -37,8 +43,7 @@ def _fingerprint(fn: Callable, hasher, seen: set) -> None:
     hasher.update(f"{fn.__module__}.{fn.__qualname__}".encode())
     hasher.update(code.co_code)
     hasher.update(repr([c for c in code.co_consts if not isinstance(c, types.CodeType)]).encode())
-    with open(code.co_filename, "rb") as source:
-        hasher.update(hashlib.sha256(source.read()).digest())
+    _source(code.co_filename, hasher)
     cells = [cell.cell_contents for cell in fn.__closure__ or ()]
     names = [fn.__globals__[name] for name in code.co_names if name in fn.__globals__]
     for value in cells + names:
@@ -49,6 +54,8 @@ def _fingerprint(fn: Callable, hasher, seen: set) -> None:
             _fingerprint(value, hasher, seen)
         elif isinstance(value, types.ModuleType):
             hasher.update(f"{type(value).__qualname__}:{value.__name__}".encode())
+            if type(value) is not types.ModuleType:  # a stand-in: its class's own source
+                _source(sys.modules[type(value).__module__].__file__, hasher)
         elif isinstance(value, (bool, int, float, complex, str, bytes, tuple, np.ndarray)):
             hasher.update(pickle.dumps(value))  # numba freezes these into the code
         else:

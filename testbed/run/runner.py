@@ -40,6 +40,7 @@ from testbed.scoring.verdict import exit_status
 from testbed.sensors.localizer import LocalizerReading
 from testbed.settings.scenario import Scenario
 from testbed.sim.base import Fault
+from testbed.sim.faults import all_inside
 
 __all__ = ["RunRecord", "Sensing", "Stepper", "control_periods", "decide", "run_world"]
 
@@ -117,7 +118,6 @@ class Stepper:
         self.status = "completed"
         self.faults: list[Fault] = []
         self.new_faults: list[Fault] = []
-        self.last: dict[str, np.ndarray] = {}
         self.k = 0
         """The periods recorded so far."""
         self._buf: dict[str, np.ndarray] = {}
@@ -140,8 +140,9 @@ class Stepper:
             "estimate_xy": np.zeros((n_steps, n_teams, 2)),
         }
         world.simulator.reset(world.initial_poses, 0.0)
-        self.status, self.faults, self.new_faults, self.last, self.k = "completed", [], [], {}, 0
+        self.status, self.faults, self.new_faults, self.k = "completed", [], [], 0
         self._was_lost = np.zeros(n, dtype=bool)
+        self._teams = world.teams
         self.done = n_steps == 0
         self._true = world.simulator.poses()
         self._sensing = self._sense()
@@ -155,7 +156,7 @@ class Stepper:
         heard = [None if radio is None else
                  radio.exchange(t, true[team, :2], reading.pose[team, :2], flow[team],
                                 reading.stamp[team])
-                 for team, radio in zip(world.teams, world.radios, strict=True)]
+                 for team, radio in zip(self._teams, world.radios, strict=True)]
         return Sensing(t, reading, flow, heard)
 
     def step(self, speed: np.ndarray, heading: np.ndarray, mode: np.ndarray | None = None,
@@ -191,7 +192,8 @@ class Stepper:
                                     dtype=np.asarray(value).dtype)
             buf[key][k] = value
         true = self._true = sim.poses()
-        outside = np.flatnonzero(~world.flow.domain.contains(true[:, :2]))
+        box = world.flow.domain
+        outside = [] if all_inside(box, true[:, :2]) else np.flatnonzero(~box.contains(true[:, :2]))
         # one fault per event: a backend that saw the robot leave (the arena's walls) said so
         told = {f.robot for f in sim.faults if f.kind == "left_domain"}
         for i in outside:
@@ -201,7 +203,6 @@ class Stepper:
         self.new_faults = list(sim.faults)  # backends record each episode's onset once
         self.faults += sim.faults
         sim.faults.clear()
-        self.last = {key: value[k] for key, value in buf.items()}
         self.k = k + 1
         if len(outside):
             self.status = exit_status(world.truth, world.flow.domain, world.triples,
@@ -209,6 +210,11 @@ class Stepper:
         self.done = bool(len(outside)) or self.k == self.periods
         self._sensing = None if self.done else self._sense()
         return self._sensing
+
+    @property
+    def last(self) -> dict[str, np.ndarray]:
+        """The last recorded period: one row of every ``run.npz`` array; {} before the first."""
+        return {key: value[self.k - 1] for key, value in self._buf.items()} if self.k else {}
 
     def record(self, wall_seconds: float = 0.0) -> RunRecord:
         """The periods recorded so far as ``run.npz`` arrays, the faults and the status."""

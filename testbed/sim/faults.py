@@ -17,7 +17,7 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.sim.base import Fault
 
-__all__ = ["AGROUND", "FaultLimits", "EpisodeTracker", "Grounding", "StuckDetector"]
+__all__ = ["AGROUND", "FaultLimits", "EpisodeTracker", "Grounding", "StuckDetector", "all_inside"]
 
 AGROUND = "aground"
 """The fault of a robot that reached a no-go cell, where the flow has no value."""
@@ -52,6 +52,18 @@ class FaultLimits:
                 raise UsageError(
                     f"FaultLimits.{key} = {getattr(self, key)!r}: must be {allowed.get(key, '> 0')}"
                 )
+
+
+def all_inside(box, xy: np.ndarray) -> bool:
+    """Whether every point of ``xy`` (N, 2) lies in ``box`` (a ``Box``, edges included); False
+    for a NaN. The per-period checks' shortcut: when it holds, ``box.contains`` is all True
+    and no robot lacks a value, so there is nothing to record (in a Python loop: on a handful
+    of robots ten times faster than numpy's elementwise calls)."""
+    xmin, xmax, ymin, ymax = box.xmin, box.xmax, box.ymin, box.ymax
+    for x, y in xy.tolist():
+        if not (xmin <= x <= xmax and ymin <= y <= ymax):
+            return False
+    return True
 
 
 class EpisodeTracker:

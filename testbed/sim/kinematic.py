@@ -19,7 +19,7 @@ import numpy as np
 from testbed.flows.base import Flow
 from testbed.flows.compiled import cached_jit
 from testbed.sim.base import Simulator
-from testbed.sim.faults import EpisodeTracker, Grounding
+from testbed.sim.faults import EpisodeTracker, Grounding, all_inside
 from testbed.sim.settings import substeps
 
 __all__ = ["KinematicSimulator", "advance_together", "batch_key"]
@@ -85,6 +85,7 @@ class KinematicSimulator(Simulator):
 
     def __post_init__(self) -> None:
         self._n_sub = substeps(self.control_period, self.rk4_step)
+        self._noise_scale = self.environmental_sigma * np.sqrt(self.rk4_step)
         self._compiled = self.flow.compiled() if self.use_compiled else None
         self._advanced: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -96,7 +97,9 @@ class KinematicSimulator(Simulator):
         self._grounding = Grounding(len(self._xy))
         self._episodes = EpisodeTracker(len(self._xy))
         self._held = self._xy.copy()  # where each robot began the period
+        self._clear = True  # no robot aground, none outside the domain
         self._advanced = None
+        self._no_noise = np.zeros((self._n_sub, len(self._xy), 2))
         if self._compiled is not None:  # each robot's row of flow parameters
             self._rows = np.repeat(self._compiled.params[None], len(self._xy), axis=0)
         self.faults.clear()
@@ -105,12 +108,12 @@ class KinematicSimulator(Simulator):
                          ) -> tuple[np.ndarray, np.ndarray]:
         """The through-water velocities (N, 2) held this period and the period's noise
         increments (n_sub, N, 2), drawn from this run's own stream."""
-        vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1)
-        dw = np.zeros((self._n_sub, len(self._xy), 2))
+        vel = np.empty((len(speed), 2))
+        np.multiply(speed, np.cos(heading), out=vel[:, 0])
+        np.multiply(speed, np.sin(heading), out=vel[:, 1])
         if self.environmental_sigma > 0:
-            dw = self.environmental_sigma * np.sqrt(self.rk4_step) * \
-                self.rng.standard_normal(dw.shape)
-        return vel, dw
+            return vel, self._noise_scale * self.rng.standard_normal(self._no_noise.shape)
+        return vel, self._no_noise
 
     def step(self, speed: np.ndarray, heading: np.ndarray, localized: np.ndarray) -> None:
         if self._advanced is not None:  # ``advance_together`` integrated this period
@@ -126,20 +129,27 @@ class KinematicSimulator(Simulator):
                 _integrate_numpy(self.flow, self._xy, vel, self.t, self.rk4_step, dw)
         self._heading = np.asarray(heading, dtype=float).copy()
         self._steps += 1
+        box = self.flow.domain  # for gridded data, the grid's span
+        if not (self._clear and all_inside(box, self._xy)):  # else nothing to record
+            self._check(speed, heading, box)
+        self._held = self._xy.copy()
+
+    def _check(self, speed: np.ndarray, heading: np.ndarray, box) -> None:
+        """Ground the robots that met no value this period, record the onsets of leaving the
+        domain."""
         # a NaN position from finite commands: the flow had no value on the way
         no_value = ~np.isfinite(self._xy).all(axis=-1) & np.isfinite(speed) & np.isfinite(heading)
         self.faults += self._grounding.observe(self.t, no_value, self._held)
         stopped = self._grounding.stopped
         self._xy[stopped] = self._held[stopped]
-        self._held = self._xy.copy()
-        box = self.flow.domain  # for gridded data, the grid's span
 
         def outside(i: int) -> str:
             return (f"at ({self._xy[i, 0]:.6g}, {self._xy[i, 1]:.6g}), outside the flow's domain "
                     f"[{box.xmin:.6g}, {box.xmax:.6g}] x [{box.ymin:.6g}, {box.ymax:.6g}]")
 
-        self.faults += self._episodes.observe(self.t, "left_domain", ~box.contains(self._xy),
-                                              outside)
+        left = ~box.contains(self._xy)
+        self.faults += self._episodes.observe(self.t, "left_domain", left, outside)
+        self._clear = not (stopped.any() or left.any())
 
     @property
     def t(self) -> float:
