@@ -32,7 +32,9 @@ def _report(out: Path, summary: dict) -> None:
           f"{summary['simulated_seconds']:g} simulated s at {summary['realtime_factor']:.0f}x "
           "real time")
     if m["straddle_fraction"] is not None:
-        print(f"  straddle {100 * m['straddle_fraction']:.1f}%, C error mean "
+        ran = "" if m["valid_fraction"] == 1.0 else \
+            f" of the {100 * m['valid_fraction']:.1f}% of the planned periods it ran"
+        print(f"  straddle {100 * m['straddle_fraction']:.1f}%{ran}, C error mean "
               f"{m['c_error_mean']:.4g} ({m['c_error_mean_dmin']:.3f} d_min), p95 "
               f"{m['c_error_p95']:.4g}, first loss t = {m['first_straddle_loss_t']}")
     print(f"  summary: {out / 'summary.json'}")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import scenario_units
+from testbed.run.disable import scored_triples
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
@@ -78,10 +79,11 @@ def summarize(world: World, record: RunRecord) -> dict:
     run's error series (``testbed.scoring.metrics.error_series``), which this adds to
     ``record.series`` for ``run.npz``."""
     scn = world.scenario
-    record.series.update(error_series(record.series, world.truth, world.triples, world.teams))
+    triples = scored_triples(world.strategies, world.teams, record.series["t"])
+    record.series.update(error_series(record.series, world.truth, triples, world.teams))
     valid = valid_samples(record.series, world.flow.domain)
     series = {key: value[valid] for key, value in record.series.items()}
-    metrics = compute_metrics(series, world.truth, world.d_min, world.triples,
+    metrics = compute_metrics(series, world.truth, world.d_min, triples[valid],
                               planned=control_periods(scn))
     if valid.any():
         metrics.update(map_metrics(series, world.truth, world.d_min, world.trackers))

@@ -1,7 +1,10 @@
-"""A chain that loses a robot re-forms without it and keeps the straddle; a chain of 9 maps the
-star's whole boundary within one lap (docs/trackers.md "A chain that loses a robot")."""
+"""A chain that loses a robot re-forms without it and keeps the straddle, and from the loss on the
+run scores the re-formed chain; a chain of 9 maps the star's whole boundary within one lap
+(docs/trackers.md "A chain that loses a robot")."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -9,10 +12,16 @@ import pytest
 from robots.team.formation import chain, chain_over, reformed, straddler_side
 from robots.team.settings import TeamSettings
 from robots.trackers import make_team
+from testbed.cli import main
 from testbed.groundtruth.curves import project
 from testbed.run.rundir import execute
 from testbed.run.world import build_world
+from testbed.scoring.metrics import compute_metrics, valid_samples
 from testbed.settings.scenario import load_scenario
+
+SETTLE = 2.5
+"""Seconds after a loss for the re-formed chain to settle: a tracker that becomes a straddler
+starts on the boundary and crosses d_min = 0.3 m at the top speed 0.15 m/s in 2 s."""
 
 
 def _side(formation, robot):
@@ -48,8 +57,8 @@ def test_the_engine_re_forms_and_holds_the_robots_out_of_the_chain():
     assert team.formation == chain(7), "the team says what it started as"
 
 
-def _run(tmp_path, overrides):
-    scn = load_scenario("star", ['strategy.name="paper"', "strategy.robots=9", *overrides])
+def _run(tmp_path, overrides, tracker="paper"):
+    scn = load_scenario("star", [f'strategy.name="{tracker}"', "strategy.robots=9", *overrides])
     summary = execute(scn, tmp_path / "run", figures=False)
     with np.load(tmp_path / "run" / "run.npz") as data, build_world(scn) as world:
         t, xy, mode = data["t"], data["true_xy"], data["mode"]
@@ -71,6 +80,59 @@ def test_a_chain_of_9_that_loses_its_end_straddler_keeps_the_straddle(tmp_path):
     error = np.array([project(line, xy[k, list(f.trackers)]).distance for k in range(len(t))])
     assert error[after].max() < 0.05 * 0.3
     assert np.linalg.norm(xy[-1, 0] - xy[int(np.argmax(after)), 0]) > 0.5, "the dead one drifts"
+
+
+@pytest.mark.parametrize("lost", [4, 2, 0])
+def test_the_recommended_tracker_closes_the_gap_and_the_run_scores_the_re_formed_chain(
+        tmp_path, lost):
+    """Robot 4 (a shared straddler: straddler 6 becomes a tracker), 2 (tracker 1 becomes a
+    straddler) or the end straddler S_0 lost at t = 30 s: the re-formed chain straddles in every
+    period after settling, its trackers, the new one included, within 0.1 d_min on average, and
+    the run's error series are the re-formed chain's."""
+    summary, t, xy, mode, side, line = _run(tmp_path, [f"start.disable=[[{lost}, 30.0]]"],
+                                            "recommended")
+    assert summary["status"] == "completed"
+    with np.load(tmp_path / "run" / "run.npz") as data:
+        c_error, straddle_ok = data["c_error"], data["straddle_ok"][:, 0]
+    members, flipped, _ = reformed(tuple(range(9)), False, lost)
+    f = chain_over(members, 9, flipped)
+    after, settled = t >= 30.0, t >= 30.0 + SETTLE
+    assert np.isnan(c_error[after, 3]).all() and not np.isnan(c_error[~after]).any()
+    error = np.array([project(line, xy[k, list(f.trackers)]).distance for k in range(len(t))])
+    np.testing.assert_allclose(c_error[after, :3], error[after], atol=1e-9)
+    triples = np.array(f.triples)
+    held = (side[:, triples[:, 0]] * side[:, triples[:, 2]] < 0).all(axis=1)
+    np.testing.assert_array_equal(straddle_ok[after], held[after])
+    assert straddle_ok[settled].all()
+    new = [j for j, c in enumerate(f.trackers) if chain(9).roles[c] != "C"]
+    assert len(new) == (lost == 4)
+    assert error[settled].mean(axis=0).max() < 0.1 * 0.3
+    assert all(error[settled, j].mean() < 0.1 * 0.3 for j in new)
+
+
+def test_a_diverged_chain_is_not_scored_as_holding_the_straddle(tmp_path, capsys):
+    """The paper tracker does not close a gap in the middle: its new tracker follows its own
+    streamline and the chain's tail is pushed out of the domain at 64 s. Scored by the triples it
+    started with (the dead robot's among them) the run held the straddle 100%; scored by the
+    re-formed chain it did not (the new straddlers still on the boundary at the loss), its C
+    error shows the new tracker off the boundary, and the command says how much of the run ran."""
+    out = tmp_path / "run"
+    overrides = ["strategy.robots=9", "start.disable=[[4, 30.0]]", "strategy.name=paper"]
+    assert main(["run", "star", *[a for o in overrides for a in ("--set", o)], "--quiet",
+                 "--no-report", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    m = summary["metrics"]
+    assert summary["status"] == "diverged" and m["valid_fraction"] < 0.6
+    assert m["straddle_fraction"] < 1.0 and m["first_straddle_loss_t"] == 30.0
+    assert m["c_error_max_dmin"] > 0.5
+    assert f"of the {100 * m['valid_fraction']:.1f}% of the planned periods it ran" in \
+        capsys.readouterr().out
+    with np.load(out / "run.npz") as data, build_world(load_scenario("star", overrides)) as world:
+        series = {key: data[key] for key in data.files}
+        valid = valid_samples(series, world.flow.domain)
+        started = compute_metrics({k: v[valid] for k, v in series.items()}, world.truth,
+                                  world.d_min, world.triples)
+    assert started["straddle_fraction"] == 1.0 and started["first_straddle_loss_t"] is None
 
 
 def test_a_chain_of_9_maps_the_whole_star_within_one_lap(tmp_path):
