@@ -18,7 +18,9 @@ Each control period:
 A robot the team loses (``lose``) leaves the chain, which re-forms over the others two robots
 shorter (``robots.team.formation.reformed``): every robot keeps its side, those on the shorter
 side of the gap move one place towards it and change role, the one left over holds station
-(mode hold). ``formation`` stays the chain the team started as; ``chain`` is the current one.
+(mode hold). A straddler that becomes a tracker gets a fresh ``Tracker``, handed what the
+trackers of its new straddlers knew (``Tracker.take_over``); one handed nothing first goes to its
+J_hat centre. ``formation`` stays the chain the team started as; ``chain`` is the current one.
 
 All positions and flows are used as sampled, with their stamps: a robot whose last message is
 old is steered from where it was when it sent it. The trackers' spacing along the boundary is
