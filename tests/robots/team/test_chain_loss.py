@@ -14,6 +14,7 @@ from robots.team.settings import TeamSettings
 from robots.trackers import make_team
 from testbed.cli import main
 from testbed.groundtruth.curves import project
+from testbed.run.disable import Disabled, scored_triples
 from testbed.run.rundir import execute
 from testbed.run.world import build_world
 from testbed.scoring.metrics import compute_metrics, valid_samples
@@ -55,6 +56,28 @@ def test_the_engine_re_forms_and_holds_the_robots_out_of_the_chain():
     assert team.lose(0) and team.chain.roles[:2] == ("-", "-")
     assert not team.lose(0), "a robot already out"
     assert team.formation == chain(7), "the team says what it started as"
+
+
+def test_the_testbed_scores_the_chain_the_team_re_forms_into():
+    """``scored_triples`` works the chain out from the losses alone; the team, told of the same
+    losses, re-forms into the same chain (a loss of the spare, already out, changes nothing)."""
+    losses = {4: 30.0, 8: 40.0, 0: 50.0}
+    disabled = Disabled(make_team("paper", TeamSettings(robots=9)), losses)
+    t = np.array([0.0, 29.9, 30.0, 45.0, 50.0, 60.0])
+    slots = scored_triples([make_team("paper", TeamSettings(robots=9)), disabled],
+                           [slice(0, 9), slice(9, 18)], t)
+    assert slots.shape == (6, 8, 3)
+    assert (slots[:, :4] == np.array(chain(9).triples)).all(), "a team without a loss"
+    rows = slots[:, 4:] - 9
+    team = make_team("paper", TeamSettings(robots=9))
+    for k, now in enumerate(t):
+        for robot, at in losses.items():
+            if at <= now:
+                team.lose(robot)
+        triples = np.array(team.chain.triples)
+        np.testing.assert_array_equal(rows[k, :len(triples)], triples)
+        assert (slots[k, 4 + len(triples):] == -1).all()
+    assert len(team.chain.triples) == 2 and (slots[-1, 6:] == -1).all()
 
 
 def _run(tmp_path, overrides, tracker="paper"):
