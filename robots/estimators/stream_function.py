@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross", "increment", "across", "level_point"]
+__all__ = ["cross", "increment", "drift_time", "across", "level_point"]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> float:
@@ -34,6 +34,16 @@ def increment(x0: np.ndarray, u0: np.ndarray, x1: np.ndarray, u1: np.ndarray) ->
     """d psi from sample (x0, u0) to sample (x1, u1): cross(x1 - x0, (u0 + u1) / 2), the
     trapezoid rule of v dx - u dy along the straight step (exact for affine u)."""
     return 0.5 * cross(x1 - x0, u0 + u1)
+
+
+def drift_time(x0: np.ndarray, u0: np.ndarray, x1: np.ndarray, u1: np.ndarray) -> float | None:
+    """The time a drifter takes for the step from x0 to x1 along the mean flow u = (u0 + u1) / 2:
+    (x1 - x0) . u / |u|^2, negative against the flow; None where u = 0. In a divergent flow the
+    flux between a streamline and a point grows by div u times it (docs/trackers.md "A chain that
+    loses a robot"), which for a point drifting with the current is the step's duration."""
+    u = 0.5 * (u0 + u1)
+    speed2 = float(u @ u)
+    return float((x1 - x0) @ u) / speed2 if speed2 > 0.0 else None
 
 
 def across(position: np.ndarray, flow: np.ndarray) -> np.ndarray:

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robots.estimators.kick_meter import RunningMean
-from robots.estimators.stream_function import across, increment, level_point
+from robots.estimators.stream_function import across, drift_time, increment, level_point
 from robots.team.settings import TeamSettings
 from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView, flow_normal
 from robots.trackers.restoring import MODEL_TEAM, LocalModelSettings, drift_centre
@@ -178,13 +178,18 @@ class PsiOdometryTracker(Tracker):
         return True
 
     def _carry(self, view: TripleView) -> None:
-        """Carry each donor's E along its robot's path (as C's own, ``update``) and hand it
-        over while the chords to C shrink; stop carrying when they first grow after shrinking
-        (the straddlers have come across C)."""
+        """Carry each donor's E along its robot's path and hand it over while the chords to C
+        shrink; stop carrying when they first grow after shrinking (the straddlers have come
+        across C). As C's own (``update``), but grown by the divergence over the step's drift
+        time (``drift_time``) rather than its duration: the flux between the boundary and a
+        point grows with the point's displacement along the flow (the area it sweeps at its
+        offset), and a straddler walking across does not drift as C does."""
         for place, (error, (t0, x0, u0)) in self._carried.items():
             t, x, u = view.stamp[place], view.position[place], view.flow[place]
             if t > t0:
-                error = error * (1.0 + self.divergence * (t - t0)) + increment(x0, u0, x, u)
+                along = drift_time(x0, u0, x, u)
+                grow = self.divergence * (t - t0 if along is None else along)
+                error = error * (1.0 + grow) + increment(x0, u0, x, u)
                 self._carried[place] = (error, (float(t), x.copy(), u.copy()))
         if self._hand_over(view.position[1], view.flow[1]):
             self._shrinking = True

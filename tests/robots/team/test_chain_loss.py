@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+from robots.estimators.stream_function import drift_time, increment
 from robots.team.formation import chain, chain_over, reformed, straddler_side
 from robots.team.settings import TeamSettings
 from robots.trackers import make_team
@@ -78,6 +79,27 @@ def test_the_testbed_scores_the_chain_the_team_re_forms_into():
         np.testing.assert_array_equal(rows[k, :len(triples)], triples)
         assert (slots[k, 4 + len(triples):] == -1).all()
     assert len(team.chain.triples) == 2 and (slots[-1, 6:] == -1).all()
+
+
+def test_the_flux_carried_along_a_straddler_grows_with_its_drift_time_not_its_duration():
+    """u = (U, a y), divergence a, the streamline y = 0 its boundary: the flux from the boundary
+    to (x, h) is -U h whatever x. A robot carried along y = h at half the flow's speed keeps it
+    when the flux is grown by a times the step's drift time (the hand-over's ``_carry``), not
+    when it is grown by a times the step's duration (C's own odometry, for a drifting C)."""
+    big_u, a, h = 0.1, 0.02, 0.3
+
+    def u(p):
+        return np.array([big_u, a * p[1]])
+
+    drift = duration = -big_u * h
+    for x0, x1 in zip(np.linspace(0, 1, 101)[:-1], np.linspace(0, 1, 101)[1:], strict=True):
+        p0, p1 = np.array([x0, h]), np.array([x1, h])
+        step = increment(p0, u(p0), p1, u(p1))
+        drift = drift * (1 + a * drift_time(p0, u(p0), p1, u(p1))) + step
+        duration = duration * (1 + a * 0.2) + step  # 0.01 m per 0.2 s
+    assert drift == pytest.approx(-big_u * h, rel=1e-3)
+    assert abs(duration + big_u * h) > 0.2 * big_u * h
+    assert drift_time(np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2)) is None
 
 
 def _run(tmp_path, overrides, tracker="paper"):
