@@ -1,8 +1,10 @@
 """Compiled RK4 loops over particles for flows that have a numba kernel.
 
 ``kernel(t, x, y, p) -> (u, v)`` is a flow's ``CompiledFlow`` kernel; numba
-specializes each loop on it (per process: loops specialized on a function
-argument are not cached on disk, each process would add a cache entry).
+specializes each loop on it. The escape loop is built per kernel and cached on disk
+(``testbed.flows.compiled.cached_jit``); ``flow_map`` takes the kernel as an argument (numba
+caches no loop specialized on one) and the lock-step loop holds the DOP853 tables as global
+arrays (numba caches no code that does), so those two compile in each process.
 ``box`` is (xmin, xmax, ymin, ymax), walls numbered 0 xmin, 1 xmax, 2 ymin,
 3 ymax. A step that leaves is detected by its end point (``exit_wall``)
 and the crossing itself is solved on the step length (``wall_step``).
@@ -18,6 +20,8 @@ import functools
 import numba
 import numpy as np
 from scipy.integrate import DOP853
+
+from testbed.flows.compiled import cached_jit
 
 NO_GO = 4
 """The wall code of a particle that reached a no-go (NaN) cell."""
@@ -236,42 +240,44 @@ LOCKSTEP_BLOCK = 256
 the core's L2 cache."""
 
 
-def _escape(kernel, p, x, y, t0, h, n, box):
-    """Escape time from ``box`` (capped at n |h|) and exit wall per particle.
+@functools.cache
+def escape(kernel, parallel: bool):
+    """``run(p, x, y, t0, h, n, box)``: the escape time from ``box`` (capped at n |h|) and the
+    exit wall per particle, compiled per ``kernel`` and cached on disk (``cached_jit``).
 
     Wall -1 marks a particle still inside after ``n`` steps, ``NO_GO`` one that reached a
-    no-go cell (escape time: the start of that step). Compiled twice:
-    ``escape`` in parallel for many particles, ``escape_serial`` for the few
-    of a PIM round, where waking a second thread cost more than the work
-    (2 ms a call on a busy machine).
+    no-go cell (escape time: the start of that step). Compiled twice per kernel:
+    ``parallel`` for many particles, serial for the few of a PIM round, where waking a
+    second thread cost more than the work (2 ms a call on a busy machine).
     """
-    times = np.empty(x.size)
-    walls = np.empty(x.size, dtype=np.int64)
-    for i in numba.prange(x.size):
-        xi, yi = x[i], y[i]
-        times[i] = n * abs(h)
-        walls[i] = -1
-        centre_x, centre_y = 0.5 * (box[0] + box[1]), 0.5 * (box[2] + box[3])
-        wall = exit_wall(centre_x, centre_y, xi, yi, box, 0.0)
-        if wall >= 0:
-            times[i] = 0.0
-            walls[i] = wall
-            continue
-        for k in range(n):
-            xn, yn = rk4_step(kernel, p, t0 + k * h, xi, yi, h)
-            if xn != xn or yn != yn:  # a no-go cell, reached during this step
-                times[i] = k * abs(h)
-                walls[i] = NO_GO
-                break
-            wall = exit_wall(xi, yi, xn, yn, box, 0.0)
+
+    def run(p, x, y, t0, h, n, box):
+        times = np.empty(x.size)
+        walls = np.empty(x.size, dtype=np.int64)
+        for i in numba.prange(x.size):
+            xi, yi = x[i], y[i]
+            times[i] = n * abs(h)
+            walls[i] = -1
+            centre_x, centre_y = 0.5 * (box[0] + box[1]), 0.5 * (box[2] + box[3])
+            wall = exit_wall(centre_x, centre_y, xi, yi, box, 0.0)
             if wall >= 0:
-                f, xn, yn = wall_step(rk4_step, kernel, p, t0 + k * h, xi, yi, h, box, wall)
-                times[i] = (k + f) * abs(h)
+                times[i] = 0.0
                 walls[i] = wall
-                break
-            xi, yi = xn, yn
-    return times, walls
+                continue
+            for k in range(n):
+                xn, yn = rk4_step(kernel, p, t0 + k * h, xi, yi, h)
+                if xn != xn or yn != yn:  # a no-go cell, reached during this step
+                    times[i] = k * abs(h)
+                    walls[i] = NO_GO
+                    break
+                wall = exit_wall(xi, yi, xn, yn, box, 0.0)
+                if wall >= 0:
+                    f, xn, yn = wall_step(rk4_step, kernel, p, t0 + k * h, xi, yi, h, box,
+                                          wall)
+                    times[i] = (k + f) * abs(h)
+                    walls[i] = wall
+                    break
+                xi, yi = xn, yn
+        return times, walls
 
-
-escape = numba.njit(parallel=True, error_model="numpy")(_escape)
-escape_serial = numba.njit(error_model="numpy")(_escape)
+    return cached_jit(run, parallel=parallel, error_model="numpy")

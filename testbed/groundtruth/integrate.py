@@ -420,11 +420,11 @@ def escape_times(
     if compiled is not None:
         times, walls = np.empty(len(flat)), np.empty(len(flat), dtype=np.int64)
         bounds = np.array(region.as_tuple())
-        loop = _kernels.escape if len(flat) >= _PARALLEL_MIN else _kernels.escape_serial
+        loop = _kernels.escape(compiled.kernel, parallel=len(flat) >= _PARALLEL_MIN)
         for rows in _batches(len(flat), n):
             with held():
                 times[rows], walls[rows] = loop(
-                    compiled.kernel, compiled.params, flat[rows, 0].copy(),
+                    compiled.params, flat[rows, 0].copy(),
                     flat[rows, 1].copy(), float(t0), float(h), int(n), bounds,
                 )
         return times.reshape(xy.shape[:-1]), walls.reshape(xy.shape[:-1])

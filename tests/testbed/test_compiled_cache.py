@@ -34,21 +34,47 @@ print(json.dumps({
 """
 
 
-def _run_star(cache_dir) -> dict:
+ESCAPE = """
+import hashlib, json
+import numpy as np
+from testbed.flows import make_flow
+from testbed.flows.base import Box
+from testbed.groundtruth import _kernels
+from testbed.groundtruth.integrate import escape_times
+
+flow = make_flow("double-gyre")
+times, walls = escape_times(flow, [[0.9, 0.4], [1.1, 0.6], [0.2, 0.5]], 0.0,
+                            Box(0.5, 1.5, 0.2, 0.8), 5.0)
+loop = _kernels.escape(flow.compiled().kernel, parallel=False)
+print(json.dumps({"result": [times.tolist(), walls.tolist()],
+                  "hits": sum(loop.stats.cache_hits.values()),
+                  "misses": sum(loop.stats.cache_misses.values())}))
+"""
+
+
+def _run(code, cache_dir) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
-    out = subprocess.run([sys.executable, "-c", RUN], env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.splitlines()[-1])
 
 
 def test_a_second_process_loads_the_run_loops_from_disk_and_runs_the_same(tmp_path):
-    first, second = _run_star(tmp_path), _run_star(tmp_path)
+    first, second = _run(RUN, tmp_path), _run(RUN, tmp_path)
     assert first["misses"] == {"integrator": 1, "sampler": 1}
     assert first["hits"] == {"integrator": 0, "sampler": 0}
     assert second["hits"] == {"integrator": 1, "sampler": 1}
     assert second["misses"] == {"integrator": 0, "sampler": 0}
     assert second["hashes"] == first["hashes"]
     assert any(path.name.startswith("kinematic._integrator") for path in tmp_path.rglob("*.nbi"))
+
+
+def test_a_second_process_loads_the_escape_loop_from_disk_and_finds_the_same(tmp_path):
+    first, second = _run(ESCAPE, tmp_path), _run(ESCAPE, tmp_path)
+    assert (first["hits"], first["misses"]) == (0, 1)
+    assert (second["hits"], second["misses"]) == (1, 0)
+    assert second["result"] == first["result"]
+    assert first["result"][1] != [-1, -1, -1]  # something escaped: the loop ran
 
 
 def _key(dispatcher) -> str:
