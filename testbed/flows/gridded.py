@@ -36,11 +36,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points, leading_shape, stack_matrix, stack_vector
 from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
+from testbed.flows.compiled import cached_jit
 from testbed.flows.data import Grid, read_netcdf, read_npz, read_piv
 from testbed.flows.data.grid import fail
 
@@ -134,7 +134,7 @@ def read_grid(params: GriddedParams) -> Grid:
     return grid.cut(params.region, params.time_window)
 
 
-@numba.njit(cache=True)
+@cached_jit
 def _locate(q, q0, dq, n):
     """Lower and upper node and weight of coordinate ``q`` on a uniform axis, clamped."""
     if n == 1:
@@ -148,7 +148,7 @@ def _locate(q, q0, dq, n):
     return i, i + 1, s - i
 
 
-@numba.njit(cache=True)
+@cached_jit
 def _layer(p, base, ny, nx, it, iy0, iy1, wy, ix0, ix1, wx):
     """Bilinear value and x, y slopes of one time layer of the component at ``base``."""
     row0 = base + (it * ny + iy0) * nx
@@ -160,7 +160,7 @@ def _layer(p, base, ny, nx, it, iy0, iy1, wy, ix0, ix1, wx):
     return value, ddx, ddy
 
 
-@numba.njit(cache=True)
+@cached_jit
 def _component(p, base, ny, nx, it0, it1, wt, iy0, iy1, wy, ix0, ix1, wx):
     """Value and x, y slopes of the component at ``base``, linear between two time layers."""
     a = _layer(p, base, ny, nx, it0, iy0, iy1, wy, ix0, ix1, wx)
@@ -172,7 +172,7 @@ def _component(p, base, ny, nx, it0, it1, wt, iy0, iy1, wy, ix0, ix1, wx):
     )
 
 
-@numba.njit(cache=True)
+@cached_jit
 def _interpolate(t, x, y, p):
     """(u, du/dx, du/dy, v, dv/dx, dv/dy) of the trilinear interpolant, clamped."""
     nt, ny, nx = int(p[0]), int(p[1]), int(p[2])
@@ -184,7 +184,7 @@ def _interpolate(t, x, y, p):
     return u[0], u[1], u[2], v[0], v[1], v[2]
 
 
-@numba.njit(cache=True)
+@cached_jit
 def gridded_kernel(t, x, y, p):
     """The compiled velocity: clamps outside the grid, NaN in -> NaN out."""
     if x != x or y != y or (p[0] > 1 and t != t):
@@ -193,7 +193,7 @@ def gridded_kernel(t, x, y, p):
     return u, v
 
 
-@numba.njit(cache=True)
+@cached_jit
 def _interpolate_many(t, x, y, p):
     out = np.empty((t.size, 6))
     for i in range(t.size):

@@ -52,8 +52,8 @@ print(json.dumps({"result": [times.tolist(), walls.tolist()],
 """
 
 
-def _run(code, cache_dir) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+def _run(code, cache_dir, **env) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), **env)
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.splitlines()[-1])
@@ -67,6 +67,16 @@ def test_a_second_process_loads_the_run_loops_from_disk_and_runs_the_same(tmp_pa
     assert second["misses"] == {"integrator": 0, "sampler": 0}
     assert second["hashes"] == first["hashes"]
     assert any(path.name.startswith("kinematic._integrator") for path in tmp_path.rglob("*.nbi"))
+
+
+def test_where_no_folder_is_writable_each_process_compiles_and_runs_the_same(tmp_path):
+    """numba finds no cache folder (its one locator here is IPython's, which takes no file):
+    numba's own cache=True raised at import; these compile, as without a cache."""
+    alone = _run(RUN, tmp_path / "none",
+                 NUMBA_CACHE_LOCATOR_CLASSES="numba.core.caching.IPythonCacheLocator")
+    assert alone["hits"] == {"integrator": 0, "sampler": 0}
+    assert alone["hashes"] == _run(RUN, tmp_path / "cache")["hashes"]
+    assert not (tmp_path / "none").exists()
 
 
 def test_a_second_process_loads_the_escape_loop_from_disk_and_finds_the_same(tmp_path):
