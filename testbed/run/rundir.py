@@ -81,7 +81,7 @@ def summarize(world: World, record: RunRecord) -> dict:
     scn = world.scenario
     triples = scored_triples(world.strategies, world.teams, record.series["t"])
     record.series.update(error_series(record.series, world.truth, triples, world.teams))
-    valid = valid_samples(record.series, world.flow.domain)
+    valid = valid_samples(record.series, world.flow.domain, world.disabled_at)
     series = {key: value[valid] for key, value in record.series.items()}
     metrics = compute_metrics(series, world.truth, world.d_min, triples[valid],
                               planned=control_periods(scn))

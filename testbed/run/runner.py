@@ -5,7 +5,8 @@ localizer and the flow probe observe the true state, the radio (where a team has
 one) carries each robot's samples to its teammates, each team's strategy turns
 what its robots know into (V, theta) commands, the simulator advances one
 period holding them, and everything is recorded. Faults (each episode's onset)
-end nothing except a robot leaving the flow's domain, which ends the run as
+end nothing except a robot leaving the flow's domain (one not disabled by then,
+``testbed.run.disable``), which ends the run as
 ``diverged``, or as ``reached_edge`` when the team followed the truth to where
 it meets the domain's boundary (``testbed.scoring.verdict``): the manifold ends there, and
 so does the task.
@@ -143,6 +144,8 @@ class Stepper:
         self.status, self.faults, self.new_faults, self.k = "completed", [], [], 0
         self._was_lost = np.zeros(n, dtype=bool)
         self._teams = world.teams
+        self._disabled_at = world.disabled_at
+        self._outside: set[int] = set()
         self.done = n_steps == 0
         self._true = world.simulator.poses()
         self._sensing = self._sense()
@@ -165,7 +168,8 @@ class Stepper:
         """Record the sensed period with these commands (V, theta per robot; ``mode``,
         ``saturated`` and each team's ``estimate`` as the onboard software says them, else -1,
         False and NaN), advance the simulator one period holding them, and sense the next
-        period; None when the run has ended (its duration, or a robot left the domain)."""
+        period; None when the run has ended (its duration, or a robot left the domain, unless it
+        was disabled before: it is out of its chain)."""
         if self.done:
             raise RuntimeError("the run has ended; reset a fresh world")
         world, sim, buf, k, sensing = self.world, self.world.simulator, self._buf, self.k, \
@@ -194,20 +198,24 @@ class Stepper:
         true = self._true = sim.poses()
         box = world.flow.domain
         outside = [] if all_inside(box, true[:, :2]) else np.flatnonzero(~box.contains(true[:, :2]))
-        # one fault per event: a backend that saw the robot leave (the arena's walls) said so
-        told = {f.robot for f in sim.faults if f.kind == "left_domain"}
+        # one fault per event: a backend that saw the robot leave (the arena's walls) said so,
+        # and a disabled robot that stays out was told of when it left
+        told = {f.robot for f in sim.faults if f.kind == "left_domain"} | self._outside
         for i in outside:
             if int(i) not in told:
                 sim.faults.append(Fault(sim.t, int(i), "left_domain",
                                         f"at ({true[i, 0]:.3g}, {true[i, 1]:.3g})"))
+        self._outside = {int(i) for i in outside}
         self.new_faults = list(sim.faults)  # backends record each episode's onset once
         self.faults += sim.faults
         sim.faults.clear()
         self.k = k + 1
-        if len(outside):
+        # a disabled robot that drifts out is out of its chain already: the run goes on
+        ending = [i for i in outside if self._disabled_at[i] > t]
+        if ending:
             self.status = exit_status(world.truth, world.flow.domain, world.triples,
                                       world.d_min, t, buf["true_xy"][k], true[:, :2])
-        self.done = bool(len(outside)) or self.k == self.periods
+        self.done = bool(ending) or self.k == self.periods
         self._sensing = None if self.done else self._sense()
         return self._sensing
 

@@ -88,6 +88,15 @@ class World:
                          for triple in strategy.triples], dtype=int).reshape(-1, 3)
 
     @property
+    def disabled_at(self) -> np.ndarray:
+        """(N,) the time each robot is disabled (``start.disable``), inf for the others: from
+        then on it is out of its chain (``testbed.run.disable``)."""
+        at = np.full(len(self.initial_poses), np.inf)
+        for robot, t in getattr(self.scenario.start, "disable", None) or ():
+            at[robot] = t
+        return at
+
+    @property
     def trackers(self) -> np.ndarray:
         """(teams, k) the rows of every team's trackers, in chain order."""
         return np.array([[team.start + i for i in strategy.trackers]

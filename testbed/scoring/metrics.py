@@ -110,9 +110,14 @@ def error_series(series: dict[str, np.ndarray], truth: Truth, triples: np.ndarra
     }
 
 
-def valid_samples(series: dict[str, np.ndarray], domain: Box) -> np.ndarray:
-    """(T,) True where every robot of ``series["true_xy"]`` is inside the flow's ``domain``."""
-    return domain.contains(series["true_xy"]).all(axis=1)
+def valid_samples(series: dict[str, np.ndarray], domain: Box,
+                  disabled_at: np.ndarray | None = None) -> np.ndarray:
+    """(T,) True where every robot of ``series["true_xy"]`` is inside the flow's ``domain``,
+    but for those disabled by then (``disabled_at`` (N,) times, inf for the others)."""
+    inside = domain.contains(series["true_xy"])
+    if disabled_at is not None:
+        inside |= series["t"][:, None] >= disabled_at[None, :]
+    return inside.all(axis=1)
 
 
 def compute_metrics(series: dict[str, np.ndarray], truth: Truth, d_min: float,

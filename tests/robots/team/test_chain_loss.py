@@ -127,6 +127,19 @@ def test_a_chain_of_9_that_loses_its_end_straddler_keeps_the_straddle(tmp_path):
     assert np.linalg.norm(xy[-1, 0] - xy[int(np.argmax(after)), 0]) > 0.5, "the dead one drifts"
 
 
+def test_a_dead_robot_that_drifts_out_of_the_domain_ends_nothing(tmp_path):
+    """Robot 6, lost at 30 s, drifts with the current and leaves the arena at 98.2 s: it is out
+    of the chain already, so that is one left_domain fault and the run goes on to its end,
+    scored on every period (a live robot that leaves still ends the run: the test below)."""
+    summary, t, xy, mode, side, line = _run(tmp_path, ["start.disable=[[6, 30.0]]"],
+                                            "recommended")
+    assert summary["status"] == "completed" and len(t) == 1200
+    assert [(f["robot"], f["kind"]) for f in summary["faults"]] == [(6, "left_domain")]
+    assert summary["faults"][0]["t"] == pytest.approx(98.2)
+    assert (xy[(t > 99.0) & (t < 119.0), 6, 0] > 4.8).all()  # out of the arena 20 s
+    assert summary["metrics"]["valid_fraction"] == 1.0
+
+
 @pytest.mark.parametrize("lost", [4, 2, 0])
 def test_the_recommended_tracker_closes_the_gap_and_the_run_scores_the_re_formed_chain(
         tmp_path, lost):
