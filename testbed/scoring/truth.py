@@ -29,7 +29,7 @@ from testbed.groundtruth.curves import (
     resample,
     side_of_polyline,
 )
-from testbed.groundtruth.ftle import Grid, ftle
+from testbed.groundtruth.ftle import Grid, ftle_series
 from testbed.groundtruth.levelset import LevelSet
 from testbed.groundtruth.manifold import manifold
 from testbed.groundtruth.pim import PimError
@@ -280,9 +280,10 @@ class ManifoldTruth(PolylineTruth):
 
 class RidgeTruth(PolylineTruth):
     """The flow's own FTLE ridge near the team (``kind = "ftle-ridge"``), for data with no other
-    truth: at times 0, every, 2 every, ... the forward FTLE field over ``horizon``
-    (``groundtruth.ftle.ftle``; the stable manifold's analogue, the unstable one's on the
-    time-reversed flow) on a grid of ``nodes`` along the longer side of ``region``, and its crest
+    truth: at times 0, every, 2 every, ... the forward FTLE field over ``horizon`` (the stable
+    manifold's analogue, the unstable one's on the time-reversed flow; ``groundtruth.ftle.
+    ftle_series``, which computes a steady flow's field once) on a grid of ``nodes`` along the
+    longer side of ``region``, and its crest
     line (``groundtruth.crest``) through a segment of half-width ``half_width`` across it: at
     t = 0 the horizontal one centred on ``start``, later the one along the normal of the
     previous time's ridge at its point nearest ``start``. Interpolated in time as
@@ -297,8 +298,7 @@ class RidgeTruth(PolylineTruth):
         times = every * np.arange(int(np.ceil(duration / every)) + 1)
         lines, normal, point = [], np.array([1.0, 0.0]), start
         x, y = self.grid.x, self.grid.y
-        for t in times:
-            field = ftle(flow, self.grid, float(t), horizon)
+        for t, field in zip(times, ftle_series(flow, self.grid, times, horizon), strict=True):
             seg = np.stack([point - half_width * normal, point + half_width * normal])
             try:
                 line = crest(field, x, y, seg)

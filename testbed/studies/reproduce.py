@@ -16,7 +16,7 @@ import numpy as np
 
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
 from testbed.figures.style import scenario_units
-from testbed.groundtruth.ftle import Grid, ftle
+from testbed.groundtruth.ftle import Grid, ftle_series
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import execute
 from testbed.run.world import build_flow
@@ -71,7 +71,8 @@ def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
     flow = build_flow(scn)
     grid = Grid(flow.domain, 201, 101)
     series = dict(np.load(run_dir / "run.npz"))
-    fields = [(t, grid.x, grid.y, ftle(flow, grid, t, FIG5_FTLE_T)) for t in FIG5_TIMES]
+    fields = [(t, grid.x, grid.y, field) for t, field
+              in zip(FIG5_TIMES, ftle_series(flow, grid, FIG5_TIMES, FIG5_FTLE_T), strict=True)]
     plot_gyre_panels(path, series, fields,
                      "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles,
                      scenario_units(scn))
