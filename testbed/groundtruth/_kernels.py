@@ -2,9 +2,10 @@
 
 ``kernel(t, x, y, p) -> (u, v)`` is a flow's ``CompiledFlow`` kernel; numba
 specializes each loop on it. The escape loop is built per kernel and cached on disk
-(``testbed.flows.compiled.cached_jit``); ``flow_map`` takes the kernel as an argument (numba
-caches no loop specialized on one) and the lock-step loop holds the DOP853 tables as global
-arrays (numba caches no code that does), so those two compile in each process.
+(``testbed.flows.compiled.cached_jit``), and so is the lock-step DOP853 loop (its
+``dop853_step`` inlines: a compiled function that ``wall_step`` calls without inlining is a
+dynamic address, and numba caches no code that holds one); ``flow_map`` takes the kernel as an
+argument (numba caches no loop specialized on one), so it compiles in each process.
 ``box`` is (xmin, xmax, ymin, ymax), walls numbered 0 xmin, 1 xmax, 2 ymin,
 3 ymax. A step that leaves is detected by its end point (``exit_wall``)
 and the crossing itself is solved on the step length (``wall_step``).
@@ -48,7 +49,7 @@ DOP853_C = np.ascontiguousarray(DOP853.C)
 ODEs I, Sec. II.10; scipy's coefficients), used here with a fixed step: 12 stages."""
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(inline="always", error_model="numpy")
 def dop853_step(kernel, p, t, x, y, h):
     """One fixed DOP853 step of length ``h`` (signed), in the same order of operations as
     ``lockstep_flow_map``'s vector loops, so both give the same bits."""
@@ -177,11 +178,12 @@ def lockstep_flow_map(kernel):
     the time-only terms of the velocity are then computed once per stage, hoisted out of
     the loop. Steps that leave ``box`` or reach NaN are handled after each step, one
     particle at a time, as in ``flow_map``. The block is a function of its own: numba's
-    parallel passes over the whole loop took 20 s to compile.
+    parallel passes over the whole loop took 20 s to compile. Both are cached on disk
+    (``cached_jit``): a field's first call in a later process loads them (0.4 s for eight
+    fields of four flows, against 8.7 s compiled in each process).
     """
     S, A, B, C = DOP853_STAGES, DOP853_A, DOP853_B, DOP853_C
 
-    @numba.njit(error_model="numpy")
     def block(p, xs, ys, t0, h, n, box, margin):
         m = xs.size
         kx, ky = np.empty((S, m)), np.empty((S, m))
@@ -221,7 +223,8 @@ def lockstep_flow_map(kernel):
                         xs[i] = xn
                         ys[i] = yn
 
-    @numba.njit(parallel=True, error_model="numpy")
+    block = cached_jit(block, error_model="numpy")
+
     def run(p, x, y, t0, h, n, box, margin):
         X = x.copy()
         Y = y.copy()
@@ -232,7 +235,7 @@ def lockstep_flow_map(kernel):
             block(p, X[lo:hi], Y[lo:hi], t0, h, n, box, margin)
         return X, Y
 
-    return run
+    return cached_jit(run, parallel=True, error_model="numpy")
 
 
 LOCKSTEP_BLOCK = 256

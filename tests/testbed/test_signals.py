@@ -176,8 +176,9 @@ def test_an_interrupted_run_exits_cleanly(tmp_path, sig):
 
 @pytest.mark.parametrize("sig", SIGNALS)
 def test_an_interrupted_ftle_exits_cleanly_inside_the_compiled_loop(tmp_path, sig):
-    # 801 x 401 takes about 15 s; after 2 s it is in the compiled loop (it crashed there, 139)
-    err = _interrupt(["ftle", "double-gyre", "--grid", "801x401", "--out", "F"], tmp_path,
+    # 1601 x 801 takes about 15 s with the compiled loop cached on disk; after 2 s it is in the
+    # compiled loop (it crashed there, 139)
+    err = _interrupt(["ftle", "double-gyre", "--grid", "1601x801", "--out", "F"], tmp_path,
                      ".F.*", sig, settle=2.0)
     _one_line(err, "ftle", sig)
     assert list(tmp_path.iterdir()) == []
