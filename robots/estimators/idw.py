@@ -32,13 +32,21 @@ def idw_interpolate(
     infinite position gets weight 0, which lets callers keep unfilled slots
     in a fixed-size buffer; its flow must be finite (zero, say).
     """
-    diff = points[:, None, :] - sample_position[None, :, :]
-    d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2
+    # per axis, (M, S) each: the same differences and squares as over an (M, S, 2) array
+    dx = points[:, 0, None] - sample_position[:, 0]
+    dy = points[:, 1, None] - sample_position[:, 1]
+    dx *= dx
+    dy *= dy
+    dx += dy
+    d2 = dx
     if d2.min() <= _COINCIDENT2:
         near = d2 <= _COINCIDENT2
-        weight = np.where(
-            near.any(axis=1, keepdims=True), near, 1.0 / np.maximum(d2, _COINCIDENT2)
-        )
+        np.maximum(d2, _COINCIDENT2, out=d2)
+        weight = np.divide(1.0, d2, out=d2)
+        on = near.any(axis=1)
+        weight[on] = near[on]
     else:
-        weight = 1.0 / d2
-    return (weight @ sample_flow) / weight.sum(axis=1)[:, None]
+        weight = np.divide(1.0, d2, out=d2)
+    flow = weight @ sample_flow
+    flow /= weight.sum(axis=1)[:, None]
+    return flow

@@ -66,7 +66,6 @@ class StraddleChain(TeamStrategy):
         self._switch = SWITCHING[settings.switching]
         self._samples = SampleHistory(f.size, settings.history, settings.history_period)
         self._filter = LowPass(settings.filter_tau)
-        self._ends = np.array([[-settings.d_min], [settings.d_min]])
         self._targets = np.full((f.size, 2), np.nan)
         self._last_t: float | None = None
         self._members, self._flipped = tuple(range(f.size)), False
@@ -82,7 +81,9 @@ class StraddleChain(TeamStrategy):
         ``held`` the trackers' (held velocity, commanded displacement), by robot, where a robot
         keeps its role."""
         self._chain = f
-        self._parts = [triple_samples(self._samples, triple) for triple in f.triples]
+        # one view per tracker, renewed each period (``TripleView.renew``)
+        self._views = [TripleView(triple_samples(self._samples, triple), np.zeros(2))
+                       for triple in f.triples]
         self._active = [active.get(i, True) for i in f.straddlers]
         self._modes = np.full(f.size, Mode.TRACKER, dtype=np.int8)
         self._out = [i for i, role in enumerate(f.roles) if role == "-"]
@@ -181,11 +182,15 @@ class StraddleChain(TeamStrategy):
         samples = self._samples
         fresh = samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
+        here = x.tolist()
 
-        targets = np.empty((n, 2))
+        # every robot's target as (x, y) floats, the same sums as on (2,) arrays
+        there: list[tuple[float, float] | list[float]] = list(here)
+        low, high = -s.d_min, s.d_min
         ends, moves, normals = [], [], []
         for j, c in enumerate(f.trackers):
-            view = TripleView(self._parts[j], np.array(self._commanded[j]))
+            view = self._views[j]
+            view.renew(np.array(self._commanded[j]))
             if fresh[c]:
                 self._commanded[j] = (0.0, 0.0)
             command = self.tracker_for[c].command(view)
@@ -201,24 +206,27 @@ class StraddleChain(TeamStrategy):
                     self._arriving.discard(c)
                 else:
                     move = s.gain * (command.centre - x[c])
-            targets[c] = command.centre
+            (cx, cy), (nx, ny) = command.centre.tolist(), normal.tolist()
+            there[c] = (cx, cy)
             normals.append(normal)
-            ends.append(command.centre + self._ends * normal)  # p_C -/+ d_min n (P4)
+            # p_C -/+ d_min n (P4)
+            ends.append(((cx + low * nx, cy + low * ny), (cx + high * nx, cy + high * ny)))
             moves.append(move)
         for i, given in zip(f.straddlers, self._given, strict=True):
             if len(given) == 1:
                 (j, end), = given
-                targets[i] = ends[j][end]
+                there[i] = ends[j][end]
             else:
                 (j, end), (k, other) = given
-                targets[i] = 0.5 * (ends[j][end] + ends[k][other])
-        targets[self._out] = x[self._out]  # out of the chain: hold station
+                (ax, ay), (bx, by) = ends[j][end], ends[k][other]
+                there[i] = (0.5 * (ax + bx), 0.5 * (ay + by))
+        # a robot out of the chain keeps its own position as target: it holds station
+        targets = np.array(there)
 
         velocity = goto_velocity(targets, x, u, s.gain)
         for c, move in zip(f.trackers, moves, strict=True):
             velocity[c] = move
         mode = self._modes.copy()
-        here, there = x.tolist(), targets.tolist()
         for k, (i, served) in enumerate(zip(f.straddlers, f.served, strict=True)):
             if len(served) == 1:
                 xc, yc = here[served[0]]
@@ -239,7 +247,7 @@ class StraddleChain(TeamStrategy):
         v, theta = speed.tolist(), heading.tolist()
         self._held = [(v[c] * math.cos(theta[c]), v[c] * math.sin(theta[c])) for c in f.trackers]
         e = f.estimator
-        self._filter.update(samples.stamp[0, e], x[e])
+        self._filter.update(float(samples.stamp[0, e]), x[e])
         self._targets = targets
         self._normals = normals
         return TeamCommand(speed=speed, heading=heading, mode=mode, saturated=saturated)

@@ -73,10 +73,13 @@ def lookahead_target(q_b: np.ndarray, u_b: np.ndarray, lookahead: float) -> np.n
 
     b is a length ("b > r"), so u_B is normalized.
     """
-    speed = math.hypot(u_b[0], u_b[1])
+    ux, uy = u_b.tolist()
+    speed = math.hypot(ux, uy)
     if speed == 0.0:
         return q_b.copy()
-    return q_b + (lookahead / speed) * u_b
+    scale = lookahead / speed
+    qx, qy = q_b.tolist()
+    return np.array((qx + scale * ux, qy + scale * uy))  # q_B + scale u_B, per component
 
 
 def projected_normal(u_c: np.ndarray, x_l: np.ndarray, x_r: np.ndarray) -> np.ndarray:
@@ -87,14 +90,15 @@ def projected_normal(u_c: np.ndarray, x_l: np.ndarray, x_r: np.ndarray) -> np.nd
     that makes n . (x_R - x_L) >= 0 so that L's and R's sides never swap.
     Where the tracker measures no flow, n is the direction from L to R.
     """
-    across = x_r - x_l
-    speed = math.hypot(u_c[0], u_c[1])
+    (lx, ly), (rx, ry), (ux, uy) = x_l.tolist(), x_r.tolist(), u_c.tolist()
+    ax, ay = rx - lx, ry - ly  # x_R - x_L
+    speed = math.hypot(ux, uy)
     if speed == 0.0:
-        length = math.hypot(across[0], across[1])
+        length = math.hypot(ax, ay)
         if length == 0.0:
             raise ValueError("degenerate formation: no flow at the tracker and L = R")
-        return across / length
-    n = np.array([-u_c[1], u_c[0]]) / speed
-    if n[0] * across[0] + n[1] * across[1] < 0.0:
-        n = -n
-    return n
+        return np.array((ax / length, ay / length))
+    nx, ny = -uy / speed, ux / speed
+    if nx * ax + ny * ay < 0.0:
+        return np.array((-nx, -ny))
+    return np.array((nx, ny))

@@ -100,15 +100,22 @@ class TripleView:
     during this period, copy what must outlive it.
     """
 
-    def __init__(self, samples: TripleSamples, commanded: np.ndarray) -> None:
+    def __init__(self, samples: TripleSamples | GatheredTriple, commanded: np.ndarray) -> None:
         self._samples = samples
+        self._models: dict[float, AffineFlow | None] = {}
+        self.renew(commanded)
+
+    def renew(self, commanded: np.ndarray) -> None:
+        """Make this the view of the next period (the engine keeps one view per tracker):
+        the buffer's newest samples read afresh, ``commanded``, and nothing computed yet."""
+        samples = self._samples
         self.t = float(samples.newest_stamp[1])
         self.position = samples.newest_position
         self.flow = samples.newest_flow
         self.stamp = samples.newest_stamp
         self.commanded = commanded
         self._normals: tuple[np.ndarray, np.ndarray] | None = None
-        self._models: dict[float, AffineFlow | None] = {}
+        self._models.clear()
 
     @property
     def sample_position(self) -> np.ndarray:

@@ -56,7 +56,9 @@ _TINY = np.finfo(float).tiny
 def _cosine(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
     """P6 normalized; a point with no interpolated flow scores 0."""
     speed = np.hypot(segment_flow[:, 0], segment_flow[:, 1])
-    return (segment_flow @ u_c) / np.maximum(speed, _TINY)
+    score = segment_flow @ u_c
+    score /= np.maximum(speed, _TINY, out=speed)
+    return score
 
 
 def _dot(segment_flow: np.ndarray, u_c: np.ndarray) -> np.ndarray:
