@@ -2,10 +2,9 @@
 
 ``kernel(t, x, y, p) -> (u, v)`` is a flow's ``CompiledFlow`` kernel; numba
 specializes each loop on it. The escape loop is built per kernel and cached on disk
-(``testbed.flows.compiled.cached_jit``), and so is the lock-step DOP853 loop (its
-``dop853_step`` inlines: a compiled function that ``wall_step`` calls without inlining is a
-dynamic address, and numba caches no code that holds one); ``flow_map`` takes the kernel as an
-argument (numba caches no loop specialized on one), so it compiles in each process.
+(``testbed.flows.compiled.cached_jit``), and so are the RK4 and the lock-step DOP853 flow
+maps (``dop853_step`` inlines: a compiled function that ``wall_step`` calls without inlining is
+a dynamic address, and numba caches no code that holds one).
 ``box`` is (xmin, xmax, ymin, ymax), walls numbered 0 xmin, 1 xmax, 2 ymin,
 3 ymax. A step that leaves is detected by its end point (``exit_wall``)
 and the crossing itself is solved on the step length (``wall_step``).
@@ -129,11 +128,12 @@ def wall_step(step, kernel, p, t, x, y, h, box, wall):
     return f, xf, yf
 
 
-@numba.njit(parallel=True, error_model="numpy")
-def flow_map(kernel, p, x, y, t0, h, n, box, margin, chunks):
-    """Positions after ``n`` steps of ``h`` from ``t0``; a particle that leaves ``box``
-    (grown by ``margin``) is held where it crossed the edge, one that starts
-    outside never moves.
+@functools.cache
+def flow_map(kernel):
+    """``run(p, x, y, t0, h, n, box, margin, chunks)``: positions after ``n`` RK4 steps of
+    ``h`` from ``t0``, compiled per ``kernel`` and cached on disk (``cached_jit``); a particle
+    that leaves ``box`` (grown by ``margin``) is held where it crossed the edge, one that
+    starts outside never moves.
 
     One parallel region over ``chunks`` blocks of particles, each block
     advanced step by step. Measured on the benchmark (96 steps): as fast as a
@@ -141,31 +141,35 @@ def flow_map(kernel, p, x, y, t0, h, n, box, margin, chunks):
     when other processes held the cores (a region per step waits for the
     slowest thread at every step); particle by particle was 6 % slower.
     """
-    X = x.copy()
-    Y = y.copy()
-    size = X.size
-    for c in numba.prange(chunks):
-        lo = c * size // chunks
-        hi = (c + 1) * size // chunks
-        alive = np.empty(hi - lo, dtype=np.bool_)
-        for i in range(lo, hi):
-            alive[i - lo] = box[0] <= X[i] <= box[1] and box[2] <= Y[i] <= box[3]
-        for k in range(n):
-            t = t0 + k * h
+
+    def run(p, x, y, t0, h, n, box, margin, chunks):
+        X = x.copy()
+        Y = y.copy()
+        size = X.size
+        for c in numba.prange(chunks):
+            lo = c * size // chunks
+            hi = (c + 1) * size // chunks
+            alive = np.empty(hi - lo, dtype=np.bool_)
             for i in range(lo, hi):
-                if alive[i - lo]:
-                    xn, yn = rk4_step(kernel, p, t, X[i], Y[i], h)
-                    wall = exit_wall(X[i], Y[i], xn, yn, box, margin)
-                    if wall >= 0:
-                        _, xn, yn = wall_step(rk4_step, kernel, p, t, X[i], Y[i], h, box,
-                                              wall)
-                        alive[i - lo] = False
-                    if xn != xn or yn != yn:  # a no-go cell: held at the step's start
-                        alive[i - lo] = False
-                    else:
-                        X[i] = xn
-                        Y[i] = yn
-    return X, Y
+                alive[i - lo] = box[0] <= X[i] <= box[1] and box[2] <= Y[i] <= box[3]
+            for k in range(n):
+                t = t0 + k * h
+                for i in range(lo, hi):
+                    if alive[i - lo]:
+                        xn, yn = rk4_step(kernel, p, t, X[i], Y[i], h)
+                        wall = exit_wall(X[i], Y[i], xn, yn, box, margin)
+                        if wall >= 0:
+                            _, xn, yn = wall_step(rk4_step, kernel, p, t, X[i], Y[i], h, box,
+                                                  wall)
+                            alive[i - lo] = False
+                        if xn != xn or yn != yn:  # a no-go cell: held at the step's start
+                            alive[i - lo] = False
+                        else:
+                            X[i] = xn
+                            Y[i] = yn
+        return X, Y
+
+    return cached_jit(run, parallel=True, error_model="numpy")
 
 
 @functools.cache

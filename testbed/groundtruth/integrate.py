@@ -370,9 +370,9 @@ def advect(
                     out[rows, 0], out[rows, 1] = _kernels.lockstep_flow_map(compiled.kernel)(
                         compiled.params, x, y, float(t0), float(h), int(n), bounds, margin)
                 else:
-                    out[rows, 0], out[rows, 1] = _kernels.flow_map(
-                        compiled.kernel, compiled.params, x, y, float(t0), float(h), int(n),
-                        bounds, margin, threads)
+                    out[rows, 0], out[rows, 1] = _kernels.flow_map(compiled.kernel)(
+                        compiled.params, x, y, float(t0), float(h), int(n), bounds, margin,
+                        threads)
         return out.reshape(xy.shape)
     step = _STEP_NUMPY[scheme]
     out = flat.copy()
