@@ -42,7 +42,13 @@ from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
-from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
+from testbed.sim.faults import (
+    EpisodeTracker,
+    FaultLimits,
+    Grounding,
+    StuckDetector,
+    all_finite,
+)
 from testbed.sim.settings import substeps
 
 __all__ = ["PyBulletSimulator"]
@@ -190,7 +196,7 @@ class PyBulletSimulator(Simulator):
         self._wheel_joints = [names[LEFT_WHEEL_JOINT], names[RIGHT_WHEEL_JOINT]]
         self._forces = [self.robot.motor_torque] * 2
         self._body_index = {body: i for i, body in enumerate(self.bodies)}
-        self._apply(np.zeros((self.n_robots, 2)))
+        self._apply([[0.0, 0.0]] * self.n_robots)
 
     # -- the Simulator contract -----------------------------------------------------
 
@@ -232,10 +238,12 @@ class PyBulletSimulator(Simulator):
             # the flow's compiled kernel where it has one: the same numbers, far fewer calls
             current = self._current(t, np.ascontiguousarray(believed[:, :2]))
             # a robot whose current has no value (a no-go cell) runs aground: it stops
-            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
-                                                   believed)
+            if not all_finite(current):
+                self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
+                                                       believed)
             ground = through_water + current
-            ground[self._grounding.stopped] = 0.0
+            if self._grounding.any:
+                ground[self._grounding.stopped] = 0.0
             self.drive.set_ground_velocity(t, ground)
             return self.drive.update(dt)
 
@@ -279,23 +287,26 @@ class PyBulletSimulator(Simulator):
             raise ValueError("the arena is empty: call reset(poses, t0) before stepping")
         n, cid = self.n_robots, self.client
         start = self._poses.copy()
-        rim = np.zeros(n)
+        radius, rim = self.robot.wheel_radius, [0.0] * n
         walls, touching = np.zeros(n, dtype=bool), [set() for _ in range(n)]
         pairs = self._near_pairs(start)
         for _ in range(self._updates):
-            wheels = command(self._drive_dt)
-            rim += self.robot.wheel_radius * np.maximum(np.abs(wheels[:, 0]), np.abs(wheels[:, 1]))
+            wheels = command(self._drive_dt).tolist()
+            # the commanded rim speed, summed robot by robot in Python floats
+            rim = [sum_ + radius * max(abs(left), abs(right))
+                   for sum_, (left, right) in zip(rim, wheels, strict=True)]
             self._apply(wheels)
             for _ in range(self._substeps):
                 p.stepSimulation(physicsClientId=cid)
             self._poll_contacts(pairs, walls, touching)
         self._steps += 1
         self._read_states()
-        self._record_faults(start, rim / self._updates, walls, touching)
+        self._record_faults(start, np.array(rim) / self._updates, walls, touching)
 
-    def _apply(self, wheels: np.ndarray) -> None:
+    def _apply(self, wheels: list) -> None:
+        """Hold wheel-speed targets, rows (left, right) of Python floats, one row per robot."""
         cid, joints, forces = self.client, self._wheel_joints, self._forces
-        for body, target in zip(self.bodies, wheels.tolist(), strict=True):
+        for body, target in zip(self.bodies, wheels, strict=True):
             p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL,
                                         targetVelocities=target, forces=forces,
                                         physicsClientId=cid)
