@@ -51,9 +51,14 @@ class SampleHistory:
 
     def update(self, position: np.ndarray, flow: np.ndarray, stamp: np.ndarray) -> np.ndarray:
         """Take in the latest (N, 2), (N, 2), (N,) samples; return the (N,) mask of new ones."""
-        # A sum is finite only if all its terms are, so one test covers the sample.
-        fresh = (stamp > self.stamp[0]) & np.isfinite(position.sum(1) + flow.sum(1) + stamp)
-        everyone = fresh.all()
+        # A sum is finite only if all its terms are, so one test covers the sample; each
+        # robot's (x + y) + (u + v) + stamp, summed column by column.
+        total = position[:, 0] + position[:, 1]
+        total += flow[:, 0] + flow[:, 1]
+        total += stamp
+        fresh = np.isfinite(total)
+        fresh &= stamp > self.stamp[0]
+        everyone = all(fresh.tolist())
         if self.depth > 1:
             # Written as a sum so that empty slots (-inf) compare without NaN.
             shift = fresh & (self.stamp[0] >= self.stamp[1] + self._min_gap)

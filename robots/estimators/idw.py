@@ -43,8 +43,7 @@ def idw_interpolate(
         near = d2 <= _COINCIDENT2
         np.maximum(d2, _COINCIDENT2, out=d2)
         weight = np.divide(1.0, d2, out=d2)
-        on = near.any(axis=1)
-        weight[on] = near[on]
+        np.copyto(weight, near, where=near.any(axis=1, keepdims=True))
     else:
         weight = np.divide(1.0, d2, out=d2)
     flow = weight @ sample_flow

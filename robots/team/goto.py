@@ -16,6 +16,9 @@ def goto_velocity(
     With the measured flow equal to the true one the ground velocity v + u is
     k (p - x): the robot cancels the current and closes on its target.
     """
+    if target.shape == position.shape == flow.shape == (2,):  # one robot: on floats, the
+        (px, py), (xx, xy), (ux, uy) = target.tolist(), position.tolist(), flow.tolist()
+        return np.array((gain * (px - xx) - ux, gain * (py - xy) - uy))  # same operations
     return gain * (target - position) - flow
 
 

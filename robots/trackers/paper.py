@@ -79,7 +79,7 @@ def select_q_b(segment: np.ndarray, segment_flow: np.ndarray, x_c: np.ndarray, u
     matches u_C by ``rule`` (a name of ``QB_RULES``), and its flow (P6). Where C measures no
     flow every score ties and the rule has no answer; C then holds its position (q_B = x_C,
     u_B = 0)."""
-    if not u_c.any():
+    if not any(u_c.tolist()):  # a NaN counts as flow, as in ``ndarray.any``
         return x_c.copy(), np.zeros(2)
     best = int(QB_RULES[rule](segment_flow, u_c).argmax())
     return segment[best], segment_flow[best]
