@@ -1,7 +1,10 @@
-"""Where a 30 s ``arena-star`` run's loop spends its time: cProfile of ``run_world`` after a
-warm-up run, the functions with the most own time, and each part's share (PyBullet's physics
-and its other calls, the onboard drive, the arena backend and its fault checks, the team and
-its strategy, the runner, sensors and the recorder) of the profiled loop. docs/design.md
+"""Where a 30 s ``arena-star`` run's loop spends its time. First by the wall clock, without a
+profiler: the run, PyBullet's ``stepSimulation`` inside it (the robots driving, so dearer than
+bare physics of robots standing still), the rest of the simulator's ``step`` (drive, motors,
+contacts, fault checks) and the rest of the loop (localizer, strategy, recorder). Then cProfile
+of ``run_world`` after a warm-up run: the functions with the most own time and each part's share
+(PyBullet's physics and its other calls, the onboard drive, the arena backend and its fault
+checks, the team and its strategy, the runner, sensors) of the profiled loop. docs/design.md
 "Performance".
 
     .venv/bin/python benchmarks/arena_profile.py [SCENARIO]
@@ -14,11 +17,15 @@ import cProfile
 import os
 import pstats
 import sys
+import time
 from pathlib import Path
+
+import pybullet as p
 
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
+from testbed.sim.pybullet_sim import PyBulletSimulator
 
 PARTS = {
     "the onboard drive (robots/drive/)": "robots/drive/",
@@ -31,9 +38,33 @@ PHYSICS = "stepSimulation"
 ROOT = str(Path(__file__).resolve().parents[1]) + os.sep
 
 
-def one_run(name: str) -> None:
+def one_run(name: str) -> float:
+    """A 30 s run of scenario ``name``; its loop's wall-clock seconds."""
     with build_world(load_scenario(name, ["duration=30"], seed=0)) as world:
-        run_world(world)
+        return run_world(world).wall_seconds
+
+
+def split(name: str) -> dict[str, float]:
+    """Wall-clock seconds of a run, of ``stepSimulation`` and of ``PyBulletSimulator.step``."""
+    spent = {"physics": 0.0, "step": 0.0}
+
+    def timed(f, key):
+        def call(*args, **kwargs):
+            started = time.perf_counter()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - started
+        return call
+
+    physics, step = p.stepSimulation, PyBulletSimulator.step
+    p.stepSimulation = timed(physics, "physics")
+    PyBulletSimulator.step = timed(step, "step")
+    try:
+        spent["run"] = one_run(name)
+    finally:
+        p.stepSimulation, PyBulletSimulator.step = physics, step
+    return spent
 
 
 def part_of(path: str, name: str) -> str:
@@ -50,6 +81,11 @@ def main() -> None:
     name = sys.argv[1] if len(sys.argv) > 1 else "arena-star"
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared); {name}, 30 s")
     one_run(name)
+    spent = split(name)
+    run, physics, step = spent["run"], spent["physics"], spent["step"]
+    print(f"wall clock: run {run * 1e3:.0f} ms ({30 / run:.1f}x real time); stepSimulation "
+          f"{physics * 1e3:.0f} ms ({30 / physics:.1f}x), the rest of the simulator's step "
+          f"{(step - physics) * 1e3:.0f} ms, the rest of the loop {(run - step) * 1e3:.0f} ms")
     profile = cProfile.Profile()
     profile.runcall(one_run, name)
     stats = pstats.Stats(profile)

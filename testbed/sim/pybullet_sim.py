@@ -48,6 +48,7 @@ from testbed.sim.faults import (
     Grounding,
     StuckDetector,
     all_finite,
+    all_inside,
 )
 from testbed.sim.settings import substeps
 
@@ -328,10 +329,10 @@ class PyBulletSimulator(Simulator):
         if self.n_robots < 2:
             return []
         reach = 2 * self.robot.circumscribed_radius + 2 * self.robot.top_speed * self.control_period
-        xy = start[:, :2]
-        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
-        i, j = np.nonzero(np.triu(d < reach, k=1))
-        return list(zip(i.tolist(), j.tolist(), strict=True))
+        xy = start[:, :2].tolist()
+        # np.linalg.norm's sqrt(dx^2 + dy^2) in Python floats: the same distances
+        return [(i, j) for i, (xi, yi) in enumerate(xy) for j, (xj, yj) in enumerate(xy)
+                if i < j and math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) < reach]
 
     def _read_states(self) -> None:
         cid = self.client
@@ -351,14 +352,17 @@ class PyBulletSimulator(Simulator):
         turned = np.abs((end[:, 2] - start[:, 2] + np.pi) % (2 * np.pi) - np.pi)
         moved = (np.linalg.norm(end[:, :2] - start[:, :2], axis=-1) + turned * track / 2) / period
         stuck = self._stuck.update(rim, moved, period)
-        outside = ~self.arena.box.contains(end[:, :2])
+        box = self.arena.box
+        outside = (np.zeros(len(end), dtype=bool) if all_inside(box, end[:, :2])
+                   else ~box.contains(end[:, :2]))
 
         def at(i: int) -> str:
             return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"
 
         ep = self._episodes
-        no_value = ~np.isfinite(self._current(t, np.ascontiguousarray(end[:, :2]))).all(axis=-1)
-        self.faults += self._grounding.observe(t, no_value, end)
+        current = self._current(t, np.ascontiguousarray(end[:, :2]))
+        if not all_finite(current):
+            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1), end)
         self.faults += ep.observe(t, "wall_contact", walls, at)
         self.faults += ep.observe(
             t, "robot_contact", [bool(s) for s in touching],
