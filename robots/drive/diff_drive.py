@@ -34,7 +34,6 @@ Arrays: poses (..., 3) as (x, y, theta), velocities (..., 2), wheel speeds
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,7 +41,6 @@ import numpy as np
 from robots.drive.msrv1 import MSRV1
 
 __all__ = [
-    "ROWS_UP_TO",
     "DriveGains",
     "DiffDrive",
     "ground_velocity",
@@ -53,12 +51,6 @@ __all__ = [
     "limit_wheel_accel",
     "integrate_unicycle",
 ]
-
-
-ROWS_UP_TO = 16
-"""The most robots a ``DiffDrive`` updates row by row in Python floats; more take the array
-functions, whose per-call cost numpy spreads over the rows (measured, docs/design.md
-"Performance": 3 robots 72 -> 22 us per update, 30 robots 72 us by arrays, 97 us by rows)."""
 
 
 def _columns(*cols) -> np.ndarray:
@@ -201,8 +193,6 @@ class DiffDrive:
         self.target = np.zeros((self.n, 2))
         self.turn_rate = np.zeros(self.n)
         self._target_t: float | None = None
-        self._target_speeds: list[float] = []
-        self._target_angles: list[float] = []
         self.localize(poses)
 
     def localize(self, poses: np.ndarray) -> None:
@@ -223,94 +213,32 @@ class DiffDrive:
         w = np.asarray(w, dtype=float)
         if w.shape != (self.n, 2):
             raise ValueError(f"w of shape {w.shape}: expected ({self.n}, 2)")
-        rates = [0.0] * self.n
-        if self.gains.turn_feedforward:
-            # |w| and its direction, kept for the next target's turn rate
-            speeds = np.hypot(w[:, 0], w[:, 1]).tolist()
-            angles = np.arctan2(w[:, 1], w[:, 0]).tolist()
-            if self._target_t is not None and t > self._target_t:
-                floor, elapsed = self.gains.feedforward_min_speed, t - self._target_t
-                rates = [((a - a0 + math.pi) % (2 * math.pi) - math.pi) / elapsed
-                         if s >= floor and s0 >= floor else 0.0
-                         for s, s0, a, a0 in zip(speeds, self._target_speeds, angles,
-                                                 self._target_angles, strict=True)]
-            self._target_speeds, self._target_angles = speeds, angles
-        self.turn_rate = np.array(rates)
+        self.turn_rate = np.zeros(self.n)
+        if self.gains.turn_feedforward and self._target_t is not None and t > self._target_t:
+            floor = self.gains.feedforward_min_speed
+            steady = (np.hypot(*w.T) >= floor) & (np.hypot(*self.target.T) >= floor)
+            turned = np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(self.target[:, 1], self.target[:, 0])
+            rate = ((turned + np.pi) % (2 * np.pi) - np.pi) / (t - self._target_t)
+            self.turn_rate = np.where(steady, rate, 0.0)
         self.target, self._target_t = w.copy(), float(t)
 
     def update(self, dt: float) -> np.ndarray:
         """Wheel speeds (n, 2) to hold for ``dt`` that move the robots at the target w.
 
-        ``saturated`` (n,) tells which robots asked for more than the wheels give. Up to
-        ``ROWS_UP_TO`` robots, row by row in Python floats, numpy's ufuncs only for the sines
-        and cosines: the same operations in the same order as ``unicycle_from_velocity`` and
-        ``wheels_from_unicycle`` (bit for bit, tested) at a fraction of numpy's per-call cost;
-        beyond, those array functions themselves.
+        ``saturated`` (n,) tells which robots asked for more than the wheels give.
         """
-        heading = self.heading
-        if self.n > ROWS_UP_TO:
-            v, omega = unicycle_from_velocity(self.target, heading, self.gains.projection_distance)
-            return self.update_wheels(wheels_from_unicycle(v, omega + self.turn_rate,
-                                                           self.robot.wheel_radius,
-                                                           self.robot.track), dt)
-        l, r = self.gains.projection_distance, self.robot.wheel_radius
-        half_track = 0.5 * self.robot.track
-        wheels = []
-        for (w0, w1), c, s, rate in zip(self.target.tolist(), np.cos(heading).tolist(),
-                                        np.sin(heading).tolist(), self.turn_rate.tolist(),
-                                        strict=True):
-            v = w0 * c + w1 * s
-            half = half_track * ((w1 * c - w0 * s) / l + rate)
-            wheels.append(((v - half) / r, (v + half) / r))
-        return self._update_wheels(wheels, dt)
+        v, omega = unicycle_from_velocity(self.target, self.heading,
+                                          self.gains.projection_distance)
+        omega = omega + self.turn_rate
+        return self.update_wheels(wheels_from_unicycle(v, omega, self.robot.wheel_radius,
+                                                       self.robot.track), dt)
 
     def update_wheels(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Saturate and ramp wheel-speed targets (n, 2); dead-reckon; return the command."""
-        if self.n <= ROWS_UP_TO:
-            return self._update_wheels(np.asarray(target, dtype=float).tolist(), dt)
         limit = self.robot.max_wheel_speed
         self.saturated = _peak(target) > limit * (1 + 1e-12)
         target = saturate_wheels(target, limit)
         self.wheels = limit_wheel_accel(target, self.wheels, self.robot.max_wheel_accel, dt)
         v, omega = unicycle_from_wheels(self.wheels, self.robot.wheel_radius, self.robot.track)
         self.odometry = integrate_unicycle(self.odometry, v, omega, dt)
-        return self.wheels
-
-    def _update_wheels(self, targets: list, dt: float) -> np.ndarray:
-        """``update_wheels`` of rows of Python floats: ``saturate_wheels``,
-        ``limit_wheel_accel``, ``unicycle_from_wheels`` and ``integrate_unicycle`` row by
-        row, the same operations in the same order (bit for bit, tested)."""
-        robot = self.robot
-        limit, r, track = robot.max_wheel_speed, robot.wheel_radius, robot.track
-        trip, step = limit * (1 + 1e-12), robot.max_wheel_accel * dt
-        saturated, wheels, speeds, halves = [], [], [], []
-        for (left, right), (now_l, now_r) in zip(targets, self.wheels.tolist(), strict=True):
-            # np.maximum and np.minimum as conditional expressions, ties and all
-            a_l, a_r = abs(left), abs(right)
-            peak = a_l if a_l >= a_r else a_r
-            saturated.append(peak > trip)
-            scale = limit / (peak if peak >= 1e-300 else 1e-300)
-            scale = 1.0 if 1.0 <= scale else scale
-            d_l, d_r = left * scale - now_l, right * scale - now_r
-            a_l, a_r = abs(d_l), abs(d_r)
-            peak = a_l if a_l >= a_r else a_r
-            scale = step / (peak if peak >= 1e-300 else 1e-300)
-            scale = 1.0 if 1.0 <= scale else scale
-            left, right = now_l + d_l * scale, now_r + d_r * scale
-            wheels.append((left, right))
-            speeds.append(0.5 * r * (left + right))
-            halves.append(0.5 * (r * (right - left) / track) * dt)
-        self.saturated = np.array(saturated, dtype=bool)
-        self.wheels = np.array(wheels)
-        half = np.array(halves)
-        mid = self.odometry[:, 2] + half
-        # the chord of each arc, v dt sinc(omega dt / 2)
-        chords = [v * dt * (sin_h / h if h != 0 else 1.0)
-                  for v, h, sin_h in zip(speeds, halves, np.sin(half).tolist(), strict=True)]
-        self.odometry = np.array([
-            (x + chord * cos_mid, y + chord * sin_mid, theta + 2 * h)
-            for (x, y, theta), h, chord, cos_mid, sin_mid in zip(
-                self.odometry.tolist(), halves, chords, np.cos(mid).tolist(),
-                np.sin(mid).tolist(), strict=True)
-        ])
         return self.wheels

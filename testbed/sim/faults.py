@@ -17,10 +17,7 @@ import numpy as np
 from testbed.errors import UsageError
 from testbed.sim.base import Fault
 
-__all__ = [
-    "AGROUND", "FaultLimits", "EpisodeTracker", "Grounding", "StuckDetector", "all_finite",
-    "all_inside",
-]
+__all__ = ["AGROUND", "FaultLimits", "EpisodeTracker", "Grounding", "StuckDetector", "all_inside"]
 
 AGROUND = "aground"
 """The fault of a robot that reached a no-go cell, where the flow has no value."""
@@ -67,12 +64,6 @@ def all_inside(box, xy: np.ndarray) -> bool:
         if not (xmin <= x <= xmax and ymin <= y <= ymax):
             return False
     return True
-
-
-def all_finite(values: np.ndarray) -> bool:
-    """Whether every entry of ``values`` is finite (a handful: a Python loop, as ``all_inside``);
-    the drive updates' shortcut past the grounding check when it would record nothing."""
-    return all(map(math.isfinite, values.ravel().tolist()))
 
 
 class EpisodeTracker:
@@ -129,19 +120,15 @@ class Grounding:
 
     def __init__(self, n: int) -> None:
         self.stopped = np.zeros(n, dtype=bool)
-        self.any = False
-        """Whether any robot is aground (``stopped.any()`` without a numpy call)."""
 
     def reset(self) -> None:
         self.stopped[:] = False
-        self.any = False
 
     def observe(self, t: float, no_value: np.ndarray, xy: np.ndarray) -> list[Fault]:
         """Faults for the robots not yet aground where ``no_value`` (n,) holds at time ``t``,
         stopped at ``xy`` (n, 2) from now on."""
         onset = np.flatnonzero(np.asarray(no_value, dtype=bool) & ~self.stopped)
         self.stopped[onset] = True
-        self.any = self.any or onset.size > 0
         return [Fault(t, int(i), AGROUND, f"reached a no-go cell (the flow has no value there); "
                                           f"stopped at ({xy[i, 0]:.3g}, {xy[i, 1]:.3g})")
                 for i in onset]

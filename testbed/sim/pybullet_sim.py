@@ -42,14 +42,7 @@ from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
-from testbed.sim.faults import (
-    EpisodeTracker,
-    FaultLimits,
-    Grounding,
-    StuckDetector,
-    all_finite,
-    all_inside,
-)
+from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
 from testbed.sim.settings import substeps
 
 __all__ = ["PyBulletSimulator"]
@@ -197,7 +190,7 @@ class PyBulletSimulator(Simulator):
         self._wheel_joints = [names[LEFT_WHEEL_JOINT], names[RIGHT_WHEEL_JOINT]]
         self._forces = [self.robot.motor_torque] * 2
         self._body_index = {body: i for i, body in enumerate(self.bodies)}
-        self._apply([[0.0, 0.0]] * self.n_robots)
+        self._apply(np.zeros((self.n_robots, 2)))
 
     # -- the Simulator contract -----------------------------------------------------
 
@@ -239,12 +232,10 @@ class PyBulletSimulator(Simulator):
             # the flow's compiled kernel where it has one: the same numbers, far fewer calls
             current = self._current(t, np.ascontiguousarray(believed[:, :2]))
             # a robot whose current has no value (a no-go cell) runs aground: it stops
-            if not all_finite(current):
-                self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
-                                                       believed)
+            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
+                                                   believed)
             ground = through_water + current
-            if self._grounding.any:
-                ground[self._grounding.stopped] = 0.0
+            ground[self._grounding.stopped] = 0.0
             self.drive.set_ground_velocity(t, ground)
             return self.drive.update(dt)
 
@@ -288,26 +279,23 @@ class PyBulletSimulator(Simulator):
             raise ValueError("the arena is empty: call reset(poses, t0) before stepping")
         n, cid = self.n_robots, self.client
         start = self._poses.copy()
-        radius, rim = self.robot.wheel_radius, [0.0] * n
+        rim = np.zeros(n)
         walls, touching = np.zeros(n, dtype=bool), [set() for _ in range(n)]
         pairs = self._near_pairs(start)
         for _ in range(self._updates):
-            wheels = command(self._drive_dt).tolist()
-            # the commanded rim speed, summed robot by robot in Python floats
-            rim = [sum_ + radius * max(abs(left), abs(right))
-                   for sum_, (left, right) in zip(rim, wheels, strict=True)]
+            wheels = command(self._drive_dt)
+            rim += self.robot.wheel_radius * np.maximum(np.abs(wheels[:, 0]), np.abs(wheels[:, 1]))
             self._apply(wheels)
             for _ in range(self._substeps):
                 p.stepSimulation(physicsClientId=cid)
             self._poll_contacts(pairs, walls, touching)
         self._steps += 1
         self._read_states()
-        self._record_faults(start, np.array(rim) / self._updates, walls, touching)
+        self._record_faults(start, rim / self._updates, walls, touching)
 
-    def _apply(self, wheels: list) -> None:
-        """Hold wheel-speed targets, rows (left, right) of Python floats, one row per robot."""
+    def _apply(self, wheels: np.ndarray) -> None:
         cid, joints, forces = self.client, self._wheel_joints, self._forces
-        for body, target in zip(self.bodies, wheels, strict=True):
+        for body, target in zip(self.bodies, wheels.tolist(), strict=True):
             p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL,
                                         targetVelocities=target, forces=forces,
                                         physicsClientId=cid)
@@ -329,10 +317,10 @@ class PyBulletSimulator(Simulator):
         if self.n_robots < 2:
             return []
         reach = 2 * self.robot.circumscribed_radius + 2 * self.robot.top_speed * self.control_period
-        xy = start[:, :2].tolist()
-        # np.linalg.norm's sqrt(dx^2 + dy^2) in Python floats: the same distances
-        return [(i, j) for i, (xi, yi) in enumerate(xy) for j, (xj, yj) in enumerate(xy)
-                if i < j and math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) < reach]
+        xy = start[:, :2]
+        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
+        i, j = np.nonzero(np.triu(d < reach, k=1))
+        return list(zip(i.tolist(), j.tolist(), strict=True))
 
     def _read_states(self) -> None:
         cid = self.client
@@ -352,17 +340,14 @@ class PyBulletSimulator(Simulator):
         turned = np.abs((end[:, 2] - start[:, 2] + np.pi) % (2 * np.pi) - np.pi)
         moved = (np.linalg.norm(end[:, :2] - start[:, :2], axis=-1) + turned * track / 2) / period
         stuck = self._stuck.update(rim, moved, period)
-        box = self.arena.box
-        outside = (np.zeros(len(end), dtype=bool) if all_inside(box, end[:, :2])
-                   else ~box.contains(end[:, :2]))
+        outside = ~self.arena.box.contains(end[:, :2])
 
         def at(i: int) -> str:
             return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"
 
         ep = self._episodes
-        current = self._current(t, np.ascontiguousarray(end[:, :2]))
-        if not all_finite(current):
-            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1), end)
+        no_value = ~np.isfinite(self._current(t, np.ascontiguousarray(end[:, :2]))).all(axis=-1)
+        self.faults += self._grounding.observe(t, no_value, end)
         self.faults += ep.observe(t, "wall_contact", walls, at)
         self.faults += ep.observe(
             t, "robot_contact", [bool(s) for s in touching],

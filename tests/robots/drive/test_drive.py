@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from robots.drive.diff_drive import (
-    ROWS_UP_TO,
     DiffDrive,
     DriveGains,
     ground_velocity,
@@ -212,41 +211,3 @@ def test_msrv1_defaults_and_validation():
     assert bounds["track"] == {"gt": 0} and bounds["skid_friction"] == {"ge": 0}
     assert {f.name: dict(f.metadata) for f in dataclasses.fields(DriveGains)}[
         "projection_distance"] == {"gt": 0}
-
-
-@pytest.mark.parametrize("n", [7, ROWS_UP_TO + 3])
-def test_diffdrive_rows_match_the_vectorised_drive_bit_for_bit(n):
-    """DiffDrive's update, row by row or by arrays, is the composition of the array functions,
-    exactly: random targets (some saturating, some near zero, turning), ramps, dead reckoning."""
-    robot, gains = MSRV1(), DriveGains()
-    rng = np.random.default_rng(7)
-    dt = 1 / 60
-    drive = DiffDrive(robot, gains, n=n)
-    pose = np.column_stack([rng.uniform(0, 4, (n, 2)), rng.uniform(-4, 4, n)])
-    drive.reset(pose)
-    wheels, target, previous, t = np.zeros((n, 2)), None, None, 0.0
-    for k in range(400):
-        if k % 6 == 0:
-            w = rng.normal(0, 0.2, (n, 2)) * (rng.uniform(size=(n, 1)) > 0.2)
-            w[0] = 0.0 if k == 0 else w[0] * 1e-3  # a standing and a near-zero robot
-            drive.set_ground_velocity(t, w)
-            rate = np.zeros(n)
-            if target is not None:
-                steady = (np.hypot(*w.T) >= 0.02) & (np.hypot(*target.T) >= 0.02)
-                turned = np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(target[:, 1], target[:, 0])
-                rate = np.where(steady, ((turned + np.pi) % (2 * np.pi) - np.pi) / (t - previous),
-                                0.0)
-            target, previous = w, t
-            np.testing.assert_array_equal(drive.turn_rate, rate)
-        v, omega = unicycle_from_velocity(target, pose[:, 2], gains.projection_distance)
-        command = wheels_from_unicycle(v, omega + rate, robot.wheel_radius, robot.track)
-        saturated = np.max(np.abs(command), axis=-1) > robot.max_wheel_speed * (1 + 1e-12)
-        command = saturate_wheels(command, robot.max_wheel_speed)
-        wheels = limit_wheel_accel(command, wheels, robot.max_wheel_accel, dt)
-        pose = integrate_unicycle(pose, *unicycle_from_wheels(wheels, robot.wheel_radius,
-                                                              robot.track), dt)
-        np.testing.assert_array_equal(drive.update(dt), wheels)
-        np.testing.assert_array_equal(drive.saturated, saturated)
-        np.testing.assert_array_equal(drive.odometry, pose)
-        t += dt
-    assert saturated.any() and not saturated.all()
