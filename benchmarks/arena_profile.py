@@ -1,7 +1,8 @@
 """Where a 30 s ``arena-star`` run's loop spends its time. First by the wall clock, without a
 profiler: the run, PyBullet's ``stepSimulation`` inside it (the robots driving, so dearer than
 bare physics of robots standing still), the rest of the simulator's ``step`` (drive, motors,
-contacts, fault checks) and the rest of the loop (localizer, strategy, recorder). Then cProfile
+contacts, fault checks) and the rest of the loop (localizer, strategy, recorder); bare physics
+of the same world with the robots standing and driving (the loop's ceiling). Then cProfile
 of ``run_world`` after a warm-up run: the functions with the most own time and each part's share
 (PyBullet's physics and its other calls, the onboard drive, the arena backend and its fault
 checks, the team and its strategy, the runner, sensors) of the profiled loop. docs/design.md
@@ -20,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pybullet as p
 
 from testbed.run.runner import run_world
@@ -77,6 +79,26 @@ def part_of(path: str, name: str) -> str:
                 "numpy, numba and the rest")
 
 
+def bare_physics(name: str, steps: int = 2400) -> tuple[float, float]:
+    """Real-time factors of bare ``stepSimulation`` in the world of ``name``: the robots standing
+    at their start, then driving with their wheels held at 8 and 9 rad/s (a curve)."""
+    with build_world(load_scenario(name, ["duration=30"], seed=0)) as world:
+        sim = world.simulator
+        sim.reset(world.initial_poses, 0.0)
+
+        def rtf() -> float:
+            started = time.perf_counter()
+            for _ in range(steps):
+                p.stepSimulation(physicsClientId=sim.client)
+            return steps / sim.physics_rate / (time.perf_counter() - started)
+
+        standing = rtf()
+        sim._apply(np.tile([8.0, 9.0], (sim.n_robots, 1)))
+        for _ in range(int(sim.physics_rate)):  # up to speed
+            p.stepSimulation(physicsClientId=sim.client)
+        return standing, rtf()
+
+
 def main() -> None:
     name = sys.argv[1] if len(sys.argv) > 1 else "arena-star"
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared); {name}, 30 s")
@@ -86,6 +108,9 @@ def main() -> None:
     print(f"wall clock: run {run * 1e3:.0f} ms ({30 / run:.1f}x real time); stepSimulation "
           f"{physics * 1e3:.0f} ms ({30 / physics:.1f}x), the rest of the simulator's step "
           f"{(step - physics) * 1e3:.0f} ms, the rest of the loop {(run - step) * 1e3:.0f} ms")
+    standing, driving = bare_physics(name)
+    print(f"bare stepSimulation, same world: robots standing {standing:.1f}x, driving (wheels "
+          f"held at 8, 9 rad/s) {driving:.1f}x")
     profile = cProfile.Profile()
     profile.runcall(one_run, name)
     stats = pstats.Stats(profile)
