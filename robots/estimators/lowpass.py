@@ -41,5 +41,6 @@ class LowPass:
         else:
             dt = stamp - self._stamp
             gain = 1.0 if self._tau == 0.0 else -math.expm1(-dt / self._tau)
-            self._value += gain * (x - self._value)
+            (vx, vy), (sx, sy) = self._value.tolist(), np.asarray(x, dtype=float).tolist()
+            self._value[:] = (vx + gain * (sx - vx), vy + gain * (sy - vy))  # on floats
         self._stamp = stamp
