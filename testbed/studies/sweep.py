@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import csv
 import fcntl
+import logging
 import os
 import re
 import shutil
@@ -370,9 +371,19 @@ def _deaf_workers() -> Iterator[None]:
         signal.signal(signal.SIGINT, signal.SIG_DFL if old is None else old)
 
 
+_SHUTDOWN_LOGGERS = ("distributed", "tornado")
+"""The loggers that report, with tracebacks, the connections a close after an interrupt breaks
+(an ``as_completed`` task still waiting on the scheduler)."""
+
+
 def _close(client, cluster, quiet: bool = False) -> None:
     """Close the client, then the cluster; ``quiet`` (while an error unwinds) lets no failure
-    of either, nor a second interrupt, replace the error that is reported."""
+    of either, nor a second interrupt, replace the error that is reported, and silences Dask's
+    and tornado's loggers first, so that the one-line report is all the command prints."""
+    if quiet:  # Dask's logging set-up gives some of their children levels of their own
+        for name in [*_SHUTDOWN_LOGGERS, *logging.root.manager.loggerDict]:
+            if name.split(".")[0] in _SHUTDOWN_LOGGERS:
+                logging.getLogger(name).disabled = True
     for part in (client, cluster):
         try:
             if part is not None:

@@ -10,6 +10,7 @@ error is the engine's real one, and moving the file back lets the same spec run 
 from __future__ import annotations
 
 import csv
+import logging
 import os
 import signal
 import stat
@@ -21,6 +22,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.settings.scenario import shipped_scenarios
+from testbed.studies import sweep
 from testbed.studies.compare import (
     SUITES,
     Case,
@@ -298,6 +300,39 @@ def test_ctrl_c_during_a_sweep_closes_its_cluster_and_leaves_complete_rows(tmp_p
     result = run_sweep(spec, out, workers=1, resume=True, progress=False, figures=False)
     assert result.skipped == len(rows) and result.errored == 0
     assert sorted(r["point_id"] for r in _rows(out)) == sorted(p.point_id for p in spec.points)
+
+
+def test_a_close_after_an_interrupt_leaves_no_traceback_from_dask_or_tornado():
+    # CI caught it once: an as_completed task still waiting on the scheduler when the client
+    # closed, logged by tornado.application (its own level, under Dask's logging set-up) with
+    # its traceback, after the one-line interrupt
+    import distributed  # noqa: F401  (its logging set-up)
+
+    class Kept(logging.Handler):
+        def __init__(self):
+            super().__init__()
+            self.records = []
+
+        def emit(self, record):
+            self.records.append(record)
+
+    names = [n for n in logging.root.manager.loggerDict if n.split(".")[0] in
+             ("distributed", "tornado")]
+    before = {n: logging.getLogger(n).disabled for n in names}
+    kept, loggers = Kept(), [logging.getLogger(n) for n in ("tornado.application",
+                                                             "distributed.client")]
+    for logger in loggers:
+        logger.addHandler(kept)
+    try:
+        sweep._close(None, None, quiet=True)
+        for logger in loggers:
+            logger.error("Exception in callback\nTraceback (most recent call last): ...")
+        assert kept.records == []
+    finally:
+        for logger in loggers:
+            logger.removeHandler(kept)
+        for n, disabled in before.items():
+            logging.getLogger(n).disabled = disabled
 
 
 def test_tables_replace_the_old_ones_whole_and_follow_the_umask(tmp_path):
