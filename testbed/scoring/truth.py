@@ -14,6 +14,7 @@ described in docs/design.md "Ground truth and scores".
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections import OrderedDict
 
 import numpy as np
 
@@ -462,15 +463,47 @@ def read_levelset(path: str, window: Box) -> LevelSetTruth:
     return LevelSetTruth(levelset, inner)
 
 
+SHARED_TRUTHS = 8
+"""How many traced truths a process keeps to share (``build_truth``)."""
+
+_shared: OrderedDict[str, Truth] = OrderedDict()
+
+
 def build_truth(scn: Scenario, flow: Flow) -> Truth:
     """The truth a scenario names, for the flow the robots live in (already
-    time-reversed for an unstable manifold, whose stable manifold it then is)."""
+    time-reversed for an unstable manifold, whose stable manifold it then is).
+
+    A traced truth (``pim``, ``ftle-ridge``: seconds of work) is built once per process for the
+    same inputs and shared, read only, by every run that needs it: the seeds, trackers and sweep
+    points of one case (docs/design.md "Performance"). Its inputs are the flow's settings and
+    data files, the truth's settings, the start point, the duration and d_min; the last
+    ``SHARED_TRUTHS`` are kept."""
+    if scn.truth.kind not in ("pim", "ftle-ridge"):
+        return _build_truth(scn, flow)
+    key = repr((scn.flow, scn.truth, _start_point(scn), scn.duration, scn.strategy.team.d_min,
+                sorted((k, f.sha256) for k, f in scn.data_files.items())))
+    if key in _shared:
+        _shared.move_to_end(key)
+        return _shared[key]
+    truth = _shared[key] = _build_truth(scn, flow)
+    while len(_shared) > SHARED_TRUTHS:
+        _shared.popitem(last=False)
+    return truth
+
+
+def _start_point(scn: Scenario):
+    """Where a traced truth starts: the first team's point, or the middle of the first three
+    explicit positions."""
+    return scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
+
+
+def _build_truth(scn: Scenario, flow: Flow) -> Truth:
     if scn.truth.kind == "curve":
         return read_curve(scn.truth.path, flow.domain)
     if scn.truth.kind == "levelset":
         return read_levelset(scn.truth.path, flow.domain)
     spec = scn.truth
-    start = scn.start.points[0] if scn.start.kind == "assumption1" else scn.start.positions[1]
+    start = _start_point(scn)
     if spec.kind == "ftle-ridge":
         try:
             return RidgeTruth(flow, Box(*spec.region), start, spec.half_width, spec.every,

@@ -139,3 +139,59 @@ def test_a_batch_of_named_scenarios_writes_name_seed_directories_arena_runs_alon
             assert all(np.array_equal(a[key], b[key]) for key in a.files)
     with (tmp_path / "mixed" / "results.csv").open() as f:
         assert [r["run"] for r in csv.DictReader(f)] == ["arena-star-seed0", "star-seed2"]
+
+
+PIM_SADDLE = ['truth.kind="pim"', "truth.region=[0.5, 4.3, 0.5, 5.0]", "truth.half_width=0.8",
+              "truth.every=30.0", "truth.horizon=40.0", *NOISY]
+"""The saddle scored by a traced (PIM) truth, which runs of the same case share."""
+
+
+def test_runs_of_one_case_share_its_traced_truth_and_score_as_with_their_own(monkeypatch):
+    from testbed.scoring import truth as truths
+
+    monkeypatch.setattr(truths, "_shared", truths.OrderedDict())
+    with build_world(load_scenario("saddle", PIM_SADDLE, 0)) as first, \
+            build_world(load_scenario("saddle", PIM_SADDLE, 1)) as second, \
+            build_world(load_scenario("saddle", [*PIM_SADDLE, "strategy.d_min=0.25"], 0)) as other:
+        assert second.truth is first.truth, "another seed of the same case"
+        assert other.truth is not first.truth, "d_min sets the truth's accuracy: not shared"
+        shared = run_world(second)
+        shared_c = first.truth.distance(shared.series["t"], shared.series["true_xy"])
+    truths._shared.clear()
+    with build_world(load_scenario("saddle", PIM_SADDLE, 1)) as fresh:
+        assert fresh.truth is not first.truth
+        _same(shared, run_world(fresh))
+        assert np.array_equal(shared_c, fresh.truth.distance(shared.series["t"],
+                                                             shared.series["true_xy"]))
+
+
+def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_bad_one(tmp_path):
+    from testbed.studies.sweep import SweepPoint, batches, run_point, run_points
+
+    def point(seed, sets=NOISY, block="star"):
+        return SweepPoint(f"p{seed}-{len(sets)}", block, "star", tuple(sets), (), seed, steps=60)
+
+    good = [point(seed) for seed in (0, 1, 2)]
+    bad = point(3, [*NOISY, "strategy.d_min=-1"])
+    rows = run_points([good[0], bad, good[1], good[2]], str(tmp_path / "batch"))
+    assert [r["status"] for r in rows] == ["completed", "error", "completed", "completed"]
+    assert "strategy.d_min" in rows[1]["error"]
+    for p, row in zip(good, [rows[0], *rows[2:]], strict=True):
+        alone = run_point(p, str(tmp_path / "alone"))
+        assert {k: v for k, v in row.items() if k != "wall_seconds"} == \
+            {k: v for k, v in alone.items() if k != "wall_seconds"}
+        with np.load(tmp_path / "batch" / p.point_id / "run.npz") as a, \
+                np.load(tmp_path / "alone" / p.point_id / "run.npz") as b:
+            assert all(np.array_equal(a[key], b[key]) for key in a.files)
+
+    no_manifold = SweepPoint("p4", "saddle", "saddle", (  # valid, but fails when built
+        *PIM_SADDLE, "truth.region=[3.0, 4.3, 0.5, 5.0]", "truth.half_width=0.4",
+        "start.points=[[3.6, 3.0]]"), (), 4)
+    rows = run_points([good[0], no_manifold], None)
+    assert [r["status"] for r in rows] == ["completed", "error"]
+    assert "found no manifold" in rows[1]["error"]
+    assert rows[0] == {**run_point(good[0]), "wall_seconds": rows[0]["wall_seconds"]}
+
+    tasks = batches([*good, point(5, block="other"), *[point(s) for s in range(6, 40)]], 2)
+    assert sorted(len(t) for t in tasks) == [1, 5, 16, 16]
+    assert all(len({(p.block, p.scenario) for p in t}) == 1 for t in tasks)
