@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import csv
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -31,7 +31,7 @@ from testbed.run.world import World, build_world
 from testbed.settings.scenario import Scenario
 from testbed.sim.kinematic import advance_together, batch_key
 
-__all__ = ["RESULTS_COLUMNS", "execute_batch", "run_batch"]
+__all__ = ["RESULTS_COLUMNS", "batched_runs", "execute_batch", "run_batch"]
 
 RESULTS_COLUMNS = ("run", "scenario", "seed", "status", "faults", "simulated_seconds",
                    "wall_seconds")
@@ -78,10 +78,25 @@ def _lockstep(worlds: list[World]) -> list[RunRecord]:
     return [stepper.record(share) for stepper in steppers]
 
 
+def batched_runs(scenarios: Sequence[Scenario], progress: bool = False
+                 ) -> Iterator[tuple[list[int], list[World], list[RunRecord]]]:
+    """Build and run ``scenarios`` on the engine, one chunk at a time: the kinematic worlds are
+    built together to run in lockstep (``run_batch``), an arena world (a physics client each)
+    is built and run alone. Yields each chunk's indices into ``scenarios``, its worlds and their
+    records; the chunk's worlds stay open until the consumer asks for the next one."""
+    together = [i for i, scn in enumerate(scenarios) if scn.backend == "kinematic"]
+    chunks = [together] * bool(together) + [[i] for i in range(len(scenarios))
+                                            if i not in together]
+    for chunk in chunks:
+        with ExitStack() as worlds_open:
+            worlds = [worlds_open.enter_context(build_world(scenarios[i])) for i in chunk]
+            yield chunk, worlds, run_batch(worlds, progress=progress)
+
+
 def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = False,
                   force: bool = False, figures: bool = True) -> list[dict]:
-    """Run ``scenarios`` with ``run_batch`` and write ``out`` atomically: one run directory per
-    scenario (``seedN``, or ``NAME-seedN`` when the scenarios differ in name) and
+    """Run ``scenarios`` with ``batched_runs`` and write ``out`` atomically: one run directory
+    per scenario (``seedN``, or ``NAME-seedN`` when the scenarios differ in name) and
     ``results.csv``, one row per run (``RESULTS_COLUMNS`` and the metrics); returns the
     summaries in order."""
     names = {scn.name for scn in scenarios}
@@ -89,21 +104,13 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
             for scn in scenarios]
     if len(set(dirs)) != len(dirs):
         raise ValueError(f"two runs of the batch would share a directory: {dirs}")
-    # kinematic worlds are built together to run in lockstep; an arena world (a physics
-    # client each) is built, run and closed one at a time
-    together = [i for i, scn in enumerate(scenarios) if scn.backend == "kinematic"]
-    chunks = [together] * bool(together) + [[i] for i in range(len(scenarios))
-                                            if i not in together]
     summaries: list[dict | None] = [None] * len(scenarios)
     with atomic_directory(out, force=force) as tmp:
-        for chunk in chunks:
-            with ExitStack() as worlds_open:
-                worlds = [worlds_open.enter_context(build_world(scenarios[i])) for i in chunk]
-                records = run_batch(worlds, progress=progress)
-                for i, world, record in zip(chunk, worlds, records, strict=True):
-                    summaries[i] = summarize(world, record)
-                    (tmp / dirs[i]).mkdir()
-                    write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
+        for chunk, worlds, records in batched_runs(scenarios, progress):
+            for i, world, record in zip(chunk, worlds, records, strict=True):
+                summaries[i] = summarize(world, record)
+                (tmp / dirs[i]).mkdir()
+                write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
         _write_results(tmp / "results.csv", dirs, summaries)
     return summaries
 

@@ -38,6 +38,7 @@ from __future__ import annotations
 import csv
 import fcntl
 import logging
+import math
 import os
 import re
 import shutil
@@ -56,8 +57,9 @@ from tqdm import tqdm
 
 from testbed.errors import UsageError
 from testbed.figures.sweep_plots import plot_summary
-from testbed.run.recorder import atomic_file, follow_umask, open_directory
-from testbed.run.rundir import execute, simulate
+from testbed.run.batch import batched_runs
+from testbed.run.recorder import atomic_directory, atomic_file, follow_umask, open_directory
+from testbed.run.rundir import execute, simulate, summarize, write_run
 from testbed.run.world import build_world
 from testbed.studies.sweep_spec import (
     SweepPoint,
@@ -69,7 +71,8 @@ from testbed.studies.sweep_spec import (
 )
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
-           "load_spec", "run_point", "run_sweep", "plot_summary", "interrupt_first"]
+           "load_spec", "run_point", "run_points", "batches", "run_sweep", "plot_summary",
+           "interrupt_first"]
 
 LEADING = ("point_id", "block")
 TRAILING = ("seed", "status", "error", "wall_seconds")
@@ -99,30 +102,76 @@ class SweepResult:
 
 
 def run_point(point: SweepPoint, runs_dir: str | None = None) -> dict[str, Any]:
-    """Run one point (on a worker) and return its table row; never raises for a bad point.
+    """Run one point alone and return its table row; never raises for a bad point.
 
     With ``runs_dir`` the run directory is written there under the point's ``run_name`` (its
     id by default).
     """
-    row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
-                           "seed": point.seed}
     started = time.perf_counter()
     try:
         scn = validate_point(point)
         if runs_dir:
-            summary = execute(scn, Path(runs_dir) / (point.run_name or point.point_id),
-                              force=True, figures=False)
+            summary = execute(scn, _run_dir(point, runs_dir), force=True, figures=False)
         else:
             with build_world(scn) as world:
                 _, summary = simulate(world)
-        row.update(status=summary["status"], error="",
-                   simulated_seconds=summary["simulated_seconds"], scheduled_seconds=scn.duration)
-        metrics = summary["metrics"]
     except Exception as err:  # a failing point is recorded and the sweep goes on
-        row.update(status=ERROR, error=f"{type(err).__name__}: {err}")
-        metrics = {}
-    row["wall_seconds"] = time.perf_counter() - started
-    row.update(metrics)
+        return _row(point, None, err, time.perf_counter() - started)
+    return _row(point, scn, summary, time.perf_counter() - started)
+
+
+def run_points(points: list[SweepPoint], runs_dir: str | None = None) -> list[dict[str, Any]]:
+    """Run ``points`` (one task on a worker) on the batch engine (``testbed.run.batch``) and
+    return their rows in order; never raises for a bad point. A point that does not validate is
+    an error row; if building or running the others together fails, each runs alone
+    (``run_point``), so that only the points that fail are error rows. A row's wall time is its
+    share of the batch's."""
+    started = time.perf_counter()
+    rows: dict[int, dict[str, Any]] = {}
+    scns = {}
+    for i, point in enumerate(points):
+        try:
+            scns[i] = validate_point(point)
+        except Exception as err:
+            rows[i] = _row(point, None, err, 0.0)
+    order = sorted(scns)
+    if len(order) > 1:
+        try:
+            summaries = {}
+            for chunk, worlds, records in batched_runs([scns[i] for i in order]):
+                for k, world, record in zip(chunk, worlds, records, strict=True):
+                    i = order[k]
+                    summaries[i] = summarize(world, record)
+                    if runs_dir:
+                        with atomic_directory(_run_dir(points[i], runs_dir), force=True) as tmp:
+                            write_run(tmp, world, record, summaries[i], figures=False)
+        except Exception:  # run each alone below
+            summaries = {}
+        share = (time.perf_counter() - started) / len(order)
+        rows.update({i: _row(points[i], scns[i], summary, share)
+                     for i, summary in summaries.items()})
+    for i in order:
+        if i not in rows:
+            rows[i] = run_point(points[i], runs_dir)
+    return [rows[i] for i in range(len(points))]
+
+
+def _run_dir(point: SweepPoint, runs_dir: str) -> Path:
+    return Path(runs_dir) / (point.run_name or point.point_id)
+
+
+def _row(point: SweepPoint, scn, outcome: dict | Exception, wall: float) -> dict[str, Any]:
+    """The table row of ``point``: its id, block, swept values and seed, then the status, error,
+    scheduled and simulated seconds, wall time and metrics of its run's summary, or status
+    ``error`` and ``outcome``, the exception that stopped it."""
+    row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
+                           "seed": point.seed}
+    if isinstance(outcome, Exception):
+        row.update(status=ERROR, error=f"{type(outcome).__name__}: {outcome}", wall_seconds=wall)
+        return row
+    row.update(status=outcome["status"], error="", simulated_seconds=outcome["simulated_seconds"],
+               scheduled_seconds=scn.duration, wall_seconds=wall)
+    row.update(outcome["metrics"])
     return row
 
 
@@ -319,23 +368,46 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
                        errored, wall, table_path, paths)
 
 
+BATCH = 16
+"""The most points one task runs together on the batch engine."""
+
+
+def batches(todo: list[SweepPoint], workers: int) -> list[list[SweepPoint]]:
+    """``todo`` as tasks for the batch engine, longest runs first: the points of one block and
+    scenario (the seeds and trackers of a case, which share its flow and truth) in batches of
+    at most ``BATCH``, and small enough that each of ``workers`` gets a share of every block."""
+    groups: dict[tuple[str, str], list[SweepPoint]] = {}
+    for point in todo:
+        groups.setdefault((point.block, point.scenario), []).append(point)
+    tasks = []
+    for group in groups.values():
+        size = max(1, min(BATCH, math.ceil(len(group) / workers)))
+        tasks += [group[k:k + size] for k in range(0, len(group), size)]
+    return sorted(tasks, key=lambda task: -max(p.steps for p in task))
+
+
 def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
           workers: int | None) -> Iterator[dict[str, Any]]:
-    """The rows of ``todo`` as they finish: in this process for one local worker, else on Dask,
-    longest runs first (priority by the number of control periods)."""
+    """The rows of ``todo`` as their batches (``batches``) finish: in this process for one local
+    worker, else on Dask, longest runs first (priority by the number of control periods)."""
     if scheduler is None and workers == 1:
-        for point in todo:
-            yield run_point(point, runs_dir)
+        for task in batches(todo, 1):
+            yield from run_points(task, runs_dir)
         return
     from dask.distributed import as_completed
 
     with nullcontext() if scheduler else _deaf_workers():
         client, cluster = _client(scheduler, workers)
     try:
-        futures = {client.submit(run_point, p, runs_dir, key=f"sweep-{p.point_id}", pure=False,
-                                 priority=p.steps): p for p in todo}
+        tasks = batches(todo, max(1, sum(client.nthreads().values())))
+        futures = {client.submit(run_points, task, runs_dir, pure=False,
+                                 key=f"sweep-{task[0].point_id}-{len(task)}",
+                                 priority=max(p.steps for p in task)): task for task in tasks}
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
-            yield result if future.status == "finished" else _error_row(futures[future], result)
+            if future.status == "finished":
+                yield from result
+            else:
+                yield from (_error_row(point, result) for point in futures[future])
     except BaseException:  # an interrupt, or the consumer stopped: close, then re-raise
         _close(client, cluster, quiet=True)
         with interrupt_first():

@@ -221,6 +221,7 @@ def test_compare_resumes_and_retries_like_a_sweep(tmp_path, monkeypatch, capsys)
         if scn.exists():
             scn.rename(hidden)
 
+    monkeypatch.setattr(sweep, "BATCH", 1)  # one point per task: the first row hides the file
     (row,), _ = compare(["paper"], suite, (0, 1), out, workers=1, figures=False, on_row=hide)
     assert (row.runs, row.failed) == (2, 1) and "mine.toml" in row.errors[0]
     hidden.rename(scn)
