@@ -17,8 +17,9 @@ import numpy as np
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
 from testbed.figures.style import scenario_units
 from testbed.groundtruth.ftle import Grid, ftle_series
+from testbed.run.batch import batched_runs
 from testbed.run.recorder import atomic_directory
-from testbed.run.rundir import execute
+from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
 from testbed.settings.scenario import load_scenario
 
@@ -101,17 +102,21 @@ def first_mode(run: Path, roles: list[str]) -> str:
 
 def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: tuple[str, ...] = (),
                  progress: bool = False) -> list[tuple[str, Reading, dict, str]]:
-    """Run every scenario in every reading (READINGS) at seed 0 into ``out``: the first
-    reading's run as ``out/NAME``, the others' as ``out/NAME-READING``. Rows of (scenario,
-    reading, summary, first-period mode)."""
-    rows = []
-    for name in scenarios:
-        for k, reading in enumerate(READINGS):
-            run = out / (name if k == 0 else f"{name}-{reading.name.replace(' ', '-')}")
-            scn = load_scenario(name, [*overrides, *reading.overrides])
-            summary = execute(scn, run, progress=progress, figures=k == 0)
-            rows.append((name, reading, summary, first_mode(run, summary["team"]["roles"])))
-    return rows
+    """Run every scenario in every reading (READINGS) at seed 0 into ``out``, together on the
+    batch engine (``testbed.run.batch``): the first reading's run as ``out/NAME``, the
+    others' as ``out/NAME-READING``. Rows of (scenario, reading, summary, first-period mode)."""
+    runs = [(name, k, reading, out / (name if k == 0 else
+                                      f"{name}-{reading.name.replace(' ', '-')}"))
+            for name in scenarios for k, reading in enumerate(READINGS)]
+    scns = [load_scenario(name, [*overrides, *reading.overrides]) for name, _, reading, _ in runs]
+    summaries: list[dict | None] = [None] * len(runs)
+    for chunk, worlds, records in batched_runs(scns, progress):
+        for i, world, record in zip(chunk, worlds, records, strict=True):
+            summaries[i] = summarize(world, record)
+            with atomic_directory(runs[i][3]) as tmp:
+                write_run(tmp, world, record, summaries[i], figures=runs[i][1] == 0)
+    return [(name, reading, summary, first_mode(run, summary["team"]["roles"]))
+            for (name, _, reading, run), summary in zip(runs, summaries, strict=True)]
 
 
 def report(rows: list[tuple[str, Reading, dict, str]]) -> str:
