@@ -11,6 +11,10 @@ integration of the batch (``advance_together``) and the rest of each run's ``Ste
 peak resident set so far. On a shared machine the wall-clock figures carry the others' load;
 the CPU-time figures (``time.process_time``) beside them are this process's own.
 
+Last, what a study gains from runs that share their case's traced truth (``build_truth``): the
+held-out gyre case ``gyre0`` (a PIM truth) for 4 seeds, built, run and scored on the engine
+against each run alone with its truth built afresh, as every run did before the truth was shared.
+
     .venv/bin/python benchmarks/batch_engine.py
 """
 
@@ -24,7 +28,10 @@ import numba
 import numpy as np
 
 import testbed.run.batch as batch
+import testbed.scoring.truth as truths
+from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
+from testbed.studies.cases import load_suite
 from testbed.run.world import build_world
 from testbed.settings.scenario import build_flow, load_scenario
 from testbed.sim.settings import substeps
@@ -109,6 +116,25 @@ def measure(size: int) -> dict:
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3}
 
 
+def shared_truth(seeds: int = 4) -> tuple[float, float]:
+    """Seconds per run of the held-out case ``gyre0`` (build, run, score): each alone with its
+    truth built afresh, and together on the engine sharing it."""
+    case = next(c for c in load_suite("heldout").cases if c.label.startswith("gyre0"))
+    scns = [load_scenario(case.scenario, list(case.overrides), seed) for seed in range(seeds)]
+    started = time.perf_counter()
+    for scn in scns:
+        truths._shared.clear()
+        with build_world(scn) as world:
+            summarize(world, run_world(world))
+    alone = (time.perf_counter() - started) / seeds
+    truths._shared.clear()
+    started = time.perf_counter()
+    for chunk, worlds, records in batch.batched_runs(scns):
+        for world, record in zip(worlds, records, strict=True):
+            summarize(world, record)
+    return alone, (time.perf_counter() - started) / seeds
+
+
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     scn = load_scenario("star")
@@ -137,6 +163,10 @@ def main() -> None:
               f"{m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB")
     print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s on a quiet machine "
           '(docs/design.md "Performance")')
+    alone, shared = shared_truth()
+    print(f"held-out case gyre0 (PIM truth), 4 seeds, seconds per run built, run and scored: "
+          f"{alone:.2f} alone with its own truth, {shared:.2f} on the engine sharing it "
+          f"({alone / shared:.1f}x)")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,9 @@ partner, runs alone through ``run_world``. Every run draws from its own random s
 own order, so each record is bit for bit the record of the run done alone.
 
 What it buys is bounded: the strategies and each run's stepper stay Python per run (about nine
-tenths of a period, ``benchmarks/batch_engine.py``); only the physics is shared.
+tenths of a period, ``benchmarks/batch_engine.py``); only the physics is shared, and, when the
+runs are built, a traced truth (``testbed.scoring.truth.build_truth``). Sweeps, comparisons and
+reproductions run on it (``batched_runs``; docs/design.md "Studies: many runs").
 """
 
 from __future__ import annotations

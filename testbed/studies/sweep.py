@@ -17,11 +17,12 @@ A sweep spec is a TOML file (shipped ones in ``testbed/sweeps/``)::
     params = { "radio.drop" = { low = 0.0, high = 0.9 } }   # or log, integer, choices
 
 Without ``[[block]]``, the top-level ``scenario``, ``set``, ``grid`` and
-``random`` make the one block. Each point (block, swept values, seed) runs
-on a Dask worker; its row (the point's id, block, swept values, seed,
-status, error, wall time and every metric) is appended to ``results.csv``
-and fsynced as soon as it completes, so a crash loses nothing finished and
-``resume`` skips every point already in the table. A point that fails is
+``random`` make the one block. The points (block, swept values, seed) run on
+Dask workers in batches on the batch engine (``batches``, ``run_points``); each
+point's row (its id, block, swept values, seed, status, error, wall time and
+every metric) is appended to ``results.csv`` and fsynced as soon as its batch
+completes, so a crash loses nothing finished and ``resume`` skips every point
+already in the table. A point that fails is
 recorded with status ``error`` and the sweep goes on (a run that diverged is a result, with its
 own status); a worker that dies has its tasks rescheduled by the Dask scheduler, and the table
 takes each point once.
@@ -375,13 +376,15 @@ BATCH = 16
 def batches(todo: list[SweepPoint], workers: int) -> list[list[SweepPoint]]:
     """``todo`` as tasks for the batch engine, longest runs first: the points of one block and
     scenario (the seeds and trackers of a case, which share its flow and truth) in batches of
-    at most ``BATCH``, and small enough that each of ``workers`` gets a share of every block."""
+    at most ``BATCH``, split evenly into a multiple of ``workers`` batches where there are enough
+    points, so that every worker gets an equal share of every block."""
     groups: dict[tuple[str, str], list[SweepPoint]] = {}
     for point in todo:
         groups.setdefault((point.block, point.scenario), []).append(point)
     tasks = []
     for group in groups.values():
-        size = max(1, min(BATCH, math.ceil(len(group) / workers)))
+        count = min(len(group), workers * math.ceil(len(group) / (workers * BATCH)))
+        size = math.ceil(len(group) / count)
         tasks += [group[k:k + size] for k in range(0, len(group), size)]
     return sorted(tasks, key=lambda task: -max(p.steps for p in task))
 

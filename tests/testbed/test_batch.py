@@ -193,5 +193,6 @@ def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_ba
     assert rows[0] == {**run_point(good[0]), "wall_seconds": rows[0]["wall_seconds"]}
 
     tasks = batches([*good, point(5, block="other"), *[point(s) for s in range(6, 40)]], 2)
-    assert sorted(len(t) for t in tasks) == [1, 5, 16, 16]
+    assert sorted(len(t) for t in tasks) == [1, 7, 10, 10, 10], "37 points: 4 batches, 2 each"
     assert all(len({(p.block, p.scenario) for p in t}) == 1 for t in tasks)
+    assert [len(t) for t in batches(good, 8)] == [1, 1, 1]
