@@ -30,6 +30,13 @@ REDELIVERY_DELAY = 0.05
 
 _COMPILER_MODULES = ("llvmlite.",)
 
+_holding = 0
+"""How many ``held`` blocks are open under ``interruptible``'s handler (main thread only)."""
+_held_back: list[int] = []
+"""The signals that handler held back, to raise when the last of those blocks ends."""
+_handling = False
+"""Whether ``interruptible``'s handler is the one installed."""
+
 
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived; ``exit_code`` is the shell's 128 + signal number."""
@@ -77,10 +84,14 @@ def interruptible() -> Iterator[None]:
     if not _main_thread():
         yield
         return
+    global _handling
     fired: list[int] = []
 
     def handler(signum, frame):
         if fired:
+            return
+        if _holding:
+            _held_back.append(signum)
             return
         if _in_compiler(frame):
             _redeliver(signum)
@@ -89,21 +100,38 @@ def interruptible() -> Iterator[None]:
         raise Interrupted(signum)
 
     before = {sig: signal.getsignal(sig) for sig in SIGNALS}
+    outer = _handling
     try:
         for sig, old in before.items():
             if old is not signal.SIG_IGN:
                 signal.signal(sig, handler)
+        _handling = True
         yield
     finally:
         _restore(before)
+        _handling = outer
 
 
 @contextmanager
 def held() -> Iterator[None]:
     """Run the block with SIGINT and SIGTERM held back, then deliver the ones that arrived to
-    the handlers that were in place before (``signal.raise_signal``). Nests."""
+    the handlers that were in place before (``signal.raise_signal``). Nests. Under
+    ``interruptible`` its handler holds them back itself, which costs a counter (swapping the
+    handlers cost 50 us a block: a fifth of a PIM truth's time, whose compiled loops it holds)."""
+    global _holding
     if not _main_thread():
         yield
+        return
+    if _handling:
+        _holding += 1
+        try:
+            yield
+        finally:
+            _holding -= 1
+            if not _holding and _held_back:
+                sig = _held_back[0]
+                _held_back.clear()
+                signal.raise_signal(sig)
         return
     caught: list[int] = []
     before = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum))

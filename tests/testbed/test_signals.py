@@ -61,6 +61,26 @@ def test_a_held_signal_arrives_as_interrupted_when_the_block_ends(sig):
     assert caught.value.signum == sig and caught.value.exit_code == 128 + sig
 
 
+def test_nested_held_blocks_deliver_the_signal_when_the_outermost_ends():
+    reached = []
+    with interruptible(), pytest.raises(Interrupted) as caught:
+        with held():
+            with held():
+                os.kill(os.getpid(), signal.SIGTERM)
+            reached.append("after the inner block")
+        reached.append("after the outer block")
+    assert reached == ["after the inner block"] and caught.value.signum == signal.SIGTERM
+
+
+def test_held_without_interruptible_delivers_to_the_handler_in_place():
+    reached = []
+    with pytest.raises(KeyboardInterrupt) as caught:  # Python's own SIGINT handler
+        with held():
+            os.kill(os.getpid(), signal.SIGINT)
+            reached.append("inside held")
+    assert reached == ["inside held"] and not isinstance(caught.value, Interrupted)
+
+
 def test_interruptible_ignores_a_second_signal_and_restores_the_handlers():
     before = signal.getsignal(signal.SIGTERM)
     with interruptible(), pytest.raises(Interrupted):
