@@ -31,10 +31,10 @@ import testbed.run.batch as batch
 import testbed.scoring.truth as truths
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
-from testbed.studies.cases import load_suite
 from testbed.run.world import build_world
 from testbed.settings.scenario import build_flow, load_scenario
 from testbed.sim.settings import substeps
+from testbed.studies.cases import load_suite
 
 GOAL = 3e6
 ANCHOR = 3.1e4
@@ -129,7 +129,7 @@ def shared_truth(seeds: int = 4) -> tuple[float, float]:
     alone = (time.perf_counter() - started) / seeds
     truths._shared.clear()
     started = time.perf_counter()
-    for chunk, worlds, records in batch.batched_runs(scns):
+    for _, worlds, records in batch.batched_runs(scns):
         for world, record in zip(worlds, records, strict=True):
             summarize(world, record)
     return alone, (time.perf_counter() - started) / seeds

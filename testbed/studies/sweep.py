@@ -371,28 +371,37 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
 
 BATCH = 16
 """The most points one task runs together on the batch engine."""
+BALANCE = 4
+"""The fewest tasks per worker that keep every worker busy to the end (``batches``)."""
 
 
 def batches(todo: list[SweepPoint], workers: int) -> list[list[SweepPoint]]:
-    """``todo`` as tasks for the batch engine, longest runs first: the points of one block and
-    scenario (the seeds and trackers of a case, which share its flow and truth) in batches of
-    at most ``BATCH``, split evenly into a multiple of ``workers`` batches where there are enough
-    points, so that every worker gets an equal share of every block."""
+    """``todo`` as tasks for the batch engine, the costliest first (``SweepPoint.cost``): the
+    points of one block and scenario (the seeds and trackers of a case, which share its flow
+    and truth) in as few batches of at most ``BATCH`` as hold them. Where that makes fewer
+    than ``BALANCE`` tasks per worker, too few to keep every worker busy, each block is split
+    evenly into a multiple of ``workers`` batches instead."""
     groups: dict[tuple[str, str], list[SweepPoint]] = {}
     for point in todo:
         groups.setdefault((point.block, point.scenario), []).append(point)
+    counts = [math.ceil(len(group) / BATCH) for group in groups.values()]
+    if sum(counts) < BALANCE * workers:
+        counts = [min(len(group), workers * count)
+                  for group, count in zip(groups.values(), counts, strict=True)]
     tasks = []
-    for group in groups.values():
-        count = min(len(group), workers * math.ceil(len(group) / (workers * BATCH)))
-        size = math.ceil(len(group) / count)
-        tasks += [group[k:k + size] for k in range(0, len(group), size)]
-    return sorted(tasks, key=lambda task: -max(p.steps for p in task))
+    for group, count in zip(groups.values(), counts, strict=True):
+        size, more = divmod(len(group), count)  # sizes differ by at most one
+        start = 0
+        for k in range(count):
+            tasks.append(group[start:start + size + (k < more)])
+            start += size + (k < more)
+    return sorted(tasks, key=lambda task: -sum(p.cost for p in task))
 
 
 def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
           workers: int | None) -> Iterator[dict[str, Any]]:
     """The rows of ``todo`` as their batches (``batches``) finish: in this process for one local
-    worker, else on Dask, longest runs first (priority by the number of control periods)."""
+    worker, else on Dask, in the order of ``batches`` (the costliest first)."""
     if scheduler is None and workers == 1:
         for task in batches(todo, 1):
             yield from run_points(task, runs_dir)
@@ -405,7 +414,8 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
         tasks = batches(todo, max(1, sum(client.nthreads().values())))
         futures = {client.submit(run_points, task, runs_dir, pure=False,
                                  key=f"sweep-{task[0].point_id}-{len(task)}",
-                                 priority=max(p.steps for p in task)): task for task in tasks}
+                                 priority=len(tasks) - k): task
+                   for k, task in enumerate(tasks)}
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
             if future.status == "finished":
                 yield from result

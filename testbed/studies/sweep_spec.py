@@ -134,7 +134,10 @@ class SweepPoint:
     label: str = "--set"
     steps: int = 0
     """Control periods of the run (its scenario's duration / control period), known once the
-    point is validated; the batch engine starts the longest first."""
+    point is validated."""
+    cost: float = 0.0
+    """A rough estimate of the run's seconds, known once the point is validated (``checked``):
+    the batch engine starts the costliest first."""
 
 
 @dataclass(frozen=True)
@@ -248,10 +251,23 @@ def validate_point(point: SweepPoint):
     return load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
 
 
+ROBOT_STEP_SECONDS = {"kinematic": 6e-5, "pybullet": 1.2e-3}
+"""About what one robot's control period costs on each backend (docs/design.md "Performance":
+a 120 s `star` run of 3 robots in 0.22 s, `arena-star` at 28x real time)."""
+TRACED_TRUTH_SECONDS = 5.0
+"""About what a traced truth (``pim``, ``ftle-ridge``) costs to build: 3-12 s for the gyre."""
+
+
 def checked(point: SweepPoint) -> SweepPoint:
-    """``point`` validated, with its number of control periods."""
+    """``point`` validated, with its number of control periods and its estimated cost: periods
+    x the team's robots x ``ROBOT_STEP_SECONDS``, and ``TRACED_TRUTH_SECONDS`` for a traced
+    truth."""
     scn = validate_point(point)
-    return dataclasses.replace(point, steps=int(round(scn.duration / scn.control_period)))
+    steps = int(round(scn.duration / scn.control_period))
+    cost = steps * scn.strategy.team.robots * ROBOT_STEP_SECONDS[scn.backend]
+    if scn.truth.kind in ("pim", "ftle-ridge"):
+        cost += TRACED_TRUTH_SECONDS
+    return dataclasses.replace(point, steps=steps, cost=cost)
 
 
 def sweep_schema() -> dict:

@@ -192,7 +192,25 @@ def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_ba
     assert "found no manifold" in rows[1]["error"]
     assert rows[0] == {**run_point(good[0]), "wall_seconds": rows[0]["wall_seconds"]}
 
-    tasks = batches([*good, point(5, block="other"), *[point(s) for s in range(6, 40)]], 2)
-    assert sorted(len(t) for t in tasks) == [1, 7, 10, 10, 10], "37 points: 4 batches, 2 each"
-    assert all(len({(p.block, p.scenario) for p in t}) == 1 for t in tasks)
+    few = batches([*good, point(5, block="other"), *[point(s) for s in range(6, 40)]], 2)
+    assert sorted(len(t) for t in few) == [1, 6, 6, 6, 6, 6, 7], "4 tasks: split, 2 per worker"
+    assert all(len({(p.block, p.scenario) for p in t}) == 1 for t in few)
     assert [len(t) for t in batches(good, 8)] == [1, 1, 1]
+    cases = [point(s, block=f"case{s % 9}") for s in range(9 * 6)]
+    assert sorted(len(t) for t in batches(cases, 2)) == [6] * 9, "enough tasks: a case each"
+
+
+def test_a_sweep_starts_its_costliest_batches_first():
+    from testbed.studies.sweep import batches
+    from testbed.studies.sweep_spec import SweepPoint, checked
+
+    def point(block, scenario, sets=()):
+        return checked(SweepPoint(block, block, scenario, ("duration=2", *sets), (), 0))
+
+    star, arena = point("star", "star"), point("arena", "arena-star")
+    traced = point("traced", "saddle", PIM_SADDLE)
+    assert star.cost < traced.cost and star.cost < arena.cost
+    tasks = batches([star, arena, traced] * 4, 1)
+    assert [t[0].block for t in tasks] == sorted(
+        ["star", "arena", "traced"], key=lambda b: -{"star": star, "arena": arena,
+                                                    "traced": traced}[b].cost)
