@@ -14,7 +14,6 @@ exception is printed and dropped, and the command would go on as if never interr
 
 from __future__ import annotations
 
-import _signal
 import os
 import signal
 import threading
@@ -117,9 +116,8 @@ def interruptible() -> Iterator[None]:
 def held() -> Iterator[None]:
     """Run the block with SIGINT and SIGTERM held back, then deliver the ones that arrived to
     the handlers that were in place before (``signal.raise_signal``). Nests. Under
-    ``interruptible`` its handler holds them back itself, which costs a counter; elsewhere the
-    handlers are swapped, about 14 us a block (through ``signal.signal`` 50 us, a fifth of a PIM
-    truth's time, whose compiled loops it holds)."""
+    ``interruptible`` its handler holds them back itself, which costs a counter (swapping the
+    handlers cost 50 us a block: a fifth of a PIM truth's time, whose compiled loops it holds)."""
     global _holding
     if not _main_thread():
         yield
@@ -136,13 +134,11 @@ def held() -> Iterator[None]:
                 signal.raise_signal(sig)
         return
     caught: list[int] = []
-    # the C functions under signal.signal: its wrapper's enum conversions cost 4/5 of a swap
-    before = {sig: _signal.signal(sig, lambda signum, frame: caught.append(signum))
+    before = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum))
               for sig in SIGNALS}
     try:
         yield
     finally:
-        for sig, old in before.items():
-            _signal.signal(sig, signal.SIG_DFL if old is None else old)  # None: set outside Python
+        _restore(before)
         for sig in dict.fromkeys(caught):
             signal.raise_signal(sig)
