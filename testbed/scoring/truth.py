@@ -486,6 +486,8 @@ def build_truth(scn: Scenario, flow: Flow) -> Truth:
         _shared.move_to_end(key)
         return _shared[key]
     truth = _shared[key] = _build_truth(scn, flow)
+    for array in (truth.times, truth.points):  # shared: no run may change it for the others
+        array.flags.writeable = False
     while len(_shared) > SHARED_TRUTHS:
         _shared.popitem(last=False)
     return truth

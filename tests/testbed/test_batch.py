@@ -155,6 +155,8 @@ def test_runs_of_one_case_share_its_traced_truth_and_score_as_with_their_own(mon
             build_world(load_scenario("saddle", [*PIM_SADDLE, "strategy.d_min=0.25"], 0)) as other:
         assert second.truth is first.truth, "another seed of the same case"
         assert other.truth is not first.truth, "d_min sets the truth's accuracy: not shared"
+        with pytest.raises(ValueError, match="read-only"):
+            first.truth.points[0, 0] = 0.0
         shared = run_world(second)
         shared_c = first.truth.distance(shared.series["t"], shared.series["true_xy"])
     truths._shared.clear()
