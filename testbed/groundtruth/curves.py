@@ -16,7 +16,8 @@ from scipy.spatial import cKDTree
 from testbed.flows.base import FlowError
 
 __all__ = ["METHODS", "Projection", "Segments", "distance_to_polyline", "hausdorff",
-           "inside_closed", "project", "resample", "side_of_polyline"]
+           "inside_closed", "project", "project_each", "resample", "side_each",
+           "side_of_polyline"]
 
 METHODS = ("auto", "brute", "tree")
 _BRUTE_PAIRS = 2_000_000
@@ -145,6 +146,33 @@ def project(polyline, points, *, method: str = "auto") -> Projection:
     return Segments(polyline).project(points, method=method)
 
 
+def project_each(lines: np.ndarray, points: np.ndarray) -> Projection:
+    """Closest points on ``lines`` (T, n, 2), polyline k at time k, of ``points`` (T, M, 2),
+    row k projected onto line k: ``project(lines[k], points[k])`` for every k, the same numbers
+    bit for bit, in whole-array steps of at most ``_BRUTE_PAIRS`` point-segment pairs. The lines
+    must be finite, with no two consecutive vertices equal (``_polyline`` would drop them)."""
+    lines, pts = np.asarray(lines, dtype=float), np.asarray(points, dtype=float)
+    a, d = lines[:, :-1], np.diff(lines, axis=1)
+    lengths = np.linalg.norm(d, axis=-1)
+    start = np.concatenate([np.zeros((len(lines), 1)), np.cumsum(lengths, axis=1)[:, :-1]],
+                           axis=1)
+    seg = np.empty(pts.shape[:2], dtype=np.int64)
+    chunk = max(1, _BRUTE_PAIRS // max(1, pts.shape[1] * a.shape[1]))
+    for k in range(0, len(pts), chunk):
+        rows = slice(k, k + chunk)
+        _, dist2 = _closest_on(a[rows, None], d[rows, None], pts[rows, :, None])
+        seg[rows] = np.argmin(dist2, axis=2)
+    at = np.arange(len(pts))[:, None]
+    t, dist2 = _closest_on(a[at, seg], d[at, seg], pts)
+    return Projection(
+        distance=np.sqrt(dist2),
+        point=a[at, seg] + t[..., None] * d[at, seg],
+        segment=seg,
+        t=t,
+        arclength=start[at, seg] + t * lengths[at, seg],
+    )
+
+
 def distance_to_polyline(polyline, points, *, method: str = "auto") -> np.ndarray:
     """Distance (...) from ``points`` (..., 2) to ``polyline`` (n, 2)."""
     return project(polyline, points, method=method).distance
@@ -162,32 +190,48 @@ def side_of_polyline(polyline, points, *, atol: float = 0.0, extend: bool = True
     """
     line = _polyline(polyline)
     pts = _queries(points)
-    proj = project(line, pts)
-    d = np.diff(line, axis=0)
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1) / np.linalg.norm(d, axis=-1)[:, None]
-    closed = np.array_equal(line[0], line[-1])
-    seg, t = proj.segment.reshape(-1), proj.t.reshape(-1)
-    flat = pts.reshape(-1, 2)
-    last = len(d) - 1
+    flat = pts.reshape(1, -1, 2)
+    proj = project(line, flat[0])
+    one = Projection(*(np.asarray(value)[None] for value in (
+        proj.distance, proj.point, proj.segment, proj.t, proj.arclength)))
+    return _sides(line[None], flat, one, atol, extend).reshape(pts.shape[:-1])
+
+
+def side_each(lines: np.ndarray, points: np.ndarray, projection: Projection, *,
+              atol: float = 0.0, extend: bool = True) -> np.ndarray:
+    """``side_of_polyline(lines[k], points[k])`` for every k, int8 (T, M), from their
+    ``project_each`` ``projection``; the lines as ``project_each`` takes them."""
+    return _sides(np.asarray(lines, dtype=float), np.asarray(points, dtype=float), projection,
+                  atol, extend)
+
+
+def _sides(lines, pts, proj: Projection, atol: float, extend: bool) -> np.ndarray:
+    """The sides (T, M) of ``pts`` (T, M, 2) of ``lines`` (T, n, 2), row by row, from their
+    projections (fields (T, M)): ``side_of_polyline``'s rule."""
+    d = np.diff(lines, axis=1)
+    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.linalg.norm(d, axis=-1)[..., None]
+    closed = (lines[:, 0] == lines[:, -1]).all(axis=-1)[:, None]
+    seg, t, at = proj.segment, proj.t, np.arange(len(lines))[:, None]
+    last = d.shape[1] - 1
     # Past an open end the closest point is the end vertex and before = after = the end
     # segment, so the test below is against that segment's line extended.
     at_start = (t == 0.0) & ((seg > 0) | closed)
     at_end = (t == 1.0) & ((seg < last) | closed)
-    before = np.where(at_start, (seg - 1) % len(d), seg)
-    after = np.where(at_end, (seg + 1) % len(d), seg)
-    vertex_normal = normal[before] + normal[after]
+    before = np.where(at_start, (seg - 1) % d.shape[1], seg)
+    after = np.where(at_end, (seg + 1) % d.shape[1], seg)
+    vertex_normal = normal[at, before] + normal[at, after]
     lengths = np.linalg.norm(vertex_normal, axis=-1)
     # Where the polyline folds back on itself the bisector vanishes: use the segment's own.
-    use = np.where(lengths[:, None] > 1e-12, vertex_normal, normal[seg])
-    value = np.sum(use * (flat - proj.point.reshape(-1, 2)), axis=-1)
+    use = np.where(lengths[..., None] > 1e-12, vertex_normal, normal[at, seg])
+    value = np.sum(use * (pts - proj.point), axis=-1)
     out = np.sign(value).astype(np.int8)
-    out[proj.distance.reshape(-1) <= atol] = 0
-    if not extend and not closed:
-        along = np.sum((flat - line[seg]) * d[seg], axis=-1)
-        beyond = ((seg == 0) & (along < 0)) | ((seg == last) & (along > np.sum(d[seg] ** 2,
+    out[proj.distance <= atol] = 0
+    if not extend:
+        along = np.sum((pts - lines[at, seg]) * d[at, seg], axis=-1)
+        beyond = ((seg == 0) & (along < 0)) | ((seg == last) & (along > np.sum(d[at, seg] ** 2,
                                                                                axis=-1)))
-        out[beyond] = 0
-    return out.reshape(pts.shape[:-1])
+        out[beyond & ~closed] = 0
+    return out
 
 
 def inside_closed(polyline, points) -> np.ndarray:

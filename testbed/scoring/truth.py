@@ -23,11 +23,14 @@ from testbed.flows.base import Box, Flow, FlowError
 from testbed.flows.curves import AnalyticCurve
 from testbed.groundtruth.crest import crest
 from testbed.groundtruth.curves import (
+    Projection,
     Segments,
     hausdorff,
     inside_closed,
     project,
+    project_each,
     resample,
+    side_each,
     side_of_polyline,
 )
 from testbed.groundtruth.ftle import Grid, ftle_series
@@ -154,6 +157,7 @@ class PolylineTruth(Truth):
                 self.points = self.points[:, ::-1].copy()
         lengths = np.linalg.norm(np.diff(self.line(float(self.times[0])), axis=0), axis=1)
         self.period = float(lengths.sum()) if self.closed else None
+        self._finite = bool(np.isfinite(self.points).all())
 
     def line(self, t: float) -> np.ndarray:
         """(n, 2) the polyline at time ``t``, closed ones with their first vertex last too."""
@@ -166,6 +170,26 @@ class PolylineTruth(Truth):
         if self.closed and len(line) and not np.array_equal(line[0], line[-1]):
             line = np.vstack([line, line[:1]])
         return line
+
+    def _projection(self, t, xy) -> tuple[np.ndarray, Projection] | None:
+        """The polyline at each time of ``t`` (T, n, 2) and the projection of ``xy`` (T, M, 2)
+        onto it, all times at once (``project_each``, bit for bit ``project`` time by time);
+        None where that does not apply (a static or closed curve, NaN vertices, a vertex
+        repeated), and the caller goes time by time."""
+        t = np.asarray(t, dtype=float)
+        if len(self.times) == 1 or self.closed or not len(t) or not self._finite:
+            return None
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 1)
+        lines = self.points[k]  # each time's as ``line``: interpolated up to the last time
+        inner = np.flatnonzero(k + 1 < len(self.times))
+        if len(inner):
+            ki = k[inner]
+            w = np.clip((t[inner] - self.times[ki]) / (self.times[ki + 1] - self.times[ki]),
+                        0.0, 1.0)[:, None, None]
+            lines[inner] = (1 - w) * self.points[ki] + w * self.points[ki + 1]
+        if (np.diff(lines, axis=1) == 0).all(axis=-1).any():
+            return None
+        return lines, project_each(lines, xy)
 
     def _each_time(self, t, xy, fn):
         t = np.asarray(t, dtype=float)
@@ -182,12 +206,19 @@ class PolylineTruth(Truth):
         return -side_of_polyline(line, p, extend=self.extend)
 
     def distance(self, t, xy):
+        if (at_once := self._projection(t, xy)) is not None:
+            return at_once[1].distance
         return self._each_time(t, xy, lambda p, line: project(line, p).distance)
 
     def side(self, t, xy):
+        if (at_once := self._projection(t, xy)) is not None:
+            lines, proj = at_once
+            return -side_each(lines, xy, proj, extend=self.extend).astype(float)
         return self._each_time(t, xy, self._side)
 
     def arc_position(self, t, xy):
+        if (at_once := self._projection(t, xy)) is not None:
+            return at_once[1].arclength
         return self._each_time(t, xy, lambda p, line: project(line, p).arclength)
 
     def polylines(self, t):

@@ -334,3 +334,28 @@ def test_side_of_a_closed_counter_clockwise_square():
     outside = [[-0.1, -0.1], [1.2, 1.3], [0.5, -0.01], [-0.5, 0.5]]
     np.testing.assert_array_equal(side_of_polyline(square, inside), [1, 1, 1])
     np.testing.assert_array_equal(side_of_polyline(square, outside), [-1, -1, -1, -1])
+
+
+@pytest.mark.parametrize("extend", [True, False])
+def test_a_moving_truth_scores_all_times_at_once_as_time_by_time(extend):
+    from testbed.groundtruth.curves import project, side_of_polyline
+    from testbed.scoring.truth import PolylineTruth
+
+    rng = np.random.default_rng(3)
+    base = np.column_stack([np.linspace(0.0, 4.0, 30), np.sin(np.linspace(0.0, 6.0, 30))])
+    points = np.stack([base + [0.0, 0.1 * k] + rng.normal(0.0, 0.01, base.shape)
+                       for k in range(4)])
+    truth = PolylineTruth(Box(-1, 5, -2, 2), np.array([0.0, 1.0, 2.0, 3.0]), points,
+                          closed=False, extend=extend)
+    t = np.concatenate([[-0.5, 0.0, 1.0, 3.0, 3.5], rng.uniform(0.0, 3.0, 40)])
+    xy = rng.uniform([-1.0, -1.5], [5.0, 1.5], size=(len(t), 5, 2))
+    xy[:5, 0] = truth.line(0.0)[3]  # on a vertex: the pseudo-normal and the ties
+    lines = [truth.line(float(tk)) for tk in t]
+    assert truth._projection(t, xy) is not None, "all times at once, not the fallback"
+    assert np.array_equal(truth.distance(t, xy), [project(ln, p).distance
+                                                  for ln, p in zip(lines, xy, strict=True)])
+    assert np.array_equal(truth.arc_position(t, xy), [project(ln, p).arclength
+                                                      for ln, p in zip(lines, xy, strict=True)])
+    sides = [-side_of_polyline(ln, p, extend=extend) for ln, p in zip(lines, xy, strict=True)]
+    assert np.array_equal(truth.side(t, xy), sides) and (np.abs(sides) == 1).any()
+    assert extend or (np.array(sides) == 0).any(), "past an end, no side without extend"
