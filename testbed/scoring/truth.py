@@ -171,12 +171,12 @@ class PolylineTruth(Truth):
             line = np.vstack([line, line[:1]])
         return line
 
-    def _projection(self, t, xy) -> tuple[np.ndarray, Projection] | None:
-        """The polyline at each time of ``t`` (T, n, 2) and the projection of ``xy`` (T, M, 2)
-        onto it, all times at once (``project_each``, bit for bit ``project`` time by time);
-        None where that does not apply (a static or closed curve, NaN vertices, a vertex
-        repeated), and the caller goes time by time."""
-        t = np.asarray(t, dtype=float)
+    def _projection(self, t, xy) -> tuple[np.ndarray, np.ndarray, Projection] | None:
+        """The polyline at each time of ``t`` (T, n, 2), the points ``xy`` (T, ..., 2) as
+        (T, M, 2) and their projection onto it, all times at once (``project_each``, bit for bit
+        ``project`` time by time); None where that does not apply (a static or closed curve, NaN
+        vertices, a vertex repeated), and the caller goes time by time."""
+        t, xy = np.asarray(t, dtype=float), np.asarray(xy, dtype=float)
         if len(self.times) == 1 or self.closed or not len(t) or not self._finite:
             return None
         k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 1)
@@ -189,7 +189,8 @@ class PolylineTruth(Truth):
             lines[inner] = (1 - w) * self.points[ki] + w * self.points[ki + 1]
         if (np.diff(lines, axis=1) == 0).all(axis=-1).any():
             return None
-        return lines, project_each(lines, xy)
+        flat = xy.reshape(len(t), -1, 2)
+        return lines, flat, project_each(lines, flat)
 
     def _each_time(self, t, xy, fn):
         t = np.asarray(t, dtype=float)
@@ -207,18 +208,18 @@ class PolylineTruth(Truth):
 
     def distance(self, t, xy):
         if (at_once := self._projection(t, xy)) is not None:
-            return at_once[1].distance
+            return at_once[2].distance.reshape(np.shape(xy)[:-1])
         return self._each_time(t, xy, lambda p, line: project(line, p).distance)
 
     def side(self, t, xy):
         if (at_once := self._projection(t, xy)) is not None:
-            lines, proj = at_once
-            return -side_each(lines, xy, proj, extend=self.extend).astype(float)
+            side = -side_each(*at_once, extend=self.extend).astype(float)
+            return side.reshape(np.shape(xy)[:-1])
         return self._each_time(t, xy, self._side)
 
     def arc_position(self, t, xy):
         if (at_once := self._projection(t, xy)) is not None:
-            return at_once[1].arclength
+            return at_once[2].arclength.reshape(np.shape(xy)[:-1])
         return self._each_time(t, xy, lambda p, line: project(line, p).arclength)
 
     def polylines(self, t):

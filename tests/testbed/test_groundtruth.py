@@ -359,3 +359,8 @@ def test_a_moving_truth_scores_all_times_at_once_as_time_by_time(extend):
     sides = [-side_of_polyline(ln, p, extend=extend) for ln, p in zip(lines, xy, strict=True)]
     assert np.array_equal(truth.side(t, xy), sides) and (np.abs(sides) == 1).any()
     assert extend or (np.array(sides) == 0).any(), "past an end, no side without extend"
+    one = xy[:, 2]  # one point per time: (T, 2)
+    assert np.array_equal(truth.distance(t, one), [project(ln, p).distance
+                                                   for ln, p in zip(lines, one, strict=True)])
+    assert np.array_equal(truth.side(t, one), [-side_of_polyline(ln, p, extend=extend)
+                                               for ln, p in zip(lines, one, strict=True)])
