@@ -26,9 +26,9 @@ from testbed.cameras.detect import MarkerDetector, recover
 from testbed.cameras.localizer import RenderedSource
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.settings import CameraSettings
+from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
-from testbed.scoring.metrics import compute_metrics
 from testbed.settings.scenario import load_scenario
 
 ANCHOR = ("anchor: TinyRenderer 640 x 480 frame ~45 ms, detection a few ms, analytic "
@@ -117,11 +117,11 @@ def realtime_factor(mode: str, duration: float, repeats: int) -> tuple[float, fl
     for _ in range(repeats):
         with build_world(load_scenario(name, [f"duration={duration}"])) as world:
             record = run_world(world)
+            metrics = summarize(world, record)["metrics"]  # the run's own scoring
         walls.append(record.wall_seconds)
     s = record.series
     error = np.linalg.norm(s["measured_xy"] - s["true_xy"], axis=-1).mean()
-    m = compute_metrics(s, world.truth, world.d_min, world.triples)
-    return duration / min(walls), m["straddle_fraction"], 1e3 * error
+    return duration / min(walls), metrics["straddle_fraction"], 1e3 * error
 
 
 def main() -> None:
