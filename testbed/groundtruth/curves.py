@@ -8,7 +8,7 @@ vertex equals its first is closed (the star boundary): it has no ends, and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -192,8 +192,7 @@ def side_of_polyline(polyline, points, *, atol: float = 0.0, extend: bool = True
     pts = _queries(points)
     flat = pts.reshape(1, -1, 2)
     proj = project(line, flat[0])
-    one = Projection(*(np.asarray(value)[None] for value in (
-        proj.distance, proj.point, proj.segment, proj.t, proj.arclength)))
+    one = Projection(**{f.name: getattr(proj, f.name)[None] for f in fields(Projection)})
     return _sides(line[None], flat, one, atol, extend).reshape(pts.shape[:-1])
 
 
