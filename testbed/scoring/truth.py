@@ -37,7 +37,7 @@ from testbed.groundtruth.ftle import Grid, ftle_series
 from testbed.groundtruth.levelset import LevelSet
 from testbed.groundtruth.manifold import manifold
 from testbed.groundtruth.pim import PimError
-from testbed.settings.scenario import Scenario
+from testbed.settings.scenario import Scenario, TracedTruth
 
 __all__ = ["Truth", "CurveTruth", "ManifoldTruth", "PolylineTruth", "RidgeTruth",
            "LevelSetTruth", "TruthRecord", "build_truth", "read_curve", "read_levelset"]
@@ -510,7 +510,7 @@ def build_truth(scn: Scenario, flow: Flow) -> Truth:
     points of one case (docs/design.md "Performance"). Its inputs are the flow's settings and
     data files, the truth's settings, the start point, the duration and d_min; the last
     ``SHARED_TRUTHS`` are kept."""
-    if scn.truth.kind not in ("pim", "ftle-ridge"):
+    if not isinstance(scn.truth, TracedTruth):
         return _build_truth(scn, flow)
     key = repr((scn.flow, scn.truth, _start_point(scn), scn.duration, scn.strategy.team.d_min,
                 sorted((k, f.sha256) for k, f in scn.data_files.items())))

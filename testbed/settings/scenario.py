@@ -57,7 +57,7 @@ from testbed.validation import (
 )
 
 __all__ = [
-    "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "PimTruth",
+    "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "TracedTruth", "PimTruth",
     "CurveFileTruth", "LevelsetTruth", "FtleRidgeTruth",
     "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",

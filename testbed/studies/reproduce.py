@@ -112,9 +112,10 @@ def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: tuple[str, ...
     summaries: list[dict | None] = [None] * len(runs)
     for chunk, worlds, records in batched_runs(scns, progress):
         for i, world, record in zip(chunk, worlds, records, strict=True):
+            _, k, _, run = runs[i]
             summaries[i] = summarize(world, record)
-            with atomic_directory(runs[i][3]) as tmp:
-                write_run(tmp, world, record, summaries[i], figures=runs[i][1] == 0)
+            with atomic_directory(run) as tmp:  # the first reading's run draws its figure
+                write_run(tmp, world, record, summaries[i], figures=k == 0)
     return [(name, reading, summary, first_mode(run, summary["team"]["roles"]))
             for (name, _, reading, run), summary in zip(runs, summaries, strict=True)]
 

@@ -24,7 +24,12 @@ from typing import Any
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.settings.scenario import load_scenario, shipped_scenarios, toml_literal
+from testbed.settings.scenario import (
+    TracedTruth,
+    load_scenario,
+    shipped_scenarios,
+    toml_literal,
+)
 from testbed.settings.seeds import parse_seeds
 from testbed.validation import Origins, build, settings_model
 
@@ -265,7 +270,7 @@ def checked(point: SweepPoint) -> SweepPoint:
     scn = validate_point(point)
     steps = int(round(scn.duration / scn.control_period))
     cost = steps * scn.strategy.team.robots * ROBOT_STEP_SECONDS[scn.backend]
-    if scn.truth.kind in ("pim", "ftle-ridge"):
+    if isinstance(scn.truth, TracedTruth):
         cost += TRACED_TRUTH_SECONDS
     return dataclasses.replace(point, steps=steps, cost=cost)
 
