@@ -161,13 +161,14 @@ def _run_dir(point: SweepPoint, runs_dir: str) -> Path:
     return Path(runs_dir) / (point.run_name or point.point_id)
 
 
-def _row(point: SweepPoint, scn, outcome: dict | Exception, wall: float) -> dict[str, Any]:
+def _row(point: SweepPoint, scn, outcome: dict | BaseException,
+         wall: float | None) -> dict[str, Any]:
     """The table row of ``point``: its id, block, swept values and seed, then the status, error,
     scheduled and simulated seconds, wall time and metrics of its run's summary, or status
     ``error`` and ``outcome``, the exception that stopped it."""
     row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
                            "seed": point.seed}
-    if isinstance(outcome, Exception):
+    if isinstance(outcome, BaseException):
         row.update(status=ERROR, error=f"{type(outcome).__name__}: {outcome}", wall_seconds=wall)
         return row
     row.update(status=outcome["status"], error="", simulated_seconds=outcome["simulated_seconds"],
@@ -379,15 +380,15 @@ def batches(todo: list[SweepPoint], workers: int) -> list[list[SweepPoint]]:
     """``todo`` as tasks for the batch engine, the costliest first (``SweepPoint.cost``): the
     points of one block and scenario (the seeds and trackers of a case, which share its flow
     and truth) in as few batches of at most ``BATCH`` as hold them. Where that makes fewer
-    than ``BALANCE`` tasks per worker, too few to keep every worker busy, each block is split
-    evenly into a multiple of ``workers`` batches instead."""
+    than ``BALANCE`` tasks per worker, too few to keep every worker busy to the end and the
+    rows coming, each block is split evenly into ``BALANCE`` batches per worker instead (one
+    per point, if it has fewer): a worker builds a shared truth once for all its tasks."""
     groups: dict[tuple[str, str], list[SweepPoint]] = {}
     for point in todo:
         groups.setdefault((point.block, point.scenario), []).append(point)
     counts = [math.ceil(len(group) / BATCH) for group in groups.values()]
     if sum(counts) < BALANCE * workers:
-        counts = [min(len(group), workers * count)
-                  for group, count in zip(groups.values(), counts, strict=True)]
+        counts = [min(len(group), BALANCE * workers) for group in groups.values()]
     tasks = []
     for group, count in zip(groups.values(), counts, strict=True):
         size, more = divmod(len(group), count)  # sizes differ by at most one
@@ -420,7 +421,8 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
             if future.status == "finished":
                 yield from result
             else:
-                yield from (_error_row(point, result) for point in futures[future])
+                # the task itself failed (its worker died too often, say)
+                yield from (_row(point, None, result, None) for point in futures[future])
     except BaseException:  # an interrupt, or the consumer stopped: close, then re-raise
         _close(client, cluster, quiet=True)
         with interrupt_first():
@@ -476,10 +478,3 @@ def _close(client, cluster, quiet: bool = False) -> None:
         except BaseException:
             if not quiet:
                 raise
-
-
-def _error_row(point: SweepPoint, error: BaseException) -> dict[str, Any]:
-    """The row of a point whose task itself failed (its worker died too often, say)."""
-    return {"point_id": point.point_id, "block": point.block, **dict(point.params),
-            "seed": point.seed, "status": ERROR,
-            "error": f"{type(error).__name__}: {error}", "wall_seconds": None}

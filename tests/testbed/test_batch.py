@@ -195,7 +195,7 @@ def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_ba
     assert rows[0] == {**run_point(good[0]), "wall_seconds": rows[0]["wall_seconds"]}
 
     few = batches([*good, point(5, block="other"), *[point(s) for s in range(6, 40)]], 2)
-    assert sorted(len(t) for t in few) == [1, 6, 6, 6, 6, 6, 7], "4 tasks: split, 2 per worker"
+    assert sorted(len(t) for t in few) == [1, 4, 4, 4, 5, 5, 5, 5, 5], "4 tasks: 4 a worker"
     assert all(len({(p.block, p.scenario) for p in t}) == 1 for t in few)
     assert [len(t) for t in batches(good, 8)] == [1, 1, 1]
     cases = [point(s, block=f"case{s % 9}") for s in range(9 * 6)]
@@ -212,7 +212,7 @@ def test_a_sweep_starts_its_costliest_batches_first():
     star, arena = point("star", "star"), point("arena", "arena-star")
     traced = point("traced", "saddle", PIM_SADDLE)
     assert star.cost < traced.cost and star.cost < arena.cost
-    tasks = batches([star, arena, traced] * 4, 1)
+    tasks = batches([star, arena, traced] * 4, 1)  # few: a task a point
     assert [t[0].block for t in tasks] == sorted(
-        ["star", "arena", "traced"], key=lambda b: -{"star": star, "arena": arena,
-                                                    "traced": traced}[b].cost)
+        ["star", "arena", "traced"] * 4, key=lambda b: -{"star": star, "arena": arena,
+                                                        "traced": traced}[b].cost)
