@@ -285,6 +285,9 @@ def _client(scheduler: str | None, workers: int | None):
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address="127.0.0.1:0")
     client = Client(cluster)
+    from testbed.studies.quiet_workers import QuietWorkers
+
+    client.register_plugin(QuietWorkers())
     tqdm.write(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
     return client, cluster
 
@@ -463,14 +466,21 @@ _SHUTDOWN_LOGGERS = ("distributed", "tornado")
 (an ``as_completed`` task still waiting on the scheduler)."""
 
 
+def _shutdown_loggers() -> list[logging.Logger]:
+    """Dask's and tornado's loggers in this process, each by name (Dask's logging set-up gives
+    some of their children levels of their own)."""
+    return [logging.getLogger(name) for name in [*_SHUTDOWN_LOGGERS,
+                                                 *logging.root.manager.loggerDict]
+            if name.split(".")[0] in _SHUTDOWN_LOGGERS]
+
+
 def _close(client, cluster, quiet: bool = False) -> None:
     """Close the client, then the cluster; ``quiet`` (while an error unwinds) lets no failure
     of either, nor a second interrupt, replace the error that is reported, and silences Dask's
     and tornado's loggers first, so that the one-line report is all the command prints."""
     if quiet:  # Dask's logging set-up gives some of their children levels of their own
-        for name in [*_SHUTDOWN_LOGGERS, *logging.root.manager.loggerDict]:
-            if name.split(".")[0] in _SHUTDOWN_LOGGERS:
-                logging.getLogger(name).disabled = True
+        for logger in _shutdown_loggers():
+            logger.disabled = True
     for part in (client, cluster):
         try:
             if part is not None:

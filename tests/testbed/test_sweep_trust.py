@@ -303,6 +303,17 @@ def test_ctrl_c_during_a_sweep_closes_its_cluster_and_leaves_complete_rows(tmp_p
     assert sorted(r["point_id"] for r in _rows(out)) == sorted(p.point_id for p in spec.points)
 
 
+def test_the_embedded_clusters_workers_log_only_critical_errors():
+    # a worker's heartbeat to the scheduler a Ctrl-C closed printed its traceback after the
+    # interrupt's one line (CI, test_ctrl_c_during_a_sweep...)
+    client, cluster = sweep._client(None, 1)
+    try:
+        levels = client.run(lambda: logging.getLogger("distributed.worker").getEffectiveLevel())
+    finally:
+        sweep._close(client, cluster)
+    assert list(levels.values()) == [logging.CRITICAL]
+
+
 def test_a_close_after_an_interrupt_leaves_no_traceback_from_dask_or_tornado():
     # CI caught it once: an as_completed task still waiting on the scheduler when the client
     # closed, logged by tornado.application (its own level, under Dask's logging set-up) with
