@@ -5,7 +5,8 @@ the figure is robot control steps per second (B x 3 x 1200 / wall), beside the s
 one after another (``run_world``), the goal (3e6, about 100x the 3.1e4 of one run alone) and
 the arithmetic limit: the flow evaluations of one robot control step (4 per RK4 substep,
 1 for the probe) times the cost of one evaluation of the compiled kernel. Where the time
-goes is printed too: the teams' strategies (``runner.decide``), the one compiled
+goes is printed too: the teams' strategies (``runner.decide_all``) and, within them, the
+trackers' commands (batched by ``command_trackers``, docs/trackers.md "Batches"), the one compiled
 integration of the batch (``advance_together``) and the rest of each run's ``Stepper``
 (sensing, recording, domain checks). Memory: the recorded series per run and the process's
 peak resident set so far. On a shared machine the wall-clock figures carry the others' load;
@@ -27,6 +28,7 @@ import time
 import numba
 import numpy as np
 
+import robots.team.engine as engine
 import testbed.run.batch as batch
 import testbed.scoring.truth as truths
 from testbed.run.rundir import summarize
@@ -61,33 +63,40 @@ def evaluation_cost(scenario: str = "star", n: int = 200_000) -> float:
     return (time.perf_counter() - started) / n
 
 
+TIMED = {"decide": (batch, "decide_all"), "trackers": (engine, "command_trackers"),
+         "advance": (batch, "advance_together")}
+"""The functions timed inside the batch engine: the teams' strategies, the trackers' commands
+within them (``robots.team.tracker.command_trackers``, as the chains call it) and the one
+compiled integration."""
+
+
 class Timers:
-    """Wall seconds spent in ``decide`` and ``advance_together`` inside the batch engine."""
+    """Wall seconds spent in each of ``TIMED``'s functions while the block runs."""
 
     def __init__(self) -> None:
-        self.decide = self.advance = 0.0
-        self._decide, self._advance = batch.decide, batch.advance_together
+        self.seconds = dict.fromkeys(TIMED, 0.0)
+        self._originals = {key: getattr(module, name) for key, (module, name) in TIMED.items()}
+
+    def _timed(self, key: str):
+        original = self._originals[key]
+
+        def timed(*args):
+            started = time.perf_counter()
+            try:
+                return original(*args)
+            finally:
+                self.seconds[key] += time.perf_counter() - started
+
+        return timed
 
     def __enter__(self) -> Timers:
-        def decide(*args):
-            started = time.perf_counter()
-            try:
-                return self._decide(*args)
-            finally:
-                self.decide += time.perf_counter() - started
-
-        def advance(*args):
-            started = time.perf_counter()
-            try:
-                return self._advance(*args)
-            finally:
-                self.advance += time.perf_counter() - started
-
-        batch.decide, batch.advance_together = decide, advance
+        for key, (module, name) in TIMED.items():
+            setattr(module, name, self._timed(key))
         return self
 
     def __exit__(self, *exc) -> None:
-        batch.decide, batch.advance_together = self._decide, self._advance
+        for key, (module, name) in TIMED.items():
+            setattr(module, name, self._originals[key])
 
 
 def measure(size: int) -> dict:
@@ -111,7 +120,7 @@ def measure(size: int) -> dict:
     steps = sum(len(r.series["t"]) * r.series["true_xy"].shape[1] for r in records)
     return {"size": size, "steps": steps, "wall": wall, "alone": alone, "cpu": cpu,
             "alone_cpu": alone_cpu,
-            "decide": timers.decide, "advance": timers.advance,
+            **timers.seconds,
             "series_mb": sum(v.nbytes for v in records[0].series.values()) / 1e6,
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3}
 
@@ -148,16 +157,17 @@ def main() -> None:
     print("steps/s: robot control steps per second, wall clock (CPU time); the shares are of the "
           "lockstep batch's wall time")
     print(f"{'batch':>5} {'steps/s':>18} {'alone':>18} {'speedup':>7} {'goal':>6} "
-          f"{'of limit':>8} {'strategy':>8} {'physics':>7} {'stepper':>7} "
+          f"{'of limit':>8} {'strategy':>8} {'trackers':>8} {'physics':>7} {'stepper':>7} "
           f"{'series/run':>10} {'peak RSS':>8}")
     for size in SIZES:
         m = measure(size)
         rate, alone = m["steps"] / m["wall"], m["steps"] / m["alone"]
         cpu_rate, alone_cpu = m["steps"] / m["cpu"], m["steps"] / m["alone_cpu"]
-        shares = [m["decide"], m["advance"], m["wall"] - m["decide"] - m["advance"]]
+        shares = [m["decide"], m["trackers"], m["advance"],
+                  m["wall"] - m["decide"] - m["advance"]]
         cells = (" ".join(f"{x / m['wall']:>{w}.0%}"
-                          for x, w in zip(shares, (8, 7, 7), strict=True))
-                 if m["decide"] else f"{'(alone: no lockstep)':>24}")
+                          for x, w in zip(shares, (8, 8, 7, 7), strict=True))
+                 if m["advance"] else f"{'(alone: no lockstep)':>33}")
         print(f"{size:>5} {rate:>8.3g} ({cpu_rate:>7.3g}) {alone:>8.3g} ({alone_cpu:>7.3g}) "
               f"{rate / alone:>6.2f}x {GOAL:>6.0e} {cpu_rate / limit:>7.1%} {cells} "
               f"{m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB")

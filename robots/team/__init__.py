@@ -5,7 +5,7 @@ copy-per-robot team behind a radio (docs/design.md "One formation, pluggable tra
 Trackers (``robots.trackers``) plug into the engine through ``robots.team.tracker``.
 """
 
-from robots.team.contract import Mode, TeamCommand, TeamObservation, TeamStrategy
+from robots.team.contract import Mode, TeamCommand, TeamObservation, TeamStrategy, step_teams
 from robots.team.settings import TeamSettings
 
-__all__ = ["Mode", "TeamCommand", "TeamObservation", "TeamStrategy", "TeamSettings"]
+__all__ = ["Mode", "TeamCommand", "TeamObservation", "TeamStrategy", "TeamSettings", "step_teams"]

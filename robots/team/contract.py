@@ -10,6 +10,7 @@ guesses them from names or indices.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
@@ -17,9 +18,10 @@ from typing import Any
 import numpy as np
 
 from robots.team.formation import Formation, chain
+from robots.team.grouping import in_groups
 from robots.team.settings import TeamSettings
 
-__all__ = ["Mode", "TeamObservation", "TeamCommand", "TeamStrategy"]
+__all__ = ["Mode", "TeamObservation", "TeamCommand", "TeamStrategy", "step_teams"]
 
 
 class Mode(IntEnum):
@@ -131,3 +133,20 @@ class TeamStrategy(ABC):
     @abstractmethod
     def step(self, obs: TeamObservation) -> TeamCommand:
         """Commands for the next control period from the latest observations."""
+
+    @classmethod
+    def step_all(cls, teams: Sequence[TeamStrategy], observations: Sequence[TeamObservation]
+                 ) -> list[TeamCommand]:
+        """``step`` of many teams of this class at once, each command bit for bit that team's own
+        ``step`` (docs/trackers.md "Batches"); by default one after another."""
+        return [team.step(obs) for team, obs in zip(teams, observations, strict=True)]
+
+
+def step_teams(teams: Sequence[TeamStrategy], observations: Sequence[TeamObservation]
+               ) -> list[TeamCommand]:
+    """Each team's ``step`` on its observation, in order, the teams of one class together
+    (``TeamStrategy.step_all``)."""
+    if len(teams) == 1:  # a run's one team, every period
+        return [teams[0].step(observations[0])]
+    return in_groups(list(zip(teams, observations, strict=True)), lambda pair: type(pair[0]),
+                     lambda pairs: type(pairs[0][0]).step_all(*zip(*pairs, strict=True)))

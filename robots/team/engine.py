@@ -31,7 +31,8 @@ and the paper tracker this is the paper's strategy, command for command.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,13 @@ from robots.team.formation import Formation, chain, chain_over, reformed
 from robots.team.goto import goto_velocity, saturate
 from robots.team.settings import TeamSettings
 from robots.team.straddler import SWITCHING, outrun
-from robots.team.tracker import Tracker, TripleView, triple_samples
+from robots.team.tracker import (
+    Tracker,
+    TrackerCommand,
+    TripleView,
+    command_trackers,
+    triple_samples,
+)
 
 __all__ = ["StraddleChain"]
 
@@ -168,7 +175,25 @@ class StraddleChain(TeamStrategy):
 
     def step(self, obs: TeamObservation) -> TeamCommand:
         """Commands for the next control period (module docstring)."""
-        s, f = self._settings, self._chain
+        return self._finish([self.tracker_for[c].command(view)
+                             for c, view in zip(self._chain.trackers, self._take_in(obs),
+                                                strict=True)])
+
+    @classmethod
+    def step_all(cls, teams: Sequence[StraddleChain], observations: Sequence[TeamObservation]
+                 ) -> list[TeamCommand]:
+        """``step`` of each chain, the trackers of all of them commanded together
+        (``command_trackers``: those of one class and batch key as one array computation,
+        docs/trackers.md "Batches"); each chain's command is bit for bit its own ``step``."""
+        views = [team._take_in(obs) for team, obs in zip(teams, observations, strict=True)]
+        trackers = [team.tracker_for[c] for team in teams for c in team._chain.trackers]
+        commands = iter(command_trackers(trackers, [view for own in views for view in own]))
+        return [team._finish(list(islice(commands, len(own))))
+                for team, own in zip(teams, views, strict=True)]
+
+    def _take_in(self, obs: TeamObservation) -> list[TripleView]:
+        """Steps 1 and 2 up to the trackers: the samples taken in, each tracker's view renewed."""
+        f = self._chain
         n = f.size
         shapes = (obs.position.shape, obs.flow.shape, obs.stamp.shape)
         if shapes != ((n, 2), (n, 2), (n,)):
@@ -179,8 +204,17 @@ class StraddleChain(TeamStrategy):
             self._commanded = [(cx + hx * dt, cy + hy * dt) for (cx, cy), (hx, hy)
                                in zip(self._commanded, self._held, strict=True)]
         self._last_t = obs.t
+        fresh = self._samples.receive(obs.position, obs.flow, obs.stamp)
+        for j, (c, view) in enumerate(zip(f.trackers, self._views, strict=True)):
+            view.renew(np.array(self._commanded[j]))
+            if fresh[c]:
+                self._commanded[j] = (0.0, 0.0)
+        return self._views
+
+    def _finish(self, commands: list[TrackerCommand]) -> TeamCommand:
+        """Steps 2 to 4 from the trackers' ``commands`` on this period's views."""
+        s, f = self._settings, self._chain
         samples = self._samples
-        fresh = samples.receive(obs.position, obs.flow, obs.stamp)
         x, u = samples.position[0], samples.flow[0]
         here = x.tolist()
 
@@ -188,12 +222,7 @@ class StraddleChain(TeamStrategy):
         there: list[tuple[float, float] | list[float]] = list(here)
         low, high = -s.d_min, s.d_min
         ends, moves, normals = [], [], []
-        for j, c in enumerate(f.trackers):
-            view = self._views[j]
-            view.renew(np.array(self._commanded[j]))
-            if fresh[c]:
-                self._commanded[j] = (0.0, 0.0)
-            command = self.tracker_for[c].command(view)
+        for c, command in zip(f.trackers, commands, strict=True):
             normal, move = command.normal, command.velocity
             if c in self._turned and self._handed:
                 # a triple re-formed after a loss: its straddlers are not yet across, so n is

@@ -18,7 +18,7 @@ __all__ = ["SEGMENT_PATHS", "segment_fractions", "discretize", "discretize_throu
            "through_fractions", "projected_normal", "lookahead_target"]
 
 Layer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""Lays J_t as (M, 2) points from x_L, x_C, x_R (each (2,))."""
+"""Lays J_t as (..., M, 2) points from x_L, x_C, x_R (each (..., 2))."""
 
 
 def segment_fractions(points: int) -> np.ndarray:
@@ -29,8 +29,10 @@ def segment_fractions(points: int) -> np.ndarray:
 
 
 def discretize(x_l: np.ndarray, x_r: np.ndarray, fractions: np.ndarray) -> np.ndarray:
-    """(M, 2) the eps_t discretization q_k = x_L + f_k (x_R - x_L) of J_t."""
-    return x_l + fractions * (x_r - x_l)
+    """(..., M, 2) the eps_t discretization q_k = x_L + f_k (x_R - x_L) of J_t, for x_L and
+    x_R (..., 2) (leading axes: many segments at once)."""
+    x_l = x_l[..., None, :]
+    return x_l + fractions * (x_r[..., None, :] - x_l)
 
 
 def through_fractions(points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -41,12 +43,14 @@ def through_fractions(points: int) -> tuple[np.ndarray, np.ndarray]:
 
 def discretize_through(x_l: np.ndarray, x_c: np.ndarray, x_r: np.ndarray,
                        fractions: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """(M, 2) J_t as the PIM triple's path x_L -> x_C -> x_R (Sec. III-A: x_C is the
-    triple's interior point on J), C at node (M - 1) // 2; collinear C gives the
-    paper's straight segment. ``fractions`` from ``through_fractions(M)``."""
+    """(..., M, 2) J_t as the PIM triple's path x_L -> x_C -> x_R (Sec. III-A: x_C is the
+    triple's interior point on J), C at node (M - 1) // 2, for x_L, x_C, x_R (..., 2)
+    (leading axes: many segments at once); collinear C gives the paper's straight segment.
+    ``fractions`` from ``through_fractions(M)``."""
     left, right = fractions
+    x_l, x_c, x_r = x_l[..., None, :], x_c[..., None, :], x_r[..., None, :]
     # x_C itself, not x_L + 1 (x_C - x_L), so that C's own sample is met exactly
-    return np.concatenate([x_l + left * (x_c - x_l), x_c[None], x_c + right * (x_r - x_c)])
+    return np.concatenate([x_l + left * (x_c - x_l), x_c, x_c + right * (x_r - x_c)], axis=-2)
 
 
 def _through_tracker(points: int) -> Layer:

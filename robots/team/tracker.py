@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, NamedTuple
@@ -20,10 +20,11 @@ import numpy as np
 
 from robots.estimators.flow_fit import AffineFlow, fit_affine
 from robots.estimators.history import SampleHistory
+from robots.team.grouping import in_groups
 from robots.team.settings import TeamSettings
 
 __all__ = ["TripleSamples", "TripleView", "TrackerCommand", "Tracker", "TrackerSpec",
-           "flow_normal"]
+           "command_trackers", "flow_normal"]
 
 
 def _oriented(vector: np.ndarray, across: np.ndarray) -> np.ndarray | None:
@@ -191,9 +192,21 @@ class TrackerCommand(NamedTuple):
 class Tracker(ABC):
     """How one tracker robot C moves; it keeps its own state between periods."""
 
+    batch_key: Hashable | None = None
+    """Trackers of one class whose ``batch_key`` is equal and not None are commanded together,
+    by ``command_batch`` (``command_trackers``); None, the default: one at a time."""
+
     @abstractmethod
     def command(self, view: TripleView) -> TrackerCommand:
         """C's command for the next period."""
+
+    @classmethod
+    def command_batch(cls, trackers: Sequence[Tracker], views: Sequence[TripleView]
+                      ) -> list[TrackerCommand]:
+        """The commands of ``trackers`` of this class and one ``batch_key`` on their ``views``,
+        each bit for bit its own ``command`` (docs/trackers.md "Batches"); by default one by
+        one. A tracker that overrides it computes them along an array axis."""
+        return [tracker.command(view) for tracker, view in zip(trackers, views, strict=True)]
 
     def take_over(self, donors: Mapping[int, Tracker], t: float, x: np.ndarray,
                   u: np.ndarray) -> bool:
@@ -204,6 +217,18 @@ class Tracker(ABC):
         where the boundary is relative to its robot, so that the engine need not first send it
         to its J_hat centre; by default nothing is handed over (False)."""
         return False
+
+
+def command_trackers(trackers: Sequence[Tracker], views: Sequence[TripleView]
+                     ) -> list[TrackerCommand]:
+    """Each tracker's command on its view, in order: those of one class and one ``batch_key``
+    together (``Tracker.command_batch``), the others one by one."""
+    def key(tracker: Tracker) -> Hashable:
+        return (type(tracker), tracker.batch_key) if tracker.batch_key is not None else \
+            id(tracker)
+
+    return in_groups(list(zip(trackers, views, strict=True)), lambda pair: key(pair[0]),
+                     lambda pairs: type(pairs[0][0]).command_batch(*zip(*pairs, strict=True)))
 
 
 @dataclass(frozen=True)

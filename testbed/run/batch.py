@@ -2,18 +2,21 @@
 (docs/design.md "Performance").
 
 Runs whose simulators share a ``batch_key`` (kinematic, one compiled flow kernel, one period
-and RK4 step) go in lockstep: each period every run's teams decide on what their robots sensed
-(``runner.decide``: the ``robots/`` strategies themselves, one object per team as in a run
-alone), one compiled call integrates the robots of all of them (``advance_together``), and each
-run's ``Stepper`` records its period and senses the next. A run that ends leaves the batch; the
-others go on. A run no batch can take (the arena, a flow without a kernel), or that has no
-partner, runs alone through ``run_world``. Every run draws from its own random streams in its
-own order, so each record is bit for bit the record of the run done alone.
+and RK4 step) go in lockstep. Each period the teams of all of them decide together on what their
+robots sensed (``runner.decide_all``): the ``robots/`` strategies themselves, one object per team
+as in a run alone, stepped by class (``robots.team.step_teams``), so that trackers that can share
+array work do (docs/trackers.md "Batches": the paper tracker's segments, IDW and q_B for every
+chain of the batch at once). Then one compiled call integrates the robots of all of them
+(``advance_together``), and each run's ``Stepper`` records its period and senses the next. A run
+that ends leaves the batch; the others go on. A run no batch can take (the arena, a flow without
+a kernel), or that has no partner, runs alone through ``run_world``. Every run draws from its own
+random streams in its own order, so each record is bit for bit the record of the run done alone.
 
-What it buys is bounded: the strategies and each run's stepper stay Python per run (about nine
-tenths of a period, ``benchmarks/batch_engine.py``); only the physics is shared, and, when the
-runs are built, a traced truth (``testbed.scoring.truth.build_truth``). Sweeps, comparisons and
-reproductions run on it (``batched_runs``; docs/design.md "Studies: many runs").
+What it buys is bounded: each chain's own bookkeeping (its samples, its straddlers' switching)
+and each run's stepper stay Python per run (``benchmarks/batch_engine.py``); the shared work is
+the physics, the batchable trackers' arrays and, when the runs are built, a traced truth
+(``testbed.scoring.truth.build_truth``). Sweeps, comparisons and reproductions run on it
+(``batched_runs``; docs/design.md "Studies: many runs").
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from tqdm import tqdm
 
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
-from testbed.run.runner import RunRecord, Stepper, decide, run_world
+from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
 from testbed.run.world import World, build_world
 from testbed.settings.scenario import Scenario
 from testbed.sim.kinematic import advance_together, batch_key
@@ -70,7 +73,7 @@ def _lockstep(worlds: list[World]) -> list[RunRecord]:
     sensing = [stepper.reset() for stepper in steppers]
     running = [i for i, stepper in enumerate(steppers) if not stepper.done]
     while running:
-        commands = [decide(worlds[i], sensing[i]) for i in running]
+        commands = decide_all([worlds[i] for i in running], [sensing[i] for i in running])
         advance_together([worlds[i].simulator for i in running],
                          [(speed, heading) for speed, heading, *_ in commands])
         for i, command in zip(running, commands, strict=True):

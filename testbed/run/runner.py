@@ -30,12 +30,13 @@ the random streams are drawn exactly as many times as there are recorded periods
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
-from robots.team import TeamCommand, TeamObservation
+from robots.team import TeamCommand, TeamObservation, step_teams
 from testbed.run.world import World
 from testbed.scoring.verdict import exit_status
 from testbed.sensors.localizer import LocalizerReading
@@ -43,7 +44,8 @@ from testbed.settings.scenario import Scenario
 from testbed.sim.base import Fault
 from testbed.sim.faults import all_inside
 
-__all__ = ["RunRecord", "Sensing", "Stepper", "control_periods", "decide", "run_world"]
+__all__ = ["Decision", "RunRecord", "Sensing", "Stepper", "control_periods", "decide", "decide_all",
+           "run_world"]
 
 
 @dataclass
@@ -87,19 +89,39 @@ def control_periods(scn: Scenario) -> int:
     return int(round(scn.duration / scn.control_period))
 
 
-def decide(world: World, sensing: Sensing) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                    np.ndarray, np.ndarray]:
-    """The onboard software's turn: every team's strategy on what it knows. Returns speed,
-    heading, mode, saturated (N,) and each team's estimate (teams, 2), as ``Stepper.step``
-    takes them."""
+Decision = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""speed, heading, mode, saturated (N,) and each team's estimate (teams, 2), as ``Stepper.step``
+takes them."""
+
+
+def decide(world: World, sensing: Sensing) -> Decision:
+    """The onboard software's turn: every team's strategy on what it knows."""
+    return decide_all([world], [sensing])[0]
+
+
+def decide_all(worlds: Sequence[World], sensings: Sequence[Sensing]) -> list[Decision]:
+    """``decide`` for many worlds at once (the batch engine): the teams of all of them that hear
+    their robots directly step together, those of one class as one (``robots.team.step_teams``);
+    a team behind a radio steps on what it heard. Each decision is bit for bit the world's own."""
+    pairs = list(zip(worlds, sensings, strict=True))
+    direct = [(strategy, sensing.observation(team)) for world, sensing in pairs
+              for team, strategy, heard in zip(world.teams, world.strategies, sensing.heard,
+                                               strict=True) if heard is None]
+    stepped = iter(step_teams(*zip(*direct, strict=True)) if direct else ())
+    return [_decision(world, [next(stepped) if heard is None else
+                              strategy.step_views(sensing.t, *heard)
+                              for strategy, heard in zip(world.strategies, sensing.heard,
+                                                         strict=True)])
+            for world, sensing in pairs]
+
+
+def _decision(world: World, commands: list[TeamCommand]) -> Decision:
     n = len(world.initial_poses)
     speed, heading = np.zeros(n), np.zeros(n)
     mode, saturated = np.zeros(n, dtype=np.int8), np.zeros(n, dtype=bool)
     estimate = np.zeros((len(world.strategies), 2))
-    for i, (team, strategy, heard) in enumerate(zip(world.teams, world.strategies,
-                                                    sensing.heard, strict=True)):
-        cmd: TeamCommand = (strategy.step(sensing.observation(team)) if heard is None
-                            else strategy.step_views(sensing.t, *heard))
+    for i, (team, strategy, cmd) in enumerate(zip(world.teams, world.strategies, commands,
+                                                  strict=True)):
         speed[team], heading[team] = cmd.speed, cmd.heading
         mode[team], saturated[team] = cmd.mode, cmd.saturated
         estimate[i] = strategy.estimate

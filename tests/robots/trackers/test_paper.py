@@ -44,7 +44,8 @@ def _rule_on_segment(rule, samples, points=41):
     x, u = samples.position[0], samples.flow[0]
     segment = discretize(x[0], x[2], segment_fractions(points))
     segment_flow = idw_interpolate(segment, samples.sample_position, samples.sample_flow)
-    return select_q_b(segment, segment_flow, x[1], u[1], rule)
+    (picked,) = select_q_b(segment[None], segment_flow[None], x[1:2], u[1:2], rule)
+    return picked
 
 
 def test_cosine_rule_returns_the_tracker_whenever_its_sample_is_on_the_segment():
