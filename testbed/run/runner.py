@@ -103,24 +103,24 @@ def decide_all(worlds: Sequence[World], sensings: Sequence[Sensing]) -> list[Dec
     """``decide`` for many worlds at once (the batch engine): the teams of all of them that hear
     their robots directly step together, those of one class as one (``robots.team.step_teams``);
     a team behind a radio steps on what it heard. Each decision is bit for bit the world's own."""
-    pairs = list(zip(worlds, sensings, strict=True))
-    direct = [(strategy, sensing.observation(team)) for world, sensing in pairs
-              for team, strategy, heard in zip(world.teams, world.strategies, sensing.heard,
+    runs = [(world, sensing, world.teams) for world, sensing in zip(worlds, sensings, strict=True)]
+    direct = [(strategy, sensing.observation(team)) for world, sensing, teams in runs
+              for team, strategy, heard in zip(teams, world.strategies, sensing.heard,
                                                strict=True) if heard is None]
     stepped = iter(step_teams(*zip(*direct, strict=True)) if direct else ())
-    return [_decision(world, [next(stepped) if heard is None else
-                              strategy.step_views(sensing.t, *heard)
-                              for strategy, heard in zip(world.strategies, sensing.heard,
-                                                         strict=True)])
-            for world, sensing in pairs]
+    return [_decision(world, teams, [next(stepped) if heard is None else
+                                     strategy.step_views(sensing.t, *heard)
+                                     for strategy, heard in zip(world.strategies, sensing.heard,
+                                                                strict=True)])
+            for world, sensing, teams in runs]
 
 
-def _decision(world: World, commands: list[TeamCommand]) -> Decision:
+def _decision(world: World, teams: list[slice], commands: list[TeamCommand]) -> Decision:
     n = len(world.initial_poses)
     speed, heading = np.zeros(n), np.zeros(n)
     mode, saturated = np.zeros(n, dtype=np.int8), np.zeros(n, dtype=bool)
     estimate = np.zeros((len(world.strategies), 2))
-    for i, (team, strategy, cmd) in enumerate(zip(world.teams, world.strategies, commands,
+    for i, (team, strategy, cmd) in enumerate(zip(teams, world.strategies, commands,
                                                   strict=True)):
         speed[team], heading[team] = cmd.speed, cmd.heading
         mode[team], saturated[team] = cmd.mode, cmd.saturated
