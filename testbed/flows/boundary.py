@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points, jit, leading_shape, stack_matrix, stack_vector
 from testbed.flows.base import Box, CompiledFlow, Flow
+from testbed.flows.compiled import njit_by_content
 from testbed.flows.curves import AnalyticCurve, SineCurve, StarCurve
 from testbed.flows.saddle import ARENA
 
@@ -101,7 +101,7 @@ def _boundary_kernel(terms_fn):
     if terms_fn not in _KERNELS:
         combine = jit(_boundary_velocity)
 
-        @numba.njit
+        @njit_by_content
         def kernel(t, x, y, p):
             g, gx, gy, _, _, _ = terms_fn(x, y, p[2:])
             return combine(p[0], p[1], g, gx, gy)

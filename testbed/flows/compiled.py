@@ -7,6 +7,14 @@ per-process id, so such a cache is written and never read: every run paid second
 at its start (docs/design.md "Performance"); and it keys a function by its own bytecode only, so
 a change in a function it calls goes unseen. ``cached_jit`` keys the cache by what the machine
 code depends on instead.
+
+numba also names a function's machine code by its qualified name and a counter of the process
+that compiled it. Two closures of one factory over different kernels (the boundary flows'
+kernels, the loops built per kernel) share the qualified name, so two processes can give them
+one symbol. A process that compiles one and loads the other from the cache then runs one body
+for both: a star run loaded its sampler beside a sine one compiled in the same process and
+sampled the sine flow (numba issue 10486). ``njit_by_content`` and ``cached_jit`` therefore name
+a closure by what its machine code depends on: closures that differ in content differ in name.
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import numpy as np
 from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
 
-__all__ = ["cached_jit"]
+__all__ = ["cached_jit", "njit_by_content"]
 
 
 def _source(path: str, hasher) -> None:
@@ -71,13 +79,35 @@ class _Cache(FunctionCache):
         return sig, codegen.magic_tuple(), hasher.hexdigest()
 
 
+def _named_by_content(fn: Callable, options: dict) -> Callable:
+    """``fn``, renamed (once) when a factory made it (its qualified name has ``<locals>``): the
+    name gets the digest of ``_fingerprint`` and of the numba ``options`` it is compiled with,
+    so that a loop built both serial and parallel is two names and two cache entries (module
+    docstring)."""
+    if "<locals>" in fn.__qualname__ and not getattr(fn, "_named_by_content", False):
+        hasher = hashlib.sha256(repr(sorted(options.items())).encode())
+        _fingerprint(fn, hasher, set())
+        fn.__qualname__ = f"{fn.__qualname__}_{hasher.hexdigest()[:16]}"
+        fn._named_by_content = True
+    return fn
+
+
+def njit_by_content(fn: Callable | None = None, **options) -> Callable:
+    """``numba.njit(**options)(fn)`` for a function a factory makes, named by its content
+    (module docstring); usable as ``@njit_by_content`` and ``@njit_by_content(**options)``."""
+    if fn is None:
+        return lambda fn: njit_by_content(fn, **options)
+    return numba.njit(**options)(_named_by_content(fn, options))
+
+
 def cached_jit(fn: Callable, **options) -> Callable:
     """``numba.njit(**options)(fn)`` cached on disk: a later process loads the machine code
     instead of compiling it again, also for a closure over compiled kernels, and a change in a
-    function it calls compiles it anew (numba's own key misses both). Where the package folder
-    is not writable numba caches in NUMBA_CACHE_DIR or the user's cache folder; where nothing
-    is, each process compiles, as without a cache."""
-    dispatcher = numba.njit(**options)(fn)
+    function it calls compiles it anew (numba's own key misses both); a closure is named by its
+    content (module docstring). Where the package folder is not writable numba caches in
+    NUMBA_CACHE_DIR or the user's cache folder; where nothing is, each process compiles, as
+    without a cache."""
+    dispatcher = njit_by_content(fn, **options)
     try:
         dispatcher._cache = _Cache(dispatcher.py_func)
     except RuntimeError:  # numba: "no locator available" (no writable cache folder)

@@ -12,11 +12,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from testbed.flows._kernels import as_points
 from testbed.flows.base import Box, CompiledFlow, Flow
+from testbed.flows.compiled import njit_by_content
 from testbed.flows.curves import AnalyticCurve
 
 __all__ = ["ArenaTransform", "MappedCurve", "ScaledFlow", "TimeReversed"]
@@ -100,7 +100,7 @@ _REVERSED: dict = {}
 def _scaled_kernel(inner):
     if inner not in _SCALED:
 
-        @numba.njit
+        @njit_by_content
         def kernel(t, x, y, p):
             length, time, c, s = p[0], p[1], p[4], p[5]
             dx, dy = x - p[2], y - p[3]
@@ -115,7 +115,7 @@ def _scaled_kernel(inner):
 def _reversed_kernel(inner):
     if inner not in _REVERSED:
 
-        @numba.njit
+        @njit_by_content
         def kernel(t, x, y, p):
             u, v = inner(-t, x, y, p)
             return -u, -v

@@ -52,9 +52,27 @@ print(json.dumps({"result": [times.tolist(), walls.tolist()],
 """
 
 
-def _run(code, cache_dir, **env) -> dict:
+SAMPLE = """
+import json, sys
+import numpy as np
+from testbed.sensors.probe import kernel_sampler
+from testbed.settings.scenario import build_flow, load_scenario
+
+xy = np.array([[3.75, 2.7], [4.05, 2.7], [1.0, 1.0]])
+found = {}
+for name in sys.argv[1:]:
+    flow = build_flow(load_scenario(name))
+    compiled = flow.compiled()
+    sampler = kernel_sampler(compiled.kernel)
+    right = np.array_equal(sampler(compiled.params, 0.0, xy), flow.velocity(0.0, xy))
+    found[name] = {"right": bool(right), "hits": sum(sampler.stats.cache_hits.values())}
+print(json.dumps(found))
+"""
+
+
+def _run(code, cache_dir, *args, **env) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), **env)
-    out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", code, *args], env=env, check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.splitlines()[-1])
 
@@ -85,6 +103,16 @@ def test_a_second_process_loads_the_escape_loop_from_disk_and_finds_the_same(tmp
     assert (second["hits"], second["misses"]) == (1, 0)
     assert second["result"] == first["result"]
     assert first["result"][1] != [-1, -1, -1]  # something escaped: the loop ran
+
+
+def test_a_loop_loaded_from_disk_beside_one_compiled_here_runs_its_own_kernel(tmp_path):
+    """The star's and the sine's kernels are closures of one factory. Before they were named by
+    their content, this process compiled the sine's sampler, loaded the star's (compiled by the
+    first process) and sampled the sine flow at the star's points (numba issue 10486;
+    testbed/flows/compiled.py)."""
+    assert _run(SAMPLE, tmp_path, "star") == {"star": {"right": True, "hits": 0}}
+    assert _run(SAMPLE, tmp_path, "sine", "star") == {"sine": {"right": True, "hits": 0},
+                                                       "star": {"right": True, "hits": 1}}
 
 
 def _key(dispatcher) -> str:
