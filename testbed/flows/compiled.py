@@ -13,8 +13,9 @@ that compiled it. Two closures of one factory over different kernels (the bounda
 kernels, the loops built per kernel) share the qualified name, so two processes can give them
 one symbol. A process that compiles one and loads the other from the cache then runs one body
 for both: a star run loaded its sampler beside a sine one compiled in the same process and
-sampled the sine flow (numba issue 10486). ``njit_by_content`` and ``cached_jit`` therefore name
-a closure by what its machine code depends on: closures that differ in content differ in name.
+sampled the sine flow (docs/changes.md "A compiled loop loaded from the cache ran another flow's
+kernel"). ``njit_by_content`` and ``cached_jit`` therefore name a closure by what its machine
+code depends on: closures that differ in content differ in name.
 """
 
 from __future__ import annotations

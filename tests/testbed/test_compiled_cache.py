@@ -108,8 +108,8 @@ def test_a_second_process_loads_the_escape_loop_from_disk_and_finds_the_same(tmp
 def test_a_loop_loaded_from_disk_beside_one_compiled_here_runs_its_own_kernel(tmp_path):
     """The star's and the sine's kernels are closures of one factory. Before they were named by
     their content, this process compiled the sine's sampler, loaded the star's (compiled by the
-    first process) and sampled the sine flow at the star's points (numba issue 10486;
-    testbed/flows/compiled.py)."""
+    first process) and sampled the sine flow at the star's points (docs/changes.md "A compiled
+    loop loaded from the cache ran another flow's kernel")."""
     assert _run(SAMPLE, tmp_path, "star") == {"star": {"right": True, "hits": 0}}
     assert _run(SAMPLE, tmp_path, "sine", "star") == {"sine": {"right": True, "hits": 0},
                                                        "star": {"right": True, "hits": 1}}
