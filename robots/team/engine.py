@@ -175,9 +175,7 @@ class StraddleChain(TeamStrategy):
 
     def step(self, obs: TeamObservation) -> TeamCommand:
         """Commands for the next control period (module docstring)."""
-        return self._finish([self.tracker_for[c].command(view)
-                             for c, view in zip(self._chain.trackers, self._take_in(obs),
-                                                strict=True)])
+        return self.step_all([self], [obs])[0]
 
     @classmethod
     def step_all(cls, teams: Sequence[StraddleChain], observations: Sequence[TeamObservation]

@@ -223,6 +223,9 @@ def command_trackers(trackers: Sequence[Tracker], views: Sequence[TripleView]
                      ) -> list[TrackerCommand]:
     """Each tracker's command on its view, in order: those of one class and one ``batch_key``
     together (``Tracker.command_batch``), the others one by one."""
+    if len(trackers) == 1:  # a chain of three alone, every period
+        return [trackers[0].command(views[0])]
+
     def key(tracker: Tracker) -> Hashable:
         return (type(tracker), tracker.batch_key) if tracker.batch_key is not None else \
             id(tracker)
