@@ -40,7 +40,7 @@ from testbed.studies.cases import load_suite
 
 GOAL = 3e6
 ANCHOR = 3.1e4
-SIZES = (1, 8, 32)
+SIZES = (1, 8, 32, 128)
 
 
 def evaluation_cost(scenario: str = "star", n: int = 200_000) -> float:

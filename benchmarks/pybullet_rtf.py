@@ -22,7 +22,8 @@ Figures per configuration:
 Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
 recorder) on ``arena-star``, each figure beside its goal (docs/design.md "Performance") and
 the anchor measured in the same run: bare ``stepSimulation`` of the same world (the robots
-standing at their start, motors holding still), the most the whole loop can reach. Goals:
+standing at their start, motors holding still), and the same with the robots driving, the most
+a loop of driving robots can reach (a goal above it says so). Goals:
 3 robots 50x with the truth localizer, 40x with the analytic camera localizer, 25x with planar
 frames; 9 robots 25x and 30 robots 8x (truth localizer). The load average is printed first:
 the machine is shared.
@@ -131,18 +132,28 @@ def measure_run(name: str, teams: int, seconds: float = 30.0) -> tuple[float, fl
     return seconds / record.wall_seconds, seconds / cpu, record.status
 
 
-def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float]:
-    """Real-time factors (wall clock, CPU time) of bare ``stepSimulation`` in the ``arena-star``
-    world of ``teams`` teams of 3 (the anchor: the whole loop's ceiling)."""
+def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, float]:
+    """Real-time factors of bare ``stepSimulation`` in the ``arena-star`` world of ``teams``
+    teams of 3: the robots standing (the anchor), by the wall clock and by CPU time; then, by
+    the wall clock, driving with their wheels held at 8 and 9 rad/s (a curve), which costs
+    PyBullet more (the contacts roll): the most a loop of driving robots can reach."""
     with build_world(_scenario("arena-star", teams, seconds)) as world:
         sim = world.simulator
         sim.reset(world.initial_poses, 0.0)
         steps = int(round(seconds * sim.physics_rate))
-        started, cpu = time.perf_counter(), time.process_time()
-        for _ in range(steps):
+
+        def stepped() -> tuple[float, float]:
+            started, cpu = time.perf_counter(), time.process_time()
+            for _ in range(steps):
+                p.stepSimulation(physicsClientId=sim.client)
+            return (seconds / (time.perf_counter() - started),
+                    seconds / (time.process_time() - cpu))
+
+        standing, cpu_standing = stepped()
+        sim._apply(np.tile([8.0, 9.0], (sim.n_robots, 1)))
+        for _ in range(int(sim.physics_rate)):  # up to speed
             p.stepSimulation(physicsClientId=sim.client)
-        return (seconds / (time.perf_counter() - started),
-                seconds / (time.process_time() - cpu))
+        return standing, cpu_standing, stepped()[0]
 
 
 WHOLE_LOOP = (("arena-star", 1, "truth localizer", 50.0),
@@ -172,10 +183,12 @@ def main() -> None:
                for teams in sorted({t for _, t, _, _ in WHOLE_LOOP})}
     for name, teams, localizer, goal in WHOLE_LOOP:
         rtf, cpu_rtf, status = max(measure_run(name, teams) for _ in range(2))
-        wall_anchor, cpu_anchor = anchors[teams]
+        wall_anchor, cpu_anchor, driving = anchors[teams]
+        verdict = "met" if rtf >= goal else \
+            "not met" if driving > goal else "not met: above the physics of driving robots"
         print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x ({cpu_rtf:5.1f}x), goal "
-              f"{goal:g}x ({'met' if rtf >= goal else 'not met'}), physics alone "
-              f"{wall_anchor:.1f}x ({cpu_anchor:.1f}x) ({status})")
+              f"{goal:g}x ({verdict}), physics alone {wall_anchor:.1f}x ({cpu_anchor:.1f}x), "
+              f"driving {driving:.1f}x ({status})")
 
 
 if __name__ == "__main__":
