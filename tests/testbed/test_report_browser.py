@@ -2,9 +2,10 @@
 headless, driven by Playwright, loads a run's page and a sweep's index page served from their
 folders on localhost; no console error, every image decodes, and the video becomes playable.
 
-On a machine without ``/usr/bin/chromium`` these tests fail and say so (``.ci/run`` installs
-it). ``LCS_REPORT_SCREENSHOT=docs/figures/report.png`` also saves the run page as the test
-browser shows it (the README's screenshot).
+The browser is the system's Chromium, ``/usr/bin/chromium`` (or ``LCS_CHROMIUM``): ``make test``
+installs Debian's package where it can (root and apt-get); elsewhere these tests skip with one
+line that says how to get it. ``LCS_REPORT_SCREENSHOT=docs/figures/report.png`` also saves the
+run page as the test browser shows it (the README's screenshot).
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ import pytest
 
 from testbed.cli import main
 
-CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM = Path(os.environ.get("LCS_CHROMIUM", "/usr/bin/chromium"))
+NO_BROWSER = (f"no Chromium at {CHROMIUM}: the report's browser tests need the system's Chromium "
+              "(as root: apt-get install chromium; `make test` installs it where it can)")
+pytestmark = pytest.mark.skipif(not CHROMIUM.is_file(), reason=NO_BROWSER)
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 SCREENSHOT = "LCS_REPORT_SCREENSHOT"
@@ -58,9 +62,6 @@ def _served(directory: Path):
 @contextmanager
 def _browser():
     """A fresh headless Chromium (an empty profile), one page, its console errors collected."""
-    if not CHROMIUM.is_file():
-        pytest.fail(f"{CHROMIUM} is missing: the report's browser test needs the system's "
-                    "Chromium (apt-get install -y chromium; .ci/run installs it)")
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
