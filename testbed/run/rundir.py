@@ -20,6 +20,7 @@ from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
 from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics, error_series, valid_samples
+from testbed.scoring.verdict import verdict
 from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import Scenario, resolved_table
 
@@ -73,9 +74,10 @@ def default_out(scn: Scenario) -> Path:
 
 
 def summarize(world: World, record: RunRecord) -> dict:
-    """``summary.json``: the verdict, the metrics of the valid samples with their
-    ``valid_fraction`` (``testbed.scoring.metrics``) and the team's shape, so that a figure
-    drawn from the run directory later needs no guess. The metrics are computed from the
+    """``summary.json``: first the verdict (``testbed.scoring.verdict.verdict``), then the
+    status, the metrics of the valid samples with their ``valid_fraction``
+    (``testbed.scoring.metrics``) and the team's shape, so that a figure drawn from the run
+    directory later needs no guess. The metrics are computed from the
     run's error series (``testbed.scoring.metrics.error_series``), which this adds to
     ``record.series`` for ``run.npz``."""
     scn = world.scenario
@@ -89,12 +91,13 @@ def summarize(world: World, record: RunRecord) -> dict:
         metrics.update(map_metrics(series, world.truth, world.d_min, world.trackers))
         metrics.update(radio_metrics(world.radios))
     simulated = len(record.series["t"]) * scn.control_period
-    return {
+    summary = {
         "scenario": scn.name,
         "seed": scn.seed,
         "backend": scn.backend,
         "strategy": scn.strategy.name,
         "team": {"size": world.strategies[0].size, "roles": list(world.roles)},
+        "start": [move.as_dict(world.d_min) for move in world.start_moves],
         "status": record.status,
         "faults": [f.as_dict() for f in record.faults],
         "metrics": metrics,
@@ -102,6 +105,7 @@ def summarize(world: World, record: RunRecord) -> dict:
         "wall_seconds": record.wall_seconds,
         "realtime_factor": simulated / record.wall_seconds if record.wall_seconds else None,
     }
+    return {"verdict": verdict(summary), **summary}
 
 
 def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:

@@ -1,5 +1,6 @@
-"""How a run that left the flow's domain ended: at its manifold's end, or off it
-(docs/design.md "Faults and statuses"). A verdict against the truth, so it is scoring's."""
+"""How a run ended against the truth, so it is scoring's (docs/design.md "Faults and statuses"):
+the status of a run that left the flow's domain (at its manifold's end, or off it), and the
+verdict of any run, whether its team held the structure, which every summary leads with."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 from testbed.flows.base import Box
 from testbed.scoring.truth import Truth
 
-__all__ = ["EDGE_REACH", "exit_status"]
+__all__ = ["EDGE_REACH", "exit_status", "verdict"]
 
 
 EDGE_REACH = 3.0
@@ -45,3 +46,25 @@ def exit_status(truth: Truth, domain: Box, triples: np.ndarray, d_min: float, t:
         return "diverged"
     gap = np.hypot(*(outside[:, None] - ends[None]).transpose(2, 0, 1)).min(axis=1)
     return "reached_edge" if (gap <= EDGE_REACH * d_min).all() else "diverged"
+
+
+def verdict(summary: dict) -> dict:
+    """Whether the run of ``summary`` (its ``status``, ``faults`` and ``metrics``) held the
+    structure: ``held`` only when no scored period lost the straddle and the run ran to its end
+    or followed its manifold to the domain's edge; ``label`` "holds", "holds to the edge at
+    t = T", "lost at t = T" or "STATUS at t = T" (the time the run left the domain);
+    ``lost_at_t`` the first period without the straddle, else the time a run that diverged
+    ended, else None; ``straddle_fraction`` as in the metrics."""
+    status, metrics = summary["status"], summary["metrics"]
+    lost, fraction = metrics["first_straddle_loss_t"], metrics["straddle_fraction"]
+    left = [f["t"] for f in summary["faults"] if f["kind"] == "left_domain"]
+    ended = left[-1] if status != "completed" and left else None
+    held = lost is None and status in ("completed", "reached_edge")
+    if status not in ("completed", "reached_edge"):
+        label = status if ended is None else f"{status} at t = {ended:.2f}"
+        lost = ended if lost is None else lost
+    elif lost is not None:
+        label = f"lost at t = {lost:.2f}"
+    else:
+        label = "holds" if ended is None else f"holds to the edge at t = {ended:.2f}"
+    return {"held": held, "label": label, "lost_at_t": lost, "straddle_fraction": fraction}

@@ -79,16 +79,6 @@ def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
                      scenario_units(scn))
 
 
-def _verdict(summary: dict) -> str:
-    m = summary["metrics"]
-    if summary["status"] != "completed":
-        left = [f for f in summary["faults"] if f["kind"] == "left_domain"]
-        return f"{summary['status']} at t = {left[0]['t']:.2f}" if left else summary["status"]
-    if m["first_straddle_loss_t"] is None:
-        return "holds"
-    return f"lost at t = {m['first_straddle_loss_t']:.2f}"
-
-
 def first_mode(run: Path, roles: list[str]) -> str:
     """The straddlers' mode in a run's first period: "active", "passive" or each one's."""
     with np.load(run / "run.npz") as data:
@@ -145,7 +135,7 @@ def report(rows: list[tuple[str, Reading, dict, str]]) -> str:
             f"| {name} | {reading.name} | {reading.segment_path} | {reading.switching} | {mode} "
             f"| {summary['status']} | {100 * m['straddle_fraction']:.1f}% | {loss} "
             f"| {m['c_error_mean']:.4g} | {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} "
-            f"| {m['arc_speed']:.3g} | {_verdict(summary)} |"
+            f"| {m['arc_speed']:.3g} | {summary['verdict']['label']} |"
         )
     lines += ["", "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
               "`fig5-double-gyre.png` (the first reading's runs); every run's directory is "
