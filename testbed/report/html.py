@@ -31,9 +31,10 @@ th { background: #f4f4f4; } td.num { text-align: right; font-variant-numeric: ta
 figure { margin: 1em 0; } figure img, video { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
-.status { display: inline-block; padding: 0.1em 0.6em; border-radius: 0.3em; color: #fff; }
-.completed, .reached_edge { background: #2a7d2a; } .diverged, .error { background: #b02a2a; }
-.other { background: #777; } .muted { color: #666; }
+.verdict, .status { display: inline-block; padding: 0.1em 0.6em; border-radius: 0.3em; }
+.verdict { color: #fff; font-weight: 600; } .verdict.held { background: #2a7d2a; }
+.verdict.lost { background: #b86e00; } .verdict.ended { background: #b02a2a; }
+.status { border: 1px solid #bbb; color: #444; } .muted { color: #666; }
 .row { display: flex; flex-wrap: wrap; gap: 1em; align-items: flex-start; }
 .row > figure { flex: 1 1 28em; margin: 0; }
 .metrics { display: grid; grid-template-columns: repeat(auto-fill, minmax(19em, 1fr));

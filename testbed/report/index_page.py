@@ -1,5 +1,6 @@
 """The index page of a set of runs (a sweep, a comparison, a reproduction; docs/design.md
-"Reports"): its spec or tables, its figures, and one row per run linking the run's own page."""
+"Reports"): its spec or tables, its figures, and one row per run, leading with its verdict,
+linking the run's own page."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from html import escape
 from pathlib import Path
 
 from testbed.report.html import figure, file_links, link, page, table
-from testbed.report.run_page import FIGURE_SUFFIXES, is_run, status_badge
+from testbed.report.run_page import FIGURE_SUFFIXES, is_run, verdict_badge
 
 __all__ = ["index_page", "run_directories"]
 
@@ -73,12 +74,12 @@ def index_page(directory: Path, runs: list[Path]) -> str:
         summary = json.loads((run / "summary.json").read_text())
         rel = run.relative_to(directory).as_posix()
         metrics = summary["metrics"]
-        rows.append((link(f"{rel}/report.html", rel), status_badge(summary["status"]),
+        rows.append((link(f"{rel}/report.html", rel), verdict_badge(summary), summary["status"],
                      summary["strategy"], summary["seed"],
                      *(metrics.get(m) for m in RUN_METRICS)))
     if rows:
         body += ["<h2>Runs</h2>",
-                 table(("run", "status", "strategy", "seed", *RUN_METRICS), rows,
+                 table(("run", "verdict", "status", "strategy", "seed", *RUN_METRICS), rows,
                        html_columns=(0, 1))]
     for name in TABLES:
         if name in files:

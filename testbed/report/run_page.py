@@ -1,5 +1,5 @@
-"""The report page of one run directory (docs/design.md "Reports"): the run's status and
-faults as a timeline, its metrics, the error over time, every figure, the video and the
+"""The report page of one run directory (docs/design.md "Reports"): the run's verdict, its
+status and faults as a timeline, its metrics, the error over time, every figure, the video and the
 resolved scenario, everything either drawn into the page or linked relatively."""
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ from testbed.figures.errors import draw_errors
 from testbed.figures.style import Units, flow_units, plt
 from testbed.figures.timeline import draw_timeline
 from testbed.report.html import embedded_figure, figure, file_links, page, pairs, table
+from testbed.scoring.verdict import verdict
 
-__all__ = ["FIGURE_SUFFIXES", "VIDEO_TYPES", "is_run", "run_page", "status_badge"]
+__all__ = ["FIGURE_SUFFIXES", "VIDEO_TYPES", "is_run", "run_page", "status_tag",
+           "verdict_badge"]
 
 FIGURE_SUFFIXES = (".png", ".svg")
 """Figures shown in the page; other copies (``.pdf``) are listed with the files."""
@@ -29,9 +31,20 @@ def is_run(directory: Path) -> bool:
     return all((directory / name).is_file() for name in RUN_FILES)
 
 
-def status_badge(status: str) -> str:
-    kind = status if status in ("completed", "reached_edge", "diverged", "error") else "other"
-    return f'<span class="status {kind}">{escape(status)}</span>'
+def verdict_badge(summary: dict) -> str:
+    """The verdict of a run's ``summary`` (``testbed.scoring.verdict``, computed from its
+    fields, so that a directory written before summaries carried it reads the same): green
+    only when the team held the structure, amber when it lost it in a run that went on, red
+    when the run left the domain off it."""
+    found = verdict(summary)
+    kind = "held" if found["held"] else (
+        "lost" if summary["status"] in ("completed", "reached_edge") else "ended")
+    return f'<span class="verdict {kind}">{escape(found["label"])}</span>'
+
+
+def status_tag(status: str) -> str:
+    """A run's status (did it run to its end), uncoloured: the verdict is the badge."""
+    return f'<span class="status">{escape(status)}</span>'
 
 
 def _units(scenario: dict) -> Units:
@@ -93,7 +106,8 @@ def run_page(directory: Path, up: str | None = None) -> str:
     body = [
         f'<p><a href="{escape(up)}">up: the whole set</a></p>' if up else "",
         f"<h1>{escape(title)}</h1>",
-        f"<p>{status_badge(summary['status'])} {escape(summary['backend'])} backend, a team of "
+        f"<p>{verdict_badge(summary)} {status_tag(summary['status'])} "
+        f"{escape(summary['backend'])} backend, a team of "
         f"{summary['team']['size']} ({escape(' '.join(summary['team']['roles']))}), "
         f"{summary['simulated_seconds']:g} simulated {escape(units.time or 'time units')}"
         + (f" at {rtf:.3g}x real time" if rtf else "") + f", {len(summary['faults'])} "

@@ -2,6 +2,7 @@
 self-contained or relatively linked, replacing only a report the testbed wrote; the pages in
 a browser are tested in test_report_browser.py."""
 
+import json
 import re
 from html.parser import HTMLParser
 from urllib.parse import unquote
@@ -128,3 +129,64 @@ def test_a_comparison_index_links_every_run_and_shows_its_tables(tmp_path):
     assert all((out / link).is_file() for link in links)
     assert "<h2>table.csv</h2>" in page and "<h2>results.csv</h2>" in page
     assert 'src="trajectories.png"' in page
+
+
+LOST = ("star-strong", "--set", "duration=39")
+"""star-strong (a = 0.1) loses the straddle at t = 38.3 (docs/paper-readings.md "What the literal
+tracker can and cannot do"): 39 s of it is a run that completes and does not hold."""
+
+
+def _badges(page: str) -> list[tuple[str, str]]:
+    """(kind, text) of every verdict badge of a page."""
+    return re.findall(r'<span class="verdict (\w+)">([^<]*)</span>', page)
+
+
+@pytest.fixture(scope="module")
+def lost_seeds(tmp_path_factory):
+    """Two seeds of a run that completes and loses its straddle, each with its page, and the
+    batch's index page."""
+    out = tmp_path_factory.mktemp("lost") / "seeds"
+    assert main(["run", *LOST, "--seeds", "2", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_a_run_that_loses_its_straddle_is_lost_in_its_summary_first(lost_seeds):
+    summary = json.loads((lost_seeds / "seed0" / "summary.json").read_text())
+    assert list(summary)[0] == "verdict", "the verdict leads"
+    assert summary["verdict"] == {"held": False, "label": "lost at t = 38.30",
+                                  "lost_at_t": summary["metrics"]["first_straddle_loss_t"],
+                                  "straddle_fraction": summary["metrics"]["straddle_fraction"]}
+    assert summary["verdict"]["lost_at_t"] == pytest.approx(38.3)
+    assert summary["status"] == "completed", "the status says only that it ran to its end"
+
+
+def test_a_lost_run_page_badges_it_lost_with_the_time_not_a_green_completed(lost_seeds):
+    page = (lost_seeds / "seed0" / "report.html").read_text()
+    assert _badges(page) == [("lost", "lost at t = 38.30")]
+    assert '<span class="status">completed</span>' in page, "the status beside, uncoloured"
+    assert not re.search(r'class="[^"]*\bcompleted\b', page), "no badge coloured by status"
+
+
+def test_a_run_that_holds_is_badged_holds(run_dir):
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["verdict"]["held"] is True and summary["verdict"]["label"] == "holds"
+    assert _badges((run_dir / "report.html").read_text()) == [("held", "holds")]
+
+
+def test_a_seeds_index_has_a_verdict_column(lost_seeds):
+    page = (lost_seeds / "report.html").read_text()
+    assert "<th>run</th><th>verdict</th><th>status</th>" in page
+    assert _badges(page) == [("lost", "lost at t = 38.30")] * 2
+
+
+def test_a_comparison_index_has_a_verdict_column(tmp_path):
+    from testbed.report import write_report
+    from testbed.studies.compare import Case, Suite, compare
+
+    suite = Suite("lose", "a run that completes and loses",
+                  (Case("star-strong-39s", "star-strong", ("duration=39.0",)),))
+    out = tmp_path / "c"
+    compare(["paper"], suite, (0,), out, workers=1, figures=False, progress=False)
+    page = write_report(out).read_text()
+    assert "<th>run</th><th>verdict</th><th>status</th>" in page
+    assert _badges(page) == [("lost", "lost at t = 38.30")]
