@@ -25,12 +25,20 @@ def _scenarios(args) -> int:
     return 0
 
 
+def _outcome(summary: dict) -> str:
+    """A run's verdict (``summary.json``'s, ``testbed.scoring.verdict``), its straddle, then its
+    status and faults: the line a command prints for each run."""
+    found, fraction = summary["verdict"], summary["metrics"]["straddle_fraction"]
+    straddle = "" if fraction is None else f" ({100 * fraction:.1f}% straddle)"
+    return (f"{found['label']}{straddle}; status {summary['status']}, "
+            f"{len(summary['faults'])} fault(s)")
+
+
 def _report(out: Path, summary: dict) -> None:
     m = summary["metrics"]
     print(f"run directory: {out}")
-    print(f"  status {summary['status']}, {len(summary['faults'])} fault(s), "
-          f"{summary['simulated_seconds']:g} simulated s at {summary['realtime_factor']:.0f}x "
-          "real time")
+    print(f"  {_outcome(summary)}, {summary['simulated_seconds']:g} simulated s at "
+          f"{summary['realtime_factor']:.0f}x real time")
     if m["straddle_fraction"] is not None:
         ran = "" if m["valid_fraction"] == 1.0 else \
             f" of the {100 * m['valid_fraction']:.1f}% of the planned periods it ran"
@@ -60,7 +68,7 @@ def _run_seeds(args) -> int:
         summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force)
     print(f"batch directory: {out} ({len(summaries)} runs, one per seed)")
     for scn, summary in zip(scns, summaries, strict=True):
-        print(f"  seed {scn.seed}: {summary['status']}, {len(summary['faults'])} fault(s)")
+        print(f"  seed {scn.seed}: {_outcome(summary)}")
     print(f"  results: {out / 'results.csv'}")
     if not args.no_report:  # the batch's index page and each seed's page
         print(f"  report:  {write_report(out)}")

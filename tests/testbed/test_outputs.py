@@ -5,6 +5,7 @@ folders and files follow the umask. Every case goes through ``testbed.cli.main``
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import time
@@ -286,3 +287,26 @@ def test_resume_writes_only_into_a_directory_the_testbed_wrote(tmp_path, capsys,
     assert main([*argv, "--out", str(out)]) == 0
     assert (out / MARKER).is_file() and (out / "results.csv").is_file()
     assert main([*argv, "--out", str(out), "--resume"]) == 0
+
+
+def test_a_run_that_loses_prints_its_verdict_first_and_writes_it_first(tmp_path, capsys):
+    # star-strong loses the straddle at t = 38.3 and still runs to its end (docs/paper-readings.md
+    # "What the literal tracker can and cannot do")
+    out = tmp_path / "lost"
+    assert main(["run", "star-strong", "--set", "duration=39", "--out", str(out), "--quiet",
+                 "--no-report"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == f"run directory: {out}"
+    assert printed[1].startswith("  lost at t = 38.30 ("), printed[1]
+    assert "status completed" in printed[1]
+    summary = json.loads((out / "summary.json").read_text())
+    assert next(iter(summary)) == "verdict" and summary["verdict"]["held"] is False
+    assert summary["verdict"]["label"] == "lost at t = 38.30"
+
+
+def test_each_seed_of_a_batch_prints_its_verdict_first(tmp_path, capsys):
+    assert main([*RUN, "--seeds", "2", "--out", str(tmp_path / "b"), "--no-report"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert [line for line in printed if line.startswith("  seed ")] == [
+        f"  seed {seed}: holds (100.0% straddle); status completed, 0 fault(s)"
+        for seed in (0, 1)]
