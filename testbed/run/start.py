@@ -11,24 +11,36 @@ the end trackers and every shared straddler across from the arc midpoint between
 trackers, each at d_min on its side (S_0 on the negative side, as L).
 
 A start that no run could score is refused before the run (``check_start``): a robot outside the
-flow's domain, and in the PyBullet arena a robot's body outside the arena, in a wall or on top of
-another robot (docs/design.md "Faults and statuses").
+flow's domain or on a no-go (NaN) cell of gridded data, and in the PyBullet arena a robot's body
+outside the arena, in a wall or on top of another robot (docs/design.md "Faults and statuses").
+So is a start point that asks for what no chain gets (``start_moves``): a point outside the
+flow's domain (in the arena: one a robot's body could not stand on), or farther than ``FAR``
+d_min from the boundary point its chain is centred on. Every point's move, requested and used,
+goes into ``summary.json`` (docs/design.md "One formation, pluggable trackers").
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from robots.drive.msrv1 import MSRV1
 from robots.team.formation import straddler_side
 from testbed.errors import UsageError
-from testbed.flows.base import Box
+from testbed.flows.base import Box, Flow
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.curves import project
 from testbed.scoring.truth import ManifoldTruth, Truth
 from testbed.settings.scenario import Scenario
 
-__all__ = ["chain_arcs", "chain_positions", "chain_start", "check_start", "height_anchor"]
+__all__ = ["FAR", "StartMove", "chain_anchor", "chain_arcs", "chain_positions", "chain_start",
+           "check_start", "height_anchor", "start_moves"]
+
+FAR = 5.0
+"""How far (in d_min) a start point may lie from the centre its chain is placed on. The shipped
+scenarios and suites move theirs at most 4.1 d_min (a gyre's start along its height line,
+``height_anchor``); a point farther off asks for a start the truth does not have."""
 
 
 def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
@@ -66,13 +78,18 @@ def height_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return c, normal if normal @ truth.anchor(c)[1] >= 0 else -normal
 
 
+def chain_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The centre of the chain started from ``point`` and the truth's unit normal there: the
+    boundary point nearest ``point``, or on a PIM manifold its crossing of ``point``'s height
+    (``height_anchor``)."""
+    point = np.asarray(point, dtype=float)
+    return height_anchor(truth, point) if isinstance(truth, ManifoldTruth) else truth.anchor(point)
+
+
 def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float,
                     d_min: float) -> np.ndarray:
-    """(N, 2) start positions of one chain centred on the boundary point nearest ``point``, or
-    on a PIM manifold at its crossing of ``point``'s height (``height_anchor``)."""
-    point = np.asarray(point, dtype=float)
-    c, normal = (height_anchor(truth, point) if isinstance(truth, ManifoldTruth)
-                 else truth.anchor(point))
+    """(N, 2) start positions of one chain centred on ``chain_anchor(truth, point)``."""
+    c, normal = chain_anchor(truth, point)
     if robots == 3:
         # one tracker: nothing to spread along the boundary, so no detour through its arc
         return np.array([c - d_min * normal, c, c + d_min * normal])
@@ -108,19 +125,34 @@ def _box(box: Box) -> str:
     return f"[{box.xmin:g}, {box.xmax:g}] x [{box.ymin:g}, {box.ymax:g}]"
 
 
-def _start_problem(xy: np.ndarray, domain: Box, bodies: bool) -> str | None:
-    """Why the start positions ``xy`` (N, 2) cannot be run, or None. ``bodies``: the robots are
-    mSRV-1 bodies in the arena, disks of the circumscribed radius r (the paper's r) that must lie
-    inside the arena's walls and apart from each other."""
+def _place_problem(at: str, x: float, y: float, domain: Box, bodies: bool) -> str | None:
+    """Why a robot cannot stand at (x, y), or None; ``at`` names the place in the reason.
+    ``bodies``: the robots are mSRV-1 bodies in the arena, disks of the circumscribed radius r
+    (the paper's r) that must lie inside the arena's walls."""
+    r = MSRV1().circumscribed_radius
+    if bodies and not ARENA.contains((x, y)):
+        return f"{at} is outside the arena {_box(ARENA)}"
+    if bodies and not ARENA.contains((x, y), margin=r):
+        return f"{at} is inside a wall: its body (r = {r:.3g} m) crosses the arena's edge"
+    if not domain.contains((x, y)):
+        return f"{at} is outside the flow's domain {_box(domain)}"
+    return None
+
+
+def _start_problem(xy: np.ndarray, flow: Flow, bodies: bool) -> str | None:
+    """Why the start positions ``xy`` (N, 2) cannot be run, or None: a robot that cannot stand
+    where it is (``_place_problem``) or on a no-go cell (NaN flow at t = 0), and in the arena
+    (``bodies``) two robots' bodies that overlap."""
     r = MSRV1().circumscribed_radius
     for i, (x, y) in enumerate(xy):
-        at = f"robot {i} at ({x:.4g}, {y:.4g})"
-        if bodies and not ARENA.contains((x, y)):
-            return f"{at} is outside the arena {_box(ARENA)}"
-        if bodies and not ARENA.contains((x, y), margin=r):
-            return f"{at} is inside a wall: its body (r = {r:.3g} m) crosses the arena's edge"
-        if not domain.contains((x, y)):
-            return f"{at} is outside the flow's domain {_box(domain)}"
+        problem = _place_problem(f"robot {i} at ({x:.4g}, {y:.4g})", x, y, flow.domain, bodies)
+        if problem is not None:
+            return problem
+    no_go = np.flatnonzero(~np.all(np.isfinite(flow.velocity(0.0, xy)), axis=-1))
+    if no_go.size:
+        x, y = xy[no_go[0]]
+        return (f"robot {no_go[0]} at ({x:.4g}, {y:.4g}) is on a no-go cell of the flow (no "
+                f"finite velocity there at t = 0, a NaN node of the grid); start off NaN cells")
     if bodies:
         gap = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
         i, j = np.unravel_index(np.argmin(gap + np.diag(np.full(len(xy), np.inf))), gap.shape)
@@ -130,16 +162,59 @@ def _start_problem(xy: np.ndarray, domain: Box, bodies: bool) -> str | None:
     return None
 
 
-def check_start(scn: Scenario, domain: Box, xy: np.ndarray) -> None:
+def check_start(scn: Scenario, flow: Flow, xy: np.ndarray) -> None:
     """Refuse a start that no run could score (module docstring): a UsageError with the reason.
-    Kinematic robots are points, checked against the flow's ``domain`` only."""
-    problem = _start_problem(np.asarray(xy, dtype=float), domain, scn.backend == "pybullet")
+    Kinematic robots are points, checked against the ``flow``'s domain and no-go cells only."""
+    problem = _start_problem(np.asarray(xy, dtype=float), flow, scn.backend == "pybullet")
     if problem is None:
         return
-    where = f"scenario {scn.name!r}"
     if scn.start.kind == "explicit":
-        raise UsageError(f"{where}: key 'start.positions': {problem}")
+        raise UsageError(f"{scn.origin('start.positions')}: key 'start.positions': {problem}")
     team = scn.strategy.team
     spacing = f", start.spacing = {scn.start.spacing:g}" if team.robots > 3 else ""
-    raise UsageError(f"{where}: the start formation does not fit (strategy.d_min = "
-                     f"{team.d_min:g}{spacing}): {problem}")
+    raise UsageError(f"{scn.origin('start.points')}: key 'start.points': the start formation "
+                     f"does not fit (strategy.d_min = {team.d_min:g}{spacing}): {problem}")
+
+
+@dataclass(frozen=True)
+class StartMove:
+    """A start point as the scenario asks for it and the centre its chain is placed on."""
+
+    requested: tuple[float, float]
+    used: tuple[float, float]
+
+    @property
+    def distance(self) -> float:
+        return float(np.hypot(self.used[0] - self.requested[0], self.used[1] - self.requested[1]))
+
+    def as_dict(self, d_min: float) -> dict:
+        """The move as ``summary.json`` holds it: both points, the distance, also in d_min."""
+        return {"requested": list(self.requested), "used": list(self.used),
+                "distance": self.distance, "distance_d_min": self.distance / d_min}
+
+
+def start_moves(scn: Scenario, truth: Truth, domain: Box) -> tuple[StartMove, ...]:
+    """Each start point's move onto the truth (none for an explicit start), refused (UsageError
+    naming ``start.points``) when the point lies outside the flow's ``domain``, or in the arena
+    where a robot's body could not stand, or farther than ``FAR`` d_min from its centre."""
+    if scn.start.kind != "assumption1":
+        return ()
+    where = f"{scn.origin('start.points')}: key 'start.points'"
+    bodies = scn.backend == "pybullet"
+    d_min = scn.strategy.team.d_min
+    moves = []
+    for k, (x, y) in enumerate(scn.start.points):
+        at = f"point {k} ({x:.4g}, {y:.4g})"
+        problem = _place_problem(at, x, y, domain, bodies)
+        if problem is not None:
+            raise UsageError(f"{where}: {problem}")
+        centre, _ = chain_anchor(truth, (x, y))
+        move = StartMove((float(x), float(y)), (float(centre[0]), float(centre[1])))
+        if move.distance > FAR * d_min:
+            ux, uy = move.used
+            raise UsageError(f"{where}: {at} is {move.distance:.4g} ({move.distance / d_min:.3g} "
+                             f"d_min) from ({ux:.4g}, {uy:.4g}), where its chain would start on "
+                             f"the truth; allowed at most {FAR:g} d_min = {FAR * d_min:.4g} "
+                             f"(strategy.d_min = {d_min:g})")
+        moves.append(move)
+    return tuple(moves)

@@ -21,7 +21,7 @@ from robots.trackers import make_team
 from testbed.errors import UsageError
 from testbed.flows.base import Flow, FlowError
 from testbed.run.disable import Disabled
-from testbed.run.start import chain_start, check_start
+from testbed.run.start import StartMove, chain_start, check_start, start_moves
 from testbed.scoring.truth import Truth, build_truth
 from testbed.sensors.localizer import Localizer, TruthLocalizer
 from testbed.sensors.probe import FlowProbe
@@ -52,6 +52,8 @@ class World:
     radios: list[RadioChannel | None]
     initial_poses: np.ndarray
     d_min: float
+    start_moves: tuple[StartMove, ...] = ()
+    """Each start point's move onto the truth (``testbed.run.start.start_moves``)."""
 
     def __enter__(self) -> World:
         return self
@@ -109,12 +111,14 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, robots: int) -> np.nd
     local flow.
 
     Explicit positions as given; otherwise one chain of ``robots`` per start point
-    (``testbed.run.start``: Assumption 1, the paper's start for a team of three).
+    (``testbed.run.start``: Assumption 1, the paper's start for a team of three). A start no
+    run could score is refused first (``check_start``).
     """
     if isinstance(scn.start, ExplicitStart):
         xy = np.array(scn.start.positions, dtype=float)
     else:
         xy = chain_start(scn, truth, robots, scn.strategy.team.d_min)
+    check_start(scn, flow, xy)
     uv = flow.velocity(0.0, xy)
     return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
 
@@ -205,8 +209,8 @@ def build_world(scn: Scenario) -> World:
     strategies, radios = _teams(scn, streams["radio"])
     truth = build_truth(scn, flow)
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
+    moves = start_moves(scn, truth, flow.domain)
     poses = initial_poses(scn, truth, flow, strategies[0].size)
-    check_start(scn, flow.domain, poses[:, :2])
     localizer = _localizer(scn, len(poses), streams["localizer"])
     try:
         simulator = _simulator(scn, flow, len(poses), streams["environmental"])
@@ -214,4 +218,4 @@ def build_world(scn: Scenario) -> World:
         localizer.close()
         raise
     return World(scn, flow, truth, simulator, localizer, probe, strategies, radios, poses,
-                 scn.strategy.team.d_min)
+                 scn.strategy.team.d_min, moves)

@@ -253,6 +253,14 @@ class Scenario:
     dropped: dict[str, Any] = field(default_factory=dict)
     data_files: dict[str, DataFile] = field(default_factory=dict)
     """The data files by the dotted key that names them (``flow.path``)."""
+    origins: Origins | None = field(default=None, compare=False, repr=False)
+    """Where each value came from (the file or the ``--set`` argument), for the checks made
+    when the world is built (``origin``)."""
+
+    def origin(self, key: str) -> str:
+        """Where the value of the dotted ``key`` came from: its file or the override that set
+        it (docs/design.md "Errors that say where")."""
+        return self.origins.of(key) if self.origins is not None else self.source
 
 
 TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth, "curve": CurveFileTruth,
@@ -554,7 +562,7 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         strategy=strategy, start=start, noise=noise, localizer=localizer,
         radio=build(RadioSpec, reader.table("radio"), "radio", origins),
         cameras=cameras, arena=arena, kinematic=kinematic, source=source,
-        dropped=reader.dropped, data_files=reader.data_files,
+        dropped=reader.dropped, data_files=reader.data_files, origins=origins,
     )
 
 

@@ -94,7 +94,7 @@ def test_a_scheduler_without_workers_is_an_error_that_says_so(tmp_path, monkeypa
 # -- impossible set-ups ------------------------------------------------------------------------
 
 @pytest.mark.parametrize("overrides, message", [
-    (["strategy.d_min=2", "strategy.d_max=3"], "scenario 'arena-star': the start formation does "
+    (["strategy.d_min=2", "strategy.d_max=3"], "key 'start.points': the start formation does "
      "not fit (strategy.d_min = 2): robot 2 at (6.05, 2.7) is outside the arena [0, 4.8] x "
      "[0, 5.4]"),
     (_positions((5.0, 2.7), (4.0, 2.7), (3.7, 2.7)),

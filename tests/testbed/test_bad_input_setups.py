@@ -1,0 +1,125 @@
+"""Bad set-ups tried as a new user would: starts the team cannot have, starts on no-go cells of
+gridded data, PIV frames as text files round them, and sizes no run could afford. Each is one
+line naming where it came from, the key and what is allowed, exit 2, nothing written
+(docs/design.md "Settings", README "Gridded data")."""
+
+import json
+
+import numpy as np
+
+from testbed.cli import main
+from testbed.run.start import FAR
+
+
+def _refused(tmp_path, capsys, argv, *parts):
+    """``argv`` exits 2 with one line on stderr holding every one of ``parts``, writing
+    nothing."""
+    before = set(tmp_path.rglob("*"))
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    for part in parts:
+        assert part in err, err
+    assert set(tmp_path.rglob("*")) == before
+
+
+# --- starts ------------------------------------------------------------------------------------
+
+def test_a_start_point_outside_the_flow_domain_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    arg = "start.points=[[100.0, 100.0]]"
+    _refused(tmp_path, capsys, ["run", "star", "--set", arg, "--set", "duration=2"],
+             f"--set {arg}: key 'start.points': point 0 (100, 100) is outside the flow's "
+             "domain [0, 4.8] x [0, 5.4]")
+
+
+def test_an_arena_start_point_in_a_wall_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    arg = "start.points=[[4.75, 2.7]]"
+    _refused(tmp_path, capsys, ["check", "arena-star", "--set", arg],
+             f"--set {arg}: key 'start.points': point 0 (4.75, 2.7) is inside a wall")
+
+
+def test_a_start_point_far_from_the_truth_is_refused_naming_the_file(tmp_path, monkeypatch,
+                                                                     capsys):
+    """The star's boundary is 1.7 m from the arena's corner: more than FAR d_min."""
+    monkeypatch.chdir(tmp_path)
+    scenario = tmp_path / "corner.toml"
+    scenario.write_text('name = "corner"\n[flow]\nslug = "star"\n'
+                        '[start]\npoints = [[0.2, 0.2]]\n')
+    _refused(tmp_path, capsys, ["run", str(scenario), "--set", "duration=2"],
+             f"{scenario}: key 'start.points': point 0 (0.2, 0.2) is ",
+             f"allowed at most {FAR:g} d_min")
+
+
+def test_a_start_point_moved_onto_the_truth_is_reported_in_the_summary(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "star", "--set", "start.points=[[3.5, 2.7]]", "--set", "duration=2",
+                 "--quiet", "--out", "moved"]) == 0
+    (move,) = json.loads((tmp_path / "moved" / "summary.json").read_text())["start"]
+    assert move["requested"] == [3.5, 2.7]
+    assert move["distance"] == np.hypot(*np.subtract(move["used"], move["requested"])) > 0.4
+    assert move["distance_d_min"] == move["distance"] / 0.3
+    with np.load(tmp_path / "moved" / "run.npz") as run:
+        assert np.allclose(run["true_xy"][0, 1], move["used"])  # C, the chain's centre
+
+
+# --- gridded data: no-go cells -----------------------------------------------------------------
+
+GRIDDED = """
+name = "saddle-grid"
+duration = {duration}
+
+[flow]
+slug = "gridded"
+path = "saddle.npz"
+
+[truth]
+kind = "curve"
+path = "manifold.npz"
+
+[strategy]
+d_min = 0.5
+d_max = 1.0
+
+[start]
+points = [[2.4, {y}]]
+"""
+
+
+def _saddle_grid(tmp_path, nan_from: float, nan_to: float = 5.4, half_width: float = 0.4):
+    """A saddle on a 0.2 m grid of 25 x 28 nodes (stable manifold x = 2.4, drawn as the truth),
+    with NaN (no-go) nodes y in [``nan_from``, ``nan_to``], x within ``half_width`` of 2.4."""
+    x, y = np.arange(25) * 0.2, np.arange(28) * 0.2
+    xx, yy = np.meshgrid(x, y)
+    u, v = 0.2 * (xx - 2.4), -0.2 * (yy - 2.7)
+    land = ((np.abs(xx - 2.4) < half_width + 0.01) & (yy > nan_from - 0.01)
+            & (yy < nan_to + 0.01))
+    u[land], v[land] = np.nan, np.nan
+    np.savez(tmp_path / "saddle.npz", t=np.zeros(1), x=x, y=y, u=u[None], v=v[None])
+    np.savez(tmp_path / "manifold.npz", points=np.array([[2.4, 0.0], [2.4, 5.4]]))
+
+
+def test_a_start_on_no_go_cells_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _saddle_grid(tmp_path, nan_from=4.0)
+    scenario = tmp_path / "grid.toml"
+    scenario.write_text(GRIDDED.format(duration=2.0, y=4.5))
+    _refused(tmp_path, capsys, ["run", str(scenario)],
+             f"{scenario}: key 'start.points': the start formation does not fit",
+             "is on a no-go cell", "start off NaN cells")
+
+
+def test_a_robot_reaching_no_go_cells_mid_run_is_still_aground(tmp_path, monkeypatch):
+    """The saddle carries the chain down its stable manifold from y = 4.5 into a band of NaN
+    nodes across the grid at y in [3.2, 3.6]: faults recorded, and the run ends normally."""
+    monkeypatch.chdir(tmp_path)
+    _saddle_grid(tmp_path, nan_from=3.2, nan_to=3.6, half_width=5.0)
+    scenario = tmp_path / "grid.toml"
+    scenario.write_text(GRIDDED.format(duration=5.0, y=4.5))
+    assert main(["run", str(scenario), "--quiet", "--out", "run"]) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    aground = [f for f in summary["faults"] if f["kind"] == "aground"]
+    assert aground and all("no-go cell" in f["detail"] and f["t"] > 0 for f in aground)
+    with np.load(tmp_path / "run" / "run.npz") as run:
+        assert np.all(np.isfinite(run["true_xy"]))
