@@ -190,3 +190,33 @@ def test_a_comparison_index_has_a_verdict_column(tmp_path):
     page = write_report(out).read_text()
     assert "<th>run</th><th>verdict</th><th>status</th>" in page
     assert _badges(page) == [("lost", "lost at t = 38.30")]
+
+
+def test_a_run_that_leaves_the_domain_off_its_manifold_is_badged_red_with_the_time(tmp_path):
+    # a strongly repelling star (a = 0.5) throws the team off at t = 1.3, every straddle held
+    out = tmp_path / "off"
+    assert main(["run", "star", "--set", "flow.a=0.5", "--set", "duration=5", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"]["held"] is False and summary["verdict"]["lost_at_t"] == pytest.approx(1.3)
+    assert _badges((out / "report.html").read_text()) == [("ended", "diverged at t = 1.30")]
+
+
+def _summary(status, loss=None, left=None):
+    faults = [] if left is None else [{"t": left, "robot": 0, "kind": "left_domain"}]
+    return {"status": status, "faults": faults,
+            "metrics": {"first_straddle_loss_t": loss, "straddle_fraction": 0.5}}
+
+
+@pytest.mark.parametrize(("summary", "held", "label", "lost_at_t"), [
+    (_summary("completed"), True, "holds", None),
+    (_summary("completed", loss=38.3), False, "lost at t = 38.30", 38.3),
+    (_summary("reached_edge", left=2.87), True, "holds to the edge at t = 2.87", None),
+    (_summary("reached_edge", loss=1.0, left=2.87), False, "lost at t = 1.00", 1.0),
+    (_summary("diverged", loss=1.24, left=3.34), False, "diverged at t = 3.34", 1.24),
+])
+def test_the_verdict_of_each_way_a_run_ends(summary, held, label, lost_at_t):
+    from testbed.scoring.verdict import verdict
+
+    assert verdict(summary) == {"held": held, "label": label, "lost_at_t": lost_at_t,
+                                "straddle_fraction": 0.5}
