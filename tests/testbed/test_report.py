@@ -198,7 +198,8 @@ def test_a_run_that_leaves_the_domain_off_its_manifold_is_badged_red_with_the_ti
     assert main(["run", "star", "--set", "flow.a=0.5", "--set", "duration=5", "--out", str(out),
                  "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["verdict"]["held"] is False and summary["verdict"]["lost_at_t"] == pytest.approx(1.3)
+    found = summary["verdict"]
+    assert found["held"] is False and found["lost_at_t"] == pytest.approx(1.3)
     assert _badges((out / "report.html").read_text()) == [("ended", "diverged at t = 1.30")]
 
 
