@@ -20,6 +20,7 @@ code depends on: closures that differ in content differ in name.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import pickle
 import sys
@@ -28,7 +29,7 @@ from collections.abc import Callable
 
 import numba
 import numpy as np
-from numba.core.caching import FunctionCache
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 from numba.core.registry import CPUDispatcher
 
 __all__ = ["cached_jit", "njit_by_content"]
@@ -71,13 +72,48 @@ def _fingerprint(fn: Callable, hasher, seen: set) -> None:
             hasher.update(type(value).__qualname__.encode())
 
 
+class _EntryFile(IndexDataCacheFile):
+    """numba's cache file, one file per entry named by its key, and no index: numba numbers an
+    entry's data file in an index each process reads, changes and writes back, so two processes
+    saving two entries at once can both take one number, and the index then sends one entry's key
+    to the other's machine code. Here an entry's file is named by the digest of its key and holds
+    the key, checked at load (a mismatch compiles anew); numba writes it to a temporary file and
+    renames it (docs/design.md "Performance")."""
+
+    def save(self, key, data):
+        self._save_data(self._entry_name(key), (key, data))
+
+    def load(self, key):
+        try:
+            stored, data = self._load_data(self._entry_name(key))
+        except FileNotFoundError:
+            return None
+        return data if stored == key else None
+
+    def _entry_name(self, key) -> str:
+        sig, magic, content = key
+        digest = hashlib.sha256(repr((str(sig), magic, content)).encode()).hexdigest()
+        return self._data_name_pattern.replace("{number:d}", digest[:32])
+
+
 class _Cache(FunctionCache):
-    """numba's on-disk cache, keyed by ``_fingerprint`` instead of numba's key."""
+    """numba's on-disk cache, keyed by ``_fingerprint``, the numba options and numba's version
+    instead of numba's key, each entry in its own file (``_EntryFile``)."""
+
+    def __init__(self, py_func: Callable, options: dict):
+        super().__init__(py_func)
+        self._cache_file = _EntryFile(self._cache_path, self._impl.filename_base, None)
+        self._options = options
+
+    @functools.cached_property
+    def _content(self) -> str:
+        """Computed once, so that every entry of this function in this process has one key."""
+        hasher = hashlib.sha256(f"{numba.__version__}{sorted(self._options.items())}".encode())
+        _fingerprint(self._py_func, hasher, set())
+        return hasher.hexdigest()
 
     def _index_key(self, sig, codegen):
-        hasher = hashlib.sha256()
-        _fingerprint(self._py_func, hasher, set())
-        return sig, codegen.magic_tuple(), hasher.hexdigest()
+        return sig, codegen.magic_tuple(), self._content
 
 
 def _named_by_content(fn: Callable, options: dict) -> Callable:
@@ -110,7 +146,7 @@ def cached_jit(fn: Callable, **options) -> Callable:
     without a cache."""
     dispatcher = njit_by_content(fn, **options)
     try:
-        dispatcher._cache = _Cache(dispatcher.py_func)
+        dispatcher._cache = _Cache(dispatcher.py_func, options)
     except RuntimeError:  # numba: "no locator available" (no writable cache folder)
         pass
     return dispatcher

@@ -4,10 +4,14 @@ disk: a second process loads them instead of compiling, and runs bit for bit the
 import hashlib
 import json
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
-from testbed.flows.compiled import _fingerprint
+import numba
+
+from testbed.flows.compiled import _Cache, _fingerprint
 from testbed.flows.gyres import DoubleGyreFlow
 from testbed.run.world import build_world
 from testbed.sensors.probe import kernel_sampler
@@ -84,7 +88,7 @@ def test_a_second_process_loads_the_run_loops_from_disk_and_runs_the_same(tmp_pa
     assert second["hits"] == {"integrator": 1, "sampler": 1}
     assert second["misses"] == {"integrator": 0, "sampler": 0}
     assert second["hashes"] == first["hashes"]
-    assert any(path.name.startswith("kinematic._integrator") for path in tmp_path.rglob("*.nbi"))
+    assert any(path.name.startswith("kinematic._integrator") for path in tmp_path.rglob("*.nbc"))
 
 
 def test_where_no_folder_is_writable_each_process_compiles_and_runs_the_same(tmp_path):
@@ -130,3 +134,104 @@ def test_the_cache_key_tells_kernels_apart_and_is_stable():
     assert len(keys) == 3  # the lock-step clone of the gyre's formula is another kernel
     assert _key(_integrator(gyre_kernel)) == _key(_integrator(gyre_kernel))
     assert _key(kernel_sampler(gyre_kernel)) != _key(_integrator(gyre_kernel))
+
+
+def _adder(c):
+    def add(x):
+        return x + c
+
+    return add
+
+
+def _adder_cached_under_one_name(c, cache_dir, monkeypatch):
+    """``x + c`` compiled with the cache of ``cached_jit`` but not named by its content: every
+    closure of ``_adder`` gets one cache file name, as every loop of one factory had before its
+    closures were named by content."""
+    monkeypatch.setattr(numba.core.config, "CACHE_DIR", str(cache_dir))
+    fn = _adder(c)
+    dispatcher = numba.njit(fn)
+    dispatcher._cache = _Cache(fn, {})
+    return dispatcher
+
+
+def _entry_path(dispatcher) -> Path:
+    cache = dispatcher._cache
+    key = cache._index_key(dispatcher.signatures[0], dispatcher.targetctx.codegen())
+    return Path(cache.cache_path, cache._cache_file._entry_name(key))
+
+
+def test_two_closures_under_one_name_never_load_each_others_code(tmp_path, monkeypatch):
+    """numba numbers the entries of one name in an index that each process reads and writes
+    back; two closures of one name saved at once could both take number 1, and the index then
+    sent one's key to the other's code. Each entry is now a file of its own key."""
+    one, two = (_adder_cached_under_one_name(c, tmp_path, monkeypatch) for c in (1.0, 2.0))
+    assert one._cache._impl.filename_base == two._cache._impl.filename_base
+    assert (one(1.0), two(1.0)) == (2.0, 3.0)
+    assert sum(two.stats.cache_hits.values()) == 0  # one's entry is not two's
+    assert _entry_path(one) != _entry_path(two)
+    assert not list(tmp_path.rglob("*.nbi"))
+
+
+def test_an_entry_found_under_another_key_is_compiled_anew(tmp_path, monkeypatch):
+    one, two = (_adder_cached_under_one_name(c, tmp_path, monkeypatch) for c in (1.0, 2.0))
+    one(1.0), two(1.0)
+    shutil.copyfile(_entry_path(two), _entry_path(one))  # one's file now holds two's code
+    again = _adder_cached_under_one_name(1.0, tmp_path, monkeypatch)
+    assert again(1.0) == 2.0
+    assert (sum(again.stats.cache_hits.values()), sum(again.stats.cache_misses.values())) == (0, 1)
+
+
+SHARED = """
+import hashlib, json, sys
+import numpy as np
+from testbed.sensors.probe import kernel_sampler
+from testbed.settings.scenario import build_flow, load_scenario
+from testbed.sim.kinematic import _integrator
+
+xy = np.array([[3.75, 2.7], [4.05, 2.9], [1.0, 0.4], [0.3, 0.6]])
+found = {}
+for name in sys.argv[1:]:
+    compiled = build_flow(load_scenario(name)).compiled()
+    loops = _integrator(compiled.kernel), kernel_sampler(compiled.kernel)
+    track = xy.copy()
+    rows = np.repeat(compiled.params[None], len(xy), axis=0)
+    loops[0](rows, track, np.zeros_like(xy), 0.0, 0.05, np.zeros((20, len(xy), 2)))
+    uv = loops[1](compiled.params, 0.5, xy)
+    found[name] = {"result": hashlib.sha256(uv.tobytes() + track.tobytes()).hexdigest(),
+                   "hits": sum(sum(loop.stats.cache_hits.values()) for loop in loops)}
+print(json.dumps(found))
+"""
+
+# closures of one factory side by side (sine and star, the scaled and the reversed kernels)
+# and a module-level kernel; the first four are compiled in round one, the last two in round two
+SHARED_FLOWS = ["sine", "arena-double-gyre", "saddle-unstable", "double-gyre", "star", "saddle"]
+
+
+def _run_together(cache_dir, flow_lists) -> list[dict]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    processes = [subprocess.Popen([sys.executable, "-c", SHARED, *flows], env=env, text=True,
+                                  stdout=subprocess.PIPE) for flows in flow_lists]
+    outs = [process.communicate(timeout=240)[0] for process in processes]
+    assert [process.returncode for process in processes] == [0] * len(processes)
+    return [json.loads(out.splitlines()[-1]) for out in outs]
+
+
+def test_six_processes_compiling_and_loading_one_fresh_cache_run_their_own_flows(tmp_path):
+    """Round one: six processes compile four flows' loops into one fresh cache, each flow in
+    three processes at once. Round two: each compiles one of two more flows (of the same
+    factories) while loading two that others wrote. Every result is the one of a process
+    that compiled alone, without a cache."""
+    alone = _run(SHARED, tmp_path / "none", *SHARED_FLOWS,
+                 NUMBA_CACHE_LOCATOR_CLASSES="numba.core.caching.IPythonCacheLocator")
+    right = {name: found["result"] for name, found in alone.items()}
+    assert len(set(right.values())) == len(SHARED_FLOWS)  # a wrong kernel would show
+    first = [[SHARED_FLOWS[i % 4], SHARED_FLOWS[(i + 1) % 4]] for i in range(6)]
+    second = [[SHARED_FLOWS[4 + i % 2], SHARED_FLOWS[i % 4], SHARED_FLOWS[(i + 2) % 4]]
+              for i in range(6)]
+    found_first = _run_together(tmp_path / "shared", first)
+    found_second = _run_together(tmp_path / "shared", second)
+    for found in found_first + found_second:
+        assert {name: f["result"] for name, f in found.items()} == {
+            name: right[name] for name in found}
+    for flows, found in zip(second, found_second, strict=True):
+        assert [found[name]["hits"] for name in flows[1:]] == [2, 2]  # loaded, not compiled
