@@ -16,6 +16,12 @@ for both: a star run loaded its sampler beside a sine one compiled in the same p
 sampled the sine flow (docs/changes.md "A compiled loop loaded from the cache ran another flow's
 kernel"). ``njit_by_content`` and ``cached_jit`` therefore name a closure by what its machine
 code depends on: closures that differ in content differ in name.
+
+numba keeps the entries of one name in numbered files listed in an index that each saving
+process reads, changes and writes back; two processes saving at once can take one number, and
+the index then gives one entry's key the other's machine code. ``cached_jit`` stores each entry
+in a file of its own, named by the digest of its whole key and holding the key, which a load
+checks (docs/design.md "Performance").
 """
 
 from __future__ import annotations
