@@ -6,7 +6,8 @@ accept instead of checking it by hand:
 - the annotation of each field: ``float``, ``int``, ``bool``, ``str``, ``typing.Literal[...]``
   for a choice, ``tuple[...]`` of those, another settings dataclass, or ``X | None``;
 - bounds in the field's metadata: ``gt``, ``ge``, ``lt``, ``le``; floats are finite unless the
-  metadata says ``"inf": True`` (never NaN);
+  metadata says ``"inf": True`` (never NaN); a string that becomes part of a path (a scenario's
+  or sweep's ``name``) says ``"file_name": True``: no separator, not empty, not ``.`` or ``..``;
 - relations between fields in an optional method ``violations() -> list[(field, message)]``.
 
 This module turns such a dataclass into a pydantic model (strict: no "1" for 1, no 1.0 for an
@@ -51,7 +52,9 @@ class Origins:
         self.set_by = dict(set_by or {})
 
     def of(self, key: str) -> str:
-        parts = key.split(".")
+        """The origin of ``key``, a dotted key that may index into a list
+        (``start.points[0][1]`` is ``start.points``'s)."""
+        parts = [part.partition("[")[0] for part in key.split(".")]
         for n in range(len(parts), 0, -1):
             found = self.set_by.get(".".join(parts[:n]))
             if found is not None:
@@ -68,6 +71,12 @@ def _not_nan(value: float) -> float:
     return value
 
 
+def _file_name(value: str) -> str:
+    if not value.strip() or value in (".", "..") or any(c in value for c in "/\\\0"):
+        raise ValueError("a plain name: not empty, no '/', '\\' or NUL, not '.' or '..'")
+    return value
+
+
 def _annotation(tp: Any, meta: Mapping[str, Any]) -> Any:
     """The pydantic annotation of a settings field of type ``tp`` with metadata ``meta``."""
     origin = typing.get_origin(tp)
@@ -81,6 +90,8 @@ def _annotation(tp: Any, meta: Mapping[str, Any]) -> Any:
     if tp is bool:
         return Annotated[bool, Strict()]
     if tp is str:
+        if meta.get("file_name"):
+            return Annotated[str, Strict(), AfterValidator(_file_name)]
         return Annotated[str, Strict()]
     if origin is Literal or tp is Any:
         return tp

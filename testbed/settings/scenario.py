@@ -83,7 +83,7 @@ class Top:
     """The scenario's top-level keys: its ``name``, ``description``, ``backend``, ``duration``
     and ``control_period`` (in the flow's time unit) and ``seed`` (docs/design.md "Seeds")."""
 
-    name: str
+    name: str = field(metadata={"file_name": True})  # it names the run directory
     duration: float = field(metadata={"gt": 0})
     description: str = ""
     backend: Literal["kinematic", "pybullet"] = "kinematic"

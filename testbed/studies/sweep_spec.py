@@ -104,7 +104,7 @@ class SweepFile(Block):
     ``metrics`` its figures plot, ``save_runs`` (keep each run's directory), and either
     ``[[block]]`` tables or one block's keys (``Block``) at the top level."""
 
-    name: str | None = None
+    name: str | None = field(default=None, metadata={"file_name": True})  # runs/sweep-NAME
     description: str = ""
     seeds: Any = (0,)
     metrics: tuple[str, ...] = DEFAULT_METRICS
