@@ -1,6 +1,8 @@
 """CLI subcommands: each module has ``register(subparsers)`` that adds its
 parsers and sets ``func`` (called with the parsed namespace, returns an exit code)."""
 
+import argparse
+
 FORCE_HELP = "replace --out if the testbed wrote it (docs/design.md, \"The run directory\")"
 """The help of every ``--force``: the rule of ``testbed.run.recorder``."""
 
@@ -9,6 +11,14 @@ FORMAT_HELP = ("figure formats, comma-separated: png (always written), pdf, svg 
                "beside each PNG); default png")
 """The help of every ``--format`` (``testbed.figures.style.use_formats``, chosen in
 ``testbed.cli.main``)."""
+
+
+def out_path(text: str) -> str:
+    """The ``type`` of every ``--out``: a path, never an empty one (which would mean no --out)."""
+    if not text:
+        raise argparse.ArgumentTypeError("must not be empty: give a path, or leave --out out "
+                                         "for the default")
+    return text
 
 
 def add_format_option(parser) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.commands import FORCE_HELP
+from testbed.commands import FORCE_HELP, out_path
 from testbed.errors import UsageError
 from testbed.run.recorder import atomic_directory, atomic_file
 from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
@@ -105,7 +105,7 @@ def register(sub) -> None:
     p.add_argument("scenario", help="a shipped scenario name or a TOML file")
     p.add_argument("--t", type=float, required=True,
                    help="time (s) in [0, the scenario's duration]: the run is simulated to T")
-    p.add_argument("--out", help="output directory (default frames/NAME-tT)")
+    p.add_argument("--out", type=out_path, help="output directory (default frames/NAME-tT)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--renderer", choices=("planar", "pybullet"),
                    help="default: the scenario's rendered mode, else planar")
@@ -118,15 +118,17 @@ def register(sub) -> None:
     p.add_argument("--view", default="auto",
                    help="mosaic (the cameras), topdown (a map) or auto (the mosaic for runs "
                    "localized by cameras)")
-    p.add_argument("--out", help="output file (default RUN/video.mp4); an existing file is "
-                   "never overwritten")
+    p.add_argument("--out", type=out_path,
+                   help="output file (default RUN/video.mp4); an existing file is never "
+                        "overwritten")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_video)
 
     p = sub.add_parser("localization-study",
                        help="tracking vs localizer mode, pixel noise and latency")
     p.add_argument("--scenario", default="arena-star", help="scenario to study")
-    p.add_argument("--out", default="runs/localization-study", help="output directory")
+    p.add_argument("--out", type=out_path, default="runs/localization-study",
+                   help="output directory")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--duration", type=float, help="override each run's duration (s)")
     p.add_argument("--modes", help="comma-separated subset of truth,analytic,planar,pybullet")

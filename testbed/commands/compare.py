@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from robots.trackers import ALIASES, available_trackers
-from testbed.commands import add_batch_options, add_format_option
+from testbed.commands import add_batch_options, add_format_option, out_path
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.settings.scenario import BACKENDS
@@ -68,7 +68,7 @@ def register(sub) -> None:
     p.add_argument("--backend", choices=BACKENDS,
                    help="replace every scenario's backend (default: each scenario's own)")
     add_batch_options(p, "comparison")
-    p.add_argument("--out", help="output directory (default runs/compare-SUITE)")
+    p.add_argument("--out", type=out_path, help="output directory (default runs/compare-SUITE)")
     p.add_argument("--no-figures", action="store_true", help="skip the trajectory grid")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_format_option(p)

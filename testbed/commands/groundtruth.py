@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from testbed.commands import FORCE_HELP, add_format_option
+from testbed.commands import FORCE_HELP, add_format_option, out_path
 from testbed.errors import UsageError
 from testbed.figures.groundtruth import plot_ftle, plot_manifold
 from testbed.figures.style import flow_units
@@ -224,7 +224,8 @@ def register(sub) -> None:
                    "in all)")
     p.add_argument("--backward", action="store_true",
                    help="integrate from t0 to t0 - T (attracting LCS)")
-    p.add_argument("--out", metavar="DIR", help="output directory (default runs/ftle-FLOW)")
+    p.add_argument("--out", type=out_path, metavar="DIR",
+                   help="output directory (default runs/ftle-FLOW)")
     p.set_defaults(func=_ftle_cmd)
 
     p = sub.add_parser("pim", help="a manifold by PIM triples (manifold.npz, manifold.png)")
@@ -234,5 +235,6 @@ def register(sub) -> None:
     p.add_argument("--region", metavar="XMIN,XMAX,YMIN,YMAX",
                    help="the region D of the escape times (default the flow's domain)")
     p.add_argument("--backward", action="store_true", help="the unstable manifold instead")
-    p.add_argument("--out", metavar="DIR", help="output directory (default runs/pim-FLOW)")
+    p.add_argument("--out", type=out_path, metavar="DIR",
+                   help="output directory (default runs/pim-FLOW)")
     p.set_defaults(func=_pim_cmd)

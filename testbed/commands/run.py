@@ -7,7 +7,7 @@ import tomllib
 from contextlib import nullcontext
 from pathlib import Path
 
-from testbed.commands import FORCE_HELP, add_format_option
+from testbed.commands import FORCE_HELP, add_format_option, out_path
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.run.recorder import unique_directory
@@ -120,7 +120,7 @@ def register(sub) -> None:
     p.add_argument("--seeds", metavar="SEEDS",
                    help=f"run a batch of seeds in one process, {SEEDS_HELP}: a run directory "
                         "per seed and results.csv in --out")
-    p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
+    p.add_argument("--out", type=out_path, help="run directory (default runs/NAME-seedN-TIME)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", action="store_true",
@@ -131,13 +131,13 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")
-    p.add_argument("--out", default="runs/reproduce", help="output directory")
+    p.add_argument("--out", type=out_path, default="runs/reproduce", help="output directory")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_format_option(p)
     p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("demo", help=f"run the default scenario ({DEMO_SCENARIO})")
-    p.add_argument("--out", help="run directory (default runs/NAME-seedN-TIME)")
+    p.add_argument("--out", type=out_path, help="run directory (default runs/NAME-seedN-TIME)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=_demo)

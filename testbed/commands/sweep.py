@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from testbed.commands import add_batch_options, add_format_option
+from testbed.commands import add_batch_options, add_format_option, out_path
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.studies.sweep import load_spec, run_sweep
@@ -42,7 +42,7 @@ def register(sub) -> None:
     p = sub.add_parser("sweep", help="run a parameter sweep on Dask (grid or random, x seeds)")
     p.add_argument("spec", help="a sweep spec TOML file or a shipped sweep name")
     add_batch_options(p, "sweep")
-    p.add_argument("--out", help="sweep directory (default runs/sweep-NAME)")
+    p.add_argument("--out", type=out_path, help="sweep directory (default runs/sweep-NAME)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_format_option(p)
     p.set_defaults(func=_sweep)
