@@ -19,7 +19,8 @@ Axes: strictly increasing and uniform, nx, ny >= 2; nt = 1 makes a steady field,
 time. Interpolation is linear in x, y and t (bilinear in space for nt = 1), exact at the nodes.
 A NaN node (land, a masked PIV vector) makes every cell it is a corner of a no-go cell: the
 interpolant is NaN there; a robot that reaches one runs aground (``testbed.sim.faults``) and
-ground truth takes it as leaving the domain (``testbed.groundtruth.integrate``). Outside the grid
+ground truth takes it as leaving the domain (``testbed.groundtruth.integrate``); a grid with no
+cell free of NaN is refused. Outside the grid
 (space, or time when nt > 1) the checked Python API either raises FlowError (``extrapolate =
 "error"``, naming the time or point and the grid's span) or holds the nearest edge value
 (``extrapolate="clamp"``). The compiled kernel cannot raise: it always clamps, and it returns NaN
@@ -206,6 +207,13 @@ def _interpolate_many(t, x, y, p):
     return out
 
 
+def _has_a_cell_with_values(grid: Grid) -> bool:
+    """Whether some cell, at some time, has finite u and v at its four corners."""
+    finite = np.isfinite(grid.u) & np.isfinite(grid.v)
+    cells = finite[:, :-1, :-1] & finite[:, 1:, :-1] & finite[:, :-1, 1:] & finite[:, 1:, 1:]
+    return bool(cells.any())
+
+
 class GriddedFlow(Flow):
     """Trilinear interpolation of a gridded (t, y, x) velocity file (see the module docstring)."""
 
@@ -225,6 +233,9 @@ class GriddedFlow(Flow):
         return flow
 
     def _load(self, grid: Grid) -> None:
+        if not _has_a_cell_with_values(grid):
+            raise fail(grid.source, "no cell has values at its four corners: every cell is a "
+                                    "no-go (NaN) cell, so the grid has no flow to run in")
         self.grid = grid
         self.t, self.x, self.y = grid.t, grid.x, grid.y
         shape = (self.t.size, self.y.size, self.x.size)

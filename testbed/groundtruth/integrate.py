@@ -130,11 +130,10 @@ def _flow_rate(flow: Flow, t0: float, T: float, box: Box) -> float:
     if not flow.steady:
         dt = min(1e-6 * max(abs(T), 1.0), abs(T) / 8)
         lo, hi = min(t0, t0 + T), max(t0, t0 + T)
-        speed = max(float(np.nanmax(np.linalg.norm(flow.velocity(t, xy), axis=-1)))
-                    for t in times)
+        speed = max(_largest(np.linalg.norm(flow.velocity(t, xy), axis=-1)) for t in times)
         change = max(
-            float(np.nanmax(np.linalg.norm(flow.velocity(min(t + dt, hi), xy)
-                                        - flow.velocity(max(t - dt, lo), xy), axis=-1)))
+            _largest(np.linalg.norm(flow.velocity(min(t + dt, hi), xy)
+                                - flow.velocity(max(t - dt, lo), xy), axis=-1))
             / (min(t + dt, hi) - max(t - dt, lo))
             for t in times
         )
@@ -143,6 +142,11 @@ def _flow_rate(flow: Flow, t0: float, T: float, box: Box) -> float:
     if not math.isfinite(rate):
         raise FlowError(f"{flow.slug}: the velocity gradient is not finite in {box.as_tuple()}")
     return rate
+
+
+def _largest(values: np.ndarray) -> float:
+    """The largest value that is not NaN (a sample in a no-go cell), 0 if there is none."""
+    return float(np.max(values[~np.isnan(values)], initial=0.0))
 
 
 def _checked_rate(flow: Flow, t0: float, T: float, tol: float, box: Box | None) -> float | None:
