@@ -19,9 +19,9 @@ A sweep spec is a TOML file (shipped ones in ``testbed/sweeps/``)::
 Without ``[[block]]``, the top-level ``scenario``, ``set``, ``grid`` and
 ``random`` make the one block. The points (block, swept values, seed) run on
 Dask workers in batches on the batch engine (``batches``, ``run_points``); each
-point's row (its id, block, swept values, seed, status, error, wall time and
-every metric) is appended to ``results.csv`` and fsynced as soon as its batch
-completes, so a crash loses nothing finished and ``resume`` skips every point
+point's row (its id, block, swept values, seed, verdict, status, error, wall
+time and every metric) is appended to ``results.csv`` and fsynced as soon as
+its batch completes, so a crash loses nothing finished and ``resume`` skips every point
 already in the table. A point that fails is
 recorded with status ``error`` and the sweep goes on (a run that diverged is a result, with its
 own status); a worker that dies has its tasks rescheduled by the Dask scheduler, and the table
@@ -31,7 +31,7 @@ The sweep directory also holds ``spec.toml`` (the spec as written) and ``spec.sh
 of its resolved points, ``spec_hash``): ``resume`` refuses a spec whose points changed, and
 ``retry_errors`` reruns only the points whose rows say ``error``, replacing those rows. One
 process at a time writes a table: it holds ``fcntl.flock`` on ``results.csv.lock`` (which
-records its PID) while it runs, and a second one is refused.
+records its PID) while it runs, and a second one is refused; the file goes when the sweep ends.
 """
 
 from __future__ import annotations
@@ -48,6 +48,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -62,6 +63,7 @@ from testbed.run.batch import batched_runs
 from testbed.run.recorder import atomic_directory, atomic_file, follow_umask, open_directory
 from testbed.run.rundir import execute, simulate, summarize, write_run
 from testbed.run.world import build_world
+from testbed.scoring.verdict import outcome
 from testbed.studies.sweep_spec import (
     SweepPoint,
     SweepSpec,
@@ -72,12 +74,15 @@ from testbed.studies.sweep_spec import (
 )
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepResult", "ResultsTable", "shipped_sweeps",
-           "load_spec", "run_point", "run_points", "batches", "run_sweep", "plot_summary",
-           "interrupt_first"]
+           "load_spec", "run_point", "run_points", "counts", "batches", "run_sweep",
+           "plot_summary", "interrupt_first"]
 
 LEADING = ("point_id", "block")
-TRAILING = ("seed", "status", "error", "wall_seconds")
-"""The table's first and last fixed columns; the swept parameters go between, the metrics after."""
+TRAILING = ("seed", "verdict", "held", "status", "error", "wall_seconds")
+"""The table's first and last fixed columns; the swept parameters go between, the metrics after.
+``verdict`` and ``held`` are the run's verdict (``testbed.scoring.verdict``), its label and
+whether it held the structure; empty in an error row, and in the rows of a table written before
+they were columns."""
 
 ERROR = "error"
 """The status of a point that did not run to an end (a bad point, or a task that failed)."""
@@ -88,13 +93,14 @@ HASH = "spec.sha256"
 
 @dataclass(frozen=True)
 class SweepResult:
-    """What ``run_sweep`` did: points in the spec, skipped as already done, run now,
-    statuses of the rows run now, rows of the whole table with status ``error``, wall time,
-    and the files written."""
+    """What ``run_sweep`` did: points in the spec, skipped as already done, run now, the
+    verdicts in a word and the statuses of the rows run now, rows of the
+    whole table with status ``error``, wall time, and the files written."""
 
     total: int
     skipped: int
     ran: int
+    verdicts: dict[str, int]
     statuses: dict[str, int]
     errored: int
     wall_seconds: float
@@ -163,18 +169,29 @@ def _run_dir(point: SweepPoint, runs_dir: str) -> Path:
 
 def _row(point: SweepPoint, scn, outcome: dict | BaseException,
          wall: float | None) -> dict[str, Any]:
-    """The table row of ``point``: its id, block, swept values and seed, then the status, error,
-    scheduled and simulated seconds, wall time and metrics of its run's summary, or status
-    ``error`` and ``outcome``, the exception that stopped it."""
+    """The table row of ``point``: its id, block, swept values and seed, then the verdict
+    (label, held), status, error, scheduled and simulated seconds, wall time and metrics of its
+    run's summary, or status ``error`` and ``outcome``, the exception that stopped it."""
     row: dict[str, Any] = {"point_id": point.point_id, "block": point.block, **dict(point.params),
                            "seed": point.seed}
     if isinstance(outcome, BaseException):
         row.update(status=ERROR, error=f"{type(outcome).__name__}: {outcome}", wall_seconds=wall)
         return row
-    row.update(status=outcome["status"], error="", simulated_seconds=outcome["simulated_seconds"],
+    found = outcome["verdict"]
+    row.update(verdict=found["label"], held=found["held"], status=outcome["status"], error="",
+               simulated_seconds=outcome["simulated_seconds"],
                scheduled_seconds=scn.duration, wall_seconds=wall)
     row.update(outcome["metrics"])
     return row
+
+
+def counts(rows: list[dict[str, Any]]) -> tuple[dict[str, int], dict[str, int]]:
+    """The verdicts in a word (``testbed.scoring.verdict.outcome``: "held", "lost",
+    "diverged") and the statuses of ``rows`` made by ``_row``, each with its number of rows;
+    an error row has a status and no verdict."""
+    verdicts = Counter(outcome(row["held"], row["status"]) for row in rows
+                       if row["status"] != ERROR)
+    return dict(verdicts), dict(Counter(row["status"] for row in rows))
 
 
 def _cell(value: Any) -> str:
@@ -206,7 +223,7 @@ class ResultsTable:
             complete = [r for r in lines if len(r) == len(header) and r[header.index("status")]] \
                 if "status" in header else []
             self.rows = [dict(zip(header, r, strict=True)) for r in complete]
-            self.columns = header + [c for c in self.columns if c not in header]
+            self.columns = _widened(header, self.columns)
             if len(complete) != len(lines) or self.columns != header:
                 self._rewrite()
         self.done = {r["point_id"] for r in self.rows}
@@ -247,6 +264,18 @@ class ResultsTable:
             os.fsync(fh.fileno())
         follow_umask(Path(tmp))
         os.replace(tmp, self.path)
+
+
+def _widened(header: list[str], wanted: list[str]) -> list[str]:
+    """``header`` with the columns of ``wanted`` it lacks, each before the next column of
+    ``wanted`` that it has (at the end if none): a table written before a column existed gains
+    it where a new table has it, its rows empty there."""
+    columns = list(header)
+    for k, name in enumerate(wanted):
+        if name not in columns:
+            after = next((c for c in wanted[k + 1:] if c in columns), None)
+            columns.insert(len(columns) if after is None else columns.index(after), name)
+    return columns
 
 
 SCHEDULER_ADDRESS = re.compile(r"(?:(?:tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})")
@@ -292,22 +321,46 @@ def _client(scheduler: str | None, workers: int | None):
     return client, cluster
 
 
-@contextmanager
-def _table_lock(out: Path) -> Iterator[None]:
-    """Hold ``fcntl.flock`` on ``out/results.csv.lock`` (which records this PID) for the block;
-    a table that another process holds is refused. Closing the file releases the lock."""
-    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+def _names(path: Path, fd: int) -> bool:
+    """Whether ``path`` is the file open as ``fd`` (and not removed, or another one since)."""
     try:
+        return os.path.samestat(os.stat(path), os.fstat(fd))
+    except FileNotFoundError:
+        return False
+
+
+def _locked(path: Path, out: Path) -> int:
+    """An open descriptor of lock file ``path``, which this process alone holds
+    ``fcntl.flock`` on; one that another process holds is refused. A file its holder removed
+    between our open and our lock is left for a new one."""
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
             raise UsageError(f"{out / 'results.csv'} is in use (by PID {holder}): wait for "
                              "that process to end, or use another --out") from None
+        if _names(path, fd):
+            return fd
+        os.close(fd)
+
+
+@contextmanager
+def _table_lock(out: Path) -> Iterator[None]:
+    """Hold ``fcntl.flock`` on ``out/results.csv.lock`` (which records this PID) for the block;
+    a table that another process holds is refused. At the end the lock file is removed, still
+    locked, then closed, which releases the lock."""
+    path = out / LOCK
+    fd = _locked(path, out)
+    try:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield
     finally:
+        if _names(path, fd):
+            path.unlink()
         os.close(fd)
 
 
@@ -350,7 +403,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
             if retry_errors:
                 table.forget({r["point_id"] for r in table.rows if r["status"] == ERROR})
             todo = [p for p in spec.points if p.point_id not in table.done]
-            statuses: dict[str, int] = {}
+            new: list[dict[str, Any]] = []
             started = time.perf_counter()
             if todo:
                 runs_dir = str((out / "runs").resolve()) if spec.save_runs else None
@@ -358,7 +411,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
                           disable=not progress) as bar:
                     for row in _rows(todo, runs_dir, scheduler, workers):
                         if table.append(row):
-                            statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+                            new.append(row)
                             bar.update()
                             if on_row is not None:
                                 on_row(row)
@@ -369,7 +422,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     wall = time.perf_counter() - started
     paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
     errored = sum(r["status"] == ERROR for r in table.rows)
-    return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), statuses,
+    return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), *counts(new),
                        errored, wall, table_path, paths)
 
 

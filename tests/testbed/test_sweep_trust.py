@@ -160,14 +160,15 @@ def test_one_process_at_a_time_writes_a_table_and_the_lock_goes_with_it(tmp_path
         if not second:
             capsys.readouterr()  # the first writer's own output (its Dask dashboard address)
             code = main(["sweep", str(spec_path), "--out", str(out), "--resume", *QUIET])
-            second.append((code, capsys.readouterr().err))
+            second.append((code, capsys.readouterr().err, (out / "results.csv.lock").read_text()))
 
     result = run_sweep(spec, out, workers=2, progress=False, figures=False, on_row=second_writer)
-    (code, err), = second
+    (code, err, holder), = second
     assert code == 2
     _one_line(err, f"{out / 'results.csv'} is in use (by PID {os.getpid()})")
+    assert holder == f"{os.getpid()}\n", "the refused writer left the holder's PID"
     assert result.ran == len(spec.points) == 4, "the first writer went on"
-    assert (out / "results.csv.lock").read_text() == f"{os.getpid()}\n"
+    assert not (out / "results.csv.lock").exists(), "the lock went with the sweep"
 
     def crash(row):
         raise Interrupted
@@ -176,6 +177,7 @@ def test_one_process_at_a_time_writes_a_table_and_the_lock_goes_with_it(tmp_path
     with pytest.raises(Interrupted):
         run_sweep(spec, other, workers=1, progress=False, figures=False, on_row=crash)
     assert len(_rows(other)) == 1
+    assert not (other / "results.csv.lock").exists(), "a sweep that failed removed its lock"
     assert main(["sweep", str(spec_path), "--out", str(other), "--resume", *QUIET]) == 0, \
         "a sweep that failed released its lock"
     assert len(_rows(other)) == 4
@@ -293,8 +295,10 @@ def test_ctrl_c_during_a_sweep_closes_its_cluster_and_leaves_complete_rows(tmp_p
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    for debris in ("Traceback", "release unlocked lock", "Invalid bounding box"):
+    for debris in ("Traceback", "release unlocked lock", "Invalid bounding box",
+                   "leaked semaphore"):
         assert debris not in err, err
+    assert not (out / "results.csv.lock").exists(), "the interrupted sweep removed its lock"
     rows = _rows(out)
     assert 1 <= len(rows) < len(spec.points), "interrupted mid-sweep"
     assert all(r["status"] == "completed" for r in rows)
