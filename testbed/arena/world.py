@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import pybullet as p
-
+from testbed.arena.quiet_import import pybullet as p
 from testbed.flows.base import Box
 from testbed.flows.saddle import ARENA
 

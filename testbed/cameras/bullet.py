@@ -20,10 +20,10 @@ import weakref
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import ScratchDir, robot_urdf_file, shipped_assets
+from testbed.arena.quiet_import import pybullet as p
 from testbed.arena.world import ArenaSpec, build_arena
 from testbed.cameras.config import ARENA, ROBOT, CameraSetup
 from testbed.cameras.markers import (

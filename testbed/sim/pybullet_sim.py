@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pybullet as p
 
 from robots.drive.diff_drive import DiffDrive, DriveGains, ground_velocity
 from robots.drive.msrv1 import MSRV1
@@ -38,6 +37,7 @@ from testbed.arena.assets import (
     ScratchDir,
     robot_urdf_file,
 )
+from testbed.arena.quiet_import import pybullet as p
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import UsageError
 from testbed.sensors.probe import kernel_sampler
