@@ -6,8 +6,11 @@ line naming where it came from, the key and what is allowed, exit 2, nothing wri
 import json
 
 import numpy as np
+import pytest
 
 from testbed.cli import main
+from testbed.flows.data.grid import UNIFORM_TOLERANCE
+from testbed.flows.data.piv import read_piv
 from testbed.run.start import FAR
 
 
@@ -72,7 +75,7 @@ duration = {duration}
 
 [flow]
 slug = "gridded"
-path = "saddle.npz"
+path = "{path}"
 
 [truth]
 kind = "curve"
@@ -104,7 +107,7 @@ def test_a_start_on_no_go_cells_is_refused_before_the_run(tmp_path, monkeypatch,
     monkeypatch.chdir(tmp_path)
     _saddle_grid(tmp_path, nan_from=4.0)
     scenario = tmp_path / "grid.toml"
-    scenario.write_text(GRIDDED.format(duration=2.0, y=4.5))
+    scenario.write_text(GRIDDED.format(path="saddle.npz", duration=2.0, y=4.5))
     _refused(tmp_path, capsys, ["run", str(scenario)],
              f"{scenario}: key 'start.points': the start formation does not fit",
              "is on a no-go cell", "start off NaN cells")
@@ -116,10 +119,55 @@ def test_a_robot_reaching_no_go_cells_mid_run_is_still_aground(tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)
     _saddle_grid(tmp_path, nan_from=3.2, nan_to=3.6, half_width=5.0)
     scenario = tmp_path / "grid.toml"
-    scenario.write_text(GRIDDED.format(duration=5.0, y=4.5))
+    scenario.write_text(GRIDDED.format(path="saddle.npz", duration=5.0, y=4.5))
     assert main(["run", str(scenario), "--quiet", "--out", "run"]) == 0
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     aground = [f for f in summary["faults"] if f["kind"] == "aground"]
     assert aground and all("no-go cell" in f["detail"] and f["t"] > 0 for f in aground)
     with np.load(tmp_path / "run" / "run.npz") as run:
         assert np.all(np.isfinite(run["true_xy"]))
+
+
+# --- PIV frames --------------------------------------------------------------------------------
+
+def _piv_frames(tmp_path, step: float, fmt: str, frames: int = 3, shift: float = 0.0) -> list:
+    """``frames`` PIV frames of 25 x 28 nodes ``step`` apart, written by ``numpy.savetxt`` with
+    ``fmt``; node x[3] moved by ``shift`` steps. Returns each frame's rows as written."""
+    x, y = np.meshgrid(np.arange(25) * step, np.arange(28) * step)
+    x[:, 3] += shift * step
+    tables = []
+    for k in range(frames):
+        path = tmp_path / f"frame_{k:03d}.txt"
+        u, v = 0.1 * np.sin(x + k), 0.05 * np.cos(y - k)
+        np.savetxt(path, np.column_stack([a.ravel() for a in (x, y, u, v)]), fmt=fmt)
+        tables.append(np.loadtxt(path))
+    return tables
+
+
+@pytest.mark.parametrize("fmt", ["%.18e", "%.4f"])
+@pytest.mark.parametrize("step", [0.2, 0.25])
+def test_piv_frames_on_an_ordinary_grid_load_as_written(tmp_path, step, fmt):
+    tables = _piv_frames(tmp_path, step, fmt)
+    grid = read_piv(str(tmp_path / "frame_*.txt"), frame_interval=0.5)
+    assert grid.u.shape == (3, 28, 25)
+    for axis, written in ((grid.x, tables[0][:, 0]), (grid.y, tables[0][:, 1])):
+        nodes = np.unique(written)
+        assert np.array_equal(axis, np.linspace(nodes[0], nodes[-1], nodes.size))  # snapped
+        assert np.allclose(axis, nodes, rtol=0, atol=1e-12)
+    for k, table in enumerate(tables):
+        assert np.array_equal(grid.u[k].ravel(), table[:, 2])
+        assert np.array_equal(grid.v[k].ravel(), table[:, 3])
+
+
+def test_piv_frames_off_a_uniform_grid_are_refused_naming_the_file(tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+    _piv_frames(tmp_path, 0.2, "%.6f", shift=0.3)
+    np.savez(tmp_path / "manifold.npz", points=np.array([[2.4, 0.0], [2.4, 5.4]]))
+    scenario = tmp_path / "piv.toml"
+    scenario.write_text(GRIDDED.format(path="frame_*.txt", duration=2.0, y=4.5)
+                        .replace('path = "frame_*.txt"', 'path = "frame_*.txt"\n'
+                                 'frame_interval = 0.5'))
+    _refused(tmp_path, capsys, ["check", str(scenario)], "frame_*.txt",
+             "'x' must be uniformly spaced: value 3 (0.66) is 0.3 steps off the uniform axis, "
+             f"allowed {UNIFORM_TOLERANCE:g}")

@@ -2,8 +2,11 @@
 
 ``Grid(t, x, y, u, v, source)``: ``t`` (nt,) sample times, strictly increasing and uniform (nt = 1
 is a steady field); ``x`` (nx,), ``y`` (ny,) node coordinates, strictly increasing and uniform,
-nx, ny >= 2; ``u``, ``v`` (nt, ny, nx) the velocity at (t[k], y[j], x[i]), NaN where the field
-has no value (land, masked PIV vectors: no-go cells). ``source`` names where it came from in
+nx, ny >= 2. Uniform means every value within ``UNIFORM_TOLERANCE`` of a step of the uniform axis
+through the first and last (text files round coordinates), and each axis is snapped onto that
+uniform axis (its first and last values, which the interpolant reads, kept as they are).
+``u``, ``v`` (nt, ny, nx) the velocity at (t[k], y[j], x[i]), NaN where the field has no value
+(land, masked PIV vectors: no-go cells). ``source`` names where it came from in
 error messages. ``GriddedFlow.from_grid`` interpolates one.
 """
 
@@ -15,9 +18,10 @@ import numpy as np
 
 from testbed.flows.base import FlowError
 
-__all__ = ["Grid", "covering", "fail"]
+__all__ = ["UNIFORM_TOLERANCE", "Grid", "covering", "fail"]
 
-_UNIFORM_RTOL = 1e-8
+UNIFORM_TOLERANCE = 0.01
+"""How far, in steps, an axis value may lie from the uniform axis through its ends."""
 
 
 def fail(source: str, message: str) -> FlowError:
@@ -36,10 +40,15 @@ def _axis(source: str, key: str, axis, minimum: int) -> np.ndarray:
     steps = np.diff(axis)
     if np.any(steps <= 0):
         raise fail(source, f"'{key}' must be strictly increasing")
-    if steps.size and np.ptp(steps) > _UNIFORM_RTOL * steps.mean():
-        raise fail(source, f"'{key}' must be uniformly spaced (steps range "
-                           f"{steps.min():.6g} .. {steps.max():.6g})")
-    return axis
+    uniform = np.linspace(axis[0], axis[-1], axis.size)
+    off = np.abs(axis - uniform)
+    if steps.size and off.max() > UNIFORM_TOLERANCE * steps.mean():
+        k = int(np.argmax(off))
+        raise fail(source, f"'{key}' must be uniformly spaced: value {k} ({axis[k]:.6g}) is "
+                           f"{off[k] / steps.mean():.3g} steps off the uniform axis, allowed "
+                           f"{UNIFORM_TOLERANCE:g} (steps range {steps.min():.6g} .. "
+                           f"{steps.max():.6g})")
+    return uniform
 
 
 def _component(source: str, key: str, values, shape: tuple[int, ...]) -> np.ndarray:

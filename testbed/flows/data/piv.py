@@ -43,13 +43,14 @@ def _frame(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _nodes(path: str, coords: np.ndarray, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """The sorted distinct node coordinates and each row's index among them."""
+    """The sorted distinct node coordinates, as the file writes them, and each row's index
+    among them (values within 1e-9 of the span apart are one node)."""
     scale = max(float(np.ptp(coords)), 1.0)
-    rounded = np.round(coords / (1e-9 * scale)) * (1e-9 * scale)
-    nodes, index = np.unique(rounded, return_inverse=True)
-    if nodes.size < 2:
+    rounded = np.round(coords / (1e-9 * scale))
+    _, first, index = np.unique(rounded, return_index=True, return_inverse=True)
+    if first.size < 2:
         raise fail(path, f"'{key}' has fewer than 2 distinct values")
-    return nodes, index
+    return coords[first], index
 
 
 def read_piv(files: str | Sequence[str], frame_interval: float | None) -> Grid:
