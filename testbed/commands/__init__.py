@@ -41,3 +41,16 @@ def add_batch_options(parser, what: str) -> None:
     parser.add_argument("--retry-errors", action="store_true",
                         help="like --resume, and run again the points whose rows have status "
                              "error, replacing those rows")
+
+
+def tally(verdicts: dict[str, int], statuses: dict[str, int]) -> str:
+    """The closing count of a study's runs, leading with their verdicts in a word
+    (``testbed.studies.sweep.counts``), held and lost first, then their statuses:
+    "12 held, 3 lost, 1 diverged; statuses: 15 completed, 1 diverged" (docs/design.md "Faults
+    and statuses"); "none" when no run was."""
+    if not statuses:
+        return "none"
+    order = [w for w in ("held", "lost") if w in verdicts] + sorted(
+        w for w in verdicts if w not in ("held", "lost"))
+    lead = ", ".join(f"{verdicts[w]} {w}" for w in order) or "no verdict"
+    return f"{lead}; statuses: " + ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))

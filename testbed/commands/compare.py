@@ -6,12 +6,13 @@ import sys
 from pathlib import Path
 
 from robots.trackers import ALIASES, available_trackers
-from testbed.commands import add_batch_options, add_format_option, out_path
+from testbed.commands import add_batch_options, add_format_option, out_path, tally
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 from testbed.studies.compare import SUITE_NAMES, compare, find_suite
+from testbed.studies.sweep import counts
 
 DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 
@@ -35,7 +36,10 @@ def _compare(args) -> int:
     seeds = parse_seeds(args.seeds)
     out = Path(args.out) if args.out else Path("runs") / f"compare-{suite.name}"
 
+    ran = []
+
     def report(row: dict) -> None:
+        ran.append(row)
         if row["status"] == "error":
             print(f"failed: {row['strategy.name']} / {row['block']} seed {row['seed']}: "
                   f"{row['error']}")
@@ -45,6 +49,7 @@ def _compare(args) -> int:
                          progress=not args.quiet, on_row=report,
                          retry_errors=args.retry_errors)
     print(text)
+    print(f"compare {suite.name}: {len(ran)} run: {tally(*counts(ran))}")
     print(f"tables: {out / 'table.md'}, {out / 'table.csv'}; results: {out / 'results.csv'}; "
           f"runs: {out / 'runs'}"
           + ("" if args.no_figures else f"; figure: {out / 'trajectories.png'}"))

@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from testbed.commands import add_batch_options, add_format_option, out_path
+from testbed.commands import add_batch_options, add_format_option, out_path, tally
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.studies.sweep import load_spec, run_sweep
@@ -23,7 +23,7 @@ def _sweep(args) -> int:
     result = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
                        resume=args.resume, retry_errors=args.retry_errors,
                        progress=not args.quiet)
-    done = ", ".join(f"{n} {status}" for status, n in sorted(result.statuses.items())) or "none"
+    done = tally(result.verdicts, result.statuses)
     rate = result.ran / result.wall_seconds if result.ran and result.wall_seconds else 0.0
     print(f"sweep {spec.name}: {result.total} points, {result.skipped} already done, "
           f"{result.ran} run in {result.wall_seconds:.1f} s ({rate:.2f} runs/s): {done}")

@@ -15,7 +15,7 @@ from testbed.figures.errors import draw_errors
 from testbed.figures.style import Units, flow_units, plt
 from testbed.figures.timeline import draw_timeline
 from testbed.report.html import embedded_figure, figure, file_links, page, pairs, table
-from testbed.scoring.verdict import verdict
+from testbed.scoring.verdict import outcome, verdict
 
 __all__ = ["FIGURE_SUFFIXES", "VIDEO_TYPES", "is_run", "run_page", "status_tag",
            "verdict_badge"]
@@ -37,8 +37,8 @@ def verdict_badge(summary: dict) -> str:
     only when the team held the structure, amber when it lost it in a run that went on, red
     when the run left the domain off it."""
     found = verdict(summary)
-    kind = "held" if found["held"] else (
-        "lost" if summary["status"] in ("completed", "reached_edge") else "ended")
+    kind = outcome(found["held"], summary["status"])
+    kind = kind if kind in ("held", "lost") else "ended"
     return f'<span class="verdict {kind}">{escape(found["label"])}</span>'
 
 

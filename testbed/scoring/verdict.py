@@ -9,13 +9,17 @@ import numpy as np
 from testbed.flows.base import Box
 from testbed.scoring.truth import Truth
 
-__all__ = ["EDGE_REACH", "exit_status", "verdict"]
+__all__ = ["EDGE_REACH", "WENT_ON", "exit_status", "outcome", "verdict"]
 
 
 EDGE_REACH = 3.0
 """A run whose robots leave the domain within this many d_min of an end of the truth that lies
 within d_min of the domain's boundary, every straddle holding at the last sample, has reached
 the manifold's end (``reached_edge``) rather than ``diverged``."""
+
+WENT_ON = ("completed", "reached_edge")
+"""The statuses of a run that went on to its end, or followed its manifold to the domain's edge:
+the runs that can hold the structure."""
 
 
 def _truth_ends(truth: Truth, domain: Box, d_min: float, t: float) -> np.ndarray:
@@ -59,8 +63,8 @@ def verdict(summary: dict) -> dict:
     lost, fraction = metrics["first_straddle_loss_t"], metrics["straddle_fraction"]
     left = [f["t"] for f in summary["faults"] if f["kind"] == "left_domain"]
     ended = left[-1] if status != "completed" and left else None
-    held = lost is None and status in ("completed", "reached_edge")
-    if status not in ("completed", "reached_edge"):
+    held = lost is None and status in WENT_ON
+    if status not in WENT_ON:
         label = status if ended is None else f"{status} at t = {ended:.2f}"
         lost = ended if lost is None else lost
     elif lost is not None:
@@ -68,3 +72,12 @@ def verdict(summary: dict) -> dict:
     else:
         label = "holds" if ended is None else f"holds to the edge at t = {ended:.2f}"
     return {"held": held, "label": label, "lost_at_t": lost, "straddle_fraction": fraction}
+
+
+def outcome(held: bool, status: str) -> str:
+    """A run's verdict in a word, to count runs by: "held"; "lost" for a run that lost the
+    straddle and went on to its end or the domain's edge; else the status of the run that left
+    the domain off the structure ("diverged")."""
+    if held:
+        return "held"
+    return "lost" if status in WENT_ON else status

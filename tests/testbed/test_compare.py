@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import math
 
 import pytest
@@ -152,3 +153,21 @@ def test_the_cli_runs_a_suite_and_rejects_unknown_names(tmp_path, capsys):
     assert "--seeds '3:1'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["compare", "--backend", "nope"])
+
+
+def test_the_cli_closes_with_the_runs_verdicts_then_statuses_as_its_table_gives_them(
+        tmp_path, capsys):
+    out = tmp_path / "quick"
+    assert main(["compare", "--suite", "quick", "--strategies", "paper", "--seeds", "1",
+                 "--workers", "1", "--out", str(out), "--no-figures", "--quiet"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for row in rows:
+        summary = json.loads((out / "runs" / "paper" / f"{row['block']}-seed0" /
+                              "summary.json").read_text())
+        assert (row["verdict"], row["held"]) == (summary["verdict"]["label"],
+                                                 str(summary["verdict"]["held"]))
+    held = sum(r["held"] == "True" for r in rows)
+    assert 0 < held < len(rows) == 3, "the suite has runs that hold and runs that do not"
+    assert f"compare quick: 3 run: {held} held, {3 - held} lost; statuses: 3 completed" in lines

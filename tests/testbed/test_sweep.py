@@ -287,3 +287,61 @@ def test_the_sweep_schema_accepts_every_shipped_spec_and_refuses_a_typo():
         assert not list(validator.iter_errors(data)), name
         (data["block"][0] if "block" in data else data)["scenaro"] = "star"
         assert list(validator.iter_errors(data)), name
+
+
+THREE_ENDS = """
+name = "ends"
+seeds = 1
+[[block]]
+scenario = "star"
+set = ["duration=2"]
+[[block]]
+scenario = "star-strong"
+set = ["duration=40"]
+[[block]]
+scenario = "saddle"
+set = ["duration=20", 'start.kind="explicit"',
+       "start.positions=[[4.2, 2.0], [4.5, 2.0], [4.7, 2.0]]"]
+"""
+"""A run that holds, one that completes but loses the straddle at t = 38.30, and one whose
+robots start right of the saddle's manifold and diverge."""
+
+
+def test_a_sweeps_line_and_rows_lead_with_the_verdict_before_the_status(tmp_path, capsys):
+    spec_path, out = tmp_path / "ends.toml", tmp_path / "out"
+    spec_path.write_text(THREE_ENDS)
+    assert main(["sweep", str(spec_path), "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert "3 run in " in line
+    assert line.endswith("runs/s): 1 held, 1 lost, 1 diverged; statuses: 2 completed, 1 diverged")
+    with open(out / "results.csv", newline="") as fh:
+        header = next(csv.reader(fh))
+    assert header[header.index("status") - 2:header.index("status")] == ["verdict", "held"]
+    rows = {r["block"]: r for r in _rows(out)}
+    assert (rows["star"]["verdict"], rows["star"]["held"]) == ("holds", "True")
+    assert (rows["star-strong"]["verdict"], rows["star-strong"]["held"]) == \
+        ("lost at t = 38.30", "False")
+    assert rows["saddle"]["status"] == "diverged" and rows["saddle"]["held"] == "False"
+    assert rows["saddle"]["verdict"].startswith("diverged at t = ")
+
+
+def test_a_table_written_before_the_verdict_columns_resumes_with_them_in_place(tmp_path):
+    spec = load_spec(str(_spec(tmp_path, seeds=1, d_min="[0.3]")))
+    out = tmp_path / "out"
+    run_sweep(spec, out, workers=1, progress=False, figures=False)
+    with open(out / "results.csv", newline="") as fh:
+        table = list(csv.reader(fh))
+    new = [k for k, c in enumerate(table[0]) if c in ("verdict", "held")]
+    old = [[c for k, c in enumerate(r) if k not in new] for r in table]
+    assert old[0][4:6] == ["seed", "status"], "the table as an older version wrote it"
+    with open(out / "results.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows(old[:2])  # and interrupted after its first row
+    result = run_sweep(spec, out, workers=1, resume=True, progress=False)
+    assert (result.skipped, result.ran, result.verdicts) == (1, 1, {"held": 1})
+    with open(out / "results.csv", newline="") as fh:
+        header, *rows = list(csv.reader(fh))
+    assert header[4:8] == ["seed", "verdict", "held", "status"]
+    kept = dict(zip(header, rows[0], strict=True))
+    assert kept == {**dict(zip(old[0], old[1], strict=True)), "verdict": "", "held": ""}
+    assert dict(zip(header, rows[1], strict=True))["verdict"] == "holds"
+    assert (out / "sweep-radio_latency.png").stat().st_size > 0, "the figures read the table"
