@@ -38,10 +38,11 @@ from testbed.sim.kinematic import advance_together, batch_key
 
 __all__ = ["RESULTS_COLUMNS", "batched_runs", "execute_batch", "run_batch"]
 
-RESULTS_COLUMNS = ("run", "scenario", "seed", "status", "faults", "simulated_seconds",
-                   "wall_seconds")
-"""The first columns of a batch's ``results.csv``; every scalar metric of ``summary.json``
-follows, in its order."""
+RESULTS_COLUMNS = ("run", "scenario", "seed", "verdict", "held", "status", "faults",
+                   "simulated_seconds", "wall_seconds")
+"""The first columns of a batch's ``results.csv``, the verdict (``summary.json``'s,
+``testbed.scoring.verdict``: its label and whether the run held) before the status; every
+scalar metric of ``summary.json`` follows, in its order."""
 
 
 def run_batch(worlds: Sequence[World], progress: bool = False) -> list[RunRecord]:
@@ -127,7 +128,8 @@ def _write_results(path: Path, dirs: list[str], summaries: list[dict]) -> None:
         table = csv.writer(f)
         table.writerow([*RESULTS_COLUMNS, *metrics])
         for name, s in zip(dirs, summaries, strict=True):
-            cells = [name, s["scenario"], s["seed"], s["status"], len(s["faults"]),
+            cells = [name, s["scenario"], s["seed"], s["verdict"]["label"], s["verdict"]["held"],
+                     s["status"], len(s["faults"]),
                      s["simulated_seconds"], s["wall_seconds"],
                      *(s["metrics"].get(key) for key in metrics)]
             table.writerow(["" if c is None else repr(c) if isinstance(c, float) else c

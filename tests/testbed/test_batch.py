@@ -13,6 +13,7 @@ from testbed.run.batch import execute_batch, run_batch
 from testbed.run.rundir import execute
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
+from testbed.scoring.verdict import verdict
 from testbed.settings.scenario import load_scenario
 from testbed.sim.kinematic import advance_together, batch_key
 
@@ -98,6 +99,19 @@ def test_run_seeds_writes_a_directory_per_seed_and_results_csv(tmp_path, capsys)
         summary = json.loads((out / row["run"] / "summary.json").read_text())
         assert summary["seed"] == int(row["seed"])
         assert float(row["straddle_fraction"]) == summary["metrics"]["straddle_fraction"]
+
+
+def test_run_seeds_results_csv_gives_each_runs_verdict_before_its_status(tmp_path):
+    out = tmp_path / "seeds"
+    assert main(["run", "star-strong", "--seeds", "2", "--set", "duration=40", "--out",
+                 str(out), "--quiet", "--no-report"]) == 0
+    with (out / "results.csv").open() as f:
+        header, *rows = list(csv.reader(f))
+    assert header[header.index("status") - 2:header.index("status")] == ["verdict", "held"]
+    for row in (dict(zip(header, r, strict=True)) for r in rows):
+        found = verdict(json.loads((out / row["run"] / "summary.json").read_text()))
+        assert (row["verdict"], row["held"]) == (found["label"], str(found["held"]))
+        assert row["verdict"] == "lost at t = 38.30"
 
 
 @pytest.mark.parametrize("args", [["--seeds", "2:1"], ["--seeds", "0:2", "--seed", "1"]])
