@@ -123,8 +123,8 @@ def report(rows: list[tuple[str, Reading, dict, str]]) -> str:
         "period (they initialize passive at d_min, outside the open band).",
         "Errors are C's distance to the true boundary; d_min is the straddlers' distance.",
         "",
-        "| scenario | reading | J_t | switching | first mode | status | straddle | first loss t "
-        "| C error mean | C error mean / d_min | C error p95 | arc speed | verdict |",
+        "| scenario | reading | verdict | J_t | switching | first mode | status | straddle "
+        "| first loss t | C error mean | C error mean / d_min | C error p95 | arc speed |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, reading, summary, mode in rows:
@@ -132,10 +132,10 @@ def report(rows: list[tuple[str, Reading, dict, str]]) -> str:
         first = m["first_straddle_loss_t"]
         loss = "never" if first is None else f"{first:.2f}"
         lines.append(
-            f"| {name} | {reading.name} | {reading.segment_path} | {reading.switching} | {mode} "
-            f"| {summary['status']} | {100 * m['straddle_fraction']:.1f}% | {loss} "
-            f"| {m['c_error_mean']:.4g} | {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} "
-            f"| {m['arc_speed']:.3g} | {summary['verdict']['label']} |"
+            f"| {name} | {reading.name} | {summary['verdict']['label']} | {reading.segment_path} "
+            f"| {reading.switching} | {mode} | {summary['status']} "
+            f"| {100 * m['straddle_fraction']:.1f}% | {loss} | {m['c_error_mean']:.4g} "
+            f"| {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} | {m['arc_speed']:.3g} |"
         )
     lines += ["", "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
               "`fig5-double-gyre.png` (the first reading's runs); every run's directory is "

@@ -54,5 +54,8 @@ def test_reproduce_runs_both_readings_and_states_them(tmp_path):
         assert (a["mode"][0, [0, 2]] == 1).all() and (b["mode"][0, [0, 2]] == 1).all()
     assert [mode for *_, mode in rows] == ["active", "active"]
     text = report(rows)
-    assert "| sine | through C | through_tracker | hysteresis | active |" in text
-    assert "| sine | literal chord | straddlers | memoryless | active |" in text
+    assert "| scenario | reading | verdict | J_t | switching |" in text, "the verdict leads"
+    chord = rows[1][2]["verdict"]["label"]
+    assert "| sine | through C | holds | through_tracker | hysteresis | active |" in text
+    assert (f"| sine | literal chord | {chord} | straddlers | memoryless "
+            "| active |") in text
