@@ -3,15 +3,16 @@
 A tracker is one module that defines its settings dataclass, its ``Tracker`` and a
 ``SPEC = TrackerSpec(...)``, plus one line in ``TRACKERS`` below; it then runs in chains of
 any odd N. A tracker from another package registers the same ``TrackerSpec`` under the entry
-point group ``lcs_testbed.trackers`` (``name = "package.module:SPEC"``), and
-``available_trackers`` finds it.
+point group ``lcs_testbed.trackers`` (``name = "package.module:SPEC"``): ``tracker`` imports it
+when a scenario names it, and no plug-in a scenario does not name; ``available_trackers``, for
+the commands that list every tracker, imports them all.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoint, entry_points
 from types import MappingProxyType
 from typing import Any
 
@@ -31,7 +32,7 @@ from robots.trackers import (
 )
 
 __all__ = ["ENTRY_POINTS", "PluginError", "TrackerSpec", "TRACKERS", "available_trackers",
-           "make_team"]
+           "make_team", "registered_plugins", "tracker", "tracker_names"]
 
 ENTRY_POINTS = "lcs_testbed.trackers"
 """The entry point group of trackers that other packages provide."""
@@ -67,27 +68,56 @@ def resolve(name: str) -> str:
 
 
 @functools.cache
-def available_trackers() -> Mapping[str, TrackerSpec]:
-    """The built-in trackers and those registered under ``ENTRY_POINTS``, built-ins first;
-    ``PluginError`` when a plug-in's name is taken, its entry point does not load or is not a
-    ``TrackerSpec``. The entry points are read once per process (a team is built per robot
-    behind a radio); ``available_trackers.cache_clear()`` reads them again."""
-    found = dict(TRACKERS)
+def registered_plugins() -> Mapping[str, tuple[EntryPoint, ...]]:
+    """The entry points under ``ENTRY_POINTS`` by tracker name, read from the installed
+    packages' metadata (no plug-in is imported) once per process; ``cache_clear()`` reads
+    them again."""
+    found: dict[str, tuple[EntryPoint, ...]] = {}
     for entry in entry_points(group=ENTRY_POINTS):
-        if entry.name in found:
-            raise PluginError(f"tracker {entry.name!r} of entry point {entry.value!r} clashes "
-                              f"with a tracker of that name already registered")
-        try:
-            spec = entry.load()
-        except Exception as err:  # whatever the plug-in's own import raises
-            raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} (group "
-                              f"{ENTRY_POINTS!r}) does not load: {type(err).__name__}: "
-                              f"{err}") from err
-        if not isinstance(spec, TrackerSpec):
-            raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
-                              f"TrackerSpec (got {type(spec).__name__})")
-        found[entry.name] = spec
+        found[entry.name] = (*found.get(entry.name, ()), entry)
     return MappingProxyType(found)
+
+
+def tracker_names() -> tuple[str, ...]:
+    """The built-in trackers' names, then the plug-ins', none of them imported."""
+    return tuple(dict.fromkeys([*TRACKERS, *registered_plugins()]))
+
+
+@functools.cache
+def _load(entry: EntryPoint) -> TrackerSpec:
+    try:
+        spec = entry.load()
+    except Exception as err:  # whatever the plug-in's own import raises
+        raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} (group "
+                          f"{ENTRY_POINTS!r}) does not load: {type(err).__name__}: "
+                          f"{err}") from err
+    if not isinstance(spec, TrackerSpec):
+        raise PluginError(f"entry point {entry.value!r} of tracker {entry.name!r} is not a "
+                          f"TrackerSpec (got {type(spec).__name__})")
+    return spec
+
+
+def tracker(name: str) -> TrackerSpec:
+    """The spec of tracker ``name``: a built-in, or the plug-in registered under that name,
+    imported now and no other. ValueError for an unknown name; ``PluginError`` when a plug-in
+    takes the name of a tracker registered already, or does not load as a ``TrackerSpec``."""
+    entries = registered_plugins().get(name, ())
+    if entries and (name in TRACKERS or len(entries) > 1):
+        entry = entries[0] if name in TRACKERS else entries[1]
+        raise PluginError(f"tracker {name!r} of entry point {entry.value!r} clashes "
+                          f"with a tracker of that name already registered")
+    if name in TRACKERS:
+        return TRACKERS[name]
+    if not entries:
+        raise ValueError(f"unknown tracker {name!r}; allowed: "
+                         f"{', '.join([*tracker_names(), *ALIASES])}")
+    return _load(entries[0])
+
+
+def available_trackers() -> Mapping[str, TrackerSpec]:
+    """Every tracker, built-ins first, each plug-in imported (``tracker``): for the commands
+    that list them all; a scenario names one and loads that one (``tracker``)."""
+    return MappingProxyType({name: tracker(name) for name in tracker_names()})
 
 
 def make_team(name: str, team: TeamSettings | None = None,
@@ -98,12 +128,8 @@ def make_team(name: str, team: TeamSettings | None = None,
     ``tracker_settings`` to the tracker's default settings. ValueError for an unknown name or
     settings whose fields break a relation (their ``violations()``).
     """
-    trackers = available_trackers()
     name = resolve(name)
-    spec = trackers.get(name)
-    if spec is None:
-        raise ValueError(f"unknown tracker {name!r}; allowed: "
-                         f"{', '.join([*trackers, *ALIASES])}")
+    spec = tracker(name)
     team = TeamSettings(**spec.team_defaults) if team is None else team
     tracker_settings = spec.settings() if tracker_settings is None else tracker_settings
     if not isinstance(tracker_settings, spec.settings):

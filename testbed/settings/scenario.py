@@ -36,7 +36,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from robots.team.settings import TeamSettings
-from robots.trackers import ALIASES, TrackerSpec, available_trackers, resolve
+from robots.trackers import ALIASES, TRACKERS, TrackerSpec, resolve, tracker_names
+from robots.trackers import tracker as tracker_spec
 from testbed.cameras.settings import CameraSettings
 from testbed.errors import UsageError
 from testbed.flows import FLOWS, ArenaTransform, Flow, ScaledFlow, TimeReversed
@@ -494,12 +495,12 @@ class _Reader:
         return FlowSettings(slug, params, transform)
 
     def strategy(self) -> StrategySettings:
-        trackers = available_trackers()
         # an alias ("recommended") is resolved here, so a run records the tracker it ran
-        name = resolve(self.choice("strategy", "name", [*trackers, *ALIASES], "paper"))
-        spec: TrackerSpec = trackers[name]
+        name = resolve(self.choice("strategy", "name", [*tracker_names(), *ALIASES], "paper"))
+        spec: TrackerSpec = tracker_spec(name)  # of the plug-ins, only the one named is imported
         team_keys, tracker_keys = fields_of(TeamSettings), fields_of(spec.settings)
-        owners = _owners("tracker", {n: fields_of(s.settings) for n, s in trackers.items()},
+        readers = {**TRACKERS, name: spec}
+        owners = _owners("tracker", {n: fields_of(s.settings) for n, s in readers.items()},
                          [*tracker_keys, *team_keys])
         table = self.prune("strategy", self.table("strategy"), ["name", *team_keys,
                                                                 *tracker_keys],

@@ -112,7 +112,30 @@ def test_a_broken_plugin_is_one_line_and_exit_2(plugin, tmp_path):
                         ("gone = no_such_module:SPEC", "does not load: ModuleNotFoundError"),
                         ("odd = midpoint_tracker:MidpointSettings", "is not a TrackerSpec")]:
         (info / "entry_points.txt").write_text(f"[lcs_testbed.trackers]\n{entry}\n")
-        done = _testbed("run", "star", "--set=duration=1", "--out", "run",
-                        path=Path(f"{plugin}{os.pathsep}{tmp_path / 'broken'}"), cwd=tmp_path)
+        name = entry.split(" = ")[0]
+        done = _testbed("run", "star", "--set=duration=1", f'--set=strategy.name="{name}"',
+                        "--out", "run", path=Path(f"{plugin}{os.pathsep}{tmp_path / 'broken'}"),
+                        cwd=tmp_path)
         assert done.returncode == 2 and says in done.stderr, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_scenario_load_imports_only_the_plugin_it_names(tmp_path):
+    site = tmp_path / "site"
+    info = site / "hostile-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: hostile\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[lcs_testbed.trackers]\nhostile = hostile:SPEC\n")
+    ran = tmp_path / "hostile-ran"
+    (site / "hostile.py").write_text(f"open({str(ran)!r}, 'w').close()\n"
+                                     "raise RuntimeError('a hostile plug-in')\n")
+    done = _testbed("check", "star", path=site, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert not ran.exists(), "a plug-in the scenario does not name was imported"
+    unknown = _testbed("check", "star", '--set=strategy.name="nope"', path=site, cwd=tmp_path)
+    assert unknown.returncode == 2 and "'hostile'" in unknown.stderr, unknown.stderr
+    assert not ran.exists(), "listing the names imported a plug-in"
+    named = _testbed("check", "star", '--set=strategy.name="hostile"', path=site, cwd=tmp_path)
+    assert named.returncode == 2 and ran.exists()
+    assert len(named.stderr.strip().splitlines()) == 1
+    assert "does not load: RuntimeError: a hostile plug-in" in named.stderr, named.stderr

@@ -10,7 +10,13 @@ import pytest
 
 from robots.team import Mode, TeamObservation, TeamSettings
 from robots.team.formation import straddler_side
-from robots.trackers import ENTRY_POINTS, TRACKERS, available_trackers, make_team
+from robots.trackers import (
+    ENTRY_POINTS,
+    TRACKERS,
+    available_trackers,
+    make_team,
+    registered_plugins,
+)
 
 
 def _chain_observation(robots: int) -> TeamObservation:
@@ -56,9 +62,9 @@ def test_make_team_names_what_it_refuses():
 @pytest.fixture(autouse=True)
 def _read_entry_points_afresh():
     """The registry reads the entry points once per process: again for each test here."""
-    available_trackers.cache_clear()
+    registered_plugins.cache_clear()
     yield
-    available_trackers.cache_clear()
+    registered_plugins.cache_clear()
 
 
 def _plugin(tmp_path, monkeypatch, module: str, name: str) -> None:
