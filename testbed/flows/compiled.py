@@ -79,12 +79,9 @@ def _fingerprint(fn: Callable, hasher, seen: set) -> None:
 
 
 class _EntryFile(IndexDataCacheFile):
-    """numba's cache file, one file per entry named by its key, and no index: numba numbers an
-    entry's data file in an index each process reads, changes and writes back, so two processes
-    saving two entries at once can both take one number, and the index then sends one entry's key
-    to the other's machine code. Here an entry's file is named by the digest of its key and holds
-    the key, checked at load (a mismatch compiles anew); numba writes it to a temporary file and
-    renames it (docs/design.md "Performance")."""
+    """numba's cache file without its index (module docstring): an entry is a file of its own,
+    named by the digest of its key and holding the key, which a load checks (another key there
+    compiles anew); numba writes it to a temporary file and renames it into place."""
 
     def save(self, key, data):
         self._save_data(self._entry_name(key), (key, data))
