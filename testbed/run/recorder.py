@@ -1,10 +1,14 @@
 """Output directories and files: written under a temporary name, then renamed into place.
 
 The rule for every output (docs/design.md "The run directory"): a directory the testbed writes
-carries the marker file ``.lcs-testbed`` (what wrote it and when); ``--force`` replaces only a
-directory that carries it, never the current directory, the home directory or a parent of
-either; without ``--force`` an existing path is refused. Every refusal is a ``UsageError``
-raised before anything is written. Folders and files follow the user's umask.
+carries the marker file ``.lcs-testbed`` (what wrote it and when, and once it is complete the
+``files`` it holds, to which a file the testbed writes into it later is added); ``--force``
+replaces only a directory that carries it and holds nothing else, never the current directory,
+the home directory or a parent of either; without ``--force`` an existing path is refused. Every
+refusal is a ``UsageError`` raised before anything is written. A directory being written is a
+hidden sibling whose marker names the process writing it (``pid``, ``host``): one whose process
+is gone (killed) is removed by the next output written beside it. Folders and files follow the
+user's umask.
 
 Layout of a run directory (docs/design.md "The run directory"):
 - ``scenario.toml``  the resolved scenario with its seed and package versions;
@@ -22,8 +26,10 @@ import json
 import os
 import shlex
 import shutil
+import socket
 import sys
 import tempfile
+import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from datetime import UTC, datetime
@@ -59,13 +65,83 @@ def follow_umask(path: Path) -> None:
     os.chmod(path, (0o777 if Path(path).is_dir() else 0o666) & ~_umask())
 
 
-def _mark(directory: Path) -> None:
+def _mark(directory: Path, **writing) -> None:
+    """The marker of ``directory``; ``writing`` (``pid``, ``host``) while it is being written."""
     command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
     (directory / MARKER).write_text(tomli_w.dumps({
         "written_by": f"lcs-testbed {__version__}",
         "command": command,
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        **writing,
     }))
+
+
+def _marker(directory: Path) -> dict | None:
+    """The marker of ``directory`` as a table, or None if it has none that the testbed wrote."""
+    try:
+        found = tomllib.loads((directory / MARKER).read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    return found if isinstance(found, dict) else None
+
+
+def _entries(directory: Path) -> list[str]:
+    """Every file, folder and link under ``directory`` but its marker, relative, sorted."""
+    found = []
+    for root, dirs, files in os.walk(directory):
+        rel = Path(root).relative_to(directory)
+        found += [(rel / name).as_posix() for name in [*dirs, *files]]
+    return sorted(f for f in found if f != MARKER)
+
+
+def _complete(tmp: Path) -> None:
+    """Mark ``tmp`` complete: the files it holds instead of the process writing it."""
+    marker = {k: v for k, v in (_marker(tmp) or {}).items() if k not in ("pid", "host")}
+    (tmp / MARKER).write_text(tomli_w.dumps({**marker, "files": _entries(tmp)}))
+
+
+def _record(out: Path) -> None:
+    """Add the file ``out`` to the files of the complete testbed directory holding it, if any
+    (the nearest folder above it with a marker)."""
+    path = Path(os.path.abspath(out))
+    parent = next((p for p in path.parents if (p / MARKER).is_file()), None)
+    marker = _marker(parent) if parent is not None else None
+    if marker is None or not isinstance(marker.get("files"), list):
+        return  # not in a complete testbed directory, or in one filled as it goes (a sweep's)
+    marker["files"] = sorted({*marker["files"], path.relative_to(parent).as_posix()})
+    fd, tmp = tempfile.mkstemp(prefix=f"{MARKER}.", dir=parent)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(tomli_w.dumps(marker))
+    follow_umask(Path(tmp))
+    os.replace(tmp, parent / MARKER)
+
+
+def _gone(marker: dict) -> bool:
+    """Whether the process a marker says is writing its directory has ended, on this host."""
+    pid = marker.get("pid")
+    if not isinstance(pid, int) or marker.get("host") != socket.gethostname():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # alive, another user's
+        return False
+    return False
+
+
+def _recover(parent: Path) -> None:
+    """Remove the hidden folders in ``parent`` that a killed output left: each carries a marker
+    naming a process of this host that has ended."""
+    try:
+        entries = [e for e in os.scandir(parent) if e.name.startswith(".")]
+    except OSError:
+        return
+    for entry in entries:
+        if entry.is_dir(follow_symlinks=False):
+            marker = _marker(Path(entry.path))
+            if marker is not None and _gone(marker):
+                shutil.rmtree(entry.path, ignore_errors=True)
 
 
 def _place(out: Path) -> list[Path]:
@@ -116,7 +192,22 @@ def _replaceable(out: Path, force: bool) -> bool:
     if not (out / MARKER).is_file():
         raise UsageError(f"--force: refusing to replace {out}: the testbed did not write it (it "
                          f"has no {MARKER} file)")
+    files = (_marker(out) or {}).get("files")
+    if not isinstance(files, list):
+        raise UsageError(f"--force: refusing to replace {out}: its {MARKER} lists no files (an "
+                         "older testbed's, or one still being written); remove it by hand")
+    foreign = next((f for f in _entries(out) if f not in files), None)
+    if foreign is not None:
+        raise UsageError(f"--force: refusing to replace {out}: the testbed did not write "
+                         f"{out / foreign}; move it out first")
     return True
+
+
+def _mkdir_parents(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UsageError(f"cannot create {path.parent}: {err.strerror}") from None
 
 
 def _mkdir(path: Path) -> None:
@@ -142,34 +233,33 @@ def _rmdir_empty(paths: Sequence[Path]) -> None:
 @contextmanager
 def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
     """Yield a marked temporary sibling of ``out`` that becomes ``out`` only if the block
-    succeeds: a new ``out`` is reserved at once (created empty, exclusively), an existing one is
-    replaced only as the rule allows; a failure leaves nothing."""
+    succeeds: a new ``out`` is created only then (a killed run leaves no empty ``out``), an
+    existing one is replaced only as the rule allows; a failure leaves nothing. The hidden
+    folders a killed output left beside it go first (``_recover``)."""
     out = Path(out)
     reserved = os.path.abspath(out) in _RESERVED
     replace = not reserved and _replaceable(out, force)
-    made = []  # the parents it creates stay: runs in parallel may be writing into them
-    if not reserved and not replace:
-        try:
-            _mkdir(out)
-        except FileExistsError:
-            raise _exists(out) from None
-        made.append(out)
     tmp = old = None
     done = False
     try:
+        _mkdir_parents(out)  # the parents it creates stay: runs in parallel may write into them
+        _recover(out.parent)
         with held():  # no signal between making tmp and knowing its name
             try:
                 tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
             except OSError as err:
                 raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
         follow_umask(tmp)
-        _mark(tmp)
+        _mark(tmp, pid=os.getpid(), host=socket.gethostname())
         yield tmp
         with held():  # in place whole or not at all
+            _complete(tmp)
             if replace:
                 _replaceable(out, force)  # it may have changed hands while the block ran
                 old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
                 os.replace(out, old)
+            elif not reserved and os.path.lexists(out):
+                raise _exists(out)  # it appeared while the block ran
             os.replace(tmp, out)
             done = True
     finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
@@ -179,8 +269,6 @@ def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
             for path in (tmp, old):
                 if path is not None and path.exists():
                     shutil.rmtree(path)
-            if not done:
-                _rmdir_empty(made)
 
 
 @contextmanager
@@ -255,7 +343,9 @@ def atomic_file(out: Path, mine: Callable[[Path], bool] | None = None) -> Iterat
         follow_umask(tmp)
         if os.path.lexists(out) and not (replace and mine(out)):
             raise UsageError(f"{out} appeared while it was written (choose another --out)")
-        os.replace(tmp, out)
+        with held():
+            os.replace(tmp, out)
+            _record(out)
     finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
         with held():
             if tmp is not None and tmp.exists():

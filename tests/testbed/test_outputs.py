@@ -119,9 +119,9 @@ def test_force_replaces_a_directory_the_testbed_wrote_and_nothing_else(tmp_path,
     code, err = _cli([*RUN, "--out", out], capsys)
     assert code == 2
     _one_line(err, "already exists", "--force")
-    (out / "stale.txt").write_text("from the first run")
+    first = (out / "summary.json").stat().st_ino
     assert main([*RUN, "--out", str(out), "--force"]) == 0
-    assert not (out / "stale.txt").exists() and (out / "summary.json").is_file()
+    assert (out / "summary.json").stat().st_ino != first  # written again
     assert (out / MARKER).is_file()
     assert [p.name for p in tmp_path.iterdir()] == ["run"], "no temporary folder is left"
 
