@@ -22,12 +22,9 @@ from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics, error_series, valid_samples
 from testbed.scoring.verdict import verdict
 from testbed.sensors.radio import radio_metrics
-from testbed.settings.scenario import Scenario, resolved_table
+from testbed.settings.scenario import PACKAGES, Scenario, resolved_table
 
 __all__ = ["execute", "simulate", "summarize", "write_run", "default_out", "provenance"]
-
-PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
-
 
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""

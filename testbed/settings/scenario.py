@@ -70,6 +70,9 @@ __all__ = [
 BACKENDS = ("kinematic", "pybullet")
 RECORDS = ("provenance", "dropped")
 """Tables a run directory's resolved scenario carries for the record; no component reads them."""
+PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
+"""The packages whose versions ``[provenance]`` records (``testbed.run.rundir.provenance``)."""
+PROVENANCE_TYPES = {**dict.fromkeys(PACKAGES, str), "git_commit": str, "git_dirty": bool}
 DATA_FILE = "data_file"
 """The metadata key of a settings field that names a data file."""
 MAX_CONTROL_PERIODS = 10**7
@@ -513,6 +516,40 @@ class _Reader:
         return StrategySettings(name, team, tracker)
 
 
+def _check_records(data: dict, origins: Origins) -> None:
+    """``[dropped]`` and ``[provenance]`` hold only what ``resolved_table`` writes there: dropped
+    ``TABLE.KEY`` values, and package versions, ``git_commit``, ``git_dirty`` and ``data``
+    entries of ``path`` and ``sha256`` (docs/design.md "The run directory")."""
+    def refuse(key: str, allowed: str) -> UsageError:
+        return UsageError(f"{origins.of(key)}: key '{key}' is not what the testbed records: "
+                          f"{allowed}")
+
+    for name in RECORDS:
+        if not isinstance(data.get(name, {}), dict):
+            raise refuse(name, "it must be a table")
+    for key in data.get("dropped", {}):
+        table, _, leaf = key.partition(".")
+        if table not in TABLES or not leaf or "." in leaf:
+            raise refuse(f"dropped.{key}", "[dropped] holds \"TABLE.KEY\" keys, TABLE one of "
+                         f"{', '.join(TABLES)}")
+    for key, value in data.get("provenance", {}).items():
+        full = f"provenance.{key}"
+        if key == "data":
+            if not isinstance(value, dict):
+                raise refuse(full, "it must be a table of data files")
+            for entry, file in value.items():
+                if not (isinstance(file, dict) and sorted(file) == ["path", "sha256"]
+                        and all(isinstance(v, str) for v in file.values())):
+                    raise refuse(f"{full}.{entry}", "a data file is a table of a 'path' and "
+                                 "a 'sha256' string")
+        elif key not in PROVENANCE_TYPES:
+            raise refuse(full, f"allowed keys: {', '.join([*PROVENANCE_TYPES, 'data'])}"
+                         f"{did_you_mean(key, PROVENANCE_TYPES)}")
+        elif not isinstance(value, PROVENANCE_TYPES[key]):
+            kind = "true or false" if PROVENANCE_TYPES[key] is bool else "a string"
+            raise refuse(full, f"it must be {kind} (got {value!r})")
+
+
 def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> Scenario:
     """Validate a raw scenario table, whole; ``origins`` say where each value came from."""
     origins = origins or Origins(source)
@@ -523,6 +560,7 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         if key not in known:
             raise UsageError(f"{origins.of(key)}: key '{key}' is not a setting; allowed keys "
                              f"at the top level: {', '.join(known)}{did_you_mean(key, known)}")
+    _check_records(data, origins)
     top = build(Top, {k: data[k] for k in top_keys if k in data}, "", origins)
     localizer = reader.variant("localizer", "mode", LOCALIZERS, "truth")
     cameras = reader.optional("cameras", CameraSettings, localizer.mode in CAMERA_MODES,
