@@ -7,15 +7,17 @@ import os
 import shutil
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numba
+import numpy as np
 
 from testbed.flows.compiled import _Cache, _fingerprint
 from testbed.flows.gyres import DoubleGyreFlow
 from testbed.run.world import build_world
 from testbed.sensors.probe import kernel_sampler
-from testbed.settings.scenario import load_scenario
+from testbed.settings.scenario import build_flow, load_scenario
 from testbed.sim.kinematic import _integrator
 
 RUN = """
@@ -136,22 +138,22 @@ def test_the_cache_key_tells_kernels_apart_and_is_stable():
     assert _key(kernel_sampler(gyre_kernel)) != _key(_integrator(gyre_kernel))
 
 
-def _adder(c):
-    def add(x):
-        return x + c
-
-    return add
+XY = np.array([[3.75, 2.7], [4.05, 2.9], [1.0, 0.4]])
 
 
-def _adder_cached_under_one_name(c, cache_dir, monkeypatch):
-    """``x + c`` compiled with the cache of ``cached_jit`` but not named by its content: every
-    closure of ``_adder`` gets one cache file name, as every loop of one factory had before its
-    closures were named by content."""
+def _sampler_under_one_name(flow_name, cache_dir, monkeypatch):
+    """The probe's sampler of ``flow_name``'s kernel, cached as ``cached_jit`` caches it but not
+    named by its content: every flow's sampler gets one cache file name, as before the loops of
+    one factory were named by content. Returns it and the flow's velocity at ``XY``."""
     monkeypatch.setattr(numba.core.config, "CACHE_DIR", str(cache_dir))
-    fn = _adder(c)
+    flow = build_flow(load_scenario(flow_name))
+    named = kernel_sampler(flow.compiled().kernel).py_func
+    fn = types.FunctionType(named.__code__, named.__globals__, "sample", None, named.__closure__)
+    fn.__qualname__ = "kernel_sampler.<locals>.sample"
     dispatcher = numba.njit(fn)
     dispatcher._cache = _Cache(fn, {})
-    return dispatcher
+    params = flow.compiled().params
+    return (lambda: dispatcher(params, 0.5, XY)), dispatcher, flow.velocity(0.5, XY)
 
 
 def _entry_path(dispatcher) -> Path:
@@ -160,25 +162,36 @@ def _entry_path(dispatcher) -> Path:
     return Path(cache.cache_path, cache._cache_file._entry_name(key))
 
 
-def test_two_closures_under_one_name_never_load_each_others_code(tmp_path, monkeypatch):
+def _hits_misses(dispatcher) -> tuple[int, int]:
+    return sum(dispatcher.stats.cache_hits.values()), sum(dispatcher.stats.cache_misses.values())
+
+
+def test_two_kernels_under_one_name_never_load_each_others_code(tmp_path, monkeypatch):
     """numba numbers the entries of one name in an index that each process reads and writes
-    back; two closures of one name saved at once could both take number 1, and the index then
+    back; two entries of one name saved at once could both take number 1, and the index then
     sent one's key to the other's code. Each entry is now a file of its own key."""
-    one, two = (_adder_cached_under_one_name(c, tmp_path, monkeypatch) for c in (1.0, 2.0))
-    assert one._cache._impl.filename_base == two._cache._impl.filename_base
-    assert (one(1.0), two(1.0)) == (2.0, 3.0)
-    assert sum(two.stats.cache_hits.values()) == 0  # one's entry is not two's
-    assert _entry_path(one) != _entry_path(two)
+    (sine, sine_jit, sine_uv), (star, star_jit, star_uv) = (
+        _sampler_under_one_name(name, tmp_path, monkeypatch) for name in ("sine", "star"))
+    assert sine_jit._cache._impl.filename_base == star_jit._cache._impl.filename_base
+    assert not np.array_equal(sine_uv, star_uv)
+    assert np.array_equal(sine(), sine_uv) and np.array_equal(star(), star_uv)
+    assert _hits_misses(star_jit) == (0, 1)  # the sine's entry is not the star's
+    assert _entry_path(sine_jit) != _entry_path(star_jit)
     assert not list(tmp_path.rglob("*.nbi"))
+    (sine, sine_jit, _), (star, star_jit, _) = (
+        _sampler_under_one_name(name, tmp_path, monkeypatch) for name in ("sine", "star"))
+    assert np.array_equal(sine(), sine_uv) and np.array_equal(star(), star_uv)
+    assert _hits_misses(sine_jit) == _hits_misses(star_jit) == (1, 0)
 
 
 def test_an_entry_found_under_another_key_is_compiled_anew(tmp_path, monkeypatch):
-    one, two = (_adder_cached_under_one_name(c, tmp_path, monkeypatch) for c in (1.0, 2.0))
-    one(1.0), two(1.0)
-    shutil.copyfile(_entry_path(two), _entry_path(one))  # one's file now holds two's code
-    again = _adder_cached_under_one_name(1.0, tmp_path, monkeypatch)
-    assert again(1.0) == 2.0
-    assert (sum(again.stats.cache_hits.values()), sum(again.stats.cache_misses.values())) == (0, 1)
+    (sine, sine_jit, sine_uv), (star, star_jit, _) = (
+        _sampler_under_one_name(name, tmp_path, monkeypatch) for name in ("sine", "star"))
+    sine(), star()
+    shutil.copyfile(_entry_path(star_jit), _entry_path(sine_jit))  # the star's code there
+    again, again_jit, _ = _sampler_under_one_name("sine", tmp_path, monkeypatch)
+    assert np.array_equal(again(), sine_uv)
+    assert _hits_misses(again_jit) == (0, 1)
 
 
 SHARED = """
