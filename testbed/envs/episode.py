@@ -11,14 +11,15 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
+import gymnasium
 import numpy as np
 
 from robots.trackers import make_team
 from testbed.run.runner import Sensing, Stepper
 from testbed.run.world import World, build_world
-from testbed.settings.scenario import ExplicitStart, Scenario, load_scenario
+from testbed.settings.scenario import ExplicitStart, Scenario, load_scenario, override_list
 
-__all__ = ["END_ON", "RENDER_VIEWS", "Episode", "Outcome"]
+__all__ = ["END_ON", "RENDER_VIEWS", "Episode", "Outcome", "ResetNeeded"]
 
 END_ON = ("straddle_loss", "faults")
 """What may end an episode early besides a robot leaving the flow's domain (which always
@@ -27,6 +28,12 @@ RENDER_VIEWS = ("topdown", "camera")
 """``render()``'s frames: a top-down map drawn like ``trajectories.png``, or what the overhead
 camera that sees the most robots sees (the arena only; the planar renderer of
 ``testbed.cameras``)."""
+
+
+class ResetNeeded(gymnasium.error.ResetNeeded, RuntimeError):
+    """``step`` before ``reset``, or after the episode was terminated or truncated: Gymnasium's
+    own error for a step out of order (what its order-enforcing wrapper raises), and a
+    RuntimeError (docs/envs.md "Endings")."""
 
 
 @dataclass(frozen=True)
@@ -49,18 +56,23 @@ class Episode:
     """A scenario run period by period under an agent's commands (module docstring).
 
     scenario: a shipped scenario's name or a scenario file, with ``overrides`` as ``--set``
-    takes them (``"duration=5"``, ``'strategy.name="hybrid"'``), validated once here.
+    takes them (one string ``"duration=5"``, or a list or tuple of them; anything else is a
+    TypeError), validated once here; a ``Scenario`` is already resolved and takes none.
     ``reset(seed)`` builds a fresh world with the scenario's seed replaced (the same seed gives
     the same observations bit for bit); ``step`` clips the commands to the robots' limits.
     """
 
-    def __init__(self, scenario: str | Scenario, overrides: Sequence[str] = (),
+    def __init__(self, scenario: str | Scenario, overrides: str | Sequence[str] = (),
                  end_on: Collection[str] = END_ON, render_view: str = "topdown",
                  render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: allowed: None, 'rgb_array'")
+        overrides = override_list(overrides)
+        if isinstance(scenario, Scenario) and overrides:
+            raise ValueError(f"overrides {overrides} with a Scenario, which is already resolved: "
+                             "give its name or file with the overrides")
         self.scenario = (scenario if isinstance(scenario, Scenario) else
-                         load_scenario(scenario, list(overrides), label="overrides"))
+                         load_scenario(scenario, overrides, label="overrides"))
         unknown = sorted(set(end_on) - set(END_ON))
         if unknown:
             raise ValueError(f"end_on {unknown}: allowed: {', '.join(END_ON)}")
@@ -72,6 +84,8 @@ class Episode:
         self.end_on, self.render_view = frozenset(end_on), render_view
         self.world: World | None = None
         self.stepper: Stepper | None = None
+        self.ended: str | None = None
+        """How the episode ended (``"terminated"``, ``"truncated"``), None while it runs."""
         self._renderer = None
         scn = self.scenario
         team = make_team(scn.strategy.name, scn.strategy.team, scn.strategy.tracker)
@@ -92,6 +106,7 @@ class Episode:
         self.close_world()
         self.world = build_world(replace(self.scenario, seed=int(seed)))
         self.stepper = Stepper(self.world)
+        self.ended = None
         self.sensing = self.stepper.reset()
         self._observation = self.observe(self.sensing)
         return self._observation
@@ -100,13 +115,22 @@ class Episode:
         """(N, 3) the true poses now: for scoring and ``info``, never for the policy."""
         return self.world.simulator.poses()
 
+    def require_running(self) -> None:
+        """``ResetNeeded`` unless an episode is under way (reset, and neither terminated nor
+        truncated since)."""
+        if self.stepper is None:
+            raise ResetNeeded("step() before reset(): call reset() to start an episode")
+        if self.ended:
+            raise ResetNeeded(f"step() after the episode was {self.ended} at t = "
+                              f"{self.world.simulator.t:g}: call reset() to start a new one")
+
     def step(self, command: np.ndarray) -> tuple[dict[str, np.ndarray], Outcome]:
         """Hold ``command`` (N, 2) of (V, theta) for one control period. V is clipped to
         [0, top_speed] (``saturated`` where it was cut), theta to [-pi, pi]; NaN or inf is a
         ValueError. Returns the next observation (the last one again when the episode has
-        ended: the run senses no further) and the period's ``Outcome``."""
-        if self.stepper is None or self.stepper.done:
-            raise RuntimeError("the episode has ended (or never began); call reset()")
+        ended: the run senses no further) and the period's ``Outcome``; once it has ended,
+        a further step is ``ResetNeeded``."""
+        self.require_running()
         command = np.asarray(command, dtype=float).reshape(self.n, 2)
         if not np.isfinite(command).all():
             raise ValueError(f"the action must be finite (V, theta) per robot, got {command}")
@@ -116,7 +140,10 @@ class Episode:
                                          saturated=command[:, 0] > self.top_speed)
         if self.sensing is not None:
             self._observation = self.observe(self.sensing)
-        return self._observation, self._outcome()
+        outcome = self._outcome()
+        self.ended = ("terminated" if outcome.terminated else
+                      "truncated" if outcome.truncated else None)
+        return self._observation, outcome
 
     def _outcome(self) -> Outcome:
         stepper, world = self.stepper, self.world

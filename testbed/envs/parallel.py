@@ -30,7 +30,7 @@ class RobotsEnv(ParallelEnv):
     metadata = {"name": "lcs_testbed_robots_v0", "render_modes": ["rgb_array"],
                 "is_parallelizable": True}
 
-    def __init__(self, scenario: str | Scenario = "star", overrides: Sequence[str] = (),
+    def __init__(self, scenario: str | Scenario = "star", overrides: str | Sequence[str] = (),
                  end_on: Collection[str] = END_ON, render_mode: str | None = None,
                  render_view: str = "topdown") -> None:
         self.episode = Episode(scenario, overrides, end_on, render_view, render_mode)
@@ -76,6 +76,15 @@ class RobotsEnv(ParallelEnv):
         return obs, {agent: {"seed": run_seed} for agent in self.agents}
 
     def step(self, actions: dict[str, np.ndarray]):
+        """Every live agent's (V, theta); an action for any other name (unknown, or an agent
+        whose episode has ended) is a ValueError naming it and the live agents."""
+        stray = [a for a in actions if a not in self.agents]
+        if stray:
+            live = (f"the live agents are {self.agents}" if self.agents else
+                    "there are no live agents: the episode has ended (or never began), "
+                    "call reset()")
+            raise ValueError(f"actions for {stray}, which are not live agents: {live}")
+        self.episode.require_running()
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"no action for agents {missing}")

@@ -41,7 +41,7 @@ class TeamEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, scenario: str | Scenario = "star", overrides: Sequence[str] = (),
+    def __init__(self, scenario: str | Scenario = "star", overrides: str | Sequence[str] = (),
                  end_on: Collection[str] = END_ON, render_mode: str | None = None,
                  render_view: str = "topdown") -> None:
         self.episode = Episode(scenario, overrides, end_on, render_view, render_mode)

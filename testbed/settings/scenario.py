@@ -63,7 +63,7 @@ __all__ = [
     "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
-    "resolved_table", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
+    "override_list", "resolved_table", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
     "MAX_CONTROL_PERIODS",
 ]
 
@@ -299,10 +299,22 @@ def toml_literal(value: Any) -> str:
     return repr(value)
 
 
-def apply_overrides(data: dict, overrides: list[str], origins: Origins,
+def override_list(overrides: str | list[str] | tuple[str, ...]) -> list[str]:
+    """The ``key=value`` overrides of the Python API as a list: one string is one override, a
+    list or tuple of strings is several; anything else is a TypeError (docs/envs.md)."""
+    if isinstance(overrides, str):
+        return [overrides]
+    if not isinstance(overrides, list | tuple) or not all(isinstance(o, str) for o in overrides):
+        raise TypeError("overrides must be a key=value string or a list or tuple of them "
+                        f"(as --set takes them), got {overrides!r}")
+    return list(overrides)
+
+
+def apply_overrides(data: dict, overrides: str | list[str] | tuple[str, ...], origins: Origins,
                     label: str = "--set") -> dict:
-    """``key.sub=value`` overrides applied to a copy of the raw scenario table; each key is
-    recorded in ``origins`` as set by ``f"{label} {item}"``."""
+    """``key.sub=value`` overrides (``override_list``) applied to a copy of the raw scenario
+    table; each key is recorded in ``origins`` as set by ``f"{label} {item}"``."""
+    overrides = override_list(overrides)
     data = copy.deepcopy(data)
     for item in overrides:
         key, sep, text = item.partition("=")
@@ -343,13 +355,13 @@ def _read(name_or_path: str) -> tuple[dict, str]:
         raise UsageError(f"{path}: not valid TOML: {err}") from None
 
 
-def load_scenario(name_or_path: str, overrides: list[str] = (), seed: int | None = None,
-                  label: str = "--set") -> Scenario:
+def load_scenario(name_or_path: str, overrides: str | list[str] | tuple[str, ...] = (),
+                  seed: int | None = None, label: str = "--set") -> Scenario:
     """Read, override and validate a scenario; ``seed`` replaces the file's seed. ``label``
     names the overrides in errors (``--set``, or the sweep or suite that set them)."""
     data, source = _read(name_or_path)
     origins = Origins(source)
-    data = apply_overrides(data, list(overrides), origins, label)
+    data = apply_overrides(data, overrides, origins, label)
     if seed is not None:
         data["seed"] = seed
         origins.set_by["seed"] = f"--seed {seed}"

@@ -188,3 +188,75 @@ def test_the_paper_through_the_env_is_the_run_in_the_arena_and_under_noise(tmp_p
     with np.load(tmp_path / "run" / "run.npz") as run:
         for key, value in series.items():
             assert value.tobytes() == run[key].tobytes(), key
+
+
+def _until_the_straddle_is_lost(env):
+    """Step L towards R at top speed until the episode ends; the last step's result."""
+    obs, _ = env.reset(seed=0)
+    while True:
+        gap = obs["pose"][2, :2] - obs["pose"][0, :2]
+        action = np.zeros((3, 2))
+        action[0] = env.episode.top_speed, np.arctan2(gap[1], gap[0])
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return terminated, truncated, info
+
+
+def test_a_step_after_the_episode_ended_is_reset_needed_until_reset():
+    env = testbed.envs.TeamEnv("star", ["duration=30"])
+    terminated, truncated, info = _until_the_straddle_is_lost(env)
+    assert terminated and not truncated and info["status"] == "running"  # the run goes on
+    t = env.episode.world.simulator.t
+    with pytest.raises(gym.error.ResetNeeded, match=r"terminated.*call reset\(\)"):
+        env.step(np.zeros((3, 2)))
+    assert env.episode.world.simulator.t == t  # nothing more was simulated
+    env = testbed.envs.TeamEnv("star", ["duration=0.1"], end_on=())  # one control period
+    env.reset(seed=0)
+    assert env.step(np.zeros((3, 2)))[3]
+    with pytest.raises(testbed.envs.ResetNeeded, match=r"truncated.*call reset\(\)"):
+        env.step(np.zeros((3, 2)))
+    env.reset(seed=0)
+    assert env.step(np.zeros((3, 2)))[3]  # a reset starts the next episode
+    with pytest.raises(gym.error.ResetNeeded, match=r"before reset\(\)"):
+        testbed.envs.TeamEnv("star", SHORT).step(np.zeros((3, 2)))
+    env.close()
+
+
+def test_the_parallel_env_refuses_actions_for_agents_that_are_not_live():
+    env = testbed.envs.parallel_env(scenario="star", overrides=["duration=0.1"], end_on=())
+    env.reset(seed=0)
+    act = {a: np.zeros(2) for a in env.agents}
+    with pytest.raises(ValueError, match=r"'X9'.*live agents are \['L0', 'C1', 'R2'\]"):
+        env.step({**act, "X9": np.zeros(2)})
+    assert env.episode.world.simulator.t == 0  # refused before anything moved
+    _, _, _, truncs, _ = env.step(act)
+    assert all(truncs.values()) and env.agents == []
+    with pytest.raises(ValueError, match=r"'L0'.*no live agents.*call reset\(\)"):
+        env.step({"L0": np.zeros(2)})
+    with pytest.raises(gym.error.ResetNeeded, match=r"call reset\(\)"):
+        env.step({})
+    env.close()
+
+
+@pytest.mark.parametrize("make", [
+    lambda overrides: testbed.envs.TeamEnv("star", overrides),
+    lambda overrides: testbed.envs.parallel_env(scenario="star", overrides=overrides),
+])
+def test_one_override_string_is_one_override_and_other_types_are_refused(make):
+    env = make("duration=0.3")
+    assert env.episode.scenario.duration == 0.3
+    assert make(("duration=0.3", "noise.measurement=0.02")).episode.scenario.duration == 0.3
+    for bad in (None, 5, {"duration": 0.3}, ["duration=0.3", 0.3], b"duration=0.3"):
+        with pytest.raises(TypeError, match="overrides must be a key=value string or a list"):
+            make(bad)
+    with pytest.raises(ValueError, match="with a Scenario, which is already resolved"):
+        testbed.envs.TeamEnv(env.episode.scenario, "duration=5")  # was silently ignored
+    env.close()
+
+
+def test_load_scenario_takes_one_override_string_as_one_override():
+    from testbed.settings.scenario import load_scenario
+
+    assert load_scenario("star", "duration=5").duration == 5
+    with pytest.raises(TypeError, match="overrides must be a key=value string or a list"):
+        load_scenario("star", {"duration=5"})
