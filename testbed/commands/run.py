@@ -101,7 +101,8 @@ def _demo(args) -> int:
 def _reproduce(args) -> int:
     from testbed.studies.reproduce import reproduce
 
-    out = reproduce(Path(args.out), progress=not args.quiet, force=args.force)
+    seeds = {"seeds": parse_seeds(args.seeds)} if args.seeds else {}
+    out = reproduce(Path(args.out), progress=not args.quiet, force=args.force, **seeds)
     print(f"figures and report.md in {out}")
     print((out / "report.md").read_text())
     print(f"report: {write_report(out, progress=not args.quiet)}")
@@ -132,6 +133,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and report.md")
     p.add_argument("--out", type=out_path, default="runs/reproduce", help="output directory")
+    p.add_argument("--seeds", metavar="SEEDS",
+                   help=f"seeds of each row of report.md's table, {SEEDS_HELP} (default: "
+                        "seeds 0-4); the figures are seed 0 as shipped")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_format_option(p)

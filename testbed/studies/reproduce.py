@@ -5,10 +5,20 @@ Figs. 1a/1b (sine, star), Fig. 4 (phase portrait of the steady gyre), Fig. 5
 scenarios, and ``report.md`` with two metrics rows per scenario: the paper read two ways
 (``READINGS``, docs/paper-readings.md "Readings that change the reproduction"), each row stating
 its segment J_t, its switching reading and the straddlers' mode in the first period.
+
+The figures are single-seed illustrations: seed 0 as shipped. The table's rows are over seeds
+(``TABLE_SEEDS``), each seed's start moved by a draw far below anything physical
+(``START_JITTER``), so that a case whose numbers round-off can move (one that has left its
+boundary) is reported as a mean with its interval, which any machine reproduces, instead of one
+machine's run (docs/paper-readings.md "The reproduction over seeds").
 """
 
 from __future__ import annotations
 
+import json
+import math
+from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,10 +31,12 @@ from testbed.run.batch import batched_runs
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
+from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario
+from testbed.studies.compare import half_width
 
-__all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "run_readings",
-           "report"]
+__all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "ReadingRuns",
+           "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "mean_cell", "report"]
 
 PAPER_SCENARIOS = ("sine", "star", "star-strong", "saddle", "saddle-unstable",
                    "double-gyre-static", "double-gyre")
@@ -44,6 +56,10 @@ class Reading:
         return (f'strategy.segment_path="{self.segment_path}"',
                 f'strategy.switching="{self.switching}"')
 
+    @property
+    def slug(self) -> str:
+        return self.name.replace(" ", "-")
+
 
 READINGS = (
     Reading("through C", "through_tracker", "hysteresis"),
@@ -52,6 +68,17 @@ READINGS = (
 """The testbed's default reading (J_t from L through C to R, the text's switching automaton;
 its runs are the figures') and the literal one (the straight chord x_L = q_1 < ... < q_M = x_R
 and the switching equation as printed)."""
+
+TABLE_SEEDS = 5
+"""Seeds of each row of the table (seeds 0 ... TABLE_SEEDS - 1)."""
+
+START_JITTER = 1e-9
+"""Standard deviation of the normal draw that moves each start point of a table run, in the
+scenario's length unit (a nanometre in the arena's metres): far below any physical effect, and of
+the size of what another machine's rounding does to a run."""
+
+_JITTER_STREAM = 2012
+"""Names the start's draw apart from every stream a run's seed feeds (docs/design.md "Seeds")."""
 
 FIG5_TIMES = (0.8, 1.4, 1.8, 2.6, 3.0, 3.2, 3.6, 4.0)
 FIG5_FTLE_T = 10.0
@@ -90,66 +117,155 @@ def first_mode(run: Path, roles: list[str]) -> str:
     return ", ".join(f"{role} {mode}" for role, mode in modes.items())
 
 
+def start_jitter(points: Sequence[Sequence[float]], seed: int) -> str:
+    """The ``start.points`` override of a table run at ``seed``: every point moved by a normal
+    draw of sigma ``START_JITTER`` from its own stream of the seed."""
+    rng = np.random.default_rng([_JITTER_STREAM, seed])
+    moved = np.asarray(points, dtype=float) + START_JITTER * rng.standard_normal((len(points), 2))
+    return f"start.points={json.dumps(moved.tolist())}"
+
+
+@dataclass(frozen=True)
+class ReadingRuns:
+    """One scenario in one reading: its illustration (seed 0 as shipped, ``first_mode`` the
+    straddlers' mode in its first period) and its table runs, one summary per seed."""
+
+    name: str
+    reading: Reading
+    illustration: dict
+    first_mode: str
+    seeds: tuple[dict, ...]
+
+
 def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: tuple[str, ...] = (),
-                 progress: bool = False) -> list[tuple[str, Reading, dict, str]]:
-    """Run every scenario in every reading (READINGS) at seed 0 into ``out``, together on the
-    batch engine (``testbed.run.batch``): the first reading's run as ``out/NAME``, the
-    others' as ``out/NAME-READING``. Rows of (scenario, reading, summary, first-period mode)."""
-    runs = [(name, k, reading, out / (name if k == 0 else
-                                      f"{name}-{reading.name.replace(' ', '-')}"))
-            for name in scenarios for k, reading in enumerate(READINGS)]
-    scns = [load_scenario(name, [*overrides, *reading.overrides]) for name, _, reading, _ in runs]
-    summaries: list[dict | None] = [None] * len(runs)
+                 progress: bool = False, seeds: Sequence[int] = range(TABLE_SEEDS)
+                 ) -> list[ReadingRuns]:
+    """Run every scenario in every reading (READINGS) into ``out``, together on the batch
+    engine (``testbed.run.batch``): the illustration, seed 0 as shipped, as ``out/NAME`` for
+    the first reading (with its figure) and ``out/NAME-READING`` for the others; each seed of
+    the table, its start moved (``start_jitter``), as ``out/seeds/NAME[-READING]-seedK``."""
+    plans = []  # (scenario index, reading index, seed or None for the illustration, directory)
+    scns = []
+    for i, name in enumerate(scenarios):
+        points = load_scenario(name, list(overrides)).start.points
+        for k, reading in enumerate(READINGS):
+            label = name if k == 0 else f"{name}-{reading.slug}"
+            shared = [*overrides, *reading.overrides]
+            plans.append((i, k, None, out / label))
+            scns.append(load_scenario(name, shared))
+            for seed in seeds:
+                plans.append((i, k, seed, out / "seeds" / f"{label}-seed{seed}"))
+                scns.append(load_scenario(name, [*shared, start_jitter(points, seed)], seed))
+    summaries: list[dict | None] = [None] * len(plans)
     for chunk, worlds, records in batched_runs(scns, progress):
-        for i, world, record in zip(chunk, worlds, records, strict=True):
-            _, k, _, run = runs[i]
-            summaries[i] = summarize(world, record)
-            with atomic_directory(run) as tmp:  # the first reading's run draws its figure
-                write_run(tmp, world, record, summaries[i], figures=k == 0)
-    return [(name, reading, summary, first_mode(run, summary["team"]["roles"]))
-            for (name, _, reading, run), summary in zip(runs, summaries, strict=True)]
+        for j, world, record in zip(chunk, worlds, records, strict=True):
+            _, k, seed, run = plans[j]
+            summaries[j] = summarize(world, record)
+            with atomic_directory(run) as tmp:  # the first reading's illustration draws
+                write_run(tmp, world, record, summaries[j], figures=k == 0 and seed is None)
+    rows = []
+    for (i, k, seed, run), summary in zip(plans, summaries, strict=True):
+        if seed is None:
+            rows.append(ReadingRuns(scenarios[i], READINGS[k], summary,
+                                    first_mode(run, summary["team"]["roles"]), ()))
+        else:
+            last = rows[-1]
+            rows[-1] = ReadingRuns(last.name, last.reading, last.illustration, last.first_mode,
+                                   (*last.seeds, summary))
+    return rows
 
 
-def report(rows: list[tuple[str, Reading, dict, str]]) -> str:
-    """``report.md``: one row per scenario and reading, the readings of a scenario together."""
+def _last_digit(text: str) -> float:
+    """The place value of the last digit of a printed number ("0.0415" -> 1e-4, "38" -> 1)."""
+    mantissa = text.lower().split("e")[0]
+    exponent = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    return 10.0 ** (exponent - decimals)
+
+
+def mean_cell(values: Sequence[float], spec: str, scale: float = 1.0, unit: str = "") -> str:
+    """The mean of ``values`` printed by ``spec`` (times ``scale``, then ``unit``), with the
+    half-width of its 95% t-interval (``testbed.studies.compare.half_width``) as "+- h" where
+    that is more than half the printed last digit: the interval the number holds within."""
+    mean, half = scale * float(np.mean(values)), scale * half_width(values)
+    text = f"{mean:{spec}}"
+    if math.isfinite(half) and half > _last_digit(text) / 2:
+        return f"{text}{unit} ± {half:.2g}{unit}"
+    return f"{text}{unit}"
+
+
+def _counted(words: Sequence[str]) -> str:
+    """"holds" when every seed says so, else each word with its count, commonest first."""
+    counts = Counter(words).most_common()
+    if len(counts) == 1:
+        return counts[0][0]
+    return ", ".join(f"{word} {n}" for word, n in counts)
+
+
+_VERDICT_WORDS = {"held": "holds"}
+
+
+def _row(runs: ReadingRuns) -> str:
+    seeds = runs.seeds
+    metric = [s["metrics"] for s in seeds]
+    verdicts = [_VERDICT_WORDS.get(w, w) for w in
+                (outcome(s["verdict"]["held"], s["status"]) for s in seeds)]
+    losses = [m["first_straddle_loss_t"] for m in metric if m["first_straddle_loss_t"] is not None]
+    loss = "never" if not losses else mean_cell(losses, ".2f")
+    if losses and len(losses) < len(seeds):
+        loss += f" ({len(losses)} of {len(seeds)})"
+    numbers = [mean_cell([m["straddle_fraction"] for m in metric], ".1f", 100, "%"),
+               loss,
+               mean_cell([m["c_error_mean"] for m in metric], ".4g"),
+               mean_cell([m["c_error_mean_dmin"] for m in metric], ".3f"),
+               mean_cell([m["c_error_p95"] for m in metric], ".4g"),
+               mean_cell([m["arc_speed"] for m in metric], ".3g")]
+    reading = runs.reading
+    return (f"| {runs.name} | {reading.name} | {_counted(verdicts)} | {reading.segment_path} "
+            f"| {reading.switching} | {runs.first_mode} "
+            f"| {_counted([s['status'] for s in seeds])} | " + " | ".join(numbers) + " |")
+
+
+def report(rows: Sequence[ReadingRuns]) -> str:
+    """``report.md``: one row per scenario and reading, the readings of a scenario together,
+    each a mean over the table's seeds with its interval."""
+    n = len(rows[0].seeds)
     lines = [
         "# Reproduction of Hsieh et al. (ICRA 2012) on the kinematic model",
         "",
         "The paper's strategy (`strategy.name = \"paper\"`, docs/paper-readings.md P1-P7), "
-        "seed 0, read two ways (docs/paper-readings.md \"Readings that change the "
+        "read two ways (docs/paper-readings.md \"Readings that change the "
         "reproduction\"): J_t from L through C to R or the straight chord from L to R "
         "(`strategy.segment_path`), with the switching automaton of the text or the equation "
         "as printed (`strategy.switching`); first mode: the straddlers' mode in the first "
         "period (they initialize passive at d_min, outside the open band).",
+        f"Each row is over seeds 0-{n - 1}, every start moved by a normal draw of sigma "
+        f"{START_JITTER:g} (the scenario's length unit): the verdicts and statuses of the "
+        "seeds, and each number as the mean with the half-width of its 95% t-interval where "
+        "that shows at the printed digits (first loss t: over the seeds that lost).",
         "Errors are C's distance to the true boundary; d_min is the straddlers' distance.",
         "",
         "| scenario | reading | verdict | J_t | switching | first mode | status | straddle "
         "| first loss t | C error mean | C error mean / d_min | C error p95 | arc speed |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *(_row(runs) for runs in rows),
+        "",
+        "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
+        "`fig5-double-gyre.png`, single-seed illustrations: seed 0 as shipped, in the first "
+        "reading; every run's directory is beside them (the table's under `seeds/`).",
+        "",
     ]
-    for name, reading, summary, mode in rows:
-        m = summary["metrics"]
-        first = m["first_straddle_loss_t"]
-        loss = "never" if first is None else f"{first:.2f}"
-        lines.append(
-            f"| {name} | {reading.name} | {summary['verdict']['label']} | {reading.segment_path} "
-            f"| {reading.switching} | {mode} | {summary['status']} "
-            f"| {100 * m['straddle_fraction']:.1f}% | {loss} | {m['c_error_mean']:.4g} "
-            f"| {m['c_error_mean_dmin']:.3f} | {m['c_error_p95']:.4g} | {m['arc_speed']:.3g} |"
-        )
-    lines += ["", "Figures: `fig1a-sine.png`, `fig1b-star.png`, `fig4-phase-portrait.png`, "
-              "`fig5-double-gyre.png` (the first reading's runs); every run's directory is "
-              "beside them.", ""]
     return "\n".join(lines)
 
 
-def reproduce(out: Path, progress: bool = True, force: bool = False) -> Path:
-    """Run the paper scenarios in both readings and write the figures and ``report.md`` into
-    ``out``."""
+def reproduce(out: Path, progress: bool = True, force: bool = False,
+              seeds: Sequence[int] = range(TABLE_SEEDS)) -> Path:
+    """Run the paper scenarios in both readings over ``seeds`` and write the figures and
+    ``report.md`` into ``out``."""
     with atomic_directory(out, force=force) as tmp:
-        table = run_readings(tmp, progress=progress)
-        rows = [(name, summary) for name, reading, summary, _ in table
-                if reading is READINGS[0]]
+        table = run_readings(tmp, progress=progress, seeds=seeds)
+        rows = [(runs.name, runs.illustration) for runs in table
+                if runs.reading is READINGS[0]]
         (tmp / "fig1a-sine.png").write_bytes((tmp / "sine" / "trajectories.png").read_bytes())
         (tmp / "fig1b-star.png").write_bytes((tmp / "star" / "trajectories.png").read_bytes())
         _phase_portrait(tmp / "fig4-phase-portrait.png")

@@ -9,8 +9,16 @@ import numpy as np
 import pytest
 
 from testbed.run.world import build_world
+from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario
-from testbed.studies.reproduce import READINGS, report, run_readings
+from testbed.studies.reproduce import (
+    READINGS,
+    START_JITTER,
+    mean_cell,
+    report,
+    run_readings,
+    start_jitter,
+)
 
 
 @pytest.mark.parametrize("name", ["double-gyre-static", "double-gyre"])
@@ -39,8 +47,8 @@ def test_the_gyre_start_puts_c_on_the_manifold_at_the_requested_height(name):
 
 
 def test_reproduce_runs_both_readings_and_states_them(tmp_path):
-    rows = run_readings(tmp_path, ("sine",), ("duration=8.0",))
-    assert [(name, reading) for name, reading, _, _ in rows] == [("sine", r) for r in READINGS]
+    rows = run_readings(tmp_path, ("sine",), ("duration=8.0",), seeds=range(2))
+    assert [(runs.name, runs.reading) for runs in rows] == [("sine", r) for r in READINGS]
     literal = tomllib.loads((tmp_path / "sine-literal-chord" / "scenario.toml").read_text())
     assert literal["strategy"]["segment_path"] == "straddlers"
     assert literal["strategy"]["switching"] == "memoryless"
@@ -52,10 +60,39 @@ def test_reproduce_runs_both_readings_and_states_them(tmp_path):
         assert not np.array_equal(a["true_xy"], b["true_xy"]), "the readings steer differently"
         # both start passive at exactly d_min, outside the open band: active in period one
         assert (a["mode"][0, [0, 2]] == 1).all() and (b["mode"][0, [0, 2]] == 1).all()
-    assert [mode for *_, mode in rows] == ["active", "active"]
+    assert [runs.first_mode for runs in rows] == ["active", "active"]
     text = report(rows)
     assert "| scenario | reading | verdict | J_t | switching |" in text, "the verdict leads"
-    chord = rows[1][2]["verdict"]["label"]
     assert "| sine | through C | holds | through_tracker | hysteresis | active |" in text
-    assert (f"| sine | literal chord | {chord} | straddlers | memoryless "
-            "| active |") in text
+    chord = {outcome(s["verdict"]["held"], s["status"]) for s in rows[1].seeds}
+    assert len(chord) == 1, "a clean sine does not depend on a nanometre"
+    word = {"held": "holds"}.get(*chord, *chord)
+    assert f"| sine | literal chord | {word} | straddlers |" in text
+    assert "seeds 0-1" in text
+
+
+def test_the_table_runs_start_a_jitter_away_and_the_illustration_as_shipped(tmp_path):
+    rows = run_readings(tmp_path, ("star",), ("duration=2.0",), seeds=range(3))
+    shipped = tomllib.loads((tmp_path / "star" / "scenario.toml").read_text())
+    assert shipped["start"]["points"] == [[4.05, 2.7]] and shipped["seed"] == 0
+    moved = []
+    for seed in range(3):
+        run = tomllib.loads((tmp_path / "seeds" / f"star-seed{seed}" / "scenario.toml")
+                            .read_text())
+        assert run["seed"] == seed
+        moved.append(np.array(run["start"]["points"][0]) - [4.05, 2.7])
+    assert all(0 < np.abs(m).max() < 10 * START_JITTER for m in moved)
+    assert len({tuple(m) for m in moved}) == 3, "each seed its own draw"
+    assert start_jitter([[4.05, 2.7]], 1) == start_jitter([[4.05, 2.7]], 1)
+    assert len(rows[0].seeds) == 3
+
+
+@pytest.mark.parametrize(("values", "spec", "cell"), [
+    ([0.5, 0.5, 0.5], ".3f", "0.500"),
+    ([0.0249, 0.0415, 0.0415, 0.0249, 0.0415], ".3g", "0.0349 ± 0.011"),
+    ([1.0, 1.0], ".1f", "1.0"),
+    ([0.319160, 0.319161], ".4g", "0.3192"),
+    ([0.31916, 0.31917], ".4g", "0.3192 ± 6.4e-05"),
+])
+def test_a_mean_shows_its_interval_where_it_shows_at_the_printed_digits(values, spec, cell):
+    assert mean_cell(values, spec) == cell
