@@ -1,4 +1,9 @@
-"""The ``testbed`` console script (also ``python -m testbed``)."""
+"""The ``testbed`` console script (also ``python -m testbed``).
+
+At its top this module imports only the standard library and ``testbed.signals``: ``main``
+installs the signal handling before it imports the commands, so that a Ctrl-C while they are
+still importing is one line and exit 130 like a later one (``testbed.signals``).
+"""
 
 from __future__ import annotations
 
@@ -7,10 +12,6 @@ import importlib
 import signal
 import sys
 
-from robots.trackers import PluginError
-from testbed import __version__
-from testbed.errors import UsageError
-from testbed.flows.base import FlowError
 from testbed.signals import Interrupted, interruptible
 
 COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "report",
@@ -27,6 +28,8 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from testbed import __version__
+
     parser = OneLineParser(
         prog="testbed",
         description="Robot teams tracking coherent structures in flows (Hsieh et al., ICRA 2012).",
@@ -40,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _use_formats(text: str) -> None:
     """Choose the figure formats of ``--format`` (matplotlib only when asked for)."""
+    from testbed.errors import UsageError
     from testbed.figures.style import use_formats
 
     try:
@@ -48,25 +52,38 @@ def _use_formats(text: str) -> None:
         raise UsageError(str(err)) from None
 
 
+def _reported_errors() -> tuple[type[Exception], ...]:
+    """The errors a command reports as one line and exit 2 (OSError: a full disk), imported
+    only once ``main``'s signal handling is in place (module docstring)."""
+    from robots.trackers import PluginError
+    from testbed.errors import UsageError
+    from testbed.flows.base import FlowError
+
+    return UsageError, FlowError, PluginError, OSError
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Bad input or an operating-system error (a full disk): one line and
-    exit 2. SIGINT or SIGTERM: one line and exit 130 or 143. Either way every output in
-    progress removed its temporary files first (``testbed.run.recorder``, ``testbed.signals``)."""
+    exit 2. SIGINT or SIGTERM, from the first import of a command on: one line and exit 130
+    or 143. Either way every output in progress removed its temporary files first
+    (``testbed.run.recorder``, ``testbed.signals``)."""
     command = "testbed"
     with interruptible():
         try:
-            parser = build_parser()
-            args = parser.parse_args(argv)
-            if not getattr(args, "func", None):
-                parser.print_help()
+            reported = _reported_errors()
+            try:
+                parser = build_parser()
+                args = parser.parse_args(argv)
+                if not getattr(args, "func", None):
+                    parser.print_help()
+                    return 2
+                command = f"testbed {args.command}"
+                if getattr(args, "format", "png") != "png":
+                    _use_formats(args.format)
+                return int(args.func(args) or 0)
+            except reported as err:
+                print(f"{command}: error: {err}", file=sys.stderr)
                 return 2
-            command = f"testbed {args.command}"
-            if getattr(args, "format", "png") != "png":
-                _use_formats(args.format)
-            return int(args.func(args) or 0)
-        except (UsageError, FlowError, PluginError, OSError) as err:  # OSError: a full disk
-            print(f"{command}: error: {err}", file=sys.stderr)
-            return 2
         except KeyboardInterrupt as err:
             stop = err if isinstance(err, Interrupted) else Interrupted(signal.SIGINT)
             print(f"{command}: interrupted ({stop.signum.name})", file=sys.stderr)

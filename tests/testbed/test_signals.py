@@ -221,3 +221,28 @@ def test_an_interrupted_video_leaves_no_partial_file(run_dir, sig):
     _one_line(err, "video", sig)
     assert sorted(p.name for p in run_dir.iterdir()) == before
     assert "video.mp4" not in before
+
+
+@pytest.mark.parametrize("module", ["importlib.metadata", "numpy", "scipy.linalg", "numba",
+                                    "pydantic"])
+def test_a_ctrl_c_while_the_commands_still_import_is_one_line_and_130(tmp_path, module):
+    # Python reports each import as it completes (PYTHONPROFILEIMPORTTIME): the real SIGINT is
+    # sent right after ``module`` has imported, while the start-up goes on importing the rest
+    env = {**os.environ, "PYTHONPROFILEIMPORTTIME": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "testbed", "run", "star", "--set",
+                             "duration=3000", "--out", "R", "--quiet"], cwd=tmp_path, env=env,
+                            text=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        for line in proc.stderr:
+            if line.rsplit("|", 1)[-1].strip() == module:
+                proc.send_signal(signal.SIGINT)
+                break
+        else:
+            pytest.fail(f"the start-up never imported {module}")
+        err = proc.communicate(timeout=30)[1]
+    finally:
+        proc.kill()
+        proc.wait()
+    said = [line for line in err.splitlines() if not line.startswith("import time:")]
+    assert said == ["testbed: interrupted (SIGINT)"] and proc.returncode == 130, err[-2000:]
+    assert list(tmp_path.iterdir()) == []
