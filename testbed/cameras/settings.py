@@ -7,6 +7,10 @@ or, without units, a grid: ``grid`` [columns along x, rows along y] at ``height`
 ``resolution``, each camera centred over its cell, its focal length the longest that keeps its cell
 plus ``overlap`` in view at the marker's height (``testbed.cameras.config``). The grid keys are
 None when not given, so that they can be told apart from a layout of units.
+
+Sizes are bounded so that every frame can be rendered in reasonable time: ``rate`` at most 240 Hz
+(the physics rate of the shipped arena), ``resolution`` at most 4096 px a side, ``grid`` at most
+10 cameras a side.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ class CameraUnitSettings:
     name: str | None = None
     yaw: float = 0.0
     tilt: float = 0.0
-    resolution: tuple[int, int] = field(default=(640, 480), metadata={"ge": 16})
+    resolution: tuple[int, int] = field(default=(640, 480), metadata={"ge": 16, "le": 4096})
     fov: float | None = field(default=None, metadata={"gt": 1, "lt": 170})
     focal: tuple[float, float] | None = field(default=None, metadata={"gt": 0})
     principal: tuple[float, float] | None = None
@@ -47,14 +51,14 @@ class CameraUnitSettings:
 class CameraSettings:
     """The camera network (module docstring)."""
 
-    rate: float = field(default=30.0, metadata={"gt": 0})
+    rate: float = field(default=30.0, metadata={"gt": 0, "le": 240})
     marker_size: float = field(default=0.085, metadata={"gt": 0})
     noise: float = field(default=2.0, metadata={"ge": 0})
     pixel_noise: float = field(default=0.0, metadata={"ge": 0})
     min_marker_pixels: float = field(default=12.0, metadata={"gt": 0})
-    grid: tuple[int, int] | None = field(default=None, metadata={"ge": 1})
+    grid: tuple[int, int] | None = field(default=None, metadata={"ge": 1, "le": 10})
     height: float | None = field(default=None, metadata={"gt": 0})
-    resolution: tuple[int, int] | None = field(default=None, metadata={"ge": 16})
+    resolution: tuple[int, int] | None = field(default=None, metadata={"ge": 16, "le": 4096})
     overlap: float | None = field(default=None, metadata={"ge": 0})
     units: tuple[CameraUnitSettings, ...] | None = None
 

@@ -64,7 +64,7 @@ __all__ = [
     "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
     "override_list", "resolved_table", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
-    "MAX_CONTROL_PERIODS",
+    "MAX_CONTROL_PERIODS", "MAX_ROBOTS", "MAX_ROBOT_PERIODS",
 ]
 
 BACKENDS = ("kinematic", "pybullet")
@@ -76,8 +76,16 @@ PROVENANCE_TYPES = {**dict.fromkeys(PACKAGES, str), "git_commit": str, "git_dirt
 DATA_FILE = "data_file"
 """The metadata key of a settings field that names a data file."""
 MAX_CONTROL_PERIODS = 10**7
-"""The most control periods a run may last (``duration / control_period``): its series are
-held in memory, about 0.5 kB per robot and period."""
+"""The most control periods a run may last (``duration / control_period``), checked on the top
+level keys alone; with its robots a run is bounded tighter by ``MAX_ROBOT_PERIODS``."""
+MAX_ROBOTS = 201
+"""The most robots a world may hold, all its teams together (``strategy.robots`` x teams): a
+chain of 100 trackers. The shipped scenarios, sweeps and suites use at most 15."""
+MAX_ROBOT_PERIODS = 500_000
+"""The most robot-periods (control periods x robots) a run may record. Measured on the star, a
+run takes about 4 kB of memory and 1 ms of one core per robot and period (24 000 periods of 3
+robots: 0.3 GB more than a 1 200-period run, 70 s), so a run stays within about 2 GB and 10
+minutes; the shipped runs record at most 18 000."""
 
 
 # --- settings of the tables that belong to no single component ---------------------------------
@@ -134,10 +142,11 @@ class PimTruth(TracedTruth):
     """``kind = "pim"``: the manifold of the PIM-triple procedure (``TracedTruth``), traced along
     the curve, with escape times capped at ``horizon``; its point spacing starts at D's height /
     (``levels`` - 1) and is halved until the polyline is within ``accuracy`` d_min of a converged
-    one (``testbed.scoring.truth.ManifoldTruth``)."""
+    one (``testbed.scoring.truth.ManifoldTruth``); ``levels`` at most 200 (the shipped truths
+    use at most 15; every level is a point traced at every recomputation)."""
 
     kind: str = "pim"
-    levels: int = field(default=15, metadata={"ge": 2})
+    levels: int = field(default=15, metadata={"ge": 2, "le": 200})
     accuracy: float = field(default=0.01, metadata={"gt": 0})
 
 
@@ -165,10 +174,11 @@ class LevelsetTruth(AnalyticTruth):
 class FtleRidgeTruth(TracedTruth):
     """``kind = "ftle-ridge"``: the crest of the forward FTLE field over ``horizon``
     (``TracedTruth``) on a grid of ``nodes`` along the longer side of ``region``
-    (``testbed.scoring.truth.RidgeTruth``)."""
+    (``testbed.scoring.truth.RidgeTruth``), at most 2000 (the side of the largest field
+    ``testbed ftle --grid`` computes, 2000 x 2000 nodes)."""
 
     kind: str = "ftle-ridge"
-    nodes: int = field(default=161, metadata={"ge": 3})
+    nodes: int = field(default=161, metadata={"ge": 3, "le": 2000})
 
 
 @dataclass(frozen=True)
@@ -562,6 +572,31 @@ def _check_records(data: dict, origins: Origins) -> None:
             raise refuse(full, f"it must be {kind} (got {value!r})")
 
 
+def _size_problem(top: Top, robots: int, start: Assumption1Start | ExplicitStart,
+                  origins: Origins) -> tuple[str, str] | None:
+    """(key, problem) where a run would hold more robots than ``MAX_ROBOTS`` or record more
+    robot-periods than ``MAX_ROBOT_PERIODS``, else None. Too many teams of robots blame the team
+    size where an override set it, else the start."""
+    explicit = isinstance(start, ExplicitStart)
+    teams = len(start.positions) // robots if explicit else len(start.points)
+    total = robots * teams
+    if robots > MAX_ROBOTS:
+        return "strategy.robots", f"{robots} robots, more than the {MAX_ROBOTS} a world may hold"
+    if total > MAX_ROBOTS:
+        start_key = "start.positions" if explicit else "start.points"
+        return ("strategy.robots" if origins.overridden("strategy.robots") else start_key,
+                f"{teams} teams of {robots} robots = {total}, more than the {MAX_ROBOTS} a world "
+                f"may hold")
+    periods = round(top.duration / top.control_period)
+    if periods * total > MAX_ROBOT_PERIODS:
+        longest = MAX_ROBOT_PERIODS // total * top.control_period
+        return "duration", (f"{periods} control periods x {total} robots = {periods * total} "
+                            f"robot-periods, more than the {MAX_ROBOT_PERIODS} a run may record: "
+                            f"at most {longest:g} with {total} robots (control_period = "
+                            f"{top.control_period:g})")
+    return None
+
+
 def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> Scenario:
     """Validate a raw scenario table, whole; ``origins`` say where each value came from."""
     origins = origins or Origins(source)
@@ -605,6 +640,9 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         raise UsageError(f"{origins.of('start.positions')}: key 'start.positions': explicit "
                          f"starts need {robots} [x, y] per team (strategy.robots = {robots}), "
                          f"got {len(start.positions)}")
+    size = _size_problem(top, robots, start, origins)
+    if size is not None:
+        raise UsageError(f"{origins.of(size[0])}: key '{size[0]}': {size[1]}")
     return Scenario(
         name=top.name, description=top.description, backend=top.backend,
         duration=top.duration, control_period=top.control_period, seed=top.seed,

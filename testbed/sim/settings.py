@@ -8,7 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["KinematicSettings", "ArenaSettings", "substeps", "rate_problem"]
+__all__ = ["KinematicSettings", "ArenaSettings", "MAX_STEPS_PER_PERIOD", "substeps",
+           "rate_problem"]
+
+MAX_STEPS_PER_PERIOD = 100
+"""The most simulator steps in one control period (RK4 steps, or physics steps in the arena):
+each costs every robot of a run, and the shipped scenarios take 5 (kinematic) to 24 (arena)."""
 
 
 def substeps(period: float, step: float) -> int:
@@ -21,7 +26,8 @@ def substeps(period: float, step: float) -> int:
 
 def rate_problem(settings: KinematicSettings | ArenaSettings, control_period: float
                  ) -> tuple[str, str] | None:
-    """(key, problem) where the simulator's steps do not divide the control period, else None.
+    """(key, problem) where the simulator's steps do not divide the control period, or are more
+    than ``MAX_STEPS_PER_PERIOD`` in one, else None.
 
     Kinematic: the control period must be a whole number of RK4 steps. Arena: a drive update a
     whole number of physics steps, the control period a whole number of drive updates.
@@ -35,6 +41,12 @@ def rate_problem(settings: KinematicSettings | ArenaSettings, control_period: fl
             substeps(period, step)
         except ValueError as err:
             return key, f"must give whole steps: {err}"
+    key, steps = (("rk4_step", substeps(control_period, settings.rk4_step))
+                  if isinstance(settings, KinematicSettings) else
+                  ("physics_rate", round(control_period * settings.physics_rate)))
+    if steps > MAX_STEPS_PER_PERIOD:
+        return key, (f"must give at most {MAX_STEPS_PER_PERIOD} steps per control period, got "
+                     f"{steps}")
     return None
 
 

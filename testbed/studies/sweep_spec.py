@@ -5,7 +5,8 @@ See ``testbed.studies.sweep`` for the format. A spec is validated by the setting
 tuple of ``SweepPoint``: one per block, swept values and seed, each with a stable id (a hash of
 its base scenario, fixed overrides, swept values and seed) that the results table and
 ``--resume`` key on. Every point's scenario is validated when the spec is loaded, so a typo in a
-swept key fails before any worker starts.
+swept key fails before any worker starts; a spec of more than ``MAX_SWEEP_RUNS`` runs is refused
+before its points are made.
 """
 
 from __future__ import annotations
@@ -34,9 +35,12 @@ from testbed.settings.seeds import parse_seeds
 from testbed.validation import Origins, build, settings_model
 
 __all__ = ["SweepPoint", "SweepSpec", "SweepFile", "shipped_sweeps", "load_spec", "sweep_schema",
-           "point_id", "spec_hash", "validate_point", "checked"]
+           "point_id", "spec_hash", "validate_point", "checked", "MAX_SWEEP_RUNS"]
 
 DEFAULT_METRICS = ("straddle_fraction", "c_error_mean_dmin")
+MAX_SWEEP_RUNS = 10_000
+"""The most runs (points x seeds) one sweep may hold; the shipped sweeps hold at most 48, and
+every run is validated when the spec is loaded (a few ms each)."""
 
 
 @dataclass(frozen=True)
@@ -193,6 +197,13 @@ def _random_values(sample: RandomSample) -> list[dict[str, Any]]:
     return draws
 
 
+def _block_size(block: Block) -> int:
+    """How many points ``block`` makes (``_block_values``), without making them."""
+    if block.random is not None:
+        return block.random.samples
+    return math.prod(len(values) for values in block.grid.values())
+
+
 def _block_values(block: Block) -> list[dict[str, Any]]:
     if block.random is not None:
         return _random_values(block.random)
@@ -230,6 +241,11 @@ def load_spec(name_or_path: str) -> SweepSpec:
         raise UsageError(f"{source}: not valid TOML: {err}") from None
     spec = build(SweepFile, data, "", Origins(source))
     seeds = parse_seeds(spec.seeds, f"{source}: key 'seeds'")
+    runs = sum(_block_size(block) for block in spec.blocks()) * len(seeds)
+    if runs > MAX_SWEEP_RUNS:
+        raise UsageError(f"{source}: keys 'grid', 'random.samples' and 'seeds': {runs} runs "
+                         f"(points x {len(seeds)} seeds), more than the {MAX_SWEEP_RUNS} a sweep "
+                         f"may hold")
     points, parameters = [], []
     for b, block in enumerate(spec.blocks()):
         where = f"block[{b}]" if spec.block else "the spec"

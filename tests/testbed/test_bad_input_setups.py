@@ -9,9 +9,14 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
+from testbed.flows.data import grid as grid_module
 from testbed.flows.data.grid import UNIFORM_TOLERANCE
 from testbed.flows.data.piv import read_piv
 from testbed.run.start import FAR
+from testbed.settings.scenario import MAX_ROBOT_PERIODS, MAX_ROBOTS
+from testbed.settings.seeds import MAX_SEEDS
+from testbed.sim.settings import MAX_STEPS_PER_PERIOD
+from testbed.studies.sweep_spec import MAX_SWEEP_RUNS
 
 
 def _refused(tmp_path, capsys, argv, *parts):
@@ -144,6 +149,16 @@ def _piv_frames(tmp_path, step: float, fmt: str, frames: int = 3, shift: float =
     return tables
 
 
+def _piv_scenario(tmp_path):
+    """A scenario on the PIV frames ``frame_*.txt`` of ``tmp_path``, half a second apart."""
+    np.savez(tmp_path / "manifold.npz", points=np.array([[2.4, 0.0], [2.4, 5.4]]))
+    scenario = tmp_path / "piv.toml"
+    scenario.write_text(GRIDDED.format(path="frame_*.txt", duration=2.0, y=4.5)
+                        .replace('path = "frame_*.txt"', 'path = "frame_*.txt"\n'
+                                 'frame_interval = 0.5'))
+    return scenario
+
+
 @pytest.mark.parametrize("fmt", ["%.18e", "%.4f"])
 @pytest.mark.parametrize("step", [0.2, 0.25])
 def test_piv_frames_on_an_ordinary_grid_load_as_written(tmp_path, step, fmt):
@@ -163,11 +178,70 @@ def test_piv_frames_off_a_uniform_grid_are_refused_naming_the_file(tmp_path, mon
                                                                    capsys):
     monkeypatch.chdir(tmp_path)
     _piv_frames(tmp_path, 0.2, "%.6f", shift=0.3)
-    np.savez(tmp_path / "manifold.npz", points=np.array([[2.4, 0.0], [2.4, 5.4]]))
-    scenario = tmp_path / "piv.toml"
-    scenario.write_text(GRIDDED.format(path="frame_*.txt", duration=2.0, y=4.5)
-                        .replace('path = "frame_*.txt"', 'path = "frame_*.txt"\n'
-                                 'frame_interval = 0.5'))
+    scenario = _piv_scenario(tmp_path)
     _refused(tmp_path, capsys, ["check", str(scenario)], "frame_*.txt",
              "'x' must be uniformly spaced: value 3 (0.66) is 0.3 steps off the uniform axis, "
              f"allowed {UNIFORM_TOLERANCE:g}")
+
+
+# --- sizes -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("scenario, overrides, message", [
+    ("star", ["strategy.robots=100001"],
+     f"key 'strategy.robots': 100001 robots, more than the {MAX_ROBOTS} a world may hold"),
+    ("arena-teams", ["start.spacing=0.05", "strategy.robots=101"],
+     f"key 'strategy.robots': 3 teams of 101 robots = 303, more than the {MAX_ROBOTS}"),
+    ("star", ["duration=1e5"],
+     "key 'duration': 1000000 control periods x 3 robots = 3000000 robot-periods, more than the "
+     f"{MAX_ROBOT_PERIODS} a run may record: at most 16666.6 with 3 robots"),
+    ("star", ["kinematic.rk4_step=1e-5"],
+     f"key 'kinematic.rk4_step' must give at most {MAX_STEPS_PER_PERIOD} steps per control "
+     "period, got 10000"),
+    ("arena-star", ["arena.physics_rate=24000.0"],
+     f"key 'arena.physics_rate' must give at most {MAX_STEPS_PER_PERIOD} steps per control "
+     "period, got 2400"),
+    ("double-gyre", ["truth.levels=100000"],
+     "key 'truth.levels' must be less than or equal to 200"),
+    ("double-gyre", ['truth.kind="ftle-ridge"', "truth.nodes=100000"],
+     "key 'truth.nodes' must be less than or equal to 2000"),
+    ("arena-star-planar", ["cameras.resolution=[100000, 480]"],
+     "key 'cameras.resolution[0]' must be less than or equal to 4096"),
+    ("arena-star-planar", ["cameras.rate=1e6"], "key 'cameras.rate' must be less than or equal "
+     "to 240"),
+])
+def test_a_size_no_run_could_afford_is_refused_at_once_with_the_limit(tmp_path, monkeypatch,
+                                                                      capsys, scenario,
+                                                                      overrides, message):
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", scenario]
+    for item in overrides:
+        argv += ["--set", item]
+    _refused(tmp_path, capsys, argv, f"--set {overrides[-1]}: ", message)
+
+
+def test_more_seeds_than_a_set_may_name_are_refused_before_any_run(tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+    _refused(tmp_path, capsys, ["run", "star", "--seeds", "0:20000", "--set", "duration=0.1"],
+             f"--seeds '0:20000': 20000 seeds, more than the {MAX_SEEDS} one set may name")
+
+
+def test_a_sweep_of_more_runs_than_a_sweep_may_hold_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    spec = tmp_path / "big.toml"
+    spec.write_text('name = "big"\nscenario = "star"\nseeds = 100\n[grid]\n'
+                    f'"strategy.d_min" = {[round(0.1 * k, 1) for k in range(1, 11)]}\n'
+                    f'"start.spacing" = {[round(0.5 + 0.1 * k, 1) for k in range(11)]}\n')
+    _refused(tmp_path, capsys, ["sweep", str(spec), "--quiet"],
+             f"{spec}: keys 'grid', 'random.samples' and 'seeds': 11000 runs (points x 100 "
+             f"seeds), more than the {MAX_SWEEP_RUNS} a sweep may hold")
+
+
+def test_piv_frames_of_more_values_than_a_grid_may_hold_are_refused_before_reading(
+        tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(grid_module, "MAX_GRID_VALUES", 2000)  # 3 frames x 28 x 25 = 2100
+    _piv_frames(tmp_path, 0.2, "%.6f")
+    scenario = _piv_scenario(tmp_path)
+    _refused(tmp_path, capsys, ["check", str(scenario)], "frame_*.txt: 3 frames x 28 x 25 nodes "
+             "= 2100 values, more than the 2000 a grid may hold")

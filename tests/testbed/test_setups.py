@@ -13,7 +13,7 @@ from testbed.errors import UsageError
 from testbed.run.rundir import execute, summarize
 from testbed.run.runner import run_world
 from testbed.scoring.verdict import EDGE_REACH
-from testbed.settings.scenario import MAX_CONTROL_PERIODS, load_scenario
+from testbed.settings.scenario import MAX_CONTROL_PERIODS, MAX_ROBOT_PERIODS, load_scenario
 from testbed.studies import sweep
 
 R = MSRV1().circumscribed_radius
@@ -60,8 +60,11 @@ def test_bad_input_is_one_line_and_exit_2_before_anything_is_written(tmp_path, m
     _refused(tmp_path, capsys, [*argv, "--out", str(tmp_path / "out")], message)
 
 
-def test_the_largest_duration_is_ten_million_control_periods():
-    assert load_scenario("star", [f"duration={MAX_CONTROL_PERIODS * 0.1}"]).duration == 1e6
+def test_the_largest_duration_is_ten_million_control_periods_and_its_robot_periods_bounded():
+    longest = MAX_ROBOT_PERIODS // 3 * 0.1  # the star's three robots
+    assert load_scenario("star", [f"duration={longest}"]).duration == longest
+    with pytest.raises(UsageError, match="robot-periods, more than the"):
+        load_scenario("star", [f"duration={MAX_CONTROL_PERIODS * 0.1}"])
     with pytest.raises(UsageError, match="at most 1e\\+07 control periods"):
         load_scenario("star", ["duration=1000000.1"])
     with pytest.raises(UsageError, match="<= 100000 at control_period = 0.01"):

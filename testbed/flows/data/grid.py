@@ -18,7 +18,11 @@ import numpy as np
 
 from testbed.flows.base import FlowError
 
-__all__ = ["UNIFORM_TOLERANCE", "Grid", "covering", "fail"]
+__all__ = ["MAX_GRID_VALUES", "UNIFORM_TOLERANCE", "Grid", "check_size", "covering", "fail"]
+
+MAX_GRID_VALUES = 50_000_000
+"""The most values (times x nodes) a grid may hold per velocity component: 0.4 GB each, u and v
+together 0.8 GB in memory. The readers check it before they read the values."""
 
 UNIFORM_TOLERANCE = 0.01
 """How far, in steps, an axis value may lie from the uniform axis through its ends."""
@@ -27,6 +31,14 @@ UNIFORM_TOLERANCE = 0.01
 def fail(source: str, message: str) -> FlowError:
     """The one-line error of a gridded flow read from ``source``."""
     return FlowError(f"gridded flow {source}: {message}")
+
+
+def check_size(source: str, what: str, times: int, ny: int, nx: int) -> None:
+    """Refuse (FlowError) a grid of more than ``MAX_GRID_VALUES`` values per component, before
+    they are read; ``what`` names the times (``frames``, ``times``) in the message."""
+    if times * ny * nx > MAX_GRID_VALUES:
+        raise fail(source, f"{times} {what} x {ny} x {nx} nodes = {times * ny * nx} values, more "
+                           f"than the {MAX_GRID_VALUES} a grid may hold")
 
 
 def _axis(source: str, key: str, axis, minimum: int) -> np.ndarray:

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from testbed.flows.data.grid import Grid, covering, fail
+from testbed.flows.data.grid import Grid, check_size, covering, fail
 
 __all__ = ["EARTH_RADIUS", "NetcdfCut", "lonlat_to_metres", "open_netcdf", "read_netcdf",
            "speed_factor"]
@@ -102,6 +102,7 @@ class NetcdfCut:
 
     def load(self) -> Grid:
         """Read the cut (only the cut) into a ``Grid``."""
+        check_size(self.path, "times", self.t.size, self.y.size, self.x.size)
         try:
             u, v = (np.asarray(c.values, dtype=float) for c in (self.u, self.v))
         except (OSError, ValueError, RuntimeError) as err:

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from testbed.flows.data.grid import Grid, fail
+from testbed.flows.data.grid import Grid, check_size, fail
 
 __all__ = ["piv_files", "read_piv"]
 
@@ -69,6 +69,7 @@ def read_piv(files: str | Sequence[str], frame_interval: float | None) -> Grid:
     if len(x) != xs.size * ys.size or len(set(zip(ix, iy, strict=True))) != len(x):
         raise fail(names[0], f"the {len(x)} vectors are not one regular grid of "
                              f"{xs.size} x {ys.size} nodes")
+    check_size(source, "frames", len(names), ys.size, xs.size)
     u = np.empty((len(names), ys.size, xs.size))
     v = np.empty_like(u)
     for k, name in enumerate(names):
