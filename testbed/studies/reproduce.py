@@ -32,7 +32,7 @@ from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
 from testbed.scoring.verdict import outcome
-from testbed.settings.scenario import load_scenario
+from testbed.settings.scenario import load_scenario, override_list
 from testbed.studies.compare import half_width
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "ReadingRuns",
@@ -137,17 +137,18 @@ class ReadingRuns:
     seeds: tuple[dict, ...]
 
 
-def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: tuple[str, ...] = (),
+def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: str | Sequence[str] = (),
                  progress: bool = False, seeds: Sequence[int] = range(TABLE_SEEDS)
                  ) -> list[ReadingRuns]:
     """Run every scenario in every reading (READINGS) into ``out``, together on the batch
     engine (``testbed.run.batch``): the illustration, seed 0 as shipped, as ``out/NAME`` for
     the first reading (with its figure) and ``out/NAME-READING`` for the others; each seed of
     the table, its start moved (``start_jitter``), as ``out/seeds/NAME[-READING]-seedK``."""
+    overrides = override_list(overrides)
     plans = []  # (scenario index, reading index, seed or None for the illustration, directory)
     scns = []
     for i, name in enumerate(scenarios):
-        points = load_scenario(name, list(overrides)).start.points
+        points = load_scenario(name, overrides).start.points
         for k, reading in enumerate(READINGS):
             label = name if k == 0 else f"{name}-{reading.slug}"
             shared = [*overrides, *reading.overrides]
