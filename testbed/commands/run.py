@@ -135,7 +135,7 @@ def register(sub) -> None:
     p.add_argument("--out", type=out_path, default="runs/reproduce", help="output directory")
     p.add_argument("--seeds", metavar="SEEDS",
                    help=f"seeds of each row of report.md's table, {SEEDS_HELP} (default: "
-                        "seeds 0-4); the figures are seed 0 as shipped")
+                        "seeds 0-9); the figures are seed 0 as shipped")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_format_option(p)

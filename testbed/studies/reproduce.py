@@ -69,7 +69,7 @@ READINGS = (
 its runs are the figures') and the literal one (the straight chord x_L = q_1 < ... < q_M = x_R
 and the switching equation as printed)."""
 
-TABLE_SEEDS = 5
+TABLE_SEEDS = 10
 """Seeds of each row of the table (seeds 0 ... TABLE_SEEDS - 1)."""
 
 START_JITTER = 1e-9
