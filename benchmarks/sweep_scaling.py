@@ -25,7 +25,9 @@ from pathlib import Path
 
 from dask.distributed import Client, LocalCluster
 
-from testbed.studies.sweep import load_spec, run_point, run_sweep
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_points import run_point
+from testbed.studies.sweep_spec import load_spec
 
 REPEATS = 3
 

@@ -45,7 +45,7 @@ def add_batch_options(parser, what: str) -> None:
 
 def tally(verdicts: dict[str, int], statuses: dict[str, int]) -> str:
     """The closing count of a study's runs, leading with their verdicts in a word
-    (``testbed.studies.sweep.counts``), held and lost first, then their statuses:
+    (``testbed.studies.sweep_points.counts``), held and lost first, then their statuses:
     "12 held, 3 lost, 1 diverged; statuses: 15 completed, 1 diverged" (docs/design.md "Faults
     and statuses"); "none" when no run was."""
     if not statuses:

@@ -12,7 +12,7 @@ from testbed.report import write_report
 from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 from testbed.studies.compare import SUITE_NAMES, compare, find_suite
-from testbed.studies.sweep import counts
+from testbed.studies.sweep_points import counts
 
 DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 

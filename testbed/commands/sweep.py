@@ -9,7 +9,8 @@ from pathlib import Path
 from testbed.commands import add_batch_options, add_format_option, out_path, tally
 from testbed.errors import UsageError
 from testbed.report import write_report
-from testbed.studies.sweep import load_spec, run_sweep
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_spec import load_spec
 
 
 def _sweep(args) -> int:

@@ -43,7 +43,8 @@ from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.studies.cases import SPLITS, Case, Suite, load_suite
-from testbed.studies.sweep import interrupt_first, run_sweep
+from testbed.studies.interrupts import interrupt_first
+from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
 __all__ = ["Case", "Suite", "SUITES", "SUITE_NAMES", "find_suite", "Row", "GOAL_ERROR",

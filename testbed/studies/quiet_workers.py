@@ -9,7 +9,7 @@ import logging
 
 from distributed import WorkerPlugin
 
-from testbed.studies.sweep import _shutdown_loggers
+from testbed.studies.dask_loggers import shutdown_loggers
 
 __all__ = ["QuietWorkers"]
 
@@ -18,5 +18,5 @@ class QuietWorkers(WorkerPlugin):
     """Sets each worker's Dask and tornado loggers to CRITICAL when it joins."""
 
     def setup(self, worker) -> None:
-        for logger in _shutdown_loggers():
+        for logger in shutdown_loggers():
             logger.setLevel(logging.CRITICAL)

@@ -182,7 +182,8 @@ def test_runs_of_one_case_share_its_traced_truth_and_score_as_with_their_own(mon
 
 
 def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_bad_one(tmp_path):
-    from testbed.studies.sweep import SweepPoint, batches, run_point, run_points
+    from testbed.studies.sweep_points import batches, run_point, run_points
+    from testbed.studies.sweep_spec import SweepPoint
 
     def point(seed, sets=NOISY, block="star"):
         return SweepPoint(f"p{seed}-{len(sets)}", block, "star", tuple(sets), (), seed, steps=60)
@@ -217,7 +218,7 @@ def test_a_sweeps_batch_gives_each_point_the_row_it_gets_alone_and_isolates_a_ba
 
 
 def test_a_sweep_starts_its_costliest_batches_first():
-    from testbed.studies.sweep import batches
+    from testbed.studies.sweep_points import batches
     from testbed.studies.sweep_spec import SweepPoint, checked
 
     def point(block, scenario, sets=()):

@@ -22,7 +22,7 @@ from testbed.studies.compare import (
     compare_spec,
     write_tables,
 )
-from testbed.studies.sweep import run_point
+from testbed.studies.sweep_points import run_point
 
 TINY = Suite("tiny", "two short cases", (
     Case("saddle-5s", "saddle", ("duration=5.0",)),

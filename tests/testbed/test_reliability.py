@@ -29,7 +29,9 @@ from testbed.run.runner import control_periods, run_world
 from testbed.run.world import build_world
 from testbed.sensors.localizer import TruthLocalizer
 from testbed.settings.scenario import load_scenario
-from testbed.studies.sweep import LEADING, TRAILING, load_spec, run_sweep
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_spec import load_spec
+from testbed.studies.sweep_table import LEADING, TRAILING
 
 ROBOT = MSRV1()
 EAST_WALL = 4.8

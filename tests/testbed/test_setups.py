@@ -14,7 +14,7 @@ from testbed.run.rundir import execute, summarize
 from testbed.run.runner import run_world
 from testbed.scoring.verdict import EDGE_REACH
 from testbed.settings.scenario import MAX_CONTROL_PERIODS, MAX_ROBOT_PERIODS, load_scenario
-from testbed.studies import sweep
+from testbed.studies import sweep_cluster
 
 R = MSRV1().circumscribed_radius
 ARENA_RIGHT = 4.8
@@ -83,7 +83,7 @@ def test_a_scenario_file_that_is_not_utf8_is_one_line(tmp_path, monkeypatch, cap
 def test_a_scheduler_without_workers_is_an_error_that_says_so(tmp_path, monkeypatch, capsys):
     from dask.distributed import LocalCluster
 
-    monkeypatch.setattr(sweep, "WORKER_TIMEOUT", 0.5)
+    monkeypatch.setattr(sweep_cluster, "WORKER_TIMEOUT", 0.5)
     with LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
                       dashboard_address=None) as cluster:
         address = cluster.scheduler_address

@@ -22,7 +22,9 @@ from dask.distributed import Client, LocalCluster
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.settings.scenario import parse_value
-from testbed.studies.sweep import ResultsTable, load_spec, run_sweep, shipped_sweeps
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_spec import load_spec, shipped_sweeps
+from testbed.studies.sweep_table import ResultsTable
 
 TINY = """
 name = "tiny"

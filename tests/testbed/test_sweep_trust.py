@@ -22,7 +22,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.settings.scenario import shipped_scenarios
-from testbed.studies import sweep
+from testbed.studies import sweep_cluster, sweep_points
 from testbed.studies.compare import (
     SUITES,
     Case,
@@ -33,7 +33,9 @@ from testbed.studies.compare import (
     not_applicable,
     write_tables,
 )
-from testbed.studies.sweep import interrupt_first, load_spec, run_sweep
+from testbed.studies.interrupts import interrupt_first
+from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep_spec import load_spec
 
 TWO_BLOCKS = """
 name = "two"
@@ -223,7 +225,7 @@ def test_compare_resumes_and_retries_like_a_sweep(tmp_path, monkeypatch, capsys)
         if scn.exists():
             scn.rename(hidden)
 
-    monkeypatch.setattr(sweep, "BATCH", 1)  # one point per task: the first row hides the file
+    monkeypatch.setattr(sweep_points, "BATCH", 1)  # one point a task: the first row hides the file
     (row,), _ = compare(["paper"], suite, (0, 1), out, workers=1, figures=False, on_row=hide)
     assert (row.runs, row.failed) == (2, 1) and "mine.toml" in row.errors[0]
     hidden.rename(scn)
@@ -310,11 +312,11 @@ def test_ctrl_c_during_a_sweep_closes_its_cluster_and_leaves_complete_rows(tmp_p
 def test_the_embedded_clusters_workers_log_only_critical_errors():
     # a worker's heartbeat to the scheduler a Ctrl-C closed printed its traceback after the
     # interrupt's one line (CI, test_ctrl_c_during_a_sweep...)
-    client, cluster = sweep._client(None, 1)
+    client, cluster = sweep_cluster.open_client(None, 1)
     try:
         levels = client.run(lambda: logging.getLogger("distributed.worker").getEffectiveLevel())
     finally:
-        sweep._close(client, cluster)
+        sweep_cluster.close_client(client, cluster)
     assert list(levels.values()) == [logging.CRITICAL]
 
 
@@ -340,7 +342,7 @@ def test_a_close_after_an_interrupt_leaves_no_traceback_from_dask_or_tornado():
     for logger in loggers:
         logger.addHandler(kept)
     try:
-        sweep._close(None, None, quiet=True)
+        sweep_cluster.close_client(None, None, quiet=True)
         for logger in loggers:
             logger.error("Exception in callback\nTraceback (most recent call last): ...")
         assert kept.records == []

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from testbed.settings.scenario import shipped_scenarios
-from testbed.studies.sweep import load_spec, shipped_sweeps
+from testbed.studies.sweep_spec import load_spec, shipped_sweeps
 
 
 def _first_point_of_each_block():
