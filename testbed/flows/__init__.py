@@ -13,7 +13,7 @@ import dataclasses
 from typing import Any
 
 from testbed.flows._kernels import KernelFlow
-from testbed.flows.base import Box, CompiledFlow, Flow, FlowError
+from testbed.flows.base import AnalyticCurve, Box, CompiledFlow, Flow, FlowError
 from testbed.flows.boundary import (
     BoundaryFlow,
     BoundaryParams,
@@ -22,7 +22,7 @@ from testbed.flows.boundary import (
     StarFlow,
     StarParams,
 )
-from testbed.flows.curves import AnalyticCurve, LineCurve, SineCurve, StarCurve
+from testbed.flows.curves import LineCurve, SineCurve, StarCurve
 from testbed.flows.gridded import EXTRAPOLATE, GriddedFlow, GriddedParams, sample_grid
 from testbed.flows.gyres import (
     DoubleGyreFlow,

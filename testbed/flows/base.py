@@ -1,23 +1,23 @@
-"""The flow contract shared by every velocity field of the testbed.
+"""The flow contract shared by every velocity field of the testbed, and the contract of the
+exact boundary a flow may know.
 
 A flow is the virtual current of docs/design.md: ``velocity(t, xy)`` for points of
 shape (..., 2) and a time that broadcasts against the points' leading shape.
 Noise is never part of a flow (docs/paper-readings.md P9): simulators and probes add it.
+``analytic_boundary`` gives an ``AnalyticCurve`` (the curves are in ``testbed.flows.curves``).
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from testbed.flows.curves import AnalyticCurve
-
-__all__ = ["Box", "Flow", "FlowError", "CompiledFlow"]
+__all__ = ["Box", "Flow", "FlowError", "CompiledFlow", "AnalyticCurve"]
 
 
 class FlowError(ValueError):
@@ -121,4 +121,43 @@ class Flow(ABC):
 
     def analytic_boundary(self, stable: bool = True) -> AnalyticCurve | None:
         """The exact stable (or unstable) manifold as a curve, or None when none is known."""
+        return None
+
+
+class AnalyticCurve(ABC):
+    """A curve gamma(x, y) = 0 with gamma signed, its gradient and Hessian.
+
+    ``window`` is the box in which ``polyline`` samples the curve.
+    """
+
+    window: Box
+
+    @abstractmethod
+    def gamma(self, xy: np.ndarray) -> np.ndarray:
+        """Signed gamma of shape (...) at points (..., 2); zero on the curve."""
+
+    @abstractmethod
+    def grad(self, xy: np.ndarray) -> np.ndarray:
+        """grad gamma of shape (..., 2)."""
+
+    @abstractmethod
+    def hessian(self, xy: np.ndarray) -> np.ndarray:
+        """Second derivatives of gamma of shape (..., 2, 2)."""
+
+    @abstractmethod
+    def _sample(self, n: int) -> np.ndarray:
+        """``n`` points on the curve in order along it (closed curves repeat the first)."""
+
+    def polyline(self, n: int = 200) -> np.ndarray:
+        """(n, 2) points on the curve, ordered along it, inside ``window`` if the curve is.
+
+        Lines are clipped to the window; a sine spans the window's x range and a
+        star is sampled whole, so either leaves the window only where the curve does.
+        """
+        if int(n) != n or n < 2:
+            raise FlowError(f"polyline needs an integer n >= 2 points, got {n!r}")
+        return self._sample(int(n))
+
+    def terms_kernel(self) -> tuple[Callable, np.ndarray] | None:
+        """A numba ``terms(x, y, p) -> (g, gx, gy, gxx, gxy, gyy)`` and its ``p``, or None."""
         return None

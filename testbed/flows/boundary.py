@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from testbed.flows._kernels import as_points, jit, leading_shape, stack_matrix, stack_vector
-from testbed.flows.base import Box, CompiledFlow, Flow
+from testbed.flows.base import AnalyticCurve, Box, CompiledFlow, Flow
 from testbed.flows.compiled import njit_by_content
-from testbed.flows.curves import AnalyticCurve, SineCurve, StarCurve
+from testbed.flows.curves import SineCurve, StarCurve
 from testbed.flows.saddle import ARENA
 
 __all__ = ["BoundaryFlow", "BoundaryParams", "SineFlow", "SineParams", "StarFlow", "StarParams"]

@@ -1,61 +1,21 @@
 """Analytic boundaries: signed functions gamma whose zero set is a flow's manifold.
 
-An ``AnalyticCurve`` is the exact ground truth of a flow that has one (the
-saddle's lines, the boundary flows' gamma of docs/paper-readings.md P10), and
-the "gamma object" a ``BoundaryFlow`` is built from. Sign conventions are stated
+An ``AnalyticCurve`` (the contract, in ``testbed.flows.base``) is the exact ground truth of a
+flow that has one (the saddle's lines, the boundary flows' gamma of docs/paper-readings.md
+P10), and the "gamma object" a ``BoundaryFlow`` is built from. Sign conventions are stated
 per curve; ``polyline`` samples the curve inside its window, in order along it.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Callable
 
 import numpy as np
 
 from testbed.flows._kernels import as_points, jit, stack_matrix, stack_vector
-from testbed.flows.base import Box, FlowError
+from testbed.flows.base import AnalyticCurve, Box, FlowError
 
-__all__ = ["AnalyticCurve", "KernelCurve", "LineCurve", "SineCurve", "StarCurve"]
-
-
-class AnalyticCurve(ABC):
-    """A curve gamma(x, y) = 0 with gamma signed, its gradient and Hessian.
-
-    ``window`` is the box in which ``polyline`` samples the curve.
-    """
-
-    window: Box
-
-    @abstractmethod
-    def gamma(self, xy: np.ndarray) -> np.ndarray:
-        """Signed gamma of shape (...) at points (..., 2); zero on the curve."""
-
-    @abstractmethod
-    def grad(self, xy: np.ndarray) -> np.ndarray:
-        """grad gamma of shape (..., 2)."""
-
-    @abstractmethod
-    def hessian(self, xy: np.ndarray) -> np.ndarray:
-        """Second derivatives of gamma of shape (..., 2, 2)."""
-
-    @abstractmethod
-    def _sample(self, n: int) -> np.ndarray:
-        """``n`` points on the curve in order along it (closed curves repeat the first)."""
-
-    def polyline(self, n: int = 200) -> np.ndarray:
-        """(n, 2) points on the curve, ordered along it, inside ``window`` if the curve is.
-
-        Lines are clipped to the window; a sine spans the window's x range and a
-        star is sampled whole, so either leaves the window only where the curve does.
-        """
-        if int(n) != n or n < 2:
-            raise FlowError(f"polyline needs an integer n >= 2 points, got {n!r}")
-        return self._sample(int(n))
-
-    def terms_kernel(self) -> tuple[Callable, np.ndarray] | None:
-        """A numba ``terms(x, y, p) -> (g, gx, gy, gxx, gxy, gyy)`` and its ``p``, or None."""
-        return None
+__all__ = ["KernelCurve", "LineCurve", "SineCurve", "StarCurve"]
 
 
 class KernelCurve(AnalyticCurve):

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from testbed.flows._kernels import KernelFlow
-from testbed.flows.base import Box
-from testbed.flows.curves import AnalyticCurve, LineCurve
+from testbed.flows.base import AnalyticCurve, Box
+from testbed.flows.curves import LineCurve
 
 __all__ = ["ARENA", "SaddleFlow", "SaddleParams"]
 

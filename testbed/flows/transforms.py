@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from testbed.flows._kernels import as_points
-from testbed.flows.base import Box, CompiledFlow, Flow
+from testbed.flows.base import AnalyticCurve, Box, CompiledFlow, Flow
 from testbed.flows.compiled import njit_by_content
-from testbed.flows.curves import AnalyticCurve
 
 __all__ = ["ArenaTransform", "MappedCurve", "ScaledFlow", "TimeReversed"]
 

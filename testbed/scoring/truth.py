@@ -19,8 +19,7 @@ from collections import OrderedDict
 import numpy as np
 
 from testbed.errors import UsageError
-from testbed.flows.base import Box, Flow, FlowError
-from testbed.flows.curves import AnalyticCurve
+from testbed.flows.base import AnalyticCurve, Box, Flow, FlowError
 from testbed.groundtruth.crest import crest
 from testbed.groundtruth.curves import (
     Projection,
