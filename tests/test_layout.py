@@ -198,6 +198,17 @@ def _cycle(graph: dict[str, dict[str, str]]) -> list[str] | None:
     return None
 
 
+def _cycles(graph: dict[str, dict[str, str]]) -> list[str]:
+    """Every cycle of ``graph`` found by naming one and cutting its last edge, each with the
+    file:line of its imports (``graph`` loses those edges)."""
+    cycles = []
+    while cycle := _cycle(graph):
+        cycles.append(" -> ".join(cycle) + " (" + ", ".join(
+            f"{a} -> {b} at {graph[a][b]}" for a, b in zip(cycle, cycle[1:], strict=False)) + ")")
+        del graph[cycle[-2]][cycle[-1]]
+    return cycles
+
+
 def test_no_import_cycle_between_testbed_subpackages():
     graph: dict[str, dict[str, str]] = {}
     for path in _sources("testbed"):
@@ -206,12 +217,21 @@ def test_no_import_cycle_between_testbed_subpackages():
             there = _part(imp.module)
             if imp.module_level and there is not None and there != here:
                 graph.setdefault(here, {}).setdefault(there, imp.where)
-    cycles = []
-    while cycle := _cycle(graph):  # name a cycle, cut its last edge, look again
-        cycles.append(" -> ".join(cycle) + " (" + ", ".join(
-            f"{a} -> {b} at {graph[a][b]}" for a, b in zip(cycle, cycle[1:], strict=False)) + ")")
-        del graph[cycle[-2]][cycle[-1]]
+    cycles = _cycles(graph)
     assert not cycles, "import cycles between subpackages:\n" + "\n".join(cycles)
+
+
+def test_no_import_cycle_between_testbed_modules():
+    """Every import counts here, in a function or under TYPE_CHECKING too: a circle of modules
+    is one whether or not an import is put off to let it load (a package is its ``__init__``)."""
+    graph: dict[str, dict[str, str]] = {}
+    for path in _sources("testbed"):
+        here = ".".join(_package(path))
+        for imp in imports(path):
+            if imp.module.split(".")[0] == "testbed" and imp.module != here:
+                graph.setdefault(here, {}).setdefault(imp.module, imp.where)
+    cycles = _cycles(graph)
+    assert not cycles, "import cycles between modules:\n" + "\n".join(cycles)
 
 
 def _private(imp: Import) -> bool:
@@ -259,3 +279,5 @@ def test_the_import_reader_sees_every_kind_of_import(tmp_path, monkeypatch):
     assert [imp.name for imp in imports(package / "x.py") if _private(imp)] == ["_simulator"]
     assert _cycle({"a": {"b": "1"}, "b": {"c": "2"}, "c": {"a": "3"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b": "1"}, "b": {}}) is None
+    assert _cycles({"a": {"b": "1"}, "b": {"a": "2", "b": "3"}}) == [
+        "a -> b -> a (a -> b at 1, b -> a at 2)", "b -> b (b -> b at 3)"]
