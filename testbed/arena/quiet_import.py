@@ -1,8 +1,8 @@
 """PyBullet imported without its banner: the one place the testbed imports ``pybullet``.
 
 PyBullet's C extension prints ``pybullet build time: ...`` on stdout when it is imported, which
-would come before a command's one-line error, even with ``--quiet`` (docs/design.md "Settings",
-"Errors that say where"). ``import_without_banner`` points file descriptors 1 and 2 at files
+would come before a command's one-line error, even with ``--quiet`` (docs/design.md
+"Settings"). ``import_without_banner`` points file descriptors 1 and 2 at files
 while the module loads, flushes C's stdio buffers into them, and writes back to the same stream
 everything else the import printed: a warning or an error message is never hidden.
 """
