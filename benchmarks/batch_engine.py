@@ -29,8 +29,8 @@ import numba
 import numpy as np
 
 import robots.team.engine as engine
+import testbed.groundtruth.truths as truths
 import testbed.run.batch as batch
-import testbed.scoring.truth as truths
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
 from testbed.run.world import build_world

@@ -28,7 +28,7 @@ ROBOTS_ALLOWED = frozenset({"__future__", "numpy", "scipy", "robots", *sys.stdli
 ROBOTS_FORBIDDEN = ("testbed", "pybullet", "cv2", "matplotlib", "pydantic", "tqdm", "dask")
 
 LAYERS = (
-    ("", "errors", "validation", "signals"),
+    ("", "errors", "validation", "signals", "registry"),
     ("flows", "groundtruth", "sensors", "sim", "arena", "cameras"),
     ("settings",),
     ("scoring",),
@@ -40,7 +40,8 @@ LAYERS = (
     ("commands", "cli", "__main__"),
 )
 """testbed's parts (subpackages and top-level modules; "" is ``testbed/__init__.py``) by
-layer, low to high: the errors, the one validation mechanism and the signals; the components of the
+layer, low to high: the errors, the one validation mechanism, the signals and the registries of
+the pluggable kinds; the components of the
 world, each with its own settings types; the scenario, which assembles those settings into one
 validated whole; scoring; figures; running a scenario; the learning environments around one
 run; studies made of many runs; the report pages of their directories; the command line."""
@@ -281,3 +282,69 @@ def test_the_import_reader_sees_every_kind_of_import(tmp_path, monkeypatch):
     assert _cycle({"a": {"b": "1"}, "b": {}}) is None
     assert _cycles({"a": {"b": "1"}, "b": {"a": "2", "b": "3"}}) == [
         "a -> b -> a (a -> b at 1, b -> a at 2)", "b -> b (b -> b at 3)"]
+
+
+# --- the pluggable kinds: chosen by a registry's spec, never by comparing names --------------
+
+KIND_KEYS = frozenset({"backend", "mode", "kind", "slug"})
+"""The scenario keys that choose a component of a pluggable kind (docs/design.md "Registries"):
+``backend``, ``localizer.mode``, ``truth.kind`` and ``start.kind``, ``flow.slug``."""
+KIND_REGISTRIES = frozenset({
+    "testbed/registry.py", "testbed/flows/__init__.py", "testbed/sim/backends.py",
+    "testbed/cameras/localizer_modes.py", "testbed/settings/starts.py",
+    "testbed/groundtruth/truths.py"})
+"""The modules that hold a kind's registry and specs: the only ones that may name a kind."""
+
+
+@functools.cache
+def _kind_names() -> frozenset[str]:
+    from testbed.cameras.localizer_modes import LOCALIZERS
+    from testbed.flows import FLOWS
+    from testbed.groundtruth.truths import TRUTHS
+    from testbed.settings.starts import STARTS
+    from testbed.sim.backends import BACKENDS
+
+    return frozenset(name for kinds in (BACKENDS, LOCALIZERS, TRUTHS, STARTS, FLOWS)
+                     for name in kinds.names())
+
+
+def _chooses_a_kind(node: ast.expr) -> bool:
+    """``node`` reads a key that chooses a kind: ``scn.backend``, ``loc.mode``, ``kind`` ..."""
+    name = node.attr if isinstance(node, ast.Attribute) else getattr(node, "id", None)
+    return name in KIND_KEYS
+
+
+def kind_comparisons(path: Path) -> list[str]:
+    """file:line of every ``==`` or ``!=`` between a key that chooses a kind and a kind's name
+    in ``path``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if not isinstance(node, ast.Compare):
+            continue
+        sides = [node.left, *node.comparators]
+        for op, left, right in zip(node.ops, sides, sides[1:], strict=False):
+            if not isinstance(op, ast.Eq | ast.NotEq):
+                continue
+            for key, value in ((left, right), (right, left)):
+                if (_chooses_a_kind(key) and isinstance(value, ast.Constant)
+                        and value.value in _kind_names()):
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno}: "
+                                 f"{ast.unparse(node)}")
+    return found
+
+
+def test_no_module_dispatches_on_a_kind_by_comparing_its_name():
+    """What a backend, localizer mode, truth kind, start kind or flow can do is a look-up of its
+    spec in the kind's registry (``BACKENDS.get(scn.backend).bodies``), so that a plug-in of
+    any kind works like a built-in."""
+    bad = [hit for path in _sources("testbed") if str(path.relative_to(ROOT))
+           not in KIND_REGISTRIES for hit in kind_comparisons(path)]
+    assert not bad, "dispatch on a kind's name outside its registry:\n" + "\n".join(bad)
+
+
+def test_the_kind_check_sees_a_comparison_of_a_kind_name(tmp_path, monkeypatch):
+    (tmp_path / "x.py").write_text('if scn.backend == "pybullet" or "truth" != mode:\n'
+                                   '    pass\nif label == "pybullet":\n    pass\n')
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    assert [hit.split(": ")[0] for hit in kind_comparisons(tmp_path / "x.py")] == ["x.py:1",
+                                                                                   "x.py:1"]

@@ -5,14 +5,18 @@
 - ``markers``: the ArUco markers on the robots' plates and the pose they encode;
 - ``render``, ``planar``, ``bullet``: frames drawn by homographies or by PyBullet;
 - ``detect``: ArUco detection, pose recovery and fusion;
-- ``localizer``, ``build``: the camera localizer and the factory of every mode.
+- ``localizer``, ``build``: the camera localizer and its factory;
+- ``localizer_modes``: the localizer modes by name (docs/design.md "Registries").
 """
 
 import importlib
 
 _EXPORTS = {
-    "CAMERA_MODES": "testbed.sensors.localizer", "RENDERED_MODES": "testbed.cameras.build",
-    "make_camera_localizer": "testbed.cameras.build", "make_renderer": "testbed.cameras.build",
+    "LOCALIZERS": "testbed.cameras.localizer_modes",
+    "camera_modes": "testbed.cameras.localizer_modes",
+    "rendered_modes": "testbed.cameras.localizer_modes",
+    "make_camera_localizer": "testbed.cameras.build",
+    "make_renderer": "testbed.cameras.localizer_modes",
     "CameraSetup": "testbed.cameras.config", "camera_setup": "testbed.cameras.config",
     "CameraSettings": "testbed.cameras.settings",
     "CameraUnitSettings": "testbed.cameras.settings",

@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.commands import FORCE_HELP, out_path
 from testbed.errors import UsageError
 from testbed.run.recorder import atomic_directory, atomic_file
-from testbed.settings.scenario import LOCALIZER_MODES, load_scenario
+from testbed.settings.scenario import load_scenario
 
 
 def _frames(args) -> int:
@@ -27,12 +28,12 @@ def _frames(args) -> int:
 
     import cv2  # the renderers (cv2, pybullet) only once the input is known to be good
 
-    from testbed.cameras import RENDERED_MODES, camera_setup, make_renderer
+    from testbed.cameras import camera_setup, make_renderer, rendered_modes
     from testbed.run.runner import run_world
     from testbed.run.world import build_world
 
     renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
-                                      RENDERED_MODES else "planar")
+                                      rendered_modes() else "planar")
     setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
     out = Path(args.out or f"frames/{scn.name}-t{args.t:g}")
     written = []
@@ -60,7 +61,7 @@ def _frames(args) -> int:
 
 def _video(args) -> int:
     from testbed.figures.video import write_video
-    from testbed.scoring.truth import TruthRecord
+    from testbed.groundtruth.truth import TruthRecord
     from testbed.settings.scenario import parse_scenario
 
     run = Path(args.run)
@@ -86,10 +87,11 @@ def _video(args) -> int:
 def _study(args) -> int:
     from testbed.studies.localization_study import default_cases, run_study
 
-    modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else LOCALIZER_MODES
-    unknown = sorted(set(modes) - set(LOCALIZER_MODES))
+    known = LOCALIZERS.names()
+    modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else known
+    unknown = sorted(set(modes) - set(known))
     if unknown:
-        raise UsageError(f"--modes: {unknown[0]!r} is not one of {', '.join(LOCALIZER_MODES)}")
+        raise UsageError(f"--modes: {unknown[0]!r} is not one of {', '.join(known)}")
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration {args.duration}: must be > 0 s")
     out = Path(args.out)

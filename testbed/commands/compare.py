@@ -9,8 +9,8 @@ from robots.trackers import ALIASES, available_trackers
 from testbed.commands import add_batch_options, add_format_option, out_path, tally
 from testbed.errors import UsageError
 from testbed.report import write_report
-from testbed.settings.scenario import BACKENDS
 from testbed.settings.seeds import SEEDS_HELP, parse_seeds
+from testbed.sim.backends import BACKENDS
 from testbed.studies.compare import SUITE_NAMES, compare, find_suite
 from testbed.studies.sweep_points import counts
 
@@ -70,7 +70,7 @@ def register(sub) -> None:
     p.add_argument("--suite", default="default",
                    help=f"suite of cases (default 'default'; allowed: {', '.join(SUITE_NAMES)})")
     p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP} (default 3)")
-    p.add_argument("--backend", choices=BACKENDS,
+    p.add_argument("--backend", choices=BACKENDS.names(),
                    help="replace every scenario's backend (default: each scenario's own)")
     add_batch_options(p, "comparison")
     p.add_argument("--out", type=out_path, help="output directory (default runs/compare-SUITE)")

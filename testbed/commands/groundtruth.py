@@ -110,10 +110,11 @@ def _default_out(kind: str, args) -> Path:
 
 
 def _flows_cmd(args) -> int:
-    for slug, cls in FLOWS.items():
-        summary = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-        print(f"{slug}: {summary}")
-        for name, default in flow_parameters(slug).items():
+    for spec in FLOWS.specs():
+        doc = spec.build.__doc__
+        summary = doc.strip().splitlines()[0] if doc else ""
+        print(f"{spec.name}: {summary}")
+        for name, default in flow_parameters(spec.name).items():
             print(f"    {name} = {'(required)' if default is None else repr(default)}")
     return 0
 
@@ -201,7 +202,7 @@ def _pim_cmd(args) -> int:
 
 
 def _common(p, series: bool = False) -> None:
-    p.add_argument("flow", metavar="FLOW", help=f"one of: {', '.join(FLOWS)}")
+    p.add_argument("flow", metavar="FLOW", help=f"one of: {', '.join(FLOWS.names())}")
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="a flow parameter (repeatable); see 'testbed flows'")
     if series:

@@ -17,7 +17,9 @@ import numpy as np
 from robots.trackers import make_team
 from testbed.run.runner import Sensing, Stepper
 from testbed.run.world import World, build_world
-from testbed.settings.scenario import ExplicitStart, Scenario, load_scenario, override_list
+from testbed.settings.scenario import Scenario, load_scenario, override_list
+from testbed.settings.starts import STARTS
+from testbed.sim.backends import BACKENDS
 
 __all__ = ["END_ON", "RENDER_VIEWS", "Episode", "Outcome", "ResetNeeded"]
 
@@ -78,7 +80,7 @@ class Episode:
             raise ValueError(f"end_on {unknown}: allowed: {', '.join(END_ON)}")
         if render_view not in RENDER_VIEWS:
             raise ValueError(f"render_view {render_view!r}: allowed: {', '.join(RENDER_VIEWS)}")
-        if render_view == "camera" and self.scenario.backend != "pybullet":
+        if render_view == "camera" and not BACKENDS.get(self.scenario.backend).bodies:
             raise ValueError("render_view 'camera' needs backend 'pybullet' (the arena's "
                              "cameras); the kinematic backend renders 'topdown'")
         self.end_on, self.render_view = frozenset(end_on), render_view
@@ -90,8 +92,7 @@ class Episode:
         scn = self.scenario
         team = make_team(scn.strategy.name, scn.strategy.team, scn.strategy.tracker)
         self.team_size = team.size
-        n_teams = (len(scn.start.positions) // team.size if isinstance(scn.start, ExplicitStart)
-                   else len(scn.start.points))
+        n_teams = STARTS.get(scn.start.kind).teams(scn.start, team.size)
         self.roles = team.roles * n_teams
         self.teams = [slice(i * team.size, (i + 1) * team.size) for i in range(n_teams)]
         self.top_speed = scn.strategy.team.top_speed

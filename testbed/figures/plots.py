@@ -18,7 +18,7 @@ from testbed.figures.style import (
     save_figure,
 )
 from testbed.flows.base import Flow
-from testbed.scoring.truth import Truth
+from testbed.groundtruth.truth import Truth
 
 __all__ = ["METRES", "plot_trajectories", "plot_gyre_panels", "plot_phase_portrait",
            "draw_tracks"]

@@ -13,7 +13,7 @@ from matplotlib.lines import Line2D
 
 from testbed.figures.plots import draw_tracks
 from testbed.figures.style import ROLE_COLOURS, TRUTH_COLOUR, plt
-from testbed.scoring.truth import TruthRecord
+from testbed.groundtruth.truth import TruthRecord
 
 __all__ = ["compare_grid", "localization_figure"]
 

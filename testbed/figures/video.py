@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from testbed.figures.style import scenario_units
 from testbed.flows.saddle import ARENA
-from testbed.scoring.truth import TruthRecord
+from testbed.groundtruth.truth import TruthRecord
 from testbed.settings.scenario import Scenario, build_flow
 
 __all__ = ["CODEC", "PIXEL_FORMAT", "VIEWS", "write_video"]
@@ -228,12 +228,12 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
     lists them) that colour them, over the ``truth`` the run recorded. ``view``: "mosaic"
     (the cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
     cameras)."""
-    from testbed.cameras import CAMERA_MODES
+    from testbed.cameras import LOCALIZERS
 
     if view not in VIEWS:
         raise ValueError(f"view {view!r} is not one of {', '.join(map(repr, VIEWS))}")
     if view == "auto":
-        view = "mosaic" if scn.localizer.mode in CAMERA_MODES else "topdown"
+        view = "mosaic" if LOCALIZERS.get(scn.localizer.mode).cameras else "topdown"
     units = scenario_units(scn)
     overlay = _Overlay(series, truth, build_flow(scn), roles, units.length)
     if view == "mosaic":

@@ -1,7 +1,9 @@
 """The flow library: the virtual currents of the testbed and their exact boundaries.
 
 ``make_flow(slug, **params)`` builds a registered flow from its parameters;
-``FLOWS`` maps slugs to classes; ``flow_parameters(slug)`` lists a flow's
+``FLOWS`` is the registry of flows by slug (docs/design.md "Registries": a flow class is
+registered as a ``Spec`` of its slug, its ``Params`` and itself; a flow from another package
+under the entry point group ``lcs_testbed.flows``); ``flow_parameters(slug)`` lists a flow's
 parameters and defaults (None marks a required one). Wrappers
 (``ScaledFlow``, ``TimeReversed``) and ``BoundaryFlow`` take flows and curves,
 not CLI parameters, so they are not in the registry.
@@ -12,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from testbed.errors import UsageError
 from testbed.flows._kernels import KernelFlow
 from testbed.flows.base import AnalyticCurve, Box, CompiledFlow, Flow, FlowError
 from testbed.flows.boundary import (
@@ -32,6 +35,7 @@ from testbed.flows.gyres import (
 )
 from testbed.flows.saddle import ARENA, SaddleFlow, SaddleParams
 from testbed.flows.transforms import ArenaTransform, MappedCurve, ScaledFlow, TimeReversed
+from testbed.registry import Registry, Spec
 from testbed.validation import Origins, build
 
 __all__ = [
@@ -66,21 +70,33 @@ __all__ = [
     "WindDoubleGyreFlow",
     "WindDoubleGyreParams",
     "flow_parameters",
+    "flow_spec",
     "make_flow",
     "sample_grid",
 ]
 
-FLOWS: dict[str, type[Flow]] = {
-    cls.slug: cls
-    for cls in (SaddleFlow, SineFlow, StarFlow, WindDoubleGyreFlow, DoubleGyreFlow, GriddedFlow)
-}
+FLOWS: Registry[Spec] = Registry("flow", "lcs_testbed.flows")
+"""The flows, by the slug a scenario's ``flow.slug`` uses: each ``Spec(slug, Params, class)``."""
+
+
+def flow_spec(cls: type[Flow]) -> Spec:
+    """The spec of flow class ``cls``: its slug, its ``Params`` and the class that builds it."""
+    return Spec(cls.slug, cls.Params, cls)
+
+
+FLOWS.register(flow_spec(SaddleFlow))
+FLOWS.register(flow_spec(SineFlow))
+FLOWS.register(flow_spec(StarFlow))
+FLOWS.register(flow_spec(WindDoubleGyreFlow))
+FLOWS.register(flow_spec(DoubleGyreFlow))
+FLOWS.register(flow_spec(GriddedFlow))
 
 
 def _flow_class(slug: str) -> type[Flow]:
     try:
-        return FLOWS[slug]
-    except (KeyError, TypeError):
-        raise FlowError(f"unknown flow {slug!r}; allowed: {', '.join(FLOWS)}") from None
+        return FLOWS.get(slug).build
+    except UsageError as err:
+        raise FlowError(str(err)) from None
 
 
 def flow_parameters(slug: str) -> dict[str, Any]:

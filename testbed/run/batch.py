@@ -15,7 +15,7 @@ random streams in its own order, so each record is bit for bit the record of the
 What it buys is bounded: each chain's own bookkeeping (its samples, its straddlers' switching)
 and each run's stepper stay Python per run (``benchmarks/batch_engine.py``); the shared work is
 the physics, the batchable trackers' arrays and, when the runs are built, a traced truth
-(``testbed.scoring.truth.build_truth``). Sweeps, comparisons and reproductions run on it
+(``testbed.groundtruth.truths.build_truth``). Sweeps, comparisons and reproductions run on it
 (``batched_runs``; docs/design.md "Studies: many runs").
 """
 
@@ -34,6 +34,7 @@ from testbed.run.rundir import summarize, write_run
 from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
 from testbed.run.world import World, build_world
 from testbed.settings.scenario import Scenario
+from testbed.sim.backends import BACKENDS
 from testbed.sim.kinematic import advance_together, batch_key
 
 __all__ = ["RESULTS_COLUMNS", "batched_runs", "execute_batch", "run_batch"]
@@ -86,11 +87,12 @@ def _lockstep(worlds: list[World]) -> list[RunRecord]:
 
 def batched_runs(scenarios: Sequence[Scenario], progress: bool = False
                  ) -> Iterator[tuple[list[int], list[World], list[RunRecord]]]:
-    """Build and run ``scenarios`` on the engine, one chunk at a time: the kinematic worlds are
-    built together to run in lockstep (``run_batch``), an arena world (a physics client each)
-    is built and run alone. Yields each chunk's indices into ``scenarios``, its worlds and their
-    records; the chunk's worlds stay open until the consumer asks for the next one."""
-    together = [i for i, scn in enumerate(scenarios) if scn.backend == "kinematic"]
+    """Build and run ``scenarios`` on the engine, one chunk at a time: the worlds of a backend
+    that batches (the kinematic one) are built together to run in lockstep (``run_batch``), an
+    arena world (a physics client each) is built and run alone. Yields each chunk's indices
+    into ``scenarios``, its worlds and their records; the chunk's worlds stay open until the
+    consumer asks for the next one."""
+    together = [i for i, scn in enumerate(scenarios) if BACKENDS.get(scn.backend).batches]
     chunks = [together] * bool(together) + [[i] for i in range(len(scenarios))
                                             if i not in together]
     for chunk in chunks:

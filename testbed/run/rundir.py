@@ -1,7 +1,7 @@
 """Execute a scenario and write its run directory (see ``testbed.run.recorder``).
 
 The run's world is built once and closed once (``World`` is a context manager); its truth is
-written beside the series (``truth.npz``, ``testbed.scoring.truth.TruthRecord``) so that figures
+written beside the series (``truth.npz``, ``testbed.groundtruth.truth.TruthRecord``) so that figures
 and videos drawn from the directory later reuse it.
 """
 

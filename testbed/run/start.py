@@ -31,10 +31,13 @@ from testbed.errors import UsageError
 from testbed.flows.base import Box, Flow
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.curves import project
-from testbed.scoring.truth import ManifoldTruth, Truth
+from testbed.groundtruth.truth import Truth
+from testbed.groundtruth.truth_pim import ManifoldTruth
 from testbed.settings.scenario import Scenario
+from testbed.settings.starts import STARTS
+from testbed.sim.backends import BACKENDS
 
-__all__ = ["FAR", "StartMove", "chain_anchor", "chain_arcs", "chain_positions", "chain_start",
+__all__ = ["FAR", "StartMove", "chain_anchor", "chain_arcs", "chain_positions",
            "check_start", "height_anchor", "start_moves"]
 
 FAR = 5.0
@@ -111,16 +114,6 @@ def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float
     return xy
 
 
-def chain_start(scn: Scenario, truth: Truth, robots: int, d_min: float) -> np.ndarray:
-    """(N x teams, 2) start positions, one chain of ``robots`` per start point, spaced
-    ``scn.start.spacing`` apart."""
-    if scn.start.kind != "assumption1":
-        raise UsageError(f"{scn.source}: key 'start.kind': a chain starts by 'assumption1' "
-                         "(one start point per chain)")
-    return np.concatenate([chain_positions(truth, p, robots, scn.start.spacing, d_min)
-                           for p in scn.start.points])
-
-
 def _box(box: Box) -> str:
     return f"[{box.xmin:g}, {box.xmax:g}] x [{box.ymin:g}, {box.ymax:g}]"
 
@@ -165,15 +158,19 @@ def _start_problem(xy: np.ndarray, flow: Flow, bodies: bool) -> str | None:
 def check_start(scn: Scenario, flow: Flow, xy: np.ndarray) -> None:
     """Refuse a start that no run could score (module docstring): a UsageError with the reason.
     Kinematic robots are points, checked against the ``flow``'s domain and no-go cells only."""
-    problem = _start_problem(np.asarray(xy, dtype=float), flow, scn.backend == "pybullet")
+    bodies = BACKENDS.get(scn.backend).bodies
+    problem = _start_problem(np.asarray(xy, dtype=float), flow, bodies)
     if problem is None:
         return
-    if scn.start.kind == "explicit":
-        raise UsageError(f"{scn.origin('start.positions')}: key 'start.positions': {problem}")
+    spec = STARTS.get(scn.start.kind)
+    key = f"start.{spec.key}"
+    where = f"{scn.origin(key)}: key '{key}'"
+    if not spec.points(scn.start):  # positions as given: no formation to blame
+        raise UsageError(f"{where}: {problem}")
     team = scn.strategy.team
     spacing = f", start.spacing = {scn.start.spacing:g}" if team.robots > 3 else ""
-    raise UsageError(f"{scn.origin('start.points')}: key 'start.points': the start formation "
-                     f"does not fit (strategy.d_min = {team.d_min:g}{spacing}): {problem}")
+    raise UsageError(f"{where}: the start formation does not fit (strategy.d_min = "
+                     f"{team.d_min:g}{spacing}): {problem}")
 
 
 @dataclass(frozen=True)
@@ -197,13 +194,14 @@ def start_moves(scn: Scenario, truth: Truth, domain: Box) -> tuple[StartMove, ..
     """Each start point's move onto the truth (none for an explicit start), refused (UsageError
     naming ``start.points``) when the point lies outside the flow's ``domain``, or in the arena
     where a robot's body could not stand, or farther than ``FAR`` d_min from its centre."""
-    if scn.start.kind != "assumption1":
+    points = STARTS.get(scn.start.kind).points(scn.start)
+    if not points:
         return ()
     where = f"{scn.origin('start.points')}: key 'start.points'"
-    bodies = scn.backend == "pybullet"
+    bodies = BACKENDS.get(scn.backend).bodies
     d_min = scn.strategy.team.d_min
     moves = []
-    for k, (x, y) in enumerate(scn.start.points):
+    for k, (x, y) in enumerate(points):
         at = f"point {k} ({x:.4g}, {y:.4g})"
         problem = _place_problem(at, x, y, domain, bodies)
         if problem is not None:

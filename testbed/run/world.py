@@ -18,19 +18,22 @@ import numpy as np
 from robots.team import TeamStrategy
 from robots.team.decentralized import DecentralizedTeam, StaleHandling
 from robots.trackers import make_team
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.errors import UsageError
 from testbed.flows.base import Flow, FlowError
+from testbed.groundtruth.truth import Truth, TruthContext
+from testbed.groundtruth.truths import build_truth
 from testbed.run.disable import Disabled
-from testbed.run.start import StartMove, chain_start, check_start, start_moves
-from testbed.scoring.truth import Truth, build_truth
-from testbed.sensors.localizer import Localizer, TruthLocalizer
+from testbed.run.start import StartMove, chain_positions, check_start, start_moves
+from testbed.sensors.localizer import Localizer
 from testbed.sensors.probe import FlowProbe
 from testbed.sensors.radio import RadioChannel
-from testbed.settings.scenario import ExplicitStart, Scenario, build_flow
+from testbed.settings.scenario import Scenario, build_flow
+from testbed.settings.starts import STARTS
+from testbed.sim.backends import BACKENDS
 from testbed.sim.base import Simulator
-from testbed.sim.kinematic import KinematicSimulator
 
-__all__ = ["World", "build_world", "initial_poses"]
+__all__ = ["World", "build_world", "initial_poses", "scenario_truth"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -110,14 +113,16 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, robots: int) -> np.nd
     """(N x teams, 3) start poses, team after team, each in its own order; headings along the
     local flow.
 
-    Explicit positions as given; otherwise one chain of ``robots`` per start point
-    (``testbed.run.start``: Assumption 1, the paper's start for a team of three). A start no
-    run could score is refused first (``check_start``).
+    The start kind places them (``testbed.settings.starts``): explicit positions as given, or
+    one chain of ``robots`` per start point (``testbed.run.start``: Assumption 1, the paper's
+    start for a team of three). A start no run could score is refused first (``check_start``).
     """
-    if isinstance(scn.start, ExplicitStart):
-        xy = np.array(scn.start.positions, dtype=float)
-    else:
-        xy = chain_start(scn, truth, robots, scn.strategy.team.d_min)
+    d_min = scn.strategy.team.d_min
+
+    def place(point, spacing: float) -> np.ndarray:
+        return chain_positions(truth, point, robots, spacing, d_min)
+
+    xy = STARTS.get(scn.start.kind).build(scn.start, place)
     check_start(scn, flow, xy)
     uv = flow.velocity(0.0, xy)
     return np.column_stack([xy, np.arctan2(uv[:, 1], uv[:, 0])])
@@ -125,28 +130,23 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, robots: int) -> np.nd
 
 def _simulator(scn: Scenario, flow: Flow, n_robots: int, rng: np.random.Generator
                ) -> Simulator:
-    if scn.backend == "kinematic":
-        return KinematicSimulator(flow, scn.control_period, scn.kinematic.rk4_step,
-                                  scn.noise.environmental, rng)
-    from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
-
-    arena = scn.arena
-    try:
-        return PyBulletSimulator(flow, n_robots, control_period=scn.control_period,
-                                 physics_rate=arena.physics_rate, drive_rate=arena.drive_rate,
-                                 solver_iterations=arena.solver_iterations, gui=arena.gui)
-    except ValueError as err:
-        raise UsageError(f"{scn.source}: [arena] {err}") from None
+    backend = BACKENDS.get(scn.backend)
+    return backend.build(getattr(scn, backend.table), flow, n_robots, scn.control_period,
+                         scn.noise.environmental, rng, scn.source)
 
 
 def _localizer(scn: Scenario, n_robots: int, rng: np.random.Generator) -> Localizer:
-    loc = scn.localizer
-    if loc.mode == "truth":
-        return TruthLocalizer(loc.position_sigma, loc.heading_sigma, loc.latency, loc.dropout,
-                              loc.lost_after, rng)
-    from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
+    return LOCALIZERS.get(scn.localizer.mode).build(scn.localizer, scn.cameras, n_robots, rng,
+                                                    f"{scn.source}: [cameras]")
 
-    return make_camera_localizer(loc, scn.cameras, n_robots, rng, f"{scn.source}: [cameras]")
+
+def scenario_truth(scn: Scenario, flow: Flow) -> Truth:
+    """The truth ``scn`` names, for the flow its robots live in (``build_flow``: already
+    time-reversed for an unstable manifold, whose stable manifold it then is)."""
+    start = STARTS.get(scn.start.kind).trace_point(scn.start)
+    inputs = repr((scn.flow, sorted((k, f.sha256) for k, f in scn.data_files.items())))
+    return build_truth(scn.truth, TruthContext(flow, scn.flow.slug, start, scn.duration,
+                                               scn.strategy.team.d_min, scn.source, inputs))
 
 
 def _teams(scn: Scenario, rng: np.random.Generator
@@ -158,12 +158,10 @@ def _teams(scn: Scenario, rng: np.random.Generator
     def team() -> TeamStrategy:
         return make_team(strategy.name, strategy.team, strategy.tracker)
 
-    start = scn.start
-    n_teams = len(start.points) if not isinstance(start, ExplicitStart) else \
-        len(start.positions) // strategy.team.robots
+    n_teams = STARTS.get(scn.start.kind).teams(scn.start, strategy.team.robots)
     if scn.radio.perfect:
         return _disabled(scn, [team() for _ in range(n_teams)]), [None] * n_teams
-    if getattr(start, "disable", None):
+    if getattr(scn.start, "disable", None):
         raise UsageError(f"scenario {scn.name!r}: key 'start.disable': disabling a robot needs "
                          "the perfect radio (the default [radio])")
     handling = StaleHandling(scn.radio.coping, scn.radio.hold_after)
@@ -207,7 +205,7 @@ def build_world(scn: Scenario) -> World:
                                  np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
                        strict=True))
     strategies, radios = _teams(scn, streams["radio"])
-    truth = build_truth(scn, flow)
+    truth = scenario_truth(scn, flow)
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
     moves = start_moves(scn, truth, flow.domain)
     poses = initial_poses(scn, truth, flow, strategies[0].size)

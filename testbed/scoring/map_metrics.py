@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from testbed.scoring.truth import Truth
+from testbed.groundtruth.truth import Truth
 
 __all__ = ["MAP_BIN", "map_metrics"]
 

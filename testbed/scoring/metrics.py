@@ -29,7 +29,7 @@ import numpy as np
 
 from robots.team import Mode
 from testbed.flows.base import Box
-from testbed.scoring.truth import Truth
+from testbed.groundtruth.truth import Truth
 
 __all__ = ["ERROR_SERIES", "compute_metrics", "error_series", "valid_samples"]
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from testbed.flows.base import Box
-from testbed.scoring.truth import Truth
+from testbed.groundtruth.truth import Truth
 
 __all__ = ["EDGE_REACH", "WENT_ON", "exit_status", "outcome", "verdict"]
 

@@ -3,18 +3,23 @@
 ``TruthLocalizer`` takes the true pose and adds Gaussian position and heading
 noise; camera models (rendered or analytic) live behind the same interface. The
 ``[localizer]`` scenario table is ``TruthLocalizerSettings`` in mode "truth" and
-``CameraLocalizerSettings`` in the camera modes (docs/design.md "Settings").
+``CameraLocalizerSettings`` in the camera modes (docs/design.md "Settings"); each mode is a
+``LocalizerSpec`` registered in ``testbed.cameras.localizer_modes`` (docs/design.md
+"Registries").
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CAMERA_MODES", "LOCALIZER_MODES", "CameraLocalizerSettings", "TruthLocalizerSettings",
+from testbed.registry import Spec
+
+__all__ = ["TRUTH_MODE", "CameraLocalizerSettings", "LocalizerSpec", "TruthLocalizerSettings",
            "LocalizerReading", "Localizer", "TruthLocalizer"]
 
 
@@ -28,11 +33,6 @@ class LocalizerReading:
     stamp: np.ndarray
     fresh: np.ndarray
     lost: np.ndarray
-
-
-CAMERA_MODES = ("analytic", "planar", "pybullet")
-LOCALIZER_MODES = ("truth", *CAMERA_MODES)
-"""The localizer modes of ``[localizer] mode``: the true pose plus noise, or the cameras."""
 
 
 @dataclass(frozen=True)
@@ -111,3 +111,26 @@ class TruthLocalizer(Localizer):
             stamp = np.where(dropped, self._held.stamp, stamp_t)
         self._held = LocalizerReading(pose, stamp, ~dropped, t - stamp > self.lost_after)
         return self._held
+
+
+@dataclass(frozen=True)
+class LocalizerSpec(Spec):
+    """A localizer mode: ``build(settings, cameras, n_robots, rng, where)`` makes its
+    ``Localizer`` (``cameras``: the ``[cameras]`` settings, None where the mode reads none;
+    ``where`` names the scenario's ``[cameras]`` in errors). ``cameras``: the mode reads
+    ``[cameras]``; ``renderer``: for a mode that renders frames, ``renderer(setup, n_robots,
+    rng)`` makes its renderer, imported only then."""
+
+    build: Callable[..., Localizer]
+    cameras: bool = False
+    renderer: Callable[..., object] | None = None
+
+
+def _truth_localizer(settings: TruthLocalizerSettings, cameras: None, n_robots: int,
+                     rng: np.random.Generator, where: str) -> TruthLocalizer:
+    return TruthLocalizer(settings.position_sigma, settings.heading_sigma, settings.latency,
+                          settings.dropout, settings.lost_after, rng)
+
+
+TRUTH_MODE = LocalizerSpec("truth", TruthLocalizerSettings, _truth_localizer)
+"""``mode = "truth"``: the true pose plus noise."""

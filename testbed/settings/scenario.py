@@ -33,21 +33,22 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from robots.team.settings import TeamSettings
 from robots.trackers import ALIASES, TRACKERS, TrackerSpec, resolve, tracker_names
 from robots.trackers import tracker as tracker_spec
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.cameras.settings import CameraSettings
 from testbed.errors import UsageError
 from testbed.flows import FLOWS, ArenaTransform, Flow, ScaledFlow, TimeReversed
-from testbed.sensors.localizer import (
-    CAMERA_MODES,
-    LOCALIZER_MODES,
-    CameraLocalizerSettings,
-    TruthLocalizerSettings,
-)
+from testbed.groundtruth.truth import AnalyticTruth
+from testbed.groundtruth.truths import TRUTHS
+from testbed.registry import Registry
+from testbed.sensors.localizer import CameraLocalizerSettings
 from testbed.sensors.radio import RadioSpec
+from testbed.settings.starts import STARTS, ExplicitStart
+from testbed.sim.backends import BACKENDS
 from testbed.sim.settings import ArenaSettings, KinematicSettings, rate_problem
 from testbed.validation import (
     Origins,
@@ -58,16 +59,12 @@ from testbed.validation import (
 )
 
 __all__ = [
-    "Scenario", "FlowSettings", "StrategySettings", "AnalyticTruth", "TracedTruth", "PimTruth",
-    "CurveFileTruth", "LevelsetTruth", "FtleRidgeTruth",
-    "Assumption1Start", "ExplicitStart", "NoiseSettings", "TruthLocalizerSettings",
-    "CameraLocalizerSettings", "BACKENDS", "LOCALIZER_MODES", "CAMERA_MODES", "load_scenario",
+    "Scenario", "FlowSettings", "StrategySettings", "NoiseSettings", "load_scenario",
     "parse_scenario", "shipped_scenarios", "build_flow", "apply_overrides", "parse_value",
     "override_list", "resolved_table", "toml_literal", "DataFile", "DATA_FILE", "sha256_of",
     "MAX_CONTROL_PERIODS", "MAX_ROBOTS", "MAX_ROBOT_PERIODS",
 ]
 
-BACKENDS = ("kinematic", "pybullet")
 RECORDS = ("provenance", "dropped")
 """Tables a run directory's resolved scenario carries for the record; no component reads them."""
 PACKAGES = ("lcs-testbed", "numpy", "scipy", "numba", "pybullet", "opencv-python-headless")
@@ -98,7 +95,7 @@ class Top:
     name: str = field(metadata={"file_name": True})  # it names the run directory
     duration: float = field(metadata={"gt": 0})
     description: str = ""
-    backend: Literal["kinematic", "pybullet"] = "kinematic"
+    backend: str = "kinematic"
     control_period: float = field(default=0.1, metadata={"gt": 0})
     seed: int = field(default=0, metadata={"ge": 0})
 
@@ -113,98 +110,6 @@ class Top:
                      f"<= {MAX_CONTROL_PERIODS * self.control_period:g} at control_period = "
                      f"{self.control_period:g}")]
         return []
-
-
-@dataclass(frozen=True)
-class AnalyticTruth:
-    """``kind = "analytic"``: the flow's own curve (gamma = 0, or the saddle's line).
-    ``manifold = "unstable"`` runs the team on the time-reversed flow, whose stable manifold is
-    the original's unstable one (paper Sec. II)."""
-
-    kind: str = "analytic"
-    manifold: Literal["stable", "unstable"] = "stable"
-
-
-@dataclass(frozen=True, kw_only=True)
-class TracedTruth(AnalyticTruth):
-    """What the truths traced from the flow share: the structure inside ``region`` D
-    [xmin, xmax, ymin, ymax], traced from a segment of half-width ``half_width`` across it,
-    recomputed every ``every`` time units over ``horizon`` (escape times, or the FTLE's)."""
-
-    region: tuple[float, float, float, float]
-    half_width: float = field(metadata={"gt": 0})
-    every: float = field(metadata={"gt": 0})
-    horizon: float = field(metadata={"gt": 0})
-
-
-@dataclass(frozen=True, kw_only=True)
-class PimTruth(TracedTruth):
-    """``kind = "pim"``: the manifold of the PIM-triple procedure (``TracedTruth``), traced along
-    the curve, with escape times capped at ``horizon``; its point spacing starts at D's height /
-    (``levels`` - 1) and is halved until the polyline is within ``accuracy`` d_min of a converged
-    one (``testbed.scoring.truth.ManifoldTruth``); ``levels`` at most 200 (the shipped truths
-    use at most 15; every level is a point traced at every recomputation)."""
-
-    kind: str = "pim"
-    levels: int = field(default=15, metadata={"ge": 2, "le": 200})
-    accuracy: float = field(default=0.01, metadata={"gt": 0})
-
-
-@dataclass(frozen=True, kw_only=True)
-class CurveFileTruth(AnalyticTruth):
-    """``kind = "curve"``: a polyline from the ``.npz`` file ``path``, in the format ``testbed
-    pim`` writes: ``points`` (n, 2), optionally ``closed``, or a moving curve ``points``
-    (nt, n, 2) at times ``t`` (nt) (``testbed.scoring.truth.PolylineTruth``)."""
-
-    kind: str = "curve"
-    path: str = field(metadata={DATA_FILE: True})
-
-
-@dataclass(frozen=True, kw_only=True)
-class LevelsetTruth(AnalyticTruth):
-    """``kind = "levelset"``: the zero level of a gridded scalar field in the ``.npz`` file
-    ``path``: ``x`` (nx), ``y`` (ny), ``field`` (ny, nx)
-    (``testbed.scoring.truth.LevelSetTruth``)."""
-
-    kind: str = "levelset"
-    path: str = field(metadata={DATA_FILE: True})
-
-
-@dataclass(frozen=True, kw_only=True)
-class FtleRidgeTruth(TracedTruth):
-    """``kind = "ftle-ridge"``: the crest of the forward FTLE field over ``horizon``
-    (``TracedTruth``) on a grid of ``nodes`` along the longer side of ``region``
-    (``testbed.scoring.truth.RidgeTruth``), at most 2000 (the side of the largest field
-    ``testbed ftle --grid`` computes, 2000 x 2000 nodes)."""
-
-    kind: str = "ftle-ridge"
-    nodes: int = field(default=161, metadata={"ge": 3, "le": 2000})
-
-
-@dataclass(frozen=True)
-class Assumption1Start:
-    """``kind = "assumption1"``: one team per point of ``points``; its middle tracker on the truth
-    nearest the point, its trackers ``spacing`` apart along the truth and its straddlers at d_min
-    on either side along the normal (paper Assumption 1, ``testbed.run.start``). ``disable``:
-    [robot, t] pairs, robots (indices over all teams) whose motors and radio die at time t: the
-    robot drifts and its chain re-forms without it (``testbed.run.disable``)."""
-
-    kind: str = "assumption1"
-    points: tuple[tuple[float, float], ...] = ()
-    spacing: float = field(default=1.0, metadata={"gt": 0})
-    disable: tuple[tuple[int, float], ...] | None = None
-
-    def violations(self) -> list[tuple[str, str]]:
-        return [] if self.points else [("points", "needs at least one [x, y]")]
-
-
-@dataclass(frozen=True)
-class ExplicitStart:
-    """``kind = "explicit"``: every robot's [x, y], teams one after another, each in its chain
-    order (S_0, C_1, ..., S_{N-1}; L, C, R for three)."""
-
-    kind: str = "explicit"
-    positions: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -256,7 +161,7 @@ class Scenario:
     flow: FlowSettings
     truth: AnalyticTruth
     strategy: StrategySettings
-    start: Assumption1Start | ExplicitStart
+    start: Any
     noise: NoiseSettings
     localizer: CameraLocalizerSettings
     radio: RadioSpec
@@ -273,15 +178,10 @@ class Scenario:
 
     def origin(self, key: str) -> str:
         """Where the value of the dotted ``key`` came from: its file or the override that set
-        it (docs/design.md "Errors that say where")."""
+        it (docs/design.md "Settings")."""
         return self.origins.of(key) if self.origins is not None else self.source
 
 
-TRUTHS = {"analytic": AnalyticTruth, "pim": PimTruth, "curve": CurveFileTruth,
-          "levelset": LevelsetTruth, "ftle-ridge": FtleRidgeTruth}
-STARTS = {"assumption1": Assumption1Start, "explicit": ExplicitStart}
-LOCALIZERS = {"truth": TruthLocalizerSettings, **dict.fromkeys(CAMERA_MODES,
-                                                               CameraLocalizerSettings)}
 TABLES = ("flow", "truth", "strategy", "start", "noise", "localizer", "cameras", "radio",
           "arena", "kinematic")
 
@@ -449,11 +349,12 @@ class _Reader:
                              f"(got {value!r}){did_you_mean(str(value), choices)}")
         return value
 
-    def variant(self, where: str, key: str, variants: dict[str, type], default: str):
-        """The settings of a table whose ``key`` chooses among ``variants``."""
-        value = self.choice(where, key, variants, default)
-        cls = variants[value]
-        owners = _owners(key, {v: fields_of(c) for v, c in variants.items()}, fields_of(cls))
+    def variant(self, where: str, key: str, kinds: Registry, default: str):
+        """The settings of a table whose ``key`` chooses among the registered ``kinds``."""
+        value = self.choice(where, key, kinds.names(), default)
+        cls = kinds.get(value).settings  # of the plug-ins, only the one named is imported
+        owners = _owners(key, {s.name: fields_of(s.settings) for s in kinds.loaded()},
+                         fields_of(cls))
         table = self.prune(where, self.table(where), fields_of(cls), f"{where}.{key}",
                            f" of {where}.{key} {value!r}", owners)
         return build(cls, self.data_files_of(where, cls, table), where, self.origins,
@@ -504,11 +405,11 @@ class _Reader:
         return path
 
     def flow(self) -> FlowSettings:
-        slug = self.choice("flow", "slug", list(FLOWS), "")
+        slug = self.choice("flow", "slug", FLOWS.names(), "")
         table = self.table("flow")
         transform = table.pop("transform", None)
-        params_cls = FLOWS[slug].Params
-        owners = _owners("flow", {s: fields_of(c.Params) for s, c in FLOWS.items()},
+        params_cls = FLOWS.get(slug).settings
+        owners = _owners("flow", {s.name: fields_of(s.settings) for s in FLOWS.loaded()},
                          fields_of(params_cls))
         table = self.prune("flow", table, ["slug", "transform", *fields_of(params_cls)],
                            "flow.slug", f" of flow {slug!r}", owners)
@@ -572,18 +473,18 @@ def _check_records(data: dict, origins: Origins) -> None:
             raise refuse(full, f"it must be {kind} (got {value!r})")
 
 
-def _size_problem(top: Top, robots: int, start: Assumption1Start | ExplicitStart,
-                  origins: Origins) -> tuple[str, str] | None:
+def _size_problem(top: Top, robots: int, start: Any, origins: Origins
+                  ) -> tuple[str, str] | None:
     """(key, problem) where a run would hold more robots than ``MAX_ROBOTS`` or record more
     robot-periods than ``MAX_ROBOT_PERIODS``, else None. Too many teams of robots blame the team
     size where an override set it, else the start."""
-    explicit = isinstance(start, ExplicitStart)
-    teams = len(start.positions) // robots if explicit else len(start.points)
+    spec = STARTS.get(start.kind)
+    teams = spec.teams(start, robots)
     total = robots * teams
     if robots > MAX_ROBOTS:
         return "strategy.robots", f"{robots} robots, more than the {MAX_ROBOTS} a world may hold"
     if total > MAX_ROBOTS:
-        start_key = "start.positions" if explicit else "start.points"
+        start_key = f"start.{spec.key}"
         return ("strategy.robots" if origins.overridden("strategy.robots") else start_key,
                 f"{teams} teams of {robots} robots = {total}, more than the {MAX_ROBOTS} a world "
                 f"may hold")
@@ -608,30 +509,28 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
             raise UsageError(f"{origins.of(key)}: key '{key}' is not a setting; allowed keys "
                              f"at the top level: {', '.join(known)}{did_you_mean(key, known)}")
     _check_records(data, origins)
+    backend = BACKENDS.get(reader.choice("", "backend", BACKENDS.names(), "kinematic"))
     top = build(Top, {k: data[k] for k in top_keys if k in data}, "", origins)
     localizer = reader.variant("localizer", "mode", LOCALIZERS, "truth")
-    cameras = reader.optional("cameras", CameraSettings, localizer.mode in CAMERA_MODES,
+    camera_modes = [spec.name for spec in LOCALIZERS.loaded() if spec.cameras]
+    cameras = reader.optional("cameras", CameraSettings, LOCALIZERS.get(localizer.mode).cameras,
                               "localizer.mode", "by the camera localizer modes "
-                              f"({', '.join(CAMERA_MODES)}); localizer.mode is "
+                              f"({', '.join(camera_modes)}); localizer.mode is "
                               f"{localizer.mode!r}")
-    pybullet = top.backend == "pybullet"
     backend_note = f"; backend is {top.backend!r}"
-    arena = reader.optional("arena", ArenaSettings, pybullet, "backend",
-                            "by backend 'pybullet'" + backend_note)
-    kinematic = reader.optional("kinematic", KinematicSettings, not pybullet, "backend",
-                                "by backend 'kinematic'" + backend_note)
-    simulator = arena or kinematic
-    problem = rate_problem(simulator, top.control_period)
+    tables = {spec.table: reader.optional(spec.table, spec.settings, spec is backend, "backend",
+                                          f"by backend {spec.name!r}" + backend_note)
+              for spec in BACKENDS.loaded()}
+    problem = rate_problem(tables[backend.table], top.control_period)
     if problem is not None:
-        table = "arena" if pybullet else "kinematic"
-        key = f"{table}.{problem[0]}"
+        key = f"{backend.table}.{problem[0]}"
         raise UsageError(f"{origins.of(key)}: key '{key}' {problem[1]} (control_period = "
                          f"{top.control_period:g})")
     noise = build(NoiseSettings, reader.table("noise"), "noise", origins)
-    if pybullet and noise.environmental > 0:
+    if not backend.environmental_noise and noise.environmental > 0:
         raise UsageError(f"{origins.of('noise.environmental')}: key 'noise.environmental': the "
-                         "pybullet backend has no environmental noise (the robots emulate the "
-                         "current); use 0")
+                         f"{backend.name} backend has no environmental noise (the robots "
+                         "emulate the current); use 0")
     strategy = reader.strategy()
     start = reader.variant("start", "kind", STARTS, "assumption1")
     robots = strategy.team.robots
@@ -650,7 +549,8 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         truth=reader.variant("truth", "kind", TRUTHS, "analytic"),
         strategy=strategy, start=start, noise=noise, localizer=localizer,
         radio=build(RadioSpec, reader.table("radio"), "radio", origins),
-        cameras=cameras, arena=arena, kinematic=kinematic, source=source,
+        cameras=cameras, arena=tables.get("arena"), kinematic=tables.get("kinematic"),
+        source=source,
         dropped=reader.dropped, data_files=reader.data_files, origins=origins,
     )
 
@@ -659,7 +559,7 @@ def build_flow(scn: Scenario) -> Flow:
     """The flow the robots of ``scn`` live in: the named flow, mapped into the arena by the
     scenario's transform, and time-reversed when the unstable manifold is tracked (its stable
     manifold is then the original's unstable one)."""
-    flow = FLOWS[scn.flow.slug](scn.flow.params)
+    flow = FLOWS.get(scn.flow.slug).build(scn.flow.params)
     if scn.flow.transform is not None:
         flow = ScaledFlow(flow, scn.flow.transform)
     return TimeReversed(flow) if scn.truth.manifold == "unstable" else flow

@@ -11,10 +11,15 @@ import pydantic
 
 from robots.team.settings import TeamSettings
 from robots.trackers import available_trackers
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.cameras.settings import CameraSettings
 from testbed.flows import FLOWS, ArenaTransform
+from testbed.groundtruth.truths import TRUTHS
+from testbed.registry import Registry
 from testbed.sensors.radio import RadioSpec
-from testbed.settings.scenario import LOCALIZERS, STARTS, TRUTHS, NoiseSettings, Top
+from testbed.settings.scenario import NoiseSettings, Top
+from testbed.settings.starts import STARTS
+from testbed.sim.backends import BACKENDS
 from testbed.sim.settings import ArenaSettings, KinematicSettings
 from testbed.validation import settings_model
 
@@ -35,16 +40,18 @@ def _any_of(models: list[type]) -> Any:
     return Annotated[union, pydantic.Field(union_mode="left_to_right")]
 
 
-def _variants(table: dict[str, type], key: str, default: str) -> Any:
-    return _any_of([_variant(settings_model(c), key, v, v != default) for v, c in table.items()])
+def _variants(kinds: Registry, key: str, default: str) -> Any:
+    return _any_of([_variant(settings_model(spec.settings), key, spec.name, spec.name != default)
+                    for spec in kinds.specs()])
 
 
 def scenario_schema() -> dict:
     """A JSON Schema of scenario files, made from the same settings models that validate them."""
     transform = (settings_model(ArenaTransform) | None, None)
-    flows = [pydantic.create_model(f"Flow_{slug}".replace("-", "_"),
-                                   __base__=_variant(settings_model(c.Params), "slug", slug, True),
-                                   transform=transform) for slug, c in FLOWS.items()]
+    flows = [pydantic.create_model(f"Flow_{spec.name}".replace("-", "_"),
+                                   __base__=_variant(settings_model(spec.settings), "slug",
+                                                     spec.name, True),
+                                   transform=transform) for spec in FLOWS.specs()]
     strategies = []
     for name, spec in available_trackers().items():
         team = settings_model(TeamSettings, tuple(sorted(spec.team_defaults.items())))
@@ -56,6 +63,7 @@ def scenario_schema() -> dict:
     fields = {name: (info.annotation, info)
               for name, info in settings_model(Top).model_fields.items()}
     fields.update(
+        backend=(Literal[BACKENDS.names()], "kinematic"),
         flow=(_any_of(flows), ...),
         truth=(_variants(TRUTHS, "kind", "analytic"), None),
         strategy=(_any_of(strategies), None),

@@ -35,6 +35,7 @@ from testbed.flows.boundary import StarFlow, StarParams
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file
 from testbed.settings.scenario import toml_literal
+from testbed.sim.backends import BACKENDS
 
 __all__ = ["Case", "Suite", "SPLITS", "SUITE_DIR", "generate", "suite_text", "load_suite",
            "cache_dir", "cellular_grid", "star_fits", "STRATEGY_KEYS_ALLOWED"]
@@ -132,7 +133,8 @@ def _star(rng: np.random.Generator, k: int, backend: str) -> Case:
                  _set("flow.radius", radius), _set("flow.a", a), _set("flow.b", b),
                  _set("start.points", [point]), _set("duration", 120.0)]
     label = f"star{k}-n{lobes}c{amplitude:.2g}R{radius:.3g}a{a:.2g}"
-    robots = 3 if backend == "pybullet" or rng.random() < 0.6 else int(rng.choice([5, 7, 9, 15]))
+    simulator = BACKENDS.get(backend)
+    robots = 3 if simulator.bodies or rng.random() < 0.6 else int(rng.choice([5, 7, 9, 15]))
     if robots > 3:
         # k trackers spread over at most 60 % of the boundary: the chain never closes on itself
         perimeter = float(np.sum(np.hypot(*np.diff(
@@ -141,8 +143,8 @@ def _star(rng: np.random.Generator, k: int, backend: str) -> Case:
         spacing = _round(min(1.0, 0.6 * perimeter / ((robots - 1) // 2)), 3)
         overrides += [_set("strategy.robots", robots), _set("start.spacing", spacing)]
         label += f"-N{robots}"
-    label += _noise(rng, overrides, environmental=backend != "pybullet")
-    if backend == "pybullet":
+    label += _noise(rng, overrides, environmental=simulator.environmental_noise)
+    if simulator.bodies:
         return Case(f"arena-{label}", "arena-star", tuple(overrides))
     return Case(label, "star", tuple(overrides))
 
@@ -158,8 +160,9 @@ def _sine(rng: np.random.Generator, k: int, backend: str) -> Case:
                  _set("flow.a", a), _set("flow.b", b), _set("start.points", [[4.3, 2.7]]),
                  _set("duration", duration)]
     label = f"sine{k}-A{amplitude:.2g}w{wavelength:.3g}a{a:.2g}"
-    label += _noise(rng, overrides, environmental=backend != "pybullet")
-    if backend == "pybullet":
+    simulator = BACKENDS.get(backend)
+    label += _noise(rng, overrides, environmental=simulator.environmental_noise)
+    if simulator.bodies:
         return Case(f"arena-{label}", "arena-sine", tuple(overrides))
     return Case(label, "sine", tuple(overrides))
 

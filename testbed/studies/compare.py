@@ -42,6 +42,7 @@ from testbed.figures.style import figure_paths, plt
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
+from testbed.sim.backends import BACKENDS
 from testbed.studies.cases import SPLITS, Case, Suite, load_suite
 from testbed.studies.interrupts import interrupt_first
 from testbed.studies.sweep import run_sweep
@@ -133,7 +134,7 @@ def arena_misfit(case: Case) -> str:
 
 def not_applicable(suite: Suite, backend: str | None) -> dict[str, str]:
     """The cases of ``suite`` that do not run on ``backend``, by label, with the reason."""
-    if backend != "pybullet":
+    if backend is None or not BACKENDS.get(backend).bodies:
         return {}
     reasons = {case.label: arena_misfit(case) for case in suite.cases}
     return {label: reason for label, reason in reasons.items() if reason}

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.figures.studies import localization_figure
 from testbed.figures.style import plt, save_figure
 from testbed.run.recorder import atomic_directory
@@ -62,14 +63,14 @@ class StudyCase:
 
 
 def default_cases(modes=("truth", "analytic", "planar", "pybullet")) -> list[StudyCase]:
-    """Each mode but analytic at the scenario's settings; analytic over ``PIXEL_NOISES``
-    (no latency) and over ``LATENCIES`` (at ``BASE_NOISE``)."""
-    cases = [StudyCase(mode, mode) for mode in modes if mode != "analytic"]
-    if "analytic" in modes:
-        cases += [StudyCase(f"analytic, {s:g} px", "analytic", s, 0.0, "noise")
-                  for s in PIXEL_NOISES]
-        cases += [StudyCase(f"analytic, {BASE_NOISE:g} px, {d:g} s late", "analytic",
-                            BASE_NOISE, d, "latency") for d in LATENCIES]
+    """Each mode at the scenario's settings, but a camera mode that renders no frames (analytic,
+    cheap) over ``PIXEL_NOISES`` (no latency) and over ``LATENCIES`` (at ``BASE_NOISE``)."""
+    swept = [m for m in modes if LOCALIZERS.get(m).cameras and LOCALIZERS.get(m).renderer is None]
+    cases = [StudyCase(mode, mode) for mode in modes if mode not in swept]
+    for mode in swept:
+        cases += [StudyCase(f"{mode}, {s:g} px", mode, s, 0.0, "noise") for s in PIXEL_NOISES]
+        cases += [StudyCase(f"{mode}, {BASE_NOISE:g} px, {d:g} s late", mode, BASE_NOISE, d,
+                            "latency") for d in LATENCIES]
     return cases
 
 
@@ -107,7 +108,7 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
     simulated = len(record.series["t"]) * spec.control_period
     return {
         "case": case.label, "mode": case.mode, "sweep": case.sweep,
-        "pixel_noise": spec.cameras.pixel_noise if case.mode == "analytic" else math.nan,
+        "pixel_noise": spec.cameras.pixel_noise if case.pixel_noise is not None else math.nan,
         "latency": spec.localizer.latency,
         "position_error_mean": float(position.mean()),
         "position_error_p95": float(np.percentile(position, 95)),

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from testbed.errors import UsageError
+from testbed.groundtruth.truth import TracedTruth
 from testbed.settings.scenario import (
-    TracedTruth,
     load_scenario,
     shipped_scenarios,
     toml_literal,

@@ -161,7 +161,7 @@ PIM_SADDLE = ['truth.kind="pim"', "truth.region=[0.5, 4.3, 0.5, 5.0]", "truth.ha
 
 
 def test_runs_of_one_case_share_its_traced_truth_and_score_as_with_their_own(monkeypatch):
-    from testbed.scoring import truth as truths
+    from testbed.groundtruth import truths
 
     monkeypatch.setattr(truths, "_shared", truths.OrderedDict())
     with build_world(load_scenario("saddle", PIM_SADDLE, 0)) as first, \

@@ -22,7 +22,7 @@ def run(argv, capsys):
 def test_flows_lists_every_flow_with_its_defaults(capsys):
     code, out, _ = run(["flows"], capsys)
     assert code == 0
-    for slug in FLOWS:
+    for slug in FLOWS.names():
         assert f"{slug}:" in out
         for name, default in flow_parameters(slug).items():
             shown = "(required)" if default is None else repr(default)

@@ -441,7 +441,7 @@ def test_velocity_and_compiled_kernel_are_the_closed_form(name, tmp_path_factory
 
 def test_registry_builds_every_registered_flow_with_defaults(tmp_path):
     path = sample_grid(SaddleFlow(), tmp_path / "saddle.npz", 5, 6)
-    for slug in FLOWS:
+    for slug in FLOWS.names():
         flow = make_flow(slug, path=str(path)) if slug == "gridded" else make_flow(slug)
         assert flow.slug == slug
         defaults = flow_parameters(slug)

@@ -339,7 +339,7 @@ def test_side_of_a_closed_counter_clockwise_square():
 @pytest.mark.parametrize("extend", [True, False])
 def test_a_moving_truth_scores_all_times_at_once_as_time_by_time(extend):
     from testbed.groundtruth.curves import project, side_of_polyline
-    from testbed.scoring.truth import PolylineTruth
+    from testbed.groundtruth.truth_curve import PolylineTruth
 
     rng = np.random.default_rng(3)
     base = np.column_stack([np.linspace(0.0, 4.0, 30), np.sin(np.linspace(0.0, 6.0, 30))])

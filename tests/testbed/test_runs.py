@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
+from testbed.groundtruth.truth import TruthRecord
 from testbed.run.rundir import execute
-from testbed.scoring.truth import TruthRecord
 from testbed.settings.scenario import load_scenario
 
 

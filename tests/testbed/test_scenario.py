@@ -161,7 +161,7 @@ def test_check_exits_2_at_load_and_0_for_a_good_scenario(capsys):
 
 def test_bad_values_in_a_file_name_the_file_key_and_allowed_values(tmp_path):
     cases = [
-        ('backend = "gazebo"\n', "key 'backend' must be one of 'kinematic' or 'pybullet' "
+        ('backend = "gazebo"\n', "key 'backend' must be one of 'kinematic', 'pybullet' "
                                  "(got 'gazebo')"),
         ("control_period = -1.0\n", "key 'control_period' must be greater than 0"),
         ('seed = "one"\n', "key 'seed' must be a valid integer (got 'one')"),

@@ -19,17 +19,13 @@ from testbed.flows import make_flow
 from testbed.flows.base import Box
 from testbed.groundtruth.curves import hausdorff, project
 from testbed.groundtruth.manifold import manifold
+from testbed.groundtruth.truth_analytic import CurveTruth
+from testbed.groundtruth.truth_curve import PolylineTruth, read_curve
+from testbed.groundtruth.truth_pim import ManifoldTruth
+from testbed.groundtruth.truth_ridge import RidgeTruth
 from testbed.run.rundir import execute, simulate
-from testbed.run.world import build_world
+from testbed.run.world import build_world, scenario_truth
 from testbed.scoring.metrics import ERROR_SERIES, error_series, valid_samples
-from testbed.scoring.truth import (
-    CurveTruth,
-    ManifoldTruth,
-    PolylineTruth,
-    RidgeTruth,
-    build_truth,
-    read_curve,
-)
 from testbed.settings.scenario import build_flow, load_scenario
 
 STAR = make_flow("star")
@@ -184,7 +180,7 @@ def test_the_ftle_ridge_truth_lies_on_the_gyre_manifold_within_one_and_a_half_gr
     scn = load_scenario("double-gyre", ['truth.kind="ftle-ridge"', "truth.horizon=8.0",
                                         "duration=0.3"])
     flow = build_flow(scn)
-    truth = build_truth(scn, flow)
+    truth = scenario_truth(scn, flow)
     assert isinstance(truth, RidgeTruth) and len(truth.times) == 3
     spacing = truth.grid.x[1] - truth.grid.x[0]
     # PIM points of the same manifold, exact to 1e-6 of D, away from the walls of D (whose FTLE

@@ -1,0 +1,65 @@
+"""The backends by name (docs/design.md "Registries"): the simulator a scenario's ``backend``
+chooses, the table of its settings and what it can do. A backend from another package
+registers its ``BackendSpec`` under the entry point group ``lcs_testbed.backends``. Nothing
+here imports a simulator: a backend's builder does, when a scenario runs it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from testbed.errors import UsageError
+from testbed.flows.base import Flow
+from testbed.registry import Registry, Spec
+from testbed.sim.base import Simulator
+from testbed.sim.settings import ArenaSettings, KinematicSettings
+
+__all__ = ["BACKENDS", "BackendSpec"]
+
+
+@dataclass(frozen=True)
+class BackendSpec(Spec):
+    """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng,
+    where)`` makes its simulator (``environmental``: the noise intensity; ``where`` names the
+    scenario in errors); ``table``: the scenario table of its ``settings``. Capabilities:
+    ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
+    robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
+    (``testbed.run.batch``); ``environmental_noise``, it moves the robots by the
+    ``noise.environmental`` noise."""
+
+    build: Callable[..., Simulator]
+    table: str = ""
+    bodies: bool = False
+    batches: bool = False
+    environmental_noise: bool = False
+
+
+def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_period: float,
+               environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+    from testbed.sim.kinematic import KinematicSimulator
+
+    return KinematicSimulator(flow, control_period, settings.rk4_step, environmental, rng)
+
+
+def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period: float,
+              environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+    from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
+
+    try:
+        return PyBulletSimulator(flow, n_robots, control_period=control_period,
+                                 physics_rate=settings.physics_rate,
+                                 drive_rate=settings.drive_rate,
+                                 solver_iterations=settings.solver_iterations, gui=settings.gui)
+    except ValueError as err:
+        raise UsageError(f"{where}: [arena] {err}") from None
+
+
+BACKENDS: Registry[BackendSpec] = Registry("backend", "lcs_testbed.backends", BackendSpec)
+"""The backends, by the name a scenario's ``backend`` uses."""
+BACKENDS.register(BackendSpec("kinematic", KinematicSettings, _kinematic, table="kinematic",
+                              batches=True, environmental_noise=True))
+BACKENDS.register(BackendSpec("pybullet", ArenaSettings, _pybullet, table="arena",
+                              bodies=True))
