@@ -1,4 +1,5 @@
-"""Compiled RK4 loops over particles for flows that have a numba kernel.
+"""Compiled loops over particles for flows that have a numba kernel, by the fixed steps of
+``testbed.flows.steppers``.
 
 ``kernel(t, x, y, p) -> (u, v)`` is a flow's ``CompiledFlow`` kernel; numba
 specializes each loop on it. The escape loop is built per kernel and cached on disk
@@ -19,55 +20,19 @@ import functools
 
 import numba
 import numpy as np
-from scipy.integrate import DOP853
 
 from testbed.flows.compiled import cached_jit
+from testbed.flows.steppers import (
+    DOP853_A,
+    DOP853_B,
+    DOP853_C,
+    DOP853_STAGES,
+    dop853_step,
+    rk4_step,
+)
 
 NO_GO = 4
 """The wall code of a particle that reached a no-go (NaN) cell."""
-
-
-@numba.njit(inline="always", error_model="numpy")
-def rk4_step(kernel, p, t, x, y, h):
-    """One classical fourth-order Runge-Kutta step of length ``h`` (signed)."""
-    u1, v1 = kernel(t, x, y, p)
-    u2, v2 = kernel(t + 0.5 * h, x + 0.5 * h * u1, y + 0.5 * h * v1, p)
-    u3, v3 = kernel(t + 0.5 * h, x + 0.5 * h * u2, y + 0.5 * h * v2, p)
-    u4, v4 = kernel(t + h, x + h * u3, y + h * v3, p)
-    return (
-        x + h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4),
-        y + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4),
-    )
-
-
-DOP853_STAGES = DOP853.n_stages
-DOP853_A = np.ascontiguousarray(DOP853.A)
-DOP853_B = np.ascontiguousarray(DOP853.B)
-DOP853_C = np.ascontiguousarray(DOP853.C)
-"""The eighth-order step of Dormand and Prince's DOP853 (Hairer, Norsett, Wanner, Solving
-ODEs I, Sec. II.10; scipy's coefficients), used here with a fixed step: 12 stages."""
-
-
-@numba.njit(inline="always", error_model="numpy")
-def dop853_step(kernel, p, t, x, y, h):
-    """One fixed DOP853 step of length ``h`` (signed), in the same order of operations as
-    ``lockstep_flow_map``'s vector loops, so both give the same bits."""
-    kx = np.empty(DOP853_STAGES)
-    ky = np.empty(DOP853_STAGES)
-    for s in range(DOP853_STAGES):
-        ax, ay = x, y
-        for j in range(s):
-            w = h * DOP853_A[s, j]
-            if w != 0.0:
-                ax += w * kx[j]
-                ay += w * ky[j]
-        kx[s], ky[s] = kernel(t + DOP853_C[s] * h, ax, ay, p)
-    for j in range(DOP853_STAGES):
-        w = h * DOP853_B[j]
-        if w != 0.0:
-            x += w * kx[j]
-            y += w * ky[j]
-    return x, y
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -176,9 +141,10 @@ def flow_map(kernel):
 def lockstep_flow_map(kernel):
     """``flow_map`` by fixed DOP853 steps, specialized on (and inlining) ``kernel``.
 
-    Each thread advances blocks of ``LOCKSTEP_BLOCK`` particles stage by stage: every
-    stage is one loop over the block with no branch, which LLVM vectorizes (4 lanes with
-    AVX2) when the kernel inlines without calls (``KernelFlow.compiled(inline=True)``);
+    Each thread advances blocks of ``LOCKSTEP_BLOCK`` particles stage by stage, in
+    ``dop853_step``'s order of operations: every stage is one loop over the block with no
+    branch, which LLVM vectorizes (4 lanes with AVX2) when the kernel inlines without calls
+    (``KernelFlow.compiled(inline=True)``);
     the time-only terms of the velocity are then computed once per stage, hoisted out of
     the loop. Steps that leave ``box`` or reach NaN are handled after each step, one
     particle at a time, as in ``flow_map``. The block is a function of its own: numba's

@@ -10,8 +10,8 @@ double-gyre benchmark (``benchmarks/ftle_double_gyre.py``, interior max FTLE
 error against a full-field DOP853 at rtol = 1e-12): RK4 falls as h^4 (3.6e-4 at
 187 steps over T = 16, 3.8e-5 at 331), DOP853 as h^8 (1.4e-4 at 24 steps,
 1.6e-5 at 32, 7e-7 at 48), so DOP853 reaches the same error with 3x fewer
-velocity evaluations. Flows with a compiled kernel run in numba loops
-(``_kernels``); the others in vectorized numpy.
+velocity evaluations. The steps are those of ``testbed.flows.steppers``; flows with a
+compiled kernel run in numba loops (``_kernels``), the others in vectorized numpy.
 
 Leaving the domain (``BOUNDARIES``): ``"stop"`` holds a particle where it
 crosses the domain's edge: gridded data ends there. ``"extend"`` integrates
@@ -41,6 +41,13 @@ import numpy as np
 
 from testbed.flows import GriddedFlow, KernelFlow
 from testbed.flows.base import Box, Flow, FlowError
+from testbed.flows.steppers import (
+    DOP853_A,
+    DOP853_B,
+    DOP853_STAGES,
+    dop853_step_numpy,
+    rk4_step_numpy,
+)
 from testbed.groundtruth import _kernels
 from testbed.groundtruth._kernels import NO_GO
 from testbed.signals import held
@@ -182,9 +189,8 @@ def rk4_steps(flow: Flow, t0: float, T: float, tol: float = 1e-4,
 def _dop853_error(z: float) -> float:
     """|log R(z) - z| / z: the relative FTLE error of fixed DOP853 steps of a linear saddle
     with rate r at z = r h, from the step's stability function R(z) = 1 + z b^T (I - z A)^-1 1."""
-    stages = np.linalg.solve(np.eye(_kernels.DOP853_STAGES) - z * _kernels.DOP853_A,
-                             np.ones(_kernels.DOP853_STAGES))
-    return abs(math.log1p(z * float(_kernels.DOP853_B @ stages)) - z) / z
+    stages = np.linalg.solve(np.eye(DOP853_STAGES) - z * DOP853_A, np.ones(DOP853_STAGES))
+    return abs(math.log1p(z * float(DOP853_B @ stages)) - z) / z
 
 
 _DOP853_Z_MAX = 3.0
@@ -255,38 +261,7 @@ def _compiled(flow: Flow, engine: str, inline: bool = False):
     return compiled
 
 
-def _rk4_numpy(flow: Flow, t: float, xy: np.ndarray, h) -> np.ndarray:
-    """One RK4 step of points (N, 2); ``h`` is a scalar or one step per point (N,)."""
-    h = np.asarray(h, dtype=float)
-    hx = h[:, None] if h.ndim else h
-    k1 = flow.velocity(t, xy)
-    k2 = flow.velocity(t + 0.5 * h, xy + 0.5 * hx * k1)
-    k3 = flow.velocity(t + 0.5 * h, xy + 0.5 * hx * k2)
-    k4 = flow.velocity(t + h, xy + hx * k3)
-    return xy + hx / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def _dop853_numpy(flow: Flow, t: float, xy: np.ndarray, h) -> np.ndarray:
-    """One fixed DOP853 step of points (N, 2) (``_kernels.dop853_step``'s order of
-    operations); ``h`` is a scalar or one step per point (N,)."""
-    h = np.asarray(h, dtype=float)
-    hx = h[:, None] if h.ndim else h
-    a, b, c = _kernels.DOP853_A, _kernels.DOP853_B, _kernels.DOP853_C
-    k = []
-    for s in range(_kernels.DOP853_STAGES):
-        at = xy.copy()
-        for j in range(s):
-            if a[s, j] != 0.0:
-                at += (hx * a[s, j]) * k[j]
-        k.append(flow.velocity(t + c[s] * h, at))
-    out = xy.copy()
-    for j in range(_kernels.DOP853_STAGES):
-        if b[j] != 0.0:
-            out += (hx * b[j]) * k[j]
-    return out
-
-
-_STEP_NUMPY = {"rk4": _rk4_numpy, "dop853": _dop853_numpy}
+_STEP_NUMPY = {"rk4": rk4_step_numpy, "dop853": dop853_step_numpy}
 
 
 def _exit_wall_numpy(old: np.ndarray, new: np.ndarray, box: Box, margin: float) -> np.ndarray:
@@ -301,15 +276,15 @@ def _exit_wall_numpy(old: np.ndarray, new: np.ndarray, box: Box, margin: float) 
     return np.where(np.isfinite(frac[np.arange(len(frac)), wall]), wall, -1)
 
 
-def _wall_step_numpy(flow: Flow, t: float, old: np.ndarray, h: float, walls: np.ndarray,
-                     box: Box, step=_rk4_numpy) -> tuple[np.ndarray, np.ndarray]:
+def _wall_step_numpy(velocity, t: float, old: np.ndarray, h: float, walls: np.ndarray,
+                     box: Box, step=rk4_step_numpy) -> tuple[np.ndarray, np.ndarray]:
     """Vectorized ``_kernels.wall_step`` for points ``old`` (N, 2) leaving by ``walls`` (N,),
     ``step`` one of ``_STEP_NUMPY``."""
     bound = np.array(box.as_tuple())[walls]
     axis = walls // 2
     rows = np.arange(len(old))
     g_lo = old[rows, axis] - bound
-    end = step(flow, t, old, h)
+    end = step(velocity, t, old, h)
     g_hi = end[rows, axis] - bound
     lo, hi = np.zeros(len(old)), np.ones(len(old))
     f, point = np.ones(len(old)), end
@@ -320,7 +295,7 @@ def _wall_step_numpy(flow: Flow, t: float, old: np.ndarray, h: float, walls: np.
         if not active.any():
             break
         f = np.where(active, hi - g_hi * (hi - lo) / np.where(active, g_hi - g_lo, 1.0), f)
-        point = np.where(active[:, None], step(flow, t, old, f * h), point)
+        point = np.where(active[:, None], step(velocity, t, old, f * h), point)
         g = point[rows, axis] - bound
         active &= np.abs(g) > 1e-14 * scale
         low = active & (g * g_lo > 0)
@@ -384,12 +359,12 @@ def advect(
     for k in range(n):
         idx = np.flatnonzero(alive)
         old = out[idx]
-        new = step(flow, t0 + k * h, old, h)
+        new = step(flow.velocity, t0 + k * h, old, h)
         wall = _exit_wall_numpy(old, new, box, margin)
         left = wall >= 0
         if left.any():
-            _, new[left] = _wall_step_numpy(flow, t0 + k * h, old[left], h, wall[left], box,
-                                            step)
+            _, new[left] = _wall_step_numpy(flow.velocity, t0 + k * h, old[left], h, wall[left],
+                                            box, step)
             alive[idx[left]] = False
         no_go = ~np.isfinite(new).all(axis=1)
         new[no_go] = old[no_go]
@@ -440,7 +415,7 @@ def escape_times(
         idx = np.flatnonzero(walls < 0)
         if idx.size == 0:
             break
-        new = _rk4_numpy(flow, t0 + k * h, pos[idx], h)
+        new = rk4_step_numpy(flow.velocity, t0 + k * h, pos[idx], h)
         wall = _exit_wall_numpy(pos[idx], new, region, 0.0)
         no_go = ~np.isfinite(new).all(axis=1)
         times[idx[no_go]] = k * abs(h)
@@ -448,7 +423,8 @@ def escape_times(
         idx, new, wall = idx[~no_go], new[~no_go], wall[~no_go]
         left = wall >= 0
         if left.any():
-            frac, _ = _wall_step_numpy(flow, t0 + k * h, pos[idx[left]], h, wall[left], region)
+            frac, _ = _wall_step_numpy(flow.velocity, t0 + k * h, pos[idx[left]], h, wall[left],
+                                       region)
             times[idx[left]] = (k + frac) * abs(h)
             walls[idx[left]] = wall[left]
         pos[idx] = new

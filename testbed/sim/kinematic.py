@@ -3,6 +3,7 @@ of many independent runs together (``advance_together``, the batch engine's phys
 
 x_i' = V_i (cos theta_i, sin theta_i) + u(x_i, t) + sigma dW_i: the commands
 are held over each control period; the drift is integrated by fixed-step RK4
+(``testbed.flows.steppers``: the robots' through-water velocity joins the flow's at each stage)
 and the environmental noise added by Euler-Maruyama (docs/paper-readings.md P9).
 Every robot is integrated on its own with its own flow parameters, so a run advanced in a
 batch is bit for bit the run advanced alone.
@@ -18,6 +19,7 @@ import numpy as np
 
 from testbed.flows.base import Flow
 from testbed.flows.compiled import cached_jit
+from testbed.flows.steppers import rk4_held_step, rk4_sum_numpy
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, Grounding, all_inside
 from testbed.sim.settings import substeps
@@ -27,7 +29,8 @@ __all__ = ["KinematicSimulator", "advance_together", "batch_key"]
 
 @functools.cache
 def _integrator(kernel):
-    """RK4 drift plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place, compiled
+    """RK4 steps (``rk4_held_step``, each robot's through-water velocity ``vel`` (N, 2) held)
+    plus Euler-Maruyama increments ``dw`` (n_sub, N, 2), in place, compiled
     once per process for ``kernel``; robot i reads its flow's parameters from row i of
     ``p`` (N, P). Closing over the kernel spares numba the typing of a function argument
     at every call (a fifth of the loop's time); cached on disk (``cached_jit``)."""
@@ -37,28 +40,23 @@ def _integrator(kernel):
         for k in range(n_sub):
             tk = t + k * h
             for i in range(n_robots):
-                q = p[i]
-                x, y = xy[i, 0], xy[i, 1]
-                vx, vy = vel[i, 0], vel[i, 1]
-                u1, v1 = kernel(tk, x, y, q)
-                u2, v2 = kernel(tk + 0.5 * h, x + 0.5 * h * (u1 + vx), y + 0.5 * h * (v1 + vy), q)
-                u3, v3 = kernel(tk + 0.5 * h, x + 0.5 * h * (u2 + vx), y + 0.5 * h * (v2 + vy), q)
-                u4, v4 = kernel(tk + h, x + h * (u3 + vx), y + h * (v3 + vy), q)
-                xy[i, 0] = x + h * (vx + (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0) + dw[k, i, 0]
-                xy[i, 1] = y + h * (vy + (v1 + 2.0 * v2 + 2.0 * v3 + v4) / 6.0) + dw[k, i, 1]
+                x, y = rk4_held_step(kernel, p[i], tk, xy[i, 0], xy[i, 1], h, vel[i, 0],
+                                     vel[i, 1])
+                xy[i, 0] = x + dw[k, i, 0]
+                xy[i, 1] = y + dw[k, i, 1]
 
     return cached_jit(integrate)
 
 
 def _integrate_numpy(flow: Flow, xy, vel, t, h, dw):
-    """The same scheme as ``_integrator`` for flows without a kernel."""
+    """The same scheme as ``_integrator`` for flows without a kernel, over the robots' velocity
+    through the water composed with the flow's."""
+
+    def velocity(time, points):
+        return flow.velocity(time, points) + vel
+
     for k in range(dw.shape[0]):
-        tk = t + k * h
-        k1 = flow.velocity(tk, xy) + vel
-        k2 = flow.velocity(tk + 0.5 * h, xy + 0.5 * h * k1) + vel
-        k3 = flow.velocity(tk + 0.5 * h, xy + 0.5 * h * k2) + vel
-        k4 = flow.velocity(tk + h, xy + h * k3) + vel
-        xy += h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0 + dw[k]
+        xy += h * rk4_sum_numpy(velocity, t + k * h, xy, h) / 6.0 + dw[k]
 
 
 @dataclass
