@@ -536,7 +536,9 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
     robots = strategy.team.robots
     if isinstance(start, ExplicitStart) and (not start.positions or
                                              len(start.positions) % robots):
-        raise UsageError(f"{origins.of('start.positions')}: key 'start.positions': explicit "
+        # no positions given: blame what asked for an explicit start (a --set start.kind)
+        key = "start.positions" if start.positions else "start.kind"
+        raise UsageError(f"{origins.of(key)}: key 'start.positions': explicit "
                          f"starts need {robots} [x, y] per team (strategy.robots = {robots}), "
                          f"got {len(start.positions)}")
     size = _size_problem(top, robots, start, origins)

@@ -221,3 +221,10 @@ def test_a_nan_start_from_set_names_the_set_argument(capsys, override):
     assert code == 2
     _one_line(err, f"--set {override[-1]}", "finite number")
     assert "star.toml" not in err
+
+
+def test_an_explicit_start_switched_on_by_set_without_positions_names_that_set(capsys):
+    code, err = _cli(["check", "star", "--set", 'start.kind="explicit"'], capsys)
+    assert code == 2
+    _one_line(err, '--set start.kind="explicit"', "key 'start.positions'")
+    assert "star.toml" not in err
