@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from testbed.studies.intervals import last_digit
 from testbed.studies.reproduce import TABLE_SEEDS, report, run_readings
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -33,12 +34,6 @@ def table(text: str, header: str) -> dict[tuple[str, str], list[str]]:
         cells = [c.strip() for c in line.strip("|").split("|")]
         rows[cells[0], cells[1]] = cells[2:]
     return rows
-
-
-def last_digit(text: str) -> float:
-    mantissa, _, exponent = text.partition("e")
-    decimals = len(mantissa.partition(".")[2])
-    return 10.0 ** (int(exponent or 0) - decimals)
 
 
 def holds(printed: str, made: str) -> bool:

@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 import tomli_w
-from scipy.stats import t as student_t
 
 from robots.team.contract import TeamObservation
 from robots.trackers import make_team
@@ -45,6 +44,7 @@ from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
 from testbed.studies.cases import SPLITS, Case, Suite, load_suite
 from testbed.studies.interrupts import interrupt_first
+from testbed.studies.intervals import CONFIDENCE, half_width, interval_cell
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
@@ -213,19 +213,6 @@ def _number(row: Mapping[str, str], key: str) -> float | None:
     return None if text in ("", None) else float(text)
 
 
-CONFIDENCE = 0.95
-"""The level of the intervals about the means over seeds."""
-
-
-def half_width(values: Sequence[float], level: float = CONFIDENCE) -> float:
-    """Half-width of the Student t interval about the mean of ``values`` at ``level`` (NaN for
-    fewer than two values): t_{(1+level)/2, n-1} s / sqrt(n)."""
-    n = len(values)
-    if n < 2:
-        return math.nan
-    return float(student_t.ppf(0.5 + level / 2, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
-
-
 STEP_COST = "step_cost.json"
 """The file in a run directory that keeps its measured cost per step, so that a resumed
 comparison writes the same table."""
@@ -339,6 +326,29 @@ def _replacing(path: Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
+def _means_grid(rows: Sequence[Row], strategies: list[str], cases: list[str]) -> list[str]:
+    """The grid of means over the seeds, straddle / C error in d_min, each with its interval
+    where it shows at the printed digits (``testbed.studies.intervals.mean_cell``): the cells
+    another machine's run of the same seeds lies within, where a minimum over the seeds may
+    not."""
+    by = {(r.strategy, r.case): r for r in rows}
+    lines = [f"Means over the seeds, straddle / C error in d_min, ± the half-width of their "
+             f"{100 * CONFIDENCE:.0f}% t-interval where it shows at the printed digits:", "",
+             "| case | " + " | ".join(strategies) + " |",
+             "|---|" + "---|" * len(strategies)]
+    for case in cases:
+        cells = []
+        for s in strategies:
+            r = by.get((s, case))
+            if r is None or r.not_applicable or r.failed == r.runs:
+                cells.append("n/a" if r and r.not_applicable else "failed" if r else "")
+                continue
+            cells.append(f"{interval_cell(r.straddle_mean, r.straddle_ci, '.1f', 100, '%')} / "
+                         f"{interval_cell(r.error_mean_dmin, r.error_dmin_ci, '.2g')}")
+        lines.append(f"| {case} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     """Write ``table.csv`` and ``table.md`` into the directory ``out``, each replacing the old
     one whole; return the markdown."""
@@ -386,6 +396,7 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         costs.append(f"{np.mean(mine):.0f}" if mine else "n/a")
     lines += ["| **cases** | " + " | ".join(totals) + " |",
               "| **us per step** | " + " | ".join(costs) + " |", "",
+              *_means_grid(rows, strategies, cases), "",
               f"Means over the seeds ± the half-width of the {100 * CONFIDENCE:.0f}% Student t "
               "interval (with two seeds or more); us per step: the team strategy alone, "
               "replayed on seed 0's recorded observations (best of 3).", "",

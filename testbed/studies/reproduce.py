@@ -16,7 +16,6 @@ machine's run (docs/paper-readings.md "The reproduction over seeds").
 from __future__ import annotations
 
 import json
-import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,10 +32,10 @@ from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
 from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario, override_list
-from testbed.studies.compare import half_width
+from testbed.studies.intervals import mean_cell
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "ReadingRuns",
-           "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "mean_cell", "report"]
+           "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "report"]
 
 PAPER_SCENARIOS = ("sine", "star", "star-strong", "saddle", "saddle-unstable",
                    "double-gyre-static", "double-gyre")
@@ -174,25 +173,6 @@ def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: str | Sequence
             rows[-1] = ReadingRuns(last.name, last.reading, last.illustration, last.first_mode,
                                    (*last.seeds, summary))
     return rows
-
-
-def _last_digit(text: str) -> float:
-    """The place value of the last digit of a printed number ("0.0415" -> 1e-4, "38" -> 1)."""
-    mantissa = text.lower().split("e")[0]
-    exponent = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    return 10.0 ** (exponent - decimals)
-
-
-def mean_cell(values: Sequence[float], spec: str, scale: float = 1.0, unit: str = "") -> str:
-    """The mean of ``values`` printed by ``spec`` (times ``scale``, then ``unit``), with the
-    half-width of its 95% t-interval (``testbed.studies.compare.half_width``) as "+- h" where
-    that is more than half the printed last digit: the interval the number holds within."""
-    mean, half = scale * float(np.mean(values)), scale * half_width(values)
-    text = f"{mean:{spec}}"
-    if math.isfinite(half) and half > _last_digit(text) / 2:
-        return f"{text}{unit} ± {half:.2g}{unit}"
-    return f"{text}{unit}"
 
 
 def _counted(words: Sequence[str]) -> str:

@@ -20,7 +20,8 @@ from testbed.studies.cases import (
     star_fits,
     suite_text,
 )
-from testbed.studies.compare import SUITES, compare_spec, find_suite, half_width, not_applicable
+from testbed.studies.compare import SUITES, compare_spec, find_suite, not_applicable
+from testbed.studies.intervals import half_width
 
 
 @pytest.fixture(autouse=True)

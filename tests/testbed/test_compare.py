@@ -16,6 +16,7 @@ from testbed.studies.compare import (
     GOAL_ERROR,
     SUITES,
     Case,
+    Row,
     Suite,
     aggregate,
     compare,
@@ -171,3 +172,13 @@ def test_the_cli_closes_with_the_runs_verdicts_then_statuses_as_its_table_gives_
     held = sum(r["held"] == "True" for r in rows)
     assert 0 < held < len(rows) == 3, "the suite has runs that hold and runs that do not"
     assert f"compare quick: 3 run: {held} held, {3 - held} lost; statuses: 3 completed" in lines
+
+
+def test_the_means_grid_gives_each_cell_with_its_interval_where_it_shows(tmp_path):
+    rows = [Row("paper", "star", 3, 0, straddle_mean=0.5, straddle_min=0.2, straddle_ci=0.1,
+                error_mean_dmin=0.81, error_dmin_ci=0.001),
+            Row("paper", "sine", 3, 3, errors=["boom"] * 3)]
+    text = write_tables(rows, tmp_path, "t", 3)
+    means = text[text.index("Means over the seeds, straddle"):]
+    assert "| star | 50.0% ± 10% / 0.81 |" in means  # 0.001 does not show at 0.81's digits
+    assert "| sine | failed |" in means

@@ -11,10 +11,10 @@ import pytest
 from testbed.run.world import build_world
 from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario
+from testbed.studies.intervals import mean_cell
 from testbed.studies.reproduce import (
     READINGS,
     START_JITTER,
-    mean_cell,
     report,
     run_readings,
     start_jitter,
