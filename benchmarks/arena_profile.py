@@ -5,8 +5,8 @@ contacts, fault checks) and the rest of the loop (localizer, strategy, recorder)
 of the same world with the robots standing and driving (the loop's ceiling). Then cProfile
 of ``run_world`` after a warm-up run: the functions with the most own time and each part's share
 (PyBullet's physics and its other calls, the onboard drive, the arena backend and its fault
-checks, the team and its strategy, the runner, sensors) of the profiled loop. docs/design.md
-"Performance".
+checks, the team and its strategy, the runner, sensors) of the profiled loop. docs/performance.md
+"Where the batch and arena goals stand".
 
     .venv/bin/python benchmarks/arena_profile.py [SCENARIO]
 """

@@ -172,7 +172,7 @@ def main() -> None:
               f"{rate / alone:>6.2f}x {GOAL:>6.0e} {cpu_rate / limit:>7.1%} {cells} "
               f"{m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB")
     print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s on a quiet machine "
-          '(docs/design.md "Performance")')
+          '(docs/performance.md "The benchmarks")')
     alone, shared = shared_truth()
     print(f"held-out case gyre0 (PIM truth), 4 seeds, seconds per run built, run and scored: "
           f"{alone:.2f} alone with its own truth, {shared:.2f} on the engine sharing it "

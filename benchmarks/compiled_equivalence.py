@@ -1,5 +1,5 @@
 """Whether one compiled period for a whole batch could keep every recorded run bit for bit
-(docs/design.md "Performance", "Where the batch and arena goals stand").
+(docs/performance.md "Where the batch and arena goals stand").
 
 The batch engine's goal needs the period of all its runs as one computation, compiled; the
 runs' hashes hold only if that code computes what today's Python computes, to the last bit.

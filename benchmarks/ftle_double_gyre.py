@@ -1,6 +1,6 @@
 """Seconds per FTLE field of the standard double gyre, its error on every node, numbacs beside.
 
-Case (docs/design.md "Performance"): A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on
+Case (docs/performance.md "The benchmarks"): A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on
 [0, 2] x [0, 1], t0 = 0, T = 16, forward. The reference is one full-field flow map by scipy
 DOP853 at rtol = atol = 1e-12 (all nodes as one system), turned into FTLE by the same grid
 differences (``ftle_from_flow_map``), so the errors printed are integration errors only. Errors

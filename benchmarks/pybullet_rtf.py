@@ -20,7 +20,7 @@ Figures per configuration:
   drifts a turning body outward by (v dt)^2 / (2 R) per physics step.
 
 Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
-recorder) on ``arena-star``, each figure beside its goal (docs/design.md "Performance") and
+recorder) on ``arena-star``, each figure beside its goal (docs/performance.md "The benchmarks") and
 the anchor measured in the same run: bare ``stepSimulation`` of the same world (the robots
 standing at their start, motors holding still), and the same with the robots driving, the most
 a loop of driving robots can reach (a goal above it says so). Goals:

@@ -4,9 +4,9 @@ A loop that calls a flow's kernel (the kinematic integrator, the probe's sampler
 kernel as a closure over it, so that numba does not type a function argument at every call.
 numba keys a closure's on-disk cache by the pickle of its cells, which holds each dispatcher's
 per-process id, so such a cache is written and never read: every run paid seconds of compiling
-at its start (docs/design.md "Performance"); and it keys a function by its own bytecode only, so
-a change in a function it calls goes unseen. ``cached_jit`` keys the cache by what the machine
-code depends on instead.
+at its start (docs/performance.md "What the compiled cache saves"); and it keys a function by
+its own bytecode only, so a change in a function it calls goes unseen. ``cached_jit`` keys the
+cache by what the machine code depends on instead.
 
 numba also names a function's machine code by its qualified name and a counter of the process
 that compiled it. Two closures of one factory over different kernels (the boundary flows'
@@ -21,7 +21,7 @@ numba keeps the entries of one name in numbered files listed in an index that ea
 process reads, changes and writes back; two processes saving at once can take one number, and
 the index then gives one entry's key the other's machine code. ``cached_jit`` stores each entry
 in a file of its own, named by the digest of its whole key and holding the key, which a load
-checks (docs/design.md "Performance").
+checks (docs/design.md "The compiled cache").
 """
 
 from __future__ import annotations

@@ -34,9 +34,9 @@ def build_truth(settings: AnalyticTruth, context: TruthContext) -> Truth:
 
     A shared kind's truth (``pim``, ``ftle-ridge``: seconds of work) is built once per process
     for the same inputs and shared, read only, by every run that needs it: the seeds, trackers
-    and sweep points of one case (docs/design.md "Performance"). Its inputs are the flow's
-    (``context.inputs``), the truth's settings, the start point, the duration and d_min; the
-    last ``SHARED_TRUTHS`` are kept."""
+    and sweep points of one case (docs/design.md "What is compiled, what is batched"). Its
+    inputs are the flow's (``context.inputs``), the truth's settings, the start point, the
+    duration and d_min; the last ``SHARED_TRUTHS`` are kept."""
     spec = TRUTHS.get(settings.kind)
     if not spec.shared:
         return spec.build(settings, context)

@@ -1,5 +1,5 @@
 """The batch engine: many independent runs (seeds, sweep points, suite cases) advanced together
-(docs/design.md "Performance").
+(docs/design.md "What is compiled, what is batched").
 
 Runs whose simulators share a ``batch_key`` (kinematic, one compiled flow kernel, one period
 and RK4 step) go in lockstep. Each period the teams of all of them decide together on what their
