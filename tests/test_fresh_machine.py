@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-BROWSER_TESTS = Path(__file__).parent / "testbed" / "test_report_browser.py"
+BROWSER_TESTS = Path(__file__).parent / "testbed" / "report" / "test_report_browser.py"
 
 
 def test_without_a_system_chromium_the_browser_tests_skip_with_one_line():

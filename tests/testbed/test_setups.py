@@ -143,7 +143,7 @@ def test_kinematic_robots_are_points_checked_against_the_domain_only(make_world,
 # -- scores over the valid samples -------------------------------------------------------------
 
 def test_a_run_that_ends_early_reports_the_share_of_its_duration_it_scored(tmp_path):
-    """The diverging saddle run (tests/testbed/test_runs.py): every recorded sample is in the
+    """The diverging saddle run (tests/testbed/run/test_runs.py): every recorded sample is in the
     domain, and they are a fraction of the 200 periods of its 20 s."""
     scn = load_scenario("saddle", [*_positions((4.2, 2.0), (4.5, 2.0), (4.7, 2.0)),
                                    "duration=20"])

@@ -122,7 +122,7 @@ def test_format_writes_vector_copies_and_refuses_unknown_ones(tmp_path, capsys):
 
 def test_the_compare_grid_has_a_legend_and_a_readable_width(tmp_path, drawn):
     from testbed.studies.compare import compare
-    from tests.testbed.test_compare import TINY
+    from tests.testbed.studies.test_compare import TINY
 
     compare(["paper"], TINY, (0,), tmp_path / "c", workers=1)
     fig = drawn[-1]

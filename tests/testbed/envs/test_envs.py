@@ -19,7 +19,7 @@ from pettingzoo.test import parallel_api_test
 import testbed.envs
 from testbed.errors import UsageError
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 SHORT = ["duration=1.0"]
 NOISY = ["duration=1.0", "noise.environmental=0.01", "noise.measurement=0.02",
          "localizer.position_sigma=0.01"]

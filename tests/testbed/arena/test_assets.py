@@ -160,7 +160,7 @@ def test_check_passes_on_the_shipped_folder_and_names_every_file_out_of_date(tmp
 
 
 def test_a_wheel_carries_the_folder_and_the_package_installed_from_it_loads_it(tmp_path):
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     source = tmp_path / "source"
     shutil.copytree(root, source, ignore=shutil.ignore_patterns(
         ".venv", ".git", "runs", "build", "*.egg-info", "__pycache__", ".*_cache"))

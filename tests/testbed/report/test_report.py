@@ -116,7 +116,7 @@ def test_a_sweep_on_dask_prints_its_dashboard_address(tmp_path, capsys):
 def test_a_comparison_index_links_every_run_and_shows_its_tables(tmp_path):
     from testbed.report import write_report
     from testbed.studies.compare import compare
-    from tests.testbed.test_compare import TINY
+    from tests.testbed.studies.test_compare import TINY
 
     out = tmp_path / "c"
     compare(["paper"], TINY, (0, 1), out, workers=1)

@@ -73,7 +73,7 @@ set = ["duration=20", 'start.kind="explicit"',
        "start.positions=[[4.2, 2.0], [4.5, 2.0], [4.7, 2.0]]"]
 """
 """All three robots start right of the saddle's stable manifold: the team leaves the domain
-(tests/testbed/test_runs.py checks the run against the exact solution)."""
+(tests/testbed/run/test_runs.py checks the run against the exact solution)."""
 
 QUIET = ["--workers", "1", "--quiet"]
 

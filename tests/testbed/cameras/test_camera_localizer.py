@@ -19,7 +19,7 @@ from testbed.errors import UsageError
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
 from testbed.studies.localization_study import StudyCase, run_case
-from tests.testbed.cameras_setup import setup_of
+from tests.testbed.cameras.cameras_setup import setup_of
 
 DEFAULT = setup_of({}, "test.toml")
 

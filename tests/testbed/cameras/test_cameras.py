@@ -23,7 +23,7 @@ from testbed.cameras.markers import (
     write_marker_assets,
 )
 from testbed.errors import UsageError
-from tests.testbed.cameras_setup import setup_of
+from tests.testbed.cameras.cameras_setup import setup_of
 
 DEFAULT = setup_of({}, "test.toml")
 
