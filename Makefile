@@ -20,8 +20,9 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/testbed demo
 
-# Debian's Chromium for tests/testbed/test_report_browser.py. Without root or apt-get, or if the
-# install fails, those tests skip with one line that says how to get it; nothing else needs it.
+# Debian's Chromium for tests/testbed/report/test_report_browser.py. Without root or apt-get, or
+# if the install fails, those tests skip with one line that says how to get it; nothing else
+# needs it.
 CHROMIUM := /usr/bin/chromium
 browser:
 	@if [ -x $(CHROMIUM) ]; then :; \

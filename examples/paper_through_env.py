@@ -4,7 +4,7 @@ through the environment").
 The policy is the scenario's own onboard software (``robots.trackers.make_team``), fed only
 what the environment observes; the environment steps the run's own control loop. With the
 environment's early endings off (``end_on=()``) the episode is the run: its arrays equal those
-of ``testbed run SCENARIO --seed SEED`` bit for bit (``tests/testbed/test_envs.py``).
+of ``testbed run SCENARIO --seed SEED`` bit for bit (``tests/testbed/envs/test_envs.py``).
 
     python examples/paper_through_env.py --scenario star --seed 0 --out env.npz
     python examples/paper_through_env.py --compare runs/star-seed0-TIME/run.npz

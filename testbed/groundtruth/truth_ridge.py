@@ -38,7 +38,8 @@ class RidgeTruth(PolylineTruth):
     t = 0 the horizontal one centred on ``start``, later the one along the normal of the
     previous time's ridge at its point nearest ``start``. Interpolated in time as
     ``ManifoldTruth``; no side past the ridge's ends. An FTLE ridge is as sharp as its grid: it
-    lies within about one grid spacing of the manifold (tests/testbed/test_truth_kinds.py).
+    lies within about one grid spacing of the manifold
+    (tests/testbed/groundtruth/test_truth_kinds.py).
     """
 
     def __init__(self, flow: Flow, region: Box, start, half_width: float, every: float,
