@@ -326,27 +326,36 @@ def _replacing(path: Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
-def _means_grid(rows: Sequence[Row], strategies: list[str], cases: list[str]) -> list[str]:
-    """The grid of means over the seeds, straddle / C error in d_min, each with its interval
-    where it shows at the printed digits (``testbed.studies.intervals.mean_cell``): the cells
-    another machine's run of the same seeds lies within, where a minimum over the seeds may
-    not."""
+def _grid(rows: Sequence[Row], cell: Callable[[Row], str]) -> list[str]:
+    """A markdown grid of ``rows``, a line per case and a column per strategy, in the order they
+    first appear: each cell ``cell(row)``, "n/a" where the case does not apply to the backend."""
+    strategies = list(dict.fromkeys(r.strategy for r in rows))
     by = {(r.strategy, r.case): r for r in rows}
-    lines = [f"Means over the seeds, straddle / C error in d_min, ± the half-width of their "
-             f"{100 * CONFIDENCE:.0f}% t-interval where it shows at the printed digits:", "",
-             "| case | " + " | ".join(strategies) + " |",
-             "|---|" + "---|" * len(strategies)]
-    for case in cases:
-        cells = []
-        for s in strategies:
-            r = by.get((s, case))
-            if r is None or r.not_applicable or r.failed == r.runs:
-                cells.append("n/a" if r and r.not_applicable else "failed" if r else "")
-                continue
-            cells.append(f"{interval_cell(r.straddle_mean, r.straddle_ci, '.1f', 100, '%')} / "
-                         f"{interval_cell(r.error_mean_dmin, r.error_dmin_ci, '.2g')}")
+    lines = ["| case | " + " | ".join(strategies) + " |", "|---|" + "---|" * len(strategies)]
+    for case in dict.fromkeys(r.case for r in rows):
+        cells = [("n/a" if r.not_applicable else cell(r)) if r else ""
+                 for r in (by.get((s, case)) for s in strategies)]
         lines.append(f"| {case} | " + " | ".join(cells) + " |")
     return lines
+
+
+def _minimum_cell(r: Row) -> str:
+    """Minimum straddle over the seeds / mean C error in d_min, bold where accurate, ! where a
+    run failed or ended early."""
+    text = "failed" if r.failed == r.runs else \
+        f"{_percent(r.straddle_min)} / {_cell(r.error_mean_dmin, 2)}"
+    text = f"**{text}**" if r.accurate else text
+    return text + (" !" if r.failed or r.ended_early else "")
+
+
+def _means_cell(r: Row) -> str:
+    """Mean straddle / mean C error in d_min over the seeds, each with its interval where it
+    shows at the printed digits (``testbed.studies.intervals.interval_cell``): what another
+    machine's run of the same seeds lies within, where a minimum over the seeds may not be."""
+    if r.failed == r.runs:
+        return "failed"
+    return (f"{interval_cell(r.straddle_mean, r.straddle_ci, '.1f', 100, '%')} / "
+            f"{interval_cell(r.error_mean_dmin, r.error_dmin_ci, '.2g')}")
 
 
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
@@ -362,28 +371,13 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     with _replacing(out / "table.csv") as tmp:
         tmp.write_text(table.getvalue(), newline="")
     strategies = list(dict.fromkeys(r.strategy for r in rows))
-    cases = list(dict.fromkeys(r.case for r in rows))
-    by = {(r.strategy, r.case): r for r in rows}
     lines = [f"# {title}", "",
              f"{seeds} seed(s) per case. Cell: minimum straddle fraction over the seeds / mean "
              f"C error in d_min; **bold** where every seed kept the straddle and the error is "
              f"at most {GOAL_ERROR} d_min; ! where a run failed or ended "
              "early" + ("; n/a where the case does not apply to the backend"
                         if any(r.not_applicable for r in rows) else "") + ".", "",
-             "| case | " + " | ".join(strategies) + " |",
-             "|---|" + "---|" * len(strategies)]
-    for case in cases:
-        cells = []
-        for s in strategies:
-            r = by.get((s, case))
-            if r is None or r.not_applicable:
-                cells.append("n/a" if r else "")
-                continue
-            text = "failed" if r.failed == r.runs else \
-                f"{_percent(r.straddle_min)} / {_cell(r.error_mean_dmin, 2)}"
-            text = f"**{text}**" if r.accurate else text
-            cells.append(text + (" !" if r.failed or r.ended_early else ""))
-        lines.append(f"| {case} | " + " | ".join(cells) + " |")
+             *_grid(rows, _minimum_cell)]
     totals = []
     for s in strategies:
         mine = [r for r in rows if r.strategy == s and not r.not_applicable]
@@ -396,7 +390,9 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
         costs.append(f"{np.mean(mine):.0f}" if mine else "n/a")
     lines += ["| **cases** | " + " | ".join(totals) + " |",
               "| **us per step** | " + " | ".join(costs) + " |", "",
-              *_means_grid(rows, strategies, cases), "",
+              f"Means over the seeds, straddle / C error in d_min, ± the half-width of their "
+              f"{100 * CONFIDENCE:.0f}% t-interval where it shows at the printed digits:", "",
+              *_grid(rows, _means_cell), "",
               f"Means over the seeds ± the half-width of the {100 * CONFIDENCE:.0f}% Student t "
               "interval (with two seeds or more); us per step: the team strategy alone, "
               "replayed on seed 0's recorded observations (best of 3).", "",
