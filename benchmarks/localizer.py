@@ -29,6 +29,7 @@ from testbed.cameras.settings import CameraSettings
 from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
+from testbed.sensors.localizer import CameraLocalizerSettings
 from testbed.settings.scenario import load_scenario
 
 ANCHOR = ("anchor: TinyRenderer 640 x 480 frame ~45 ms, detection a few ms, analytic "
@@ -67,7 +68,7 @@ def analytic_cost(n_robots: int = 30, calls: int = 300) -> float:
     """Microseconds per robot of one analytic localization of ``n_robots``."""
     rng = np.random.default_rng(2)
     setup = camera_setup(CameraSettings(pixel_noise=0.3))
-    loc = CameraLocalizer(AnalyticSource(setup, rng), n_robots, 0.0, 0.0, 1.0, rng)
+    loc = CameraLocalizer(AnalyticSource(setup, rng), n_robots, CameraLocalizerSettings(), rng)
     poses = np.column_stack([rng.uniform(0.2, 4.6, n_robots), rng.uniform(0.2, 5.2, n_robots),
                              rng.uniform(-np.pi, np.pi, n_robots)])
     loc.observe(0.0, poses)

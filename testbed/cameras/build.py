@@ -39,5 +39,4 @@ def make_camera_localizer(settings: CameraLocalizerSettings, cameras: CameraSett
         source = AnalyticSource(setup, noise)
     else:
         source = RenderedSource(setup, renderer(setup, n_robots, noise), n_robots)
-    return CameraLocalizer(source, n_robots, settings.latency, settings.dropout,
-                           settings.lost_after, drops)
+    return CameraLocalizer(source, n_robots, settings, drops)

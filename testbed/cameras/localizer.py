@@ -26,7 +26,7 @@ from testbed.cameras.config import CameraSetup
 from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.render import Renderer
-from testbed.sensors.localizer import Localizer, LocalizerReading
+from testbed.sensors.localizer import CameraLocalizerSettings, Localizer, LocalizerReading
 
 __all__ = ["CameraLocalizer", "FrameSource", "AnalyticSource", "RenderedSource"]
 
@@ -102,12 +102,13 @@ class RenderedSource(FrameSource):
 
 
 class CameraLocalizer(Localizer):
-    """Poses of ``n_robots`` robots from a camera network (see the module docstring)."""
+    """Poses of ``n_robots`` robots from a camera network, with the timing of ``settings``
+    (see the module docstring)."""
 
-    def __init__(self, source: FrameSource, n_robots: int, latency: float, dropout: float,
-                 lost_after: float, rng: np.random.Generator):
+    def __init__(self, source: FrameSource, n_robots: int, settings: CameraLocalizerSettings,
+                 rng: np.random.Generator):
         self.source, self.setup, self.n = source, source.setup, n_robots
-        self.latency, self.dropout, self.lost_after, self.rng = latency, dropout, lost_after, rng
+        self.settings, self.rng = settings, rng
         self.rate = self.setup.network.rate
         self._history: deque[tuple[float, np.ndarray]] = deque()
         self._next_frame = 0
@@ -139,10 +140,10 @@ class CameraLocalizer(Localizer):
             self.fix, self.stamp = true_poses.copy(), np.full(self.n, float(t))
         self._history.append((float(t), true_poses))
         arrived = []
-        while self._frame_time(self._next_frame) + self.latency <= t + 1e-9:
+        while self._frame_time(self._next_frame) + self.settings.latency <= t + 1e-9:
             arrived.append(self._next_frame)
             self._next_frame += 1
-        drops = self.rng.random((len(arrived), len(self.setup.cameras))) < self.dropout
+        drops = self.rng.random((len(arrived), len(self.setup.cameras))) < self.settings.dropout
         fresh = np.zeros(self.n, dtype=bool)
         for k, dropped in zip(reversed(arrived), reversed(drops), strict=True):
             cameras = [c for c in range(len(self.setup.cameras)) if not dropped[c]]
@@ -159,7 +160,7 @@ class CameraLocalizer(Localizer):
         while len(self._history) > 1 and self._history[1][0] <= oldest:
             self._history.popleft()
         return LocalizerReading(self.fix.copy(), self.stamp.copy(), fresh,
-                                t - self.stamp > self.lost_after)
+                                t - self.stamp > self.settings.lost_after)
 
     def _sight(self, poses: np.ndarray, cameras: list[int], wanted: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -72,7 +72,7 @@ class Localizer(ABC):
 
 @dataclass
 class TruthLocalizer(Localizer):
-    """The true pose plus noise, delivered ``latency`` seconds late.
+    """The true pose plus the noise of its ``settings``, delivered ``latency`` seconds late.
 
     With probability ``dropout`` a robot's pose is not delivered at a call and
     its last one is held (flagged not fresh); a robot whose held pose is older
@@ -80,36 +80,32 @@ class TruthLocalizer(Localizer):
     first pose is delivered.
     """
 
-    position_sigma: float
-    heading_sigma: float
-    latency: float
-    dropout: float
-    lost_after: float
+    settings: TruthLocalizerSettings
     rng: np.random.Generator
     _pending: deque = field(init=False, default_factory=deque, repr=False)
     _held: LocalizerReading | None = field(init=False, default=None, repr=False)
 
     def observe(self, t: float, true_poses: np.ndarray) -> LocalizerReading:
-        n = len(true_poses)
+        n, settings = len(true_poses), self.settings
         noisy = np.array(true_poses, dtype=float)
         # random numbers are drawn only for the effects that are on: the control loop
         # calls this every period, and a noise-free localizer costs nothing then
-        if self.position_sigma > 0:
-            noisy[:, :2] += self.position_sigma * self.rng.standard_normal((n, 2))
-        if self.heading_sigma > 0:
-            noisy[:, 2] += self.heading_sigma * self.rng.standard_normal(n)
+        if settings.position_sigma > 0:
+            noisy[:, :2] += settings.position_sigma * self.rng.standard_normal((n, 2))
+        if settings.heading_sigma > 0:
+            noisy[:, 2] += settings.heading_sigma * self.rng.standard_normal(n)
         self._pending.append((t, noisy))
-        while len(self._pending) > 1 and self._pending[1][0] <= t - self.latency + 1e-12:
+        while len(self._pending) > 1 and self._pending[1][0] <= t - settings.latency + 1e-12:
             self._pending.popleft()
         stamp_t, delivered = self._pending[0]
-        if self._held is None or self.dropout == 0:
+        if self._held is None or settings.dropout == 0:
             dropped = np.zeros(n, dtype=bool)
             pose, stamp = delivered, np.full(n, stamp_t)
         else:
-            dropped = self.rng.random(n) < self.dropout
+            dropped = self.rng.random(n) < settings.dropout
             pose = np.where(dropped[:, None], self._held.pose, delivered)
             stamp = np.where(dropped, self._held.stamp, stamp_t)
-        self._held = LocalizerReading(pose, stamp, ~dropped, t - stamp > self.lost_after)
+        self._held = LocalizerReading(pose, stamp, ~dropped, t - stamp > settings.lost_after)
         return self._held
 
 
@@ -128,8 +124,7 @@ class LocalizerSpec(Spec):
 
 def _truth_localizer(settings: TruthLocalizerSettings, cameras: None, n_robots: int,
                      rng: np.random.Generator, where: str) -> TruthLocalizer:
-    return TruthLocalizer(settings.position_sigma, settings.heading_sigma, settings.latency,
-                          settings.dropout, settings.lost_after, rng)
+    return TruthLocalizer(settings, rng)
 
 
 TRUTH_MODE = LocalizerSpec("truth", TruthLocalizerSettings, _truth_localizer)

@@ -17,6 +17,7 @@ from testbed.cameras import (
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.run.rundir import execute
+from testbed.sensors.localizer import CameraLocalizerSettings
 from testbed.settings.scenario import load_scenario
 from testbed.studies.localization_study import StudyCase, run_case
 from tests.testbed.cameras_setup import setup_of
@@ -26,7 +27,9 @@ DEFAULT = setup_of({}, "test.toml")
 
 def _localizer(setup=DEFAULT, n=3, latency=0.0, dropout=0.0, lost_after=1.0, seed=0):
     rng = np.random.default_rng(seed)
-    return CameraLocalizer(AnalyticSource(setup, rng), n, latency, dropout, lost_after,
+    return CameraLocalizer(AnalyticSource(setup, rng), n,
+                           CameraLocalizerSettings(latency=latency, dropout=dropout,
+                                                   lost_after=lost_after),
                            np.random.default_rng(seed + 1))
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from testbed.flows import make_flow
-from testbed.sensors.localizer import TruthLocalizer
+from testbed.sensors.localizer import TruthLocalizer, TruthLocalizerSettings
 from testbed.sensors.probe import FlowProbe
 
 
@@ -12,8 +12,12 @@ def _poses(t):
     return np.array([[t, 2 * t, 0.1 * t], [1.0, 1.0, 0.0]])
 
 
+def _localizer(seed: int, **settings) -> TruthLocalizer:
+    return TruthLocalizer(TruthLocalizerSettings(**settings), np.random.default_rng(seed))
+
+
 def test_noise_free_localizer_returns_the_true_pose_now():
-    loc = TruthLocalizer(0.0, 0.0, 0.0, 0.0, 1.0, np.random.default_rng(0))
+    loc = _localizer(0)
     reading = loc.observe(0.3, _poses(0.3))
     np.testing.assert_array_equal(reading.pose, _poses(0.3))
     assert reading.fresh.all() and not reading.lost.any()
@@ -21,7 +25,7 @@ def test_noise_free_localizer_returns_the_true_pose_now():
 
 
 def test_latency_shifts_the_pose_by_exactly_the_delay():
-    loc = TruthLocalizer(0.0, 0.0, 0.3, 0.0, 1.0, np.random.default_rng(0))
+    loc = _localizer(0, latency=0.3)
     for k in range(20):
         t = 0.1 * k
         reading = loc.observe(t, _poses(t))
@@ -30,7 +34,7 @@ def test_latency_shifts_the_pose_by_exactly_the_delay():
 
 
 def test_dropped_poses_are_held_and_flagged_and_long_gaps_mark_the_robot_lost():
-    loc = TruthLocalizer(0.0, 0.0, 0.0, 0.9, 0.5, np.random.default_rng(1))
+    loc = _localizer(1, dropout=0.9, lost_after=0.5)
     readings = [loc.observe(0.1 * k, _poses(0.1 * k)) for k in range(60)]
     fresh = np.array([r.fresh for r in readings])
     assert 0.05 < fresh[1:].mean() < 0.2
@@ -44,7 +48,7 @@ def test_dropped_poses_are_held_and_flagged_and_long_gaps_mark_the_robot_lost():
 
 
 def test_position_and_heading_noise_have_their_standard_deviations():
-    loc = TruthLocalizer(0.01, 0.05, 0.0, 0.0, 1.0, np.random.default_rng(2))
+    loc = _localizer(2, position_sigma=0.01, heading_sigma=0.05)
     true = np.zeros((20000, 3))
     pose = loc.observe(0.0, true).pose
     assert pose[:, :2].std() == pytest.approx(0.01, rel=0.03)
