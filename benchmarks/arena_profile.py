@@ -90,11 +90,11 @@ def bare_physics(name: str, steps: int = 2400) -> tuple[float, float]:
             started = time.perf_counter()
             for _ in range(steps):
                 p.stepSimulation(physicsClientId=sim.client)
-            return steps / sim.physics_rate / (time.perf_counter() - started)
+            return steps / sim.settings.physics_rate / (time.perf_counter() - started)
 
         standing = rtf()
         sim._apply(np.tile([8.0, 9.0], (sim.n_robots, 1)))
-        for _ in range(int(sim.physics_rate)):  # up to speed
+        for _ in range(int(sim.settings.physics_rate)):  # up to speed
             p.stepSimulation(physicsClientId=sim.client)
         return standing, rtf()
 

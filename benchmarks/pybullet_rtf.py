@@ -43,6 +43,7 @@ from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
 from testbed.sim.pybullet_sim import PyBulletSimulator
+from testbed.sim.settings import ArenaSettings
 
 ANCHOR = "anchor, bare PyBullet, 3 robots: 16-38x (50 iterations), 45-71x (10)"
 
@@ -72,8 +73,8 @@ def measure(n_robots: int, seconds: float = 10.0, solver_iterations: int = 10,
             drive_rate: float = 60.0) -> Figures:
     """Run one configuration once and return its figures."""
     flow = make_flow("sine")
-    sim = PyBulletSimulator(flow, n_robots, solver_iterations=solver_iterations,
-                            drive_rate=drive_rate)
+    sim = PyBulletSimulator(flow, n_robots, ArenaSettings(solver_iterations=solver_iterations,
+                                                          drive_rate=drive_rate))
     try:
         poses = grid_poses(n_robots)
         sim.reset(poses, 0.0)
@@ -95,7 +96,7 @@ def measure(n_robots: int, seconds: float = 10.0, solver_iterations: int = 10,
             miss += np.linalg.norm(true[:, :2] - sim.drive.odometry[:, :2], axis=-1).sum()
             travelled += np.linalg.norm(sim.drive.odometry[:, :2] - x_hat[:, :2], axis=-1).sum()
         # bare physics of the same world, the motors holding their last command
-        physics_steps = int(round(seconds * sim.physics_rate / 4))
+        physics_steps = int(round(seconds * sim.settings.physics_rate / 4))
         started = time.perf_counter()
         for _ in range(physics_steps):
             p.stepSimulation(physicsClientId=sim.client)
@@ -103,7 +104,7 @@ def measure(n_robots: int, seconds: float = 10.0, solver_iterations: int = 10,
         return Figures(
             n_robots, solver_iterations, drive_rate,
             rtf=seconds / wall,
-            physics_rtf=physics_steps / sim.physics_rate / physics_wall,
+            physics_rtf=physics_steps / sim.settings.physics_rate / physics_wall,
             unicycle_error_pct=100.0 * miss / travelled,
             faults=len(sim.faults),
         )
@@ -140,7 +141,7 @@ def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, floa
     with build_world(_scenario("arena-star", teams, seconds)) as world:
         sim = world.simulator
         sim.reset(world.initial_poses, 0.0)
-        steps = int(round(seconds * sim.physics_rate))
+        steps = int(round(seconds * sim.settings.physics_rate))
 
         def stepped() -> tuple[float, float]:
             started, cpu = time.perf_counter(), time.process_time()
@@ -151,7 +152,7 @@ def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, floa
 
         standing, cpu_standing = stepped()
         sim._apply(np.tile([8.0, 9.0], (sim.n_robots, 1)))
-        for _ in range(int(sim.physics_rate)):  # up to speed
+        for _ in range(int(sim.settings.physics_rate)):  # up to speed
             p.stepSimulation(physicsClientId=sim.client)
         return standing, cpu_standing, stepped()[0]
 

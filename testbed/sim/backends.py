@@ -41,7 +41,8 @@ def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_p
                environmental: float, rng: np.random.Generator, where: str) -> Simulator:
     from testbed.sim.kinematic import KinematicSimulator
 
-    return KinematicSimulator(flow, control_period, settings.rk4_step, environmental, rng)
+    return KinematicSimulator(flow, settings, control_period=control_period,
+                              environmental_sigma=environmental, rng=rng)
 
 
 def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period: float,
@@ -49,10 +50,7 @@ def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period
     from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
 
     try:
-        return PyBulletSimulator(flow, n_robots, control_period=control_period,
-                                 physics_rate=settings.physics_rate,
-                                 drive_rate=settings.drive_rate,
-                                 solver_iterations=settings.solver_iterations, gui=settings.gui)
+        return PyBulletSimulator(flow, n_robots, settings, control_period=control_period)
     except ValueError as err:
         raise UsageError(f"{where}: [arena] {err}") from None
 

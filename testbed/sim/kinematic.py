@@ -22,7 +22,7 @@ from testbed.flows.compiled import cached_jit
 from testbed.flows.steppers import rk4_held_step, rk4_sum_numpy
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, Grounding, all_inside
-from testbed.sim.settings import substeps
+from testbed.sim.settings import KinematicSettings, substeps
 
 __all__ = ["KinematicSimulator", "advance_together", "batch_key"]
 
@@ -61,7 +61,9 @@ def _integrate_numpy(flow: Flow, xy, vel, t, h, dw):
 
 @dataclass
 class KinematicSimulator(Simulator):
-    """Point robots of eq. (kinematics); the heading is the commanded theta.
+    """Point robots of eq. (kinematics); the heading is the commanded theta, the drift
+    integrated by RK4 in steps of ``settings.rk4_step`` (``[kinematic]``), a whole number of
+    them per ``control_period``.
 
     environmental_sigma: the noise intensity sigma (units / sqrt(time)) of
     the white noise eta of eq. (doubleGyre), sigma = sqrt(2 I). A robot whose
@@ -71,8 +73,8 @@ class KinematicSimulator(Simulator):
     """
 
     flow: Flow
+    settings: KinematicSettings
     control_period: float
-    rk4_step: float
     environmental_sigma: float
     rng: np.random.Generator
     use_compiled: bool = True
@@ -82,8 +84,8 @@ class KinematicSimulator(Simulator):
     _steps: int = field(init=False, default=0)
 
     def __post_init__(self) -> None:
-        self._n_sub = substeps(self.control_period, self.rk4_step)
-        self._noise_scale = self.environmental_sigma * np.sqrt(self.rk4_step)
+        self._n_sub = substeps(self.control_period, self.settings.rk4_step)
+        self._noise_scale = self.environmental_sigma * np.sqrt(self.settings.rk4_step)
         self._compiled = self.flow.compiled() if self.use_compiled else None
         self._advanced: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -122,9 +124,10 @@ class KinematicSimulator(Simulator):
             vel, dw = self._drift_and_noise(speed, heading)
             if self._compiled is not None:
                 _integrator(self._compiled.kernel)(self._rows, self._xy, vel, self.t,
-                                                   self.rk4_step, dw)
+                                                   self.settings.rk4_step, dw)
             else:
-                _integrate_numpy(self.flow, self._xy, vel, self.t, self.rk4_step, dw)
+                _integrate_numpy(self.flow, self._xy, vel, self.t, self.settings.rk4_step,
+                                 dw)
         self._heading = np.asarray(heading, dtype=float).copy()
         self._steps += 1
         box = self.flow.domain  # for gridded data, the grid's span
@@ -163,7 +166,8 @@ def batch_key(sim: Simulator) -> tuple | None:
     now, the substeps and their length), or None for one that can only advance alone."""
     if not isinstance(sim, KinematicSimulator) or sim._compiled is None:
         return None
-    return (sim._compiled.kernel, len(sim._compiled.params), sim.t, sim._n_sub, sim.rk4_step)
+    return (sim._compiled.kernel, len(sim._compiled.params), sim.t, sim._n_sub,
+            sim.settings.rk4_step)
 
 
 def advance_together(sims: Sequence[KinematicSimulator],
@@ -178,7 +182,7 @@ def advance_together(sims: Sequence[KinematicSimulator],
     vel = np.concatenate([vel for vel, _ in drawn])
     dw = np.concatenate([dw for _, dw in drawn], axis=1)
     rows = np.concatenate([sim._rows for sim in sims])
-    _integrator(first._compiled.kernel)(rows, xy, vel, first.t, first.rk4_step, dw)
+    _integrator(first._compiled.kernel)(rows, xy, vel, first.t, first.settings.rk4_step, dw)
     start = 0
     for sim, command in zip(sims, commands, strict=True):
         n = len(sim._xy)

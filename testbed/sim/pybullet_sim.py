@@ -43,7 +43,7 @@ from testbed.errors import UsageError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
-from testbed.sim.settings import substeps
+from testbed.sim.settings import ArenaSettings, substeps
 
 __all__ = ["PyBulletSimulator"]
 
@@ -88,10 +88,10 @@ class PyBulletSimulator(Simulator):
     """``n_robots`` mSRV-1 robots in the arena, driven through the onboard drive.
 
     flow: any object with ``velocity(t, xy)`` in arena metres and seconds.
-    control_period (s), physics_rate and drive_rate (Hz): the period must be
-    a whole number of drive updates and a drive update a whole number of
-    physics steps. solver_iterations: PyBullet's constraint-solver
-    iterations per physics step. With the wheels' lumped motor inertia the
+    ``settings`` (``[arena]``): physics_rate and drive_rate (Hz), checked here against the
+    control_period (s): the period must be a whole number of drive updates and a drive update
+    a whole number of physics steps; solver_iterations: PyBullet's constraint-solver
+    iterations per physics step; gui: a window. With the wheels' lumped motor inertia the
     solver has converged in driving at 10 (5 doubles the unicycle error,
     50 leaves it as it is); what is left, ~omega dt / 2 of the distance when
     turning at omega, is the drift of PyBullet's explicit integrator
@@ -103,15 +103,12 @@ class PyBulletSimulator(Simulator):
 
     flow: Any
     n_robots: int
+    settings: ArenaSettings = ArenaSettings()
     robot: MSRV1 = MSRV1()
     control_period: float = 0.1
-    physics_rate: float = 240.0
-    drive_rate: float = 60.0
-    solver_iterations: int = 10
     gains: DriveGains = DriveGains()
     arena: ArenaSpec = ArenaSpec()
     limits: FaultLimits = FaultLimits()
-    gui: bool = False
     client: int = field(init=False, default=-1)
     bodies: list[int] = field(init=False, default_factory=list)
     arena_bodies: ArenaBodies | None = field(init=False, default=None)
@@ -119,22 +116,24 @@ class PyBulletSimulator(Simulator):
     def __post_init__(self) -> None:
         if not isinstance(self.n_robots, int) or self.n_robots < 1:
             raise ValueError(f"n_robots = {self.n_robots!r}: must be an integer >= 1")
-        if not isinstance(self.solver_iterations, int) or self.solver_iterations < 1:
+        rates = self.settings
+        if not isinstance(rates.solver_iterations, int) or rates.solver_iterations < 1:
             raise ValueError(
-                f"solver_iterations = {self.solver_iterations!r}: must be an integer >= 1"
+                f"solver_iterations = {rates.solver_iterations!r}: must be an integer >= 1"
             )
-        if not (self.control_period > 0 and self.physics_rate > 0 and self.drive_rate > 0):
+        if not (self.control_period > 0 and rates.physics_rate > 0 and rates.drive_rate > 0):
             raise ValueError("control_period, physics_rate and drive_rate must be > 0")
-        self._physics_dt = 1.0 / self.physics_rate
-        self._drive_dt = 1.0 / self.drive_rate
+        self._physics_dt = 1.0 / rates.physics_rate
+        self._drive_dt = 1.0 / rates.drive_rate
         self._substeps = _whole_steps(
             self._drive_dt, self._physics_dt,
-            f"drive_rate = {self.drive_rate} Hz must divide physics_rate = {self.physics_rate} Hz",
+            f"drive_rate = {rates.drive_rate} Hz must divide physics_rate = "
+            f"{rates.physics_rate} Hz",
         )
         self._updates = _whole_steps(
             self.control_period, self._drive_dt,
             f"control_period = {self.control_period} s must be a whole number of drive "
-            f"updates at drive_rate = {self.drive_rate} Hz",
+            f"updates at drive_rate = {rates.drive_rate} Hz",
         )
         # the drive period is rounded to whole physics steps so that time adds up exactly
         self._drive_dt = self._substeps * self._physics_dt
@@ -147,7 +146,7 @@ class PyBulletSimulator(Simulator):
         self._motor_torque = np.zeros((self.n_robots, 2))
         self._tilt = np.zeros(self.n_robots)
         self._t0, self._steps = 0.0, 0
-        self.client = _connect(self.gui)
+        self.client = _connect(rates.gui)
         scratch = ScratchDir(prefix="lcs-arena-")
         self._finalizer = weakref.finalize(self, _release, self.client, scratch)
         self._urdf = str(robot_urdf_file(self.robot, scratch))
@@ -166,7 +165,7 @@ class PyBulletSimulator(Simulator):
         p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
         p.setTimeStep(self._physics_dt, physicsClientId=cid)
         p.setPhysicsEngineParameter(
-            numSolverIterations=self.solver_iterations, numSubSteps=0,
+            numSolverIterations=self.settings.solver_iterations, numSubSteps=0,
             deterministicOverlappingPairs=1, contactBreakingThreshold=CONTACT_BREAKING,
             physicsClientId=cid,
         )

@@ -388,11 +388,12 @@ def load_and_build(scenario: Path) -> None:
 
 def test_a_robot_leaving_the_grid_is_a_fault_naming_the_point_and_the_span():
     from testbed.sim.kinematic import KinematicSimulator
+    from testbed.sim.settings import KinematicSettings
 
     x, y = np.linspace(0, 4.8, 25), np.linspace(0, 5.4, 28)
     u = np.zeros((1, 28, 25))
     flow = GriddedFlow.from_grid(Grid(np.zeros(1), x, y, u, u))
-    sim = KinematicSimulator(flow, 0.1, 0.02, 0.0, np.random.default_rng(0))
+    sim = KinematicSimulator(flow, KinematicSettings(), 0.1, 0.0, np.random.default_rng(0))
     sim.reset(np.array([[4.7, 1.0, 0.0], [2.0, 1.0, 0.0]]), 0.0)
     for _ in range(3):
         sim.step(np.array([1.0, 0.0]), np.zeros(2), sim.poses())

@@ -6,7 +6,7 @@ import pytest
 from testbed.flows import make_flow
 from testbed.flows.base import Box, Flow
 from testbed.sim.kinematic import KinematicSimulator
-from testbed.sim.settings import substeps
+from testbed.sim.settings import KinematicSettings, substeps
 
 
 class StillWater(Flow):
@@ -21,8 +21,8 @@ class StillWater(Flow):
 
 
 def _sim(flow, sigma=0.0, seed=0, compiled=True):
-    return KinematicSimulator(flow, 0.1, 0.02, sigma, np.random.default_rng(seed),
-                              use_compiled=compiled)
+    return KinematicSimulator(flow, KinematicSettings(), 0.1, sigma,
+                              np.random.default_rng(seed), use_compiled=compiled)
 
 
 @pytest.mark.parametrize("compiled", [True, False])
@@ -49,8 +49,8 @@ def test_command_adds_to_the_current():
 
 def test_compiled_and_numpy_paths_agree_in_a_time_dependent_flow():
     flow = make_flow("wind-double-gyre")
-    a, b = (KinematicSimulator(flow, 0.01, 0.002, 0.0, np.random.default_rng(0),
-                               use_compiled=c) for c in (True, False))
+    a, b = (KinematicSimulator(flow, KinematicSettings(rk4_step=0.002), 0.01, 0.0,
+                               np.random.default_rng(0), use_compiled=c) for c in (True, False))
     for sim in (a, b):
         sim.reset(np.array([[40.0, 30.0, 0.0], [60.0, 20.0, 1.0]]), 0.3)
         for _ in range(20):

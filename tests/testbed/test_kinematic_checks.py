@@ -7,6 +7,7 @@ import numpy as np
 from testbed.flows.base import Box, Flow
 from testbed.sim.faults import all_inside
 from testbed.sim.kinematic import KinematicSimulator
+from testbed.sim.settings import KinematicSettings
 
 
 class Shoal(Flow):
@@ -22,7 +23,7 @@ class Shoal(Flow):
 
 
 def _sim(start):
-    sim = KinematicSimulator(Shoal(), 0.1, 0.02, 0.0, np.random.default_rng(0))
+    sim = KinematicSimulator(Shoal(), KinematicSettings(), 0.1, 0.0, np.random.default_rng(0))
     sim.reset(np.array(start, dtype=float), 0.0)
     return sim
 

@@ -11,6 +11,7 @@ from testbed.arena.assets import PLATE_LINK
 from testbed.errors import UsageError
 from testbed.sim.faults import EpisodeTracker, FaultLimits, StuckDetector
 from testbed.sim.pybullet_sim import PyBulletSimulator
+from testbed.sim.settings import ArenaSettings
 
 
 class Uniform:
@@ -248,11 +249,11 @@ def test_rates_and_display_are_checked_up_front(monkeypatch):
     with pytest.raises(ValueError, match="control_period = 0.105 s must be a whole number"):
         PyBulletSimulator(Uniform([0, 0]), 1, control_period=0.105)
     with pytest.raises(ValueError, match="drive_rate = 70.0 Hz must divide"):
-        PyBulletSimulator(Uniform([0, 0]), 1, drive_rate=70.0)
+        PyBulletSimulator(Uniform([0, 0]), 1, ArenaSettings(drive_rate=70.0))
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(UsageError, match="display"):
-        PyBulletSimulator(Uniform([0, 0]), 1, gui=True)
+        PyBulletSimulator(Uniform([0, 0]), 1, ArenaSettings(gui=True))
 
 
 def test_episode_tracker_records_onsets_only():
