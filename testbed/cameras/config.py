@@ -31,12 +31,13 @@ ARENA = ArenaSpec()
 
 @dataclass(frozen=True)
 class CameraSetup:
-    """A validated camera network with the markers it looks for and its noise."""
+    """A validated camera network with the markers it looks for, laid out from ``settings``
+    (``[cameras]``), which the parts that need them read (the analytic mode its
+    ``pixel_noise``, the coverage check its ``min_marker_pixels``)."""
 
     network: CameraNetwork
     marker: MarkerSpec
-    pixel_noise: float = 0.0
-    min_marker_pixels: float = 12.0
+    settings: CameraSettings = CameraSettings()
 
     @property
     def cameras(self) -> tuple[Camera, ...]:
@@ -113,11 +114,12 @@ def _check_coverage(setup: CameraSetup, robot: MSRV1, where: str) -> None:
                          "move or add cameras or widen their field of view")
     side = cover.scale * setup.marker.marker_size
     worst = int(np.argmin(side))
-    if side[worst] < setup.min_marker_pixels:
+    least = setup.settings.min_marker_pixels
+    if side[worst] < least:
         x, y = cover.points[worst]
         raise UsageError(
             f"{where}: the marker spans only {side[worst]:.1f} px at ({x:.2f}, {y:.2f}) in its "
-            f"best view, fewer than cameras.min_marker_pixels = {setup.min_marker_pixels:g}; "
+            f"best view, fewer than cameras.min_marker_pixels = {least:g}; "
             "bring the cameras closer, narrow their field of view or use a larger marker")
 
 
@@ -136,6 +138,6 @@ def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT,
         network = CameraNetwork(tuple(cameras), settings.rate)
     except CameraError as err:
         raise UsageError(f"{where}: {err}") from None
-    setup = CameraSetup(network, marker, settings.pixel_noise, settings.min_marker_pixels)
+    setup = CameraSetup(network, marker, settings)
     _check_coverage(setup, robot, where)
     return setup

@@ -51,19 +51,20 @@ class FrameSource(ABC):
 
 class AnalyticSource(FrameSource):
     """No image: the marker corners projected through the camera model, N(0, pixel_noise^2)
-    added to each coordinate; a marker counts as seen when its corners are in the image."""
+    (``[cameras]``) added to each coordinate; a marker counts as seen when its corners are in
+    the image."""
 
     def __init__(self, setup: CameraSetup, rng: np.random.Generator):
         self.setup, self.rng = setup, rng
 
     def sightings(self, poses, cameras, prior, wanted):
         world = marker_corners(poses, self.setup.marker)
-        parts = []
+        noise, parts = self.setup.settings.pixel_noise, []
         for k in cameras:
             camera = self.setup.cameras[k]
             px, front = camera.project(world)
-            if self.setup.pixel_noise > 0:
-                px = px + self.setup.pixel_noise * self.rng.standard_normal(px.shape)
+            if noise > 0:
+                px = px + noise * self.rng.standard_normal(px.shape)
             seen = np.flatnonzero(np.all(front & camera.inside(px, BORDER_PX), axis=1))
             parts.append(Sightings(seen, px[seen], np.full(len(seen), k)))
         return Sightings.concat(parts)
