@@ -96,7 +96,6 @@ class Episode:
         self.roles = team.roles * n_teams
         self.teams = [slice(i * team.size, (i + 1) * team.size) for i in range(n_teams)]
         self.top_speed = scn.strategy.team.top_speed
-        self.d_min = scn.strategy.team.d_min
         self.n = len(self.roles)
         self.sensing: Sensing | None = None
 
@@ -155,7 +154,8 @@ class Episode:
         times = np.array([t])
         straddle = bool((truth.side(times, xy[None, left]) *
                          truth.side(times, xy[None, right]) < 0).all())
-        c_distance = float(np.mean(truth.distance(times, xy[None, centre]))) / self.d_min
+        c_distance = float(np.mean(truth.distance(times, xy[None, centre])))
+        c_distance /= self.scenario.strategy.team.d_min
         reward = float(straddle) - c_distance
         faults = [f.as_dict() for f in stepper.new_faults]
         left_domain = stepper.done and stepper.status != "completed"

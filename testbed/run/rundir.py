@@ -78,14 +78,15 @@ def summarize(world: World, record: RunRecord) -> dict:
     run's error series (``testbed.scoring.metrics.error_series``), which this adds to
     ``record.series`` for ``run.npz``."""
     scn = world.scenario
+    d_min = scn.strategy.team.d_min
     triples = scored_triples(world.strategies, world.teams, record.series["t"])
     record.series.update(error_series(record.series, world.truth, triples, world.teams))
     valid = valid_samples(record.series, world.flow.domain, world.disabled_at)
     series = {key: value[valid] for key, value in record.series.items()}
-    metrics = compute_metrics(series, world.truth, world.d_min, triples[valid],
+    metrics = compute_metrics(series, world.truth, d_min, triples[valid],
                               planned=control_periods(scn))
     if valid.any():
-        metrics.update(map_metrics(series, world.truth, world.d_min, world.trackers))
+        metrics.update(map_metrics(series, world.truth, d_min, world.trackers))
         metrics.update(radio_metrics(world.radios))
     simulated = len(record.series["t"]) * scn.control_period
     summary = {
@@ -94,7 +95,7 @@ def summarize(world: World, record: RunRecord) -> dict:
         "backend": scn.backend,
         "strategy": scn.strategy.name,
         "team": {"size": world.strategies[0].size, "roles": list(world.roles)},
-        "start": [move.as_dict(world.d_min) for move in world.start_moves],
+        "start": [move.as_dict(d_min) for move in world.start_moves],
         "status": record.status,
         "faults": [f.as_dict() for f in record.faults],
         "metrics": metrics,
@@ -134,7 +135,7 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     if figures:
         plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
                           f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles,
-                          scenario_units(scn), world.d_min)
+                          scenario_units(scn), scn.strategy.team.d_min)
     if video and len(record.series["t"]):
         from testbed.figures.video import write_video  # cv2 only when asked for
 

@@ -236,7 +236,8 @@ class Stepper:
         ending = [i for i in outside if self._disabled_at[i] > t]
         if ending:
             self.status = exit_status(world.truth, world.flow.domain, world.triples,
-                                      world.d_min, t, buf["true_xy"][k], true[:, :2])
+                                      world.scenario.strategy.team.d_min, t, buf["true_xy"][k],
+                                      true[:, :2])
         self.done = bool(ending) or self.k == self.periods
         self._sensing = None if self.done else self._sense()
         return self._sensing

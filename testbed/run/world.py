@@ -54,7 +54,6 @@ class World:
     strategies: list[TeamStrategy]
     radios: list[RadioChannel | None]
     initial_poses: np.ndarray
-    d_min: float
     start_moves: tuple[StartMove, ...] = ()
     """Each start point's move onto the truth (``testbed.run.start.start_moves``)."""
 
@@ -216,4 +215,4 @@ def build_world(scn: Scenario) -> World:
         localizer.close()
         raise
     return World(scn, flow, truth, simulator, localizer, probe, strategies, radios, poses,
-                 scn.strategy.team.d_min, moves)
+                 moves)

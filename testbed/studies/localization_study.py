@@ -103,8 +103,8 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
     heading = np.degrees(np.abs((told[..., 2] - true[..., 2] + np.pi) % (2 * np.pi) - np.pi))
     series = record.series | error_series(record.series, world.truth, world.triples,
                                           world.teams)
-    metrics = compute_metrics(series, world.truth, world.d_min, world.triples)
     spec = world.scenario
+    metrics = compute_metrics(series, world.truth, spec.strategy.team.d_min, world.triples)
     simulated = len(record.series["t"]) * spec.control_period
     return {
         "case": case.label, "mode": case.mode, "sweep": case.sweep,

@@ -52,8 +52,9 @@ def _check_start(world, robots: int) -> None:
         assert strategy.roles == tuple("LCRC" * size)[:size]
         distance = world.truth.distance(t0, team[None])[0]
         side = world.truth.side(t0, team[None])[0]
-        assert np.all(distance[1::2] < 1e-6 * world.d_min), distance
-        np.testing.assert_allclose(distance[0::2], world.d_min, rtol=1e-2)
+        d_min = world.scenario.strategy.team.d_min
+        assert np.all(distance[1::2] < 1e-6 * d_min), distance
+        np.testing.assert_allclose(distance[0::2], d_min, rtol=1e-2)
         assert list(side[0::2]) == [{"L": -1, "R": 1}[r] for r in strategy.roles[0::2]], side
     world.simulator.reset(poses, 0.0)
     np.testing.assert_allclose(world.simulator.poses(), poses, rtol=0, atol=1e-9)

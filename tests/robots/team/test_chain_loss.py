@@ -189,7 +189,7 @@ def test_a_diverged_chain_is_not_scored_as_holding_the_straddle(tmp_path, capsys
         series = {key: data[key] for key in data.files}
         valid = valid_samples(series, world.flow.domain)
         started = compute_metrics({k: v[valid] for k, v in series.items()}, world.truth,
-                                  world.d_min, world.triples)
+                                  world.scenario.strategy.team.d_min, world.triples)
     assert started["straddle_fraction"] == 1.0 and started["first_straddle_loss_t"] is None
 
 
