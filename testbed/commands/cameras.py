@@ -60,8 +60,8 @@ def _frames(args) -> int:
 
 
 def _video(args) -> int:
-    from testbed.figures.video import write_video
     from testbed.groundtruth.truth import TruthRecord
+    from testbed.run.rundir import write_run_video
     from testbed.settings.scenario import parse_scenario
 
     run = Path(args.run)
@@ -76,8 +76,8 @@ def _video(args) -> int:
     roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
     with atomic_file(out) as tmp:
         try:
-            write_video(tmp, scn, series, roles, TruthRecord.load(run / "truth.npz"),
-                        view=args.view, progress=not args.quiet)
+            write_run_video(tmp, scn, series, roles, TruthRecord.load(run / "truth.npz"),
+                            view=args.view, progress=not args.quiet)
         except ValueError as err:
             raise UsageError(str(err)) from None
     print(f"video: {out} ({len(series['t'])} frames)")

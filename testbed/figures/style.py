@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (pyplot only once the backend is 
 
 __all__ = ["ESTIMATE_COLOUR", "FORMATS", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE",
            "TRUTH_COLOUR", "Units", "figure_paths", "flow_units", "plt", "save_figure",
-           "scenario_units", "use_formats"]
+           "flow_settings_units", "use_formats"]
 
 ROLE_COLOURS = {"L": "tab:blue", "C": "tab:green", "R": "tab:orange", "S": "tab:purple"}
 """The colour of each robot role: straddlers L and R, tracker C, and S for a chain's
@@ -68,9 +68,10 @@ def flow_units(slug: str, mapped: bool) -> Units:
     return Units("", "") if slug in PAPER_UNIT_FLOWS and not mapped else Units("m", "s")
 
 
-def scenario_units(scn) -> Units:
-    """The units of a ``testbed.settings.scenario.Scenario`` (``flow_units`` of its flow)."""
-    return flow_units(scn.flow.slug, scn.flow.transform is not None)
+def flow_settings_units(flow) -> Units:
+    """The units of a scenario's ``[flow]`` settings (``testbed.settings.scenario.FlowSettings``:
+    ``flow_units`` of its slug, mapped when it has a transform)."""
+    return flow_units(flow.slug, flow.transform is not None)
 
 
 plt.style.use("default")

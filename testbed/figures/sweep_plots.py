@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from testbed.figures.style import Units, plt, save_figure, scenario_units
-from testbed.settings.scenario import load_scenario, toml_literal
+from testbed.figures.style import Units, plt, save_figure
+from testbed.settings.scenario import toml_literal
 
 __all__ = ["plot_summary", "quantity_unit"]
 
@@ -81,20 +81,16 @@ def _draw(ax, by_value: dict[Any, list[dict]], metric: str, label: str) -> None:
         ax.set_xticks(where, [str(x) for x in xs])
 
 
-def plot_summary(spec, rows: list[dict[str, str]], out: Path) -> list[Path]:
+def plot_summary(spec, rows: list[dict[str, str]], out: Path, block_units: dict[str, Units]
+                 ) -> list[Path]:
     """One figure per swept parameter, ``sweep-PARAM.png``: a row of panels per block that
     sweeps it, one panel per metric of ``spec.metrics`` against it, mean and one standard
-    deviation over seeds, one line per combination of the block's other swept values.
-    ``spec`` is a ``testbed.studies.sweep_spec.SweepSpec`` (its name, parameters, metrics and
-    points)."""
+    deviation over seeds, one line per combination of the block's other swept values, its axes
+    in the ``block_units`` of each block. ``spec`` is a ``testbed.studies.sweep_spec.SweepSpec``
+    (its name, parameters, metrics and points)."""
     ids = {p.point_id: p for p in spec.points}
     runs = [(ids[r["point_id"]], r) for r in rows
             if r["point_id"] in ids and r["status"] != "error"]
-    block_units = {}
-    for point in spec.points:
-        if point.block not in block_units:
-            scn = load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
-            block_units[point.block] = scenario_units(scn)
     paths = []
     for param in spec.parameters:
         curves = _curves(runs, param)

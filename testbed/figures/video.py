@@ -25,10 +25,11 @@ import imageio_ffmpeg
 import numpy as np
 from tqdm import tqdm
 
-from testbed.figures.style import scenario_units
+from testbed.cameras.settings import CameraSettings
+from testbed.figures.style import Units
+from testbed.flows.base import Flow
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.truth import TruthRecord
-from testbed.settings.scenario import Scenario, build_flow
 
 __all__ = ["CODEC", "PIXEL_FORMAT", "VIEWS", "write_video"]
 
@@ -221,28 +222,29 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
     return sheet
 
 
-def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
-                truth: TruthRecord, view: str = "auto", progress: bool = False) -> Path:
-    """Write ``path`` (H.264 MP4, one frame per recorded control period) of the run ``series`` of
-    ``scn``, whose robots have the ``roles`` (``TeamStrategy.roles``, as ``summary.json``
-    lists them) that colour them, over the ``truth`` the run recorded. ``view``: "mosaic"
-    (the cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
+def write_video(path: Path, series: dict, roles: Sequence[str], truth: TruthRecord, *,
+                flow: Flow, units: Units, control_period: float, cameras: CameraSettings | None,
+                seed: int, where: str, view: str = "auto", progress: bool = False) -> Path:
+    """Write ``path`` (H.264 MP4, one frame per recorded ``control_period``) of the run
+    ``series`` in ``flow`` (its axes in ``units``), whose robots have the ``roles``
+    (``TeamStrategy.roles``, as ``summary.json`` lists them) that colour them, over the
+    ``truth`` the run recorded. ``cameras``: the run's ``[cameras]`` settings, None where its
+    localizer read none; the mosaic draws their network (the default grid when None) with
+    sensor noise of ``seed``, its errors start with ``where``. ``view``: "mosaic" (the
+    cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
     cameras)."""
-    from testbed.cameras import LOCALIZERS
-
     if view not in VIEWS:
         raise ValueError(f"view {view!r} is not one of {', '.join(map(repr, VIEWS))}")
     if view == "auto":
-        view = "mosaic" if LOCALIZERS.get(scn.localizer.mode).cameras else "topdown"
-    units = scenario_units(scn)
-    overlay = _Overlay(series, truth, build_flow(scn), roles, units.length)
+        view = "mosaic" if cameras is not None else "topdown"
+    overlay = _Overlay(series, truth, flow, roles, units.length)
     if view == "mosaic":
         from testbed.cameras import camera_setup, make_renderer
         from testbed.cameras.detect import MarkerDetector
 
-        setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+        setup = camera_setup(cameras, where=where)
         n = series["true_xy"].shape[1]
-        renderer = make_renderer("planar", setup, n, np.random.default_rng(scn.seed))
+        renderer = make_renderer("planar", setup, n, np.random.default_rng(seed))
         detector = MarkerDetector(n)
 
         def frame(k):
@@ -262,7 +264,7 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
     steps = range(len(series["t"]))
     first = frame(0)
     h, w = first.shape[:2]
-    fps = max(1.0, 1.0 / scn.control_period)
+    fps = max(1.0, 1.0 / control_period)
     writer = imageio_ffmpeg.write_frames(
         str(path), (w, h), fps=fps, codec=CODEC, pix_fmt_out=PIXEL_FORMAT, quality=None,
         macro_block_size=2, output_params=["-crf", str(CRF), "-movflags", "+faststart"],

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import subprocess
 import time
+from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from testbed.figures.plots import plot_trajectories
-from testbed.figures.style import scenario_units
+from testbed.figures.style import flow_settings_units
+from testbed.groundtruth.truth import TruthRecord
 from testbed.run.disable import scored_triples
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
 from testbed.run.runner import RunRecord, control_periods, run_world
@@ -22,9 +24,10 @@ from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics, error_series, valid_samples
 from testbed.scoring.verdict import verdict
 from testbed.sensors.radio import radio_metrics
-from testbed.settings.scenario import PACKAGES, Scenario, resolved_table
+from testbed.settings.scenario import PACKAGES, Scenario, build_flow, resolved_table
 
-__all__ = ["execute", "simulate", "summarize", "write_run", "default_out", "provenance"]
+__all__ = ["execute", "simulate", "summarize", "write_run", "write_run_video", "default_out",
+           "provenance"]
 
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""
@@ -135,9 +138,19 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     if figures:
         plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
                           f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles,
-                          scenario_units(scn), scn.strategy.team.d_min)
+                          flow_settings_units(scn.flow), scn.strategy.team.d_min)
     if video and len(record.series["t"]):
-        from testbed.figures.video import write_video  # cv2 only when asked for
+        write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
+                        progress=progress)
 
-        write_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
-                    progress=progress)
+
+def write_run_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
+                    truth: TruthRecord, view: str = "auto", progress: bool = False) -> Path:
+    """``testbed.figures.video.write_video`` of a run of ``scn``: its flow, units, control
+    period, cameras and seed (docs/cameras.md "Frames and video")."""
+    from testbed.figures.video import write_video  # cv2 only when asked for
+
+    return write_video(path, series, roles, truth, flow=build_flow(scn),
+                       units=flow_settings_units(scn.flow), control_period=scn.control_period,
+                       cameras=scn.cameras, seed=scn.seed, where=f"{scn.source}: [cameras]",
+                       view=view, progress=progress)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
-from testbed.figures.style import scenario_units
+from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.ftle import Grid, ftle_series
 from testbed.run.batch import batched_runs
 from testbed.run.recorder import atomic_directory
@@ -91,7 +91,7 @@ def _phase_portrait(path: Path) -> None:
     scn = load_scenario("double-gyre-static")
     plot_phase_portrait(path, build_flow(scn),
                         "Fig. 4: steady wind-driven double gyre\n(A = 10, mu = 0.005, eps = 0, "
-                        "s = 50)", scenario_units(scn))
+                        "s = 50)", flow_settings_units(scn.flow))
 
 
 def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
@@ -103,7 +103,7 @@ def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
               in zip(FIG5_TIMES, ftle_series(flow, grid, FIG5_TIMES, FIG5_FTLE_T), strict=True)]
     plot_gyre_panels(path, series, fields,
                      "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles,
-                     scenario_units(scn))
+                     flow_settings_units(scn.flow))
 
 
 def first_mode(run: Path, roles: list[str]) -> str:

@@ -46,8 +46,10 @@ from typing import Any
 from tqdm import tqdm
 
 from testbed.errors import UsageError
+from testbed.figures.style import Units, flow_settings_units
 from testbed.figures.sweep_plots import plot_summary
 from testbed.run.recorder import atomic_file, open_directory
+from testbed.settings.scenario import load_scenario
 from testbed.studies.interrupts import interrupt_first
 from testbed.studies.sweep_cluster import close_client, deaf_workers, open_client
 from testbed.studies.sweep_points import ERROR, batches, counts, point_row, run_points
@@ -132,7 +134,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
             shutil.rmtree(out)
         raise
     wall = time.perf_counter() - started
-    paths = tuple(plot_summary(spec, table.rows, out)) if figures else ()
+    paths = tuple(plot_summary(spec, table.rows, out, _block_units(spec))) if figures else ()
     errored = sum(r["status"] == ERROR for r in table.rows)
     return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), *counts(new),
                        errored, wall, table_path, paths)
@@ -167,3 +169,13 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
         with interrupt_first():
             raise
     close_client(client, cluster)
+
+
+def _block_units(spec: SweepSpec) -> dict[str, Units]:
+    """Each block's units: those of its first point's scenario (``flow_settings_units``)."""
+    units: dict[str, Units] = {}
+    for point in spec.points:
+        if point.block not in units:
+            scn = load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
+            units[point.block] = flow_settings_units(scn.flow)
+    return units
