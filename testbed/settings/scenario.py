@@ -49,7 +49,7 @@ from testbed.sensors.localizer import CameraLocalizerSettings
 from testbed.sensors.radio import RadioSpec
 from testbed.settings.starts import STARTS, ExplicitStart
 from testbed.sim.backends import BACKENDS
-from testbed.sim.settings import ArenaSettings, KinematicSettings, rate_problem
+from testbed.sim.settings import ArenaSettings, KinematicSettings
 from testbed.validation import (
     Origins,
     build,
@@ -521,7 +521,7 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
     tables = {spec.table: reader.optional(spec.table, spec.settings, spec is backend, "backend",
                                           f"by backend {spec.name!r}" + backend_note)
               for spec in BACKENDS.loaded()}
-    problem = rate_problem(tables[backend.table], top.control_period)
+    problem = tables[backend.table].period_problem(top.control_period)
     if problem is not None:
         key = f"{backend.table}.{problem[0]}"
         raise UsageError(f"{origins.of(key)}: key '{key}' {problem[1]} (control_period = "

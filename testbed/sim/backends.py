@@ -24,7 +24,9 @@ __all__ = ["BACKENDS", "BackendSpec"]
 class BackendSpec(Spec):
     """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng,
     where)`` makes its simulator (``environmental``: the noise intensity; ``where`` names the
-    scenario in errors); ``table``: the scenario table of its ``settings``. Capabilities:
+    scenario in errors); ``table``: the scenario table of its ``settings``, whose
+    ``period_problem(control_period)`` says, at load, what in them does not fit the control
+    period (``testbed.sim.settings``). Capabilities:
     ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
     robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
     (``testbed.run.batch``); ``environmental_noise``, it moves the robots by the

@@ -6,10 +6,10 @@ engine (docs/design.md "Settings").
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-__all__ = ["KinematicSettings", "ArenaSettings", "MAX_STEPS_PER_PERIOD", "substeps",
-           "rate_problem"]
+__all__ = ["KinematicSettings", "ArenaSettings", "MAX_STEPS_PER_PERIOD", "substeps"]
 
 MAX_STEPS_PER_PERIOD = 100
 """The most simulator steps in one control period (RK4 steps, or physics steps in the arena):
@@ -24,29 +24,19 @@ def substeps(period: float, step: float) -> int:
     return n
 
 
-def rate_problem(settings: KinematicSettings | ArenaSettings, control_period: float
-                 ) -> tuple[str, str] | None:
-    """(key, problem) where the simulator's steps do not divide the control period, or are more
-    than ``MAX_STEPS_PER_PERIOD`` in one, else None.
-
-    Kinematic: the control period must be a whole number of RK4 steps. Arena: a drive update a
-    whole number of physics steps, the control period a whole number of drive updates.
-    """
-    checks = ([("rk4_step", control_period, settings.rk4_step)]
-              if isinstance(settings, KinematicSettings) else
-              [("drive_rate", 1 / settings.drive_rate, 1 / settings.physics_rate),
-               ("drive_rate", control_period, 1 / settings.drive_rate)])
-    for key, period, step in checks:
+def _steps_problem(divisions: list[tuple[str, float, float]], key: str,
+                   steps: Callable[[], int]) -> tuple[str, str] | None:
+    """(key, problem) where a (key, period, step) of ``divisions`` is not whole steps, or the
+    ``steps()`` of one control period are more than ``MAX_STEPS_PER_PERIOD``, else None."""
+    for division, period, step in divisions:
         try:
             substeps(period, step)
         except ValueError as err:
-            return key, f"must give whole steps: {err}"
-    key, steps = (("rk4_step", substeps(control_period, settings.rk4_step))
-                  if isinstance(settings, KinematicSettings) else
-                  ("physics_rate", round(control_period * settings.physics_rate)))
-    if steps > MAX_STEPS_PER_PERIOD:
+            return division, f"must give whole steps: {err}"
+    count = steps()
+    if count > MAX_STEPS_PER_PERIOD:
         return key, (f"must give at most {MAX_STEPS_PER_PERIOD} steps per control period, got "
-                     f"{steps}")
+                     f"{count}")
     return None
 
 
@@ -55,6 +45,12 @@ class KinematicSettings:
     """``rk4_step``: the fixed RK4 step of the kinematic integrator, in flow time units."""
 
     rk4_step: float = field(default=0.02, metadata={"gt": 0})
+
+    def period_problem(self, control_period: float) -> tuple[str, str] | None:
+        """(key, problem) where the control period is not a whole number of RK4 steps, or more
+        than ``MAX_STEPS_PER_PERIOD`` of them, else None."""
+        return _steps_problem([("rk4_step", control_period, self.rk4_step)], "rk4_step",
+                              lambda: substeps(control_period, self.rk4_step))
 
 
 @dataclass(frozen=True)
@@ -68,3 +64,11 @@ class ArenaSettings:
     drive_rate: float = field(default=60.0, metadata={"gt": 0})
     solver_iterations: int = field(default=10, metadata={"ge": 1})
     gui: bool = False
+
+    def period_problem(self, control_period: float) -> tuple[str, str] | None:
+        """(key, problem) where a drive update is not a whole number of physics steps, the
+        control period not a whole number of drive updates, or more than
+        ``MAX_STEPS_PER_PERIOD`` physics steps, else None."""
+        return _steps_problem([("drive_rate", 1 / self.drive_rate, 1 / self.physics_rate),
+                               ("drive_rate", control_period, 1 / self.drive_rate)],
+                              "physics_rate", lambda: round(control_period * self.physics_rate))
