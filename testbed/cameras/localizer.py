@@ -26,7 +26,7 @@ from testbed.cameras.config import CameraSetup
 from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.render import Renderer
-from testbed.sensors.localizer import Localizer, LocalizerReading
+from testbed.sensors.localizer import CameraLocalizerSettings, Localizer, LocalizerReading
 
 __all__ = ["CameraLocalizer", "FrameSource", "AnalyticSource", "RenderedSource"]
 
@@ -51,19 +51,20 @@ class FrameSource(ABC):
 
 class AnalyticSource(FrameSource):
     """No image: the marker corners projected through the camera model, N(0, pixel_noise^2)
-    added to each coordinate; a marker counts as seen when its corners are in the image."""
+    (``[cameras]``) added to each coordinate; a marker counts as seen when its corners are in
+    the image."""
 
     def __init__(self, setup: CameraSetup, rng: np.random.Generator):
         self.setup, self.rng = setup, rng
 
     def sightings(self, poses, cameras, prior, wanted):
         world = marker_corners(poses, self.setup.marker)
-        parts = []
+        noise, parts = self.setup.settings.pixel_noise, []
         for k in cameras:
             camera = self.setup.cameras[k]
             px, front = camera.project(world)
-            if self.setup.pixel_noise > 0:
-                px = px + self.setup.pixel_noise * self.rng.standard_normal(px.shape)
+            if noise > 0:
+                px = px + noise * self.rng.standard_normal(px.shape)
             seen = np.flatnonzero(np.all(front & camera.inside(px, BORDER_PX), axis=1))
             parts.append(Sightings(seen, px[seen], np.full(len(seen), k)))
         return Sightings.concat(parts)
@@ -102,12 +103,13 @@ class RenderedSource(FrameSource):
 
 
 class CameraLocalizer(Localizer):
-    """Poses of ``n_robots`` robots from a camera network (see the module docstring)."""
+    """Poses of ``n_robots`` robots from a camera network, with the timing of ``settings``
+    (see the module docstring)."""
 
-    def __init__(self, source: FrameSource, n_robots: int, latency: float, dropout: float,
-                 lost_after: float, rng: np.random.Generator):
+    def __init__(self, source: FrameSource, n_robots: int, settings: CameraLocalizerSettings,
+                 rng: np.random.Generator):
         self.source, self.setup, self.n = source, source.setup, n_robots
-        self.latency, self.dropout, self.lost_after, self.rng = latency, dropout, lost_after, rng
+        self.settings, self.rng = settings, rng
         self.rate = self.setup.network.rate
         self._history: deque[tuple[float, np.ndarray]] = deque()
         self._next_frame = 0
@@ -139,10 +141,10 @@ class CameraLocalizer(Localizer):
             self.fix, self.stamp = true_poses.copy(), np.full(self.n, float(t))
         self._history.append((float(t), true_poses))
         arrived = []
-        while self._frame_time(self._next_frame) + self.latency <= t + 1e-9:
+        while self._frame_time(self._next_frame) + self.settings.latency <= t + 1e-9:
             arrived.append(self._next_frame)
             self._next_frame += 1
-        drops = self.rng.random((len(arrived), len(self.setup.cameras))) < self.dropout
+        drops = self.rng.random((len(arrived), len(self.setup.cameras))) < self.settings.dropout
         fresh = np.zeros(self.n, dtype=bool)
         for k, dropped in zip(reversed(arrived), reversed(drops), strict=True):
             cameras = [c for c in range(len(self.setup.cameras)) if not dropped[c]]
@@ -159,7 +161,7 @@ class CameraLocalizer(Localizer):
         while len(self._history) > 1 and self._history[1][0] <= oldest:
             self._history.popleft()
         return LocalizerReading(self.fix.copy(), self.stamp.copy(), fresh,
-                                t - self.stamp > self.lost_after)
+                                t - self.stamp > self.settings.lost_after)
 
     def _sight(self, poses: np.ndarray, cameras: list[int], wanted: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

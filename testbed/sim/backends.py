@@ -24,7 +24,9 @@ __all__ = ["BACKENDS", "BackendSpec"]
 class BackendSpec(Spec):
     """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng,
     where)`` makes its simulator (``environmental``: the noise intensity; ``where`` names the
-    scenario in errors); ``table``: the scenario table of its ``settings``. Capabilities:
+    scenario in errors); ``table``: the scenario table of its ``settings``, whose
+    ``period_problem(control_period)`` says, at load, what in them does not fit the control
+    period (``testbed.sim.settings``). Capabilities:
     ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
     robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
     (``testbed.run.batch``); ``environmental_noise``, it moves the robots by the
@@ -41,7 +43,8 @@ def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_p
                environmental: float, rng: np.random.Generator, where: str) -> Simulator:
     from testbed.sim.kinematic import KinematicSimulator
 
-    return KinematicSimulator(flow, control_period, settings.rk4_step, environmental, rng)
+    return KinematicSimulator(flow, settings, control_period=control_period,
+                              environmental_sigma=environmental, rng=rng)
 
 
 def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period: float,
@@ -49,10 +52,7 @@ def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period
     from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
 
     try:
-        return PyBulletSimulator(flow, n_robots, control_period=control_period,
-                                 physics_rate=settings.physics_rate,
-                                 drive_rate=settings.drive_rate,
-                                 solver_iterations=settings.solver_iterations, gui=settings.gui)
+        return PyBulletSimulator(flow, n_robots, settings, control_period=control_period)
     except ValueError as err:
         raise UsageError(f"{where}: [arena] {err}") from None
 
