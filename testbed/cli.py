@@ -53,13 +53,14 @@ def _use_formats(text: str) -> None:
 
 
 def _reported_errors() -> tuple[type[Exception], ...]:
-    """The errors a command reports as one line and exit 2 (OSError: a full disk), imported
-    only once ``main``'s signal handling is in place (module docstring)."""
+    """The errors a command reports as one line and exit 2, imported only once ``main``'s
+    signal handling is in place (module docstring): the testbed's bad input (``InputError``,
+    docs/design.md "Errors"), a tracker plug-in that does not load (``robots/`` cannot import
+    the testbed, so its ``PluginError`` is caught here by name) and OSError (a full disk)."""
     from robots.trackers import PluginError
-    from testbed.errors import UsageError
-    from testbed.flows.base import FlowError
+    from testbed.errors import InputError
 
-    return UsageError, FlowError, PluginError, OSError
+    return InputError, PluginError, OSError
 
 
 def main(argv: list[str] | None = None) -> int:

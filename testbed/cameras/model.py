@@ -19,13 +19,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from testbed.errors import InputError
+
 __all__ = ["Camera", "CameraError", "CameraNetwork", "Coverage"]
 
 UNDISTORT_ITERATIONS = 40
 
 
-class CameraError(ValueError):
-    """An impossible camera or a camera set that does not cover the arena."""
+class CameraError(InputError):
+    """An impossible camera or a camera set that does not cover the arena (docs/design.md
+    "Errors")."""
 
 
 @dataclass(frozen=True)

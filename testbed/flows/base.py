@@ -17,11 +17,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from testbed.errors import InputError
+
 __all__ = ["Box", "Flow", "FlowError", "CompiledFlow", "AnalyticCurve"]
 
 
-class FlowError(ValueError):
-    """A bad flow parameter or a query outside what a flow can answer."""
+class FlowError(InputError):
+    """A bad flow parameter or a query outside what a flow can answer (docs/design.md "Errors")."""
 
 
 @dataclass(frozen=True)
