@@ -5,7 +5,7 @@ carries the marker file ``.lcs-testbed`` (what wrote it and when, and once it is
 ``files`` it holds, to which a file the testbed writes into it later is added); ``--force``
 replaces only a directory that carries it and holds nothing else, never the current directory,
 the home directory or a parent of either; without ``--force`` an existing path is refused. Every
-refusal is a ``UsageError`` raised before anything is written. A directory being written is a
+refusal is an ``OutputError`` raised before anything is written. A directory being written is a
 hidden sibling whose marker names the process writing it (``pid``, ``host``): one whose process
 is gone (killed) is removed by the next output written beside it. Folders and files follow the
 user's umask.
@@ -39,7 +39,7 @@ import numpy as np
 import tomli_w
 
 from testbed import __version__
-from testbed.errors import UsageError
+from testbed.errors import OutputError
 from testbed.signals import held
 
 __all__ = ["MARKER", "atomic_directory", "atomic_file", "unique_directory", "open_directory",
@@ -152,20 +152,20 @@ def _place(out: Path) -> list[Path]:
         missing.append(parent)
         parent = parent.parent
     if not parent.is_dir():
-        raise UsageError(f"cannot write {out}: {parent} is not a directory")
+        raise OutputError(f"cannot write {out}: {parent} is not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise UsageError(f"cannot write {out}: {parent} is not writable")
+        raise OutputError(f"cannot write {out}: {parent} is not writable")
     return missing
 
 
 def _not_a_directory(out: Path) -> None:
     if os.path.lexists(out) and (out.is_symlink() or not out.is_dir()):
         kind = "symbolic link" if out.is_symlink() else "file"
-        raise UsageError(f"{out} is an existing {kind}, not a directory the testbed wrote")
+        raise OutputError(f"{out} is an existing {kind}, not a directory the testbed wrote")
 
 
-def _exists(out: Path) -> UsageError:
-    return UsageError(f"{out} already exists (use --force to replace a directory the testbed "
+def _exists(out: Path) -> OutputError:
+    return OutputError(f"{out} already exists (use --force to replace a directory the testbed "
                       "wrote)")
 
 
@@ -187,18 +187,18 @@ def _replaceable(out: Path, force: bool) -> bool:
     if not force:
         raise _exists(out)
     if _protected(out):
-        raise UsageError(f"--force: refusing to replace {out}: it is the current directory, the "
+        raise OutputError(f"--force: refusing to replace {out}: it is the current directory, the "
                          "home directory or a parent of one")
     if not (out / MARKER).is_file():
-        raise UsageError(f"--force: refusing to replace {out}: the testbed did not write it (it "
+        raise OutputError(f"--force: refusing to replace {out}: the testbed did not write it (it "
                          f"has no {MARKER} file)")
     files = (_marker(out) or {}).get("files")
     if not isinstance(files, list):
-        raise UsageError(f"--force: refusing to replace {out}: its {MARKER} lists no files (an "
+        raise OutputError(f"--force: refusing to replace {out}: its {MARKER} lists no files (an "
                          "older testbed's, or one still being written); remove it by hand")
     foreign = next((f for f in _entries(out) if f not in files), None)
     if foreign is not None:
-        raise UsageError(f"--force: refusing to replace {out}: the testbed did not write "
+        raise OutputError(f"--force: refusing to replace {out}: the testbed did not write "
                          f"{out / foreign}; move it out first")
     return True
 
@@ -207,7 +207,7 @@ def _mkdir_parents(path: Path) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise UsageError(f"cannot create {path.parent}: {err.strerror}") from None
+        raise OutputError(f"cannot create {path.parent}: {err.strerror}") from None
 
 
 def _mkdir(path: Path) -> None:
@@ -218,7 +218,7 @@ def _mkdir(path: Path) -> None:
     except FileExistsError:
         raise
     except OSError as err:
-        raise UsageError(f"cannot create {path}: {err.strerror}") from None
+        raise OutputError(f"cannot create {path}: {err.strerror}") from None
 
 
 def _rmdir_empty(paths: Sequence[Path]) -> None:
@@ -248,7 +248,7 @@ def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
             try:
                 tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
             except OSError as err:
-                raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
+                raise OutputError(f"cannot write in {out.parent}: {err.strerror}") from None
         follow_umask(tmp)
         _mark(tmp, pid=os.getpid(), host=socket.gethostname())
         yield tmp
@@ -304,14 +304,14 @@ def open_directory(out: Path, resume: bool = False) -> bool:
     _not_a_directory(out)
     if resume and os.path.lexists(out):
         if not (out / MARKER).is_file():
-            raise UsageError(f"--resume: {out} was not written by the testbed (it has no "
+            raise OutputError(f"--resume: {out} was not written by the testbed (it has no "
                              f"{MARKER} file)")
         return False
     with held():  # never a directory without its marker
         try:
             _mkdir(out)
         except FileExistsError:
-            raise UsageError(f"{out} already exists: use --resume to finish the study it holds, "
+            raise OutputError(f"{out} already exists: use --resume to finish the study it holds, "
                              "or another --out") from None
         _mark(out)
     return True
@@ -325,10 +325,10 @@ def atomic_file(out: Path, mine: Callable[[Path], bool] | None = None) -> Iterat
     out = Path(out)
     replace = mine is not None and out.is_file() and not out.is_symlink() and mine(out)
     if os.path.lexists(out) and not replace:
-        raise UsageError(f"{out} already exists (choose another --out)")
+        raise OutputError(f"{out} already exists (choose another --out)")
     _place(out)
     if not out.parent.is_dir():
-        raise UsageError(f"cannot write {out}: {out.parent} does not exist")
+        raise OutputError(f"cannot write {out}: {out.parent} does not exist")
     tmp = None
     try:
         with held():  # no signal between making tmp and knowing its name
@@ -336,13 +336,13 @@ def atomic_file(out: Path, mine: Callable[[Path], bool] | None = None) -> Iterat
                 fd, name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix,
                                             dir=out.parent)
             except OSError as err:
-                raise UsageError(f"cannot write in {out.parent}: {err.strerror}") from None
+                raise OutputError(f"cannot write in {out.parent}: {err.strerror}") from None
             os.close(fd)
             tmp = Path(name)
         yield tmp
         follow_umask(tmp)
         if os.path.lexists(out) and not (replace and mine(out)):
-            raise UsageError(f"{out} appeared while it was written (choose another --out)")
+            raise OutputError(f"{out} appeared while it was written (choose another --out)")
         with held():
             os.replace(tmp, out)
             _record(out)
