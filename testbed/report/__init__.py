@@ -14,7 +14,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from testbed.errors import UsageError
+from testbed.errors import OutputError, UsageError
 from testbed.report.html import is_report
 from testbed.report.index_page import index_page, run_directories
 from testbed.report.run_page import is_run, run_page
@@ -27,8 +27,8 @@ REPORT = "report.html"
 
 def _write(path: Path, text: str) -> None:
     if os.path.lexists(path) and not is_report(path):
-        raise UsageError(f"{path} exists and is not a report the testbed wrote: move it away "
-                         "to write the report")
+        raise OutputError(f"{path} exists and is not a report the testbed wrote: move it away "
+                          "to write the report")
     with atomic_file(path, mine=is_report) as tmp:
         tmp.write_text(text, encoding="utf-8")
 

@@ -45,7 +45,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from testbed.errors import UsageError
+from testbed.errors import OutputError
 from testbed.figures.sweep_plots import plot_summary
 from testbed.run.recorder import atomic_file, open_directory
 from testbed.studies.interrupts import interrupt_first
@@ -82,12 +82,12 @@ def _claim(out: Path, spec: SweepSpec) -> None:
     digest, recorded = spec_hash(spec), out / HASH
     if recorded.is_file():
         if recorded.read_text().strip() != digest:
-            raise UsageError(f"--resume: the spec's points differ from those of the sweep in "
-                             f"{out} ({out / 'spec.toml'}): use another --out")
+            raise OutputError(f"--resume: the spec's points differ from those of the sweep in "
+                              f"{out} ({out / 'spec.toml'}): use another --out")
         return
     if (out / "results.csv").exists():
-        raise UsageError(f"--resume: {out} records no {HASH}, so its table cannot be checked "
-                         "against this spec: use another --out")
+        raise OutputError(f"--resume: {out} records no {HASH}, so its table cannot be checked "
+                          "against this spec: use another --out")
     (out / "spec.toml").write_text(spec.text)
     with atomic_file(recorded) as tmp:
         tmp.write_text(digest + "\n")

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from testbed.errors import UsageError
+from testbed.errors import InputError
 from testbed.groundtruth.truth import TracedTruth
 from testbed.settings.scenario import (
     load_scenario,
@@ -231,21 +231,21 @@ def load_spec(name_or_path: str) -> SweepSpec:
     shipped = shipped_sweeps()
     path = shipped[name_or_path] if name_or_path in shipped else Path(name_or_path)
     if not path.is_file():
-        raise UsageError(f"unknown sweep {name_or_path!r}: give a TOML file or one of "
+        raise InputError(f"unknown sweep {name_or_path!r}: give a TOML file or one of "
                          f"{', '.join(sorted(shipped))}")
     source = str(path)
     text = path.read_text()
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise UsageError(f"{source}: not valid TOML: {err}") from None
+        raise InputError(f"not valid TOML: {err}", where=source) from None
     spec = build(SweepFile, data, "", Origins(source))
     seeds = parse_seeds(spec.seeds, f"{source}: key 'seeds'")
     runs = sum(_block_size(block) for block in spec.blocks()) * len(seeds)
     if runs > MAX_SWEEP_RUNS:
-        raise UsageError(f"{source}: keys 'grid', 'random.samples' and 'seeds': {runs} runs "
-                         f"(points x {len(seeds)} seeds), more than the {MAX_SWEEP_RUNS} a sweep "
-                         f"may hold")
+        raise InputError(f"keys 'grid', 'random.samples' and 'seeds': {runs} runs (points x "
+                         f"{len(seeds)} seeds), more than the {MAX_SWEEP_RUNS} a sweep may hold",
+                         where=source)
     points, parameters = [], []
     for b, block in enumerate(spec.blocks()):
         where = f"block[{b}]" if spec.block else "the spec"
@@ -261,7 +261,7 @@ def load_spec(name_or_path: str) -> SweepSpec:
                                          label=f"{source} {where}:"))
     ids = [p.point_id for p in points]
     if len(set(ids)) != len(ids):
-        raise UsageError(f"{source}: the sweep lists the same point twice")
+        raise InputError("the sweep lists the same point twice", where=source)
     points = [checked(p) for p in points]
     return SweepSpec(spec.name or path.stem, spec.description, source, tuple(parameters),
                      tuple(spec.metrics), tuple(points), spec.save_runs, text)

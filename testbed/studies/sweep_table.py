@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from testbed.errors import UsageError
+from testbed.errors import OutputError
 from testbed.run.recorder import follow_umask
 
 __all__ = ["LEADING", "TRAILING", "LOCK", "ResultsTable", "table_lock"]
@@ -135,8 +135,8 @@ def _locked(path: Path, out: Path) -> int:
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
             os.close(fd)
-            raise UsageError(f"{out / 'results.csv'} is in use (by PID {holder}): wait for "
-                             "that process to end, or use another --out") from None
+            raise OutputError(f"{out / 'results.csv'} is in use (by PID {holder}): wait for "
+                              "that process to end, or use another --out") from None
         if _names(path, fd):
             return fd
         os.close(fd)
