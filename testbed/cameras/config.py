@@ -19,7 +19,6 @@ from testbed.arena.world import ArenaSpec
 from testbed.cameras.markers import MarkerSpec
 from testbed.cameras.model import Camera, CameraError, CameraNetwork
 from testbed.cameras.settings import CameraSettings, CameraUnitSettings
-from testbed.errors import UsageError
 
 __all__ = ["CameraSetup", "camera_setup", "ROBOT", "ARENA"]
 
@@ -43,7 +42,7 @@ class CameraSetup:
         return self.network.cameras
 
 
-def _grid(settings: CameraSettings, marker: MarkerSpec, where: str) -> list[Camera]:
+def _grid(settings: CameraSettings, marker: MarkerSpec) -> list[Camera]:
     cols, rows = settings.grid_value("grid")
     z = settings.grid_value("height")
     width, height = settings.grid_value("resolution")
@@ -51,8 +50,8 @@ def _grid(settings: CameraSettings, marker: MarkerSpec, where: str) -> list[Came
     dx, dy = ARENA.width / cols, ARENA.height / rows
     depth = z - marker.height
     if depth <= 0:
-        raise UsageError(f"{where}: key 'cameras.height': {z} m is not above the markers "
-                         f"({marker.height:.3f} m)")
+        raise CameraError(f"{z} m is not above the markers ({marker.height:.3f} m)",
+                          key="cameras.height")
     reach = ((dx / 2 + overlap) / depth, (dy / 2 + overlap) / depth)
     usable = (width / 2 - BORDER_PX, height / 2 - BORDER_PX)
     # columns along x (yaw 0) or along y (yaw 90 deg): whichever allows the longer focal length
@@ -101,41 +100,42 @@ def _blind_tiles(cover, region: tuple[float, float, float, float], tiles: int = 
     return ", ".join(text for _, text in parts[:listed]) + more
 
 
-def _check_coverage(setup: CameraSetup, robot: MSRV1, where: str) -> None:
+def _check_coverage(setup: CameraSetup, robot: MSRV1) -> None:
     arena, r = ARENA, robot.circumscribed_radius
     region = (r, arena.width - r, r, arena.height - r)
     cover = setup.network.coverage(region, setup.marker.height, setup.marker.half_diagonal,
                                    margin_px=BORDER_PX)
     blind = cover.views == 0
     if blind.any():
-        raise UsageError(f"{where}: no camera sees a whole marker on {100 * blind.mean():.0f}% "
-                         f"of the floor the robots can reach: {_blind_tiles(cover, region)}; "
-                         "move or add cameras or widen their field of view")
+        raise CameraError(f"no camera sees a whole marker on {100 * blind.mean():.0f}% of the "
+                          f"floor the robots can reach: {_blind_tiles(cover, region)}; move or "
+                          "add cameras or widen their field of view", table="cameras")
     side = cover.scale * setup.marker.marker_size
     worst = int(np.argmin(side))
     if side[worst] < setup.min_marker_pixels:
         x, y = cover.points[worst]
-        raise UsageError(
-            f"{where}: the marker spans only {side[worst]:.1f} px at ({x:.2f}, {y:.2f}) in its "
-            f"best view, fewer than cameras.min_marker_pixels = {setup.min_marker_pixels:g}; "
-            "bring the cameras closer, narrow their field of view or use a larger marker")
+        raise CameraError(
+            f"the marker spans only {side[worst]:.1f} px at ({x:.2f}, {y:.2f}) in its best "
+            f"view, fewer than cameras.min_marker_pixels = {setup.min_marker_pixels:g}; bring "
+            "the cameras closer, narrow their field of view or use a larger marker",
+            table="cameras")
 
 
-def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT,
-                 where: str = "[cameras]") -> CameraSetup:
+def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT) -> CameraSetup:
     """The camera network of ``settings`` (the default grid when None), checked to see every
-    robot (module docstring); errors start with ``where``."""
+    robot (module docstring); a CameraError of the ``cameras`` key to blame if not
+    (docs/design.md "Errors")."""
     settings = settings if settings is not None else CameraSettings()
     try:
         marker = MarkerSpec.on(robot, settings.marker_size)
     except ValueError as err:
-        raise UsageError(f"{where}: key 'cameras.marker_size': {err}") from None
+        raise CameraError(str(err), key="cameras.marker_size") from None
     try:
         cameras = ([_unit(u, k, settings.noise) for k, u in enumerate(settings.units)]
-                   if settings.units else _grid(settings, marker, where))
+                   if settings.units else _grid(settings, marker))
         network = CameraNetwork(tuple(cameras), settings.rate)
     except CameraError as err:
-        raise UsageError(f"{where}: {err}") from None
+        raise CameraError(err.reason, table="cameras") from None
     setup = CameraSetup(network, marker, settings.pixel_noise, settings.min_marker_pixels)
-    _check_coverage(setup, robot, where)
+    _check_coverage(setup, robot)
     return setup

@@ -35,10 +35,10 @@ def _camera_localizer(renderer):
     """The builder of a camera mode that renders its frames with ``renderer`` (None: the
     analytic mode, no image)."""
     def build(settings: CameraLocalizerSettings, cameras: CameraSettings | None, n_robots: int,
-              rng: np.random.Generator, where: str):
+              rng: np.random.Generator):
         from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
 
-        return make_camera_localizer(settings, cameras, n_robots, rng, where, renderer)
+        return make_camera_localizer(settings, cameras, n_robots, rng, renderer)
 
     return build
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.commands import FORCE_HELP, out_path
-from testbed.errors import UsageError
+from testbed.errors import UsageError, placed
 from testbed.run.recorder import atomic_directory, atomic_file
 from testbed.settings.scenario import load_scenario
 
@@ -34,7 +34,8 @@ def _frames(args) -> int:
 
     renderer_mode = args.renderer or (scn.localizer.mode if scn.localizer.mode in
                                       rendered_modes() else "planar")
-    setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+    with placed(scn.origin):
+        setup = camera_setup(scn.cameras)
     out = Path(args.out or f"frames/{scn.name}-t{args.t:g}")
     written = []
     with atomic_directory(out, force=args.force) as tmp:

@@ -15,6 +15,7 @@ import gymnasium
 import numpy as np
 
 from robots.trackers import make_team
+from testbed.errors import placed
 from testbed.run.runner import Sensing, Stepper
 from testbed.run.world import World, build_world
 from testbed.settings.scenario import Scenario, load_scenario, override_list
@@ -232,7 +233,8 @@ class Episode:
 
         if self._renderer is None:
             scn = self.scenario
-            setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+            with placed(scn.origin):
+                setup = camera_setup(scn.cameras)
             self._cameras = setup.cameras
             # its own stream: drawing frames never changes the run's numbers
             self._renderer = make_renderer("planar", setup, self.n,

@@ -25,6 +25,7 @@ import imageio_ffmpeg
 import numpy as np
 from tqdm import tqdm
 
+from testbed.errors import placed
 from testbed.figures.style import scenario_units
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.truth import TruthRecord
@@ -240,7 +241,8 @@ def write_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
         from testbed.cameras import camera_setup, make_renderer
         from testbed.cameras.detect import MarkerDetector
 
-        setup = camera_setup(scn.cameras, where=f"{scn.source}: [cameras]")
+        with placed(scn.origin):
+            setup = camera_setup(scn.cameras)
         n = series["true_xy"].shape[1]
         renderer = make_renderer("planar", setup, n, np.random.default_rng(scn.seed))
         detector = MarkerDetector(n)

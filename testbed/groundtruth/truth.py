@@ -48,8 +48,8 @@ class TracedTruth(AnalyticTruth):
 class TruthContext:
     """What a truth is built for, besides its settings: the ``flow`` the robots live in (already
     time-reversed for an unstable manifold), its registered name ``flow_name``, the ``start``
-    point a traced truth starts from, the run's ``duration``, the team's ``d_min``, the
-    ``source`` that errors name, and ``inputs``: what identifies the flow (its settings and
+    point a traced truth starts from, the run's ``duration``, the team's ``d_min`` and
+    ``inputs``: what identifies the flow (its settings and
     data files), so that a shared truth is shared only by runs of the same flow."""
 
     flow: Flow
@@ -57,7 +57,6 @@ class TruthContext:
     start: tuple[float, float]
     duration: float
     d_min: float
-    source: str
     inputs: str
 
 

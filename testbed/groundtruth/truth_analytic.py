@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from testbed.errors import UsageError
-from testbed.flows.base import AnalyticCurve, Box
+from testbed.flows.base import AnalyticCurve, Box, FlowError
 from testbed.groundtruth.curves import Segments
 from testbed.groundtruth.truth import AnalyticTruth, Truth, TruthContext, TruthRecord, TruthSpec
 
@@ -51,8 +50,8 @@ class CurveTruth(Truth):
 def _build(settings: AnalyticTruth, context: TruthContext) -> CurveTruth:
     curve = context.flow.analytic_boundary(stable=True)
     if curve is None:
-        raise UsageError(f"{context.source}: key 'truth.kind': flow {context.flow_name!r} has no "
-                         "analytic boundary; use kind = \"pim\"")
+        raise FlowError(f"flow {context.flow_name!r} has no analytic boundary; use "
+                        "kind = \"pim\"", key="truth.kind")
     return CurveTruth(curve, context.flow.domain)
 
 

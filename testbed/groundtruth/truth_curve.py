@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from testbed.errors import UsageError
+from testbed.errors import DataFileError
 from testbed.flows.base import Box
 from testbed.groundtruth.curves import (
     Projection,
@@ -20,7 +20,7 @@ from testbed.groundtruth.curves import (
     side_of_polyline,
 )
 from testbed.groundtruth.truth import AnalyticTruth, Truth, TruthContext, TruthRecord, TruthSpec
-from testbed.groundtruth.truth_files import open_truth_file, truth_array
+from testbed.groundtruth.truth_files import TRUTH_PATH, open_truth_file, truth_array
 
 __all__ = ["SPEC", "CurveFileTruth", "PolylineTruth", "read_curve"]
 
@@ -168,16 +168,18 @@ def read_curve(path: str, window: Box) -> PolylineTruth:
             times = truth_array(data, "t", path, "(nt) times of a moving curve's points (nt, n, 2)")
             if times.shape != (len(points),) or not np.all(np.diff(times) > 0) \
                     or not np.all(np.isfinite(times)):
-                raise UsageError(f"[truth] {path}: 't' must be {len(points)} increasing finite "
-                                 f"times, one per row of 'points', got shape {times.shape}")
+                raise DataFileError(f"{path}: 't' must be {len(points)} increasing finite "
+                                    f"times, one per row of 'points', got shape {times.shape}",
+                                    key=TRUTH_PATH)
         else:
             points, times = np.zeros((1, 0, 2)), np.zeros(1)
         if points.shape[-1] != 2 or points.shape[1] < 2:
-            raise UsageError(f"[truth] {path}: 'points' must be (n, 2) or (nt, n, 2) with n >= 2,"
-                             f" got shape {truth_array(data, 'points', path, '').shape}")
+            raise DataFileError(f"{path}: 'points' must be (n, 2) or (nt, n, 2) with n >= 2, "
+                                f"got shape {truth_array(data, 'points', path, '').shape}",
+                                key=TRUTH_PATH)
         if np.isfinite(points).all(axis=-1).sum(axis=1).min() < 2:
-            raise UsageError(f"[truth] {path}: 'points' has fewer than 2 finite vertices at some "
-                             "time")
+            raise DataFileError(f"{path}: 'points' has fewer than 2 finite vertices at some "
+                                "time", key=TRUTH_PATH)
         first, last = points[0, 0], points[0, -1]
         closed = bool(truth_array(data, "closed", path, "")) if "closed" in data.files \
             else bool(np.array_equal(first, last))

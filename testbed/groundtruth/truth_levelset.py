@@ -7,12 +7,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from testbed.errors import UsageError
+from testbed.errors import DataFileError
 from testbed.flows.base import Box, FlowError
 from testbed.groundtruth.curves import Segments, project
 from testbed.groundtruth.levelset import LevelSet
 from testbed.groundtruth.truth import AnalyticTruth, Truth, TruthContext, TruthRecord, TruthSpec
-from testbed.groundtruth.truth_files import open_truth_file, truth_array
+from testbed.groundtruth.truth_files import TRUTH_PATH, open_truth_file, truth_array
 
 __all__ = ["SPEC", "LevelSetTruth", "LevelsetTruth", "read_levelset"]
 
@@ -89,7 +89,7 @@ def read_levelset(path: str, window: Box) -> LevelSetTruth:
     try:
         levelset = LevelSet(x, y, field)
     except FlowError as err:
-        raise UsageError(f"[truth] {path}: {err}") from None
+        raise DataFileError(f"{path}: {err.reason}", key=TRUTH_PATH) from None
     box = levelset.box
     inner = Box(max(window.xmin, box.xmin), min(window.xmax, box.xmax),
                 max(window.ymin, box.ymin), min(window.ymax, box.ymax))

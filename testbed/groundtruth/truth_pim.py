@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from testbed.errors import UsageError
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth.curves import hausdorff, side_of_polyline
 from testbed.groundtruth.manifold import manifold
@@ -116,7 +115,7 @@ def _build(settings: PimTruth, context: TruthContext) -> ManifoldTruth:
                              settings.horizon, settings.levels, context.flow.domain,
                              context.d_min, settings.accuracy)
     except FlowError as err:
-        raise UsageError(f"{context.source}: [truth] {err}") from None
+        raise FlowError(err.reason, table="truth") from None
 
 
 SPEC = TruthSpec("pim", PimTruth, _build, shared=True)

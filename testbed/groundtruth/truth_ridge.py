@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from testbed.errors import UsageError
 from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth.crest import crest
 from testbed.groundtruth.ftle import Grid, ftle_series
@@ -70,7 +69,7 @@ def _build(settings: FtleRidgeTruth, context: TruthContext) -> RidgeTruth:
                           settings.half_width, settings.every, context.duration,
                           settings.horizon, settings.nodes, context.flow.domain)
     except FlowError as err:
-        raise UsageError(f"{context.source}: [truth] {err}") from None
+        raise FlowError(err.reason, table="truth") from None
 
 
 SPEC = TruthSpec("ftle-ridge", FtleRidgeTruth, _build, shared=True)

@@ -27,7 +27,7 @@ import numpy as np
 
 from robots.drive.msrv1 import MSRV1
 from robots.team.formation import straddler_side
-from testbed.errors import UsageError
+from testbed.errors import StartError
 from testbed.flows.base import Box, Flow
 from testbed.flows.saddle import ARENA
 from testbed.groundtruth.curves import project
@@ -60,7 +60,7 @@ def chain_arcs(centre: float, robots: int, spacing: float) -> np.ndarray:
 def height_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The crossing of the truth's t = 0 boundary with the horizontal line through ``point``
     nearest it, exactly at its height, and the unit normal of the boundary's segment there,
-    turned as the truth's own normal (``anchor``); UsageError when the boundary does not cross
+    turned as the truth's own normal (``anchor``); StartError when the boundary does not cross
     that height."""
     point = np.asarray(point, dtype=float)
     best = None
@@ -74,7 +74,7 @@ def height_anchor(truth: Truth, point: np.ndarray) -> tuple[np.ndarray, np.ndarr
             if best is None or abs(c[0] - point[0]) < abs(best[0][0] - point[0]):
                 best = c, b - a
     if best is None:
-        raise UsageError(f"the start point ({point[0]:g}, {point[1]:g}): the manifold does not "
+        raise StartError(f"the start point ({point[0]:g}, {point[1]:g}): the manifold does not "
                          f"cross the height y = {point[1]:g} at t = 0")
     c, tangent = best
     normal = np.array([tangent[1], -tangent[0]]) / np.linalg.norm(tangent)
@@ -103,7 +103,7 @@ def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float
     if truth.period:
         arcs = arcs % truth.period
     elif arcs.min() < 0 or arcs.max() > lengths[-1]:
-        raise UsageError(f"a chain of {robots} robots at spacing {spacing} does not fit on the "
+        raise StartError(f"a chain of {robots} robots at spacing {spacing} does not fit on the "
                          f"boundary ({lengths[-1]:.4g} long) about {tuple(point)}")
     on_line = np.column_stack([np.interp(arcs, lengths, line[:, 0]),
                                np.interp(arcs, lengths, line[:, 1])])
@@ -156,7 +156,8 @@ def _start_problem(xy: np.ndarray, flow: Flow, bodies: bool) -> str | None:
 
 
 def check_start(scn: Scenario, flow: Flow, xy: np.ndarray) -> None:
-    """Refuse a start that no run could score (module docstring): a UsageError with the reason.
+    """Refuse a start that no run could score (module docstring): a StartError of the start's
+    key with the reason.
     Kinematic robots are points, checked against the ``flow``'s domain and no-go cells only."""
     bodies = BACKENDS.get(scn.backend).bodies
     problem = _start_problem(np.asarray(xy, dtype=float), flow, bodies)
@@ -164,13 +165,12 @@ def check_start(scn: Scenario, flow: Flow, xy: np.ndarray) -> None:
         return
     spec = STARTS.get(scn.start.kind)
     key = f"start.{spec.key}"
-    where = f"{scn.origin(key)}: key '{key}'"
     if not spec.points(scn.start):  # positions as given: no formation to blame
-        raise UsageError(f"{where}: {problem}")
+        raise StartError(problem, key=key)
     team = scn.strategy.team
     spacing = f", start.spacing = {scn.start.spacing:g}" if team.robots > 3 else ""
-    raise UsageError(f"{where}: the start formation does not fit (strategy.d_min = "
-                     f"{team.d_min:g}{spacing}): {problem}")
+    raise StartError(f"the start formation does not fit (strategy.d_min = {team.d_min:g}"
+                     f"{spacing}): {problem}", key=key)
 
 
 @dataclass(frozen=True)
@@ -191,13 +191,12 @@ class StartMove:
 
 
 def start_moves(scn: Scenario, truth: Truth, domain: Box) -> tuple[StartMove, ...]:
-    """Each start point's move onto the truth (none for an explicit start), refused (UsageError
-    naming ``start.points``) when the point lies outside the flow's ``domain``, or in the arena
+    """Each start point's move onto the truth (none for an explicit start), refused (StartError
+    of key ``start.points``) when the point lies outside the flow's ``domain``, or in the arena
     where a robot's body could not stand, or farther than ``FAR`` d_min from its centre."""
     points = STARTS.get(scn.start.kind).points(scn.start)
     if not points:
         return ()
-    where = f"{scn.origin('start.points')}: key 'start.points'"
     bodies = BACKENDS.get(scn.backend).bodies
     d_min = scn.strategy.team.d_min
     moves = []
@@ -205,14 +204,14 @@ def start_moves(scn: Scenario, truth: Truth, domain: Box) -> tuple[StartMove, ..
         at = f"point {k} ({x:.4g}, {y:.4g})"
         problem = _place_problem(at, x, y, domain, bodies)
         if problem is not None:
-            raise UsageError(f"{where}: {problem}")
+            raise StartError(problem, key="start.points")
         centre, _ = chain_anchor(truth, (x, y))
         move = StartMove((float(x), float(y)), (float(centre[0]), float(centre[1])))
         if move.distance > FAR * d_min:
             ux, uy = move.used
-            raise UsageError(f"{where}: {at} is {move.distance:.4g} ({move.distance / d_min:.3g} "
-                             f"d_min) from ({ux:.4g}, {uy:.4g}), where its chain would start on "
-                             f"the truth; allowed at most {FAR:g} d_min = {FAR * d_min:.4g} "
-                             f"(strategy.d_min = {d_min:g})")
+            raise StartError(f"{at} is {move.distance:.4g} ({move.distance / d_min:.3g} d_min) "
+                             f"from ({ux:.4g}, {uy:.4g}), where its chain would start on the "
+                             f"truth; allowed at most {FAR:g} d_min = {FAR * d_min:.4g} "
+                             f"(strategy.d_min = {d_min:g})", key="start.points")
         moves.append(move)
     return tuple(moves)

@@ -19,7 +19,7 @@ from robots.team import TeamStrategy
 from robots.team.decentralized import DecentralizedTeam, StaleHandling
 from robots.trackers import make_team
 from testbed.cameras.localizer_modes import LOCALIZERS
-from testbed.errors import UsageError
+from testbed.errors import StartError, placed
 from testbed.flows.base import Flow, FlowError
 from testbed.groundtruth.truth import Truth, TruthContext
 from testbed.groundtruth.truths import build_truth
@@ -132,12 +132,11 @@ def _simulator(scn: Scenario, flow: Flow, n_robots: int, rng: np.random.Generato
                ) -> Simulator:
     backend = BACKENDS.get(scn.backend)
     return backend.build(getattr(scn, backend.table), flow, n_robots, scn.control_period,
-                         scn.noise.environmental, rng, scn.source)
+                         scn.noise.environmental, rng)
 
 
 def _localizer(scn: Scenario, n_robots: int, rng: np.random.Generator) -> Localizer:
-    return LOCALIZERS.get(scn.localizer.mode).build(scn.localizer, scn.cameras, n_robots, rng,
-                                                    f"{scn.source}: [cameras]")
+    return LOCALIZERS.get(scn.localizer.mode).build(scn.localizer, scn.cameras, n_robots, rng)
 
 
 def scenario_truth(scn: Scenario, flow: Flow) -> Truth:
@@ -146,7 +145,7 @@ def scenario_truth(scn: Scenario, flow: Flow) -> Truth:
     start = STARTS.get(scn.start.kind).trace_point(scn.start)
     inputs = repr((scn.flow, sorted((k, f.sha256) for k, f in scn.data_files.items())))
     return build_truth(scn.truth, TruthContext(flow, scn.flow.slug, start, scn.duration,
-                                               scn.strategy.team.d_min, scn.source, inputs))
+                                               scn.strategy.team.d_min, inputs))
 
 
 def _teams(scn: Scenario, rng: np.random.Generator
@@ -162,8 +161,8 @@ def _teams(scn: Scenario, rng: np.random.Generator
     if scn.radio.perfect:
         return _disabled(scn, [team() for _ in range(n_teams)]), [None] * n_teams
     if getattr(scn.start, "disable", None):
-        raise UsageError(f"scenario {scn.name!r}: key 'start.disable': disabling a robot needs "
-                         "the perfect radio (the default [radio])")
+        raise StartError("disabling a robot needs the perfect radio (the default [radio])",
+                         key="start.disable")
     handling = StaleHandling(scn.radio.coping, scn.radio.hold_after)
     teams = [DecentralizedTeam(team, handling) for _ in range(n_teams)]
     return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
@@ -171,7 +170,7 @@ def _teams(scn: Scenario, rng: np.random.Generator
 
 def _disabled(scn: Scenario, teams: list[TeamStrategy]) -> list[TeamStrategy]:
     """The teams with the robots of ``start.disable`` disabled at their times (``Disabled``);
-    a robot index beyond the teams is a UsageError."""
+    a robot index beyond the teams is a StartError."""
     pairs = getattr(scn.start, "disable", None) or ()
     if not pairs:
         return teams
@@ -179,8 +178,8 @@ def _disabled(scn: Scenario, teams: list[TeamStrategy]) -> list[TeamStrategy]:
     at: list[dict[int, float]] = [{} for _ in teams]
     for robot, t in pairs:
         if not 0 <= robot < n * len(teams):
-            raise UsageError(f"scenario {scn.name!r}: key 'start.disable': robot {robot} is not "
-                             f"one of the {n * len(teams)} robots (0 ... {n * len(teams) - 1})")
+            raise StartError(f"robot {robot} is not one of the {n * len(teams)} robots "
+                             f"(0 ... {n * len(teams) - 1})", key="start.disable")
         at[robot // n][robot % n] = t
     return [Disabled(team, a) if a else team for team, a in zip(teams, at, strict=True)]
 
@@ -193,12 +192,18 @@ def _check_time_span(scn: Scenario, flow: Flow) -> None:
     try:
         flow.velocity(np.array([0.0, scn.duration]), centre)
     except FlowError as err:
-        raise UsageError(f"scenario {scn.name!r}: the run's time [0, {scn.duration:g}] is not "
-                         f"covered by the flow (key 'duration'): {err}") from None
+        raise FlowError(f"the run's time [0, {scn.duration:g}] is not covered by the flow "
+                        f"(key 'duration'): {err}", where=scn.origin("duration")) from None
 
 
 def build_world(scn: Scenario) -> World:
-    """The world of ``scn``, to be used as a context manager (module docstring)."""
+    """The world of ``scn``, to be used as a context manager (module docstring). A component's
+    bad input is placed where its key came from (docs/design.md "Errors")."""
+    with placed(scn.origin):
+        return _assembled(scn)
+
+
+def _assembled(scn: Scenario) -> World:
     flow = build_flow(scn)
     _check_time_span(scn, flow)
     streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in

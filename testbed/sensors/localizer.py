@@ -115,9 +115,9 @@ class TruthLocalizer(Localizer):
 
 @dataclass(frozen=True)
 class LocalizerSpec(Spec):
-    """A localizer mode: ``build(settings, cameras, n_robots, rng, where)`` makes its
-    ``Localizer`` (``cameras``: the ``[cameras]`` settings, None where the mode reads none;
-    ``where`` names the scenario's ``[cameras]`` in errors). ``cameras``: the mode reads
+    """A localizer mode: ``build(settings, cameras, n_robots, rng)`` makes its ``Localizer``
+    (``cameras``: the ``[cameras]`` settings, None where the mode reads none), its bad input an
+    ``InputError`` of the key to blame (docs/design.md "Errors"). ``cameras``: the mode reads
     ``[cameras]``; ``renderer``: for a mode that renders frames, ``renderer(setup, n_robots,
     rng)`` makes its renderer, imported only then."""
 
@@ -127,7 +127,7 @@ class LocalizerSpec(Spec):
 
 
 def _truth_localizer(settings: TruthLocalizerSettings, cameras: None, n_robots: int,
-                     rng: np.random.Generator, where: str) -> TruthLocalizer:
+                     rng: np.random.Generator) -> TruthLocalizer:
     return TruthLocalizer(settings.position_sigma, settings.heading_sigma, settings.latency,
                           settings.dropout, settings.lost_after, rng)
 

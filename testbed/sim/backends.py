@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from testbed.errors import UsageError
+from testbed.errors import InputError
 from testbed.flows.base import Flow
 from testbed.registry import Registry, Spec
 from testbed.sim.base import Simulator
@@ -22,9 +22,10 @@ __all__ = ["BACKENDS", "BackendSpec"]
 
 @dataclass(frozen=True)
 class BackendSpec(Spec):
-    """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng,
-    where)`` makes its simulator (``environmental``: the noise intensity; ``where`` names the
-    scenario in errors); ``table``: the scenario table of its ``settings``. Capabilities:
+    """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng)`` makes
+    its simulator (``environmental``: the noise intensity; bad input: an ``InputError`` of the
+    key to blame, docs/design.md "Errors"); ``table``: the scenario table of its ``settings``.
+    Capabilities:
     ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
     robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
     (``testbed.run.batch``); ``environmental_noise``, it moves the robots by the
@@ -38,14 +39,14 @@ class BackendSpec(Spec):
 
 
 def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_period: float,
-               environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+               environmental: float, rng: np.random.Generator) -> Simulator:
     from testbed.sim.kinematic import KinematicSimulator
 
     return KinematicSimulator(flow, control_period, settings.rk4_step, environmental, rng)
 
 
 def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period: float,
-              environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+              environmental: float, rng: np.random.Generator) -> Simulator:
     from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
 
     try:
@@ -53,8 +54,10 @@ def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period
                                  physics_rate=settings.physics_rate,
                                  drive_rate=settings.drive_rate,
                                  solver_iterations=settings.solver_iterations, gui=settings.gui)
+    except InputError:
+        raise
     except ValueError as err:
-        raise UsageError(f"{where}: [arena] {err}") from None
+        raise InputError(str(err), table="arena") from None
 
 
 BACKENDS: Registry[BackendSpec] = Registry("backend", "lcs_testbed.backends", BackendSpec)

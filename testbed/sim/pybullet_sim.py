@@ -39,7 +39,7 @@ from testbed.arena.assets import (
 )
 from testbed.arena.quiet_import import pybullet as p
 from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
-from testbed.errors import UsageError
+from testbed.errors import InputError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
 from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
@@ -69,17 +69,22 @@ def _release(client: int, scratch: ScratchDir) -> None:
     scratch.close()
 
 
+GUI = "arena.gui"
+"""The key that asks for a window."""
+
+
 def _connect(gui: bool) -> int:
     if not gui:
         return p.connect(p.DIRECT)
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise UsageError("gui = true needs a display (DISPLAY is not set); use gui = false")
+        raise InputError("gui = true needs a display (DISPLAY is not set); use gui = false",
+                         key=GUI)
     try:
         client = p.connect(p.GUI)
     except p.error as err:
-        raise UsageError(f"gui = true: PyBullet could not open a window ({err})") from err
+        raise InputError(f"PyBullet could not open a window ({err})", key=GUI) from err
     if client < 0:
-        raise UsageError("gui = true: PyBullet could not open a window")
+        raise InputError("PyBullet could not open a window", key=GUI)
     return client
 
 

@@ -2,10 +2,13 @@
 
 from testbed.cameras.config import CameraSetup, camera_setup
 from testbed.cameras.settings import CameraSettings
+from testbed.errors import placed
 from testbed.validation import Origins, build
 
 
 def setup_of(table: dict, source: str) -> CameraSetup:
     """``table`` validated as the ``[cameras]`` table of file ``source``, then laid out."""
-    settings = build(CameraSettings, table, "cameras", Origins(source))
-    return camera_setup(settings, where=f"{source}: [cameras]")
+    origins = Origins(source)
+    settings = build(CameraSettings, table, "cameras", origins)
+    with placed(origins.of):
+        return camera_setup(settings)
