@@ -166,7 +166,7 @@ def _not_a_directory(out: Path) -> None:
 
 def _exists(out: Path) -> OutputError:
     return OutputError(f"{out} already exists (use --force to replace a directory the testbed "
-                      "wrote)")
+                       "wrote)")
 
 
 def _protected(out: Path) -> bool:
@@ -188,18 +188,18 @@ def _replaceable(out: Path, force: bool) -> bool:
         raise _exists(out)
     if _protected(out):
         raise OutputError(f"--force: refusing to replace {out}: it is the current directory, the "
-                         "home directory or a parent of one")
+                          "home directory or a parent of one")
     if not (out / MARKER).is_file():
         raise OutputError(f"--force: refusing to replace {out}: the testbed did not write it (it "
-                         f"has no {MARKER} file)")
+                          f"has no {MARKER} file)")
     files = (_marker(out) or {}).get("files")
     if not isinstance(files, list):
         raise OutputError(f"--force: refusing to replace {out}: its {MARKER} lists no files (an "
-                         "older testbed's, or one still being written); remove it by hand")
+                          "older testbed's, or one still being written); remove it by hand")
     foreign = next((f for f in _entries(out) if f not in files), None)
     if foreign is not None:
         raise OutputError(f"--force: refusing to replace {out}: the testbed did not write "
-                         f"{out / foreign}; move it out first")
+                          f"{out / foreign}; move it out first")
     return True
 
 
@@ -305,14 +305,14 @@ def open_directory(out: Path, resume: bool = False) -> bool:
     if resume and os.path.lexists(out):
         if not (out / MARKER).is_file():
             raise OutputError(f"--resume: {out} was not written by the testbed (it has no "
-                             f"{MARKER} file)")
+                              f"{MARKER} file)")
         return False
     with held():  # never a directory without its marker
         try:
             _mkdir(out)
         except FileExistsError:
             raise OutputError(f"{out} already exists: use --resume to finish the study it holds, "
-                             "or another --out") from None
+                              "or another --out") from None
         _mark(out)
     return True
 
