@@ -224,13 +224,14 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
 
 def write_video(path: Path, series: dict, roles: Sequence[str], truth: TruthRecord, *,
                 flow: Flow, units: Units, control_period: float, cameras: CameraSettings | None,
-                seed: int, where: str, view: str = "auto", progress: bool = False) -> Path:
+                seed: int, view: str = "auto", progress: bool = False) -> Path:
     """Write ``path`` (H.264 MP4, one frame per recorded ``control_period``) of the run
     ``series`` in ``flow`` (its axes in ``units``), whose robots have the ``roles``
     (``TeamStrategy.roles``, as ``summary.json`` lists them) that colour them, over the
     ``truth`` the run recorded. ``cameras``: the run's ``[cameras]`` settings, None where its
     localizer read none; the mosaic draws their network (the default grid when None) with
-    sensor noise of ``seed``, its errors start with ``where``. ``view``: "mosaic" (the
+    sensor noise of ``seed`` (a bad network is a CameraError of its ``cameras`` key, which the
+    caller places, docs/design.md "Errors"). ``view``: "mosaic" (the
     cameras), "topdown" (a map), or "auto" (the mosaic when the run was localized by
     cameras)."""
     if view not in VIEWS:
@@ -242,7 +243,7 @@ def write_video(path: Path, series: dict, roles: Sequence[str], truth: TruthReco
         from testbed.cameras import camera_setup, make_renderer
         from testbed.cameras.detect import MarkerDetector
 
-        setup = camera_setup(cameras, where=where)
+        setup = camera_setup(cameras)
         n = series["true_xy"].shape[1]
         renderer = make_renderer("planar", setup, n, np.random.default_rng(seed))
         detector = MarkerDetector(n)

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from testbed.errors import placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.truth import TruthRecord
@@ -147,10 +148,12 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
 def write_run_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
                     truth: TruthRecord, view: str = "auto", progress: bool = False) -> Path:
     """``testbed.figures.video.write_video`` of a run of ``scn``: its flow, units, control
-    period, cameras and seed (docs/cameras.md "Frames and video")."""
+    period, cameras and seed (docs/cameras.md "Frames and video"), its errors placed where
+    their keys came from (docs/design.md "Errors")."""
     from testbed.figures.video import write_video  # cv2 only when asked for
 
-    return write_video(path, series, roles, truth, flow=build_flow(scn),
-                       units=flow_settings_units(scn.flow), control_period=scn.control_period,
-                       cameras=scn.cameras, seed=scn.seed, where=f"{scn.source}: [cameras]",
-                       view=view, progress=progress)
+    with placed(scn.origin):
+        return write_video(path, series, roles, truth, flow=build_flow(scn),
+                           units=flow_settings_units(scn.flow),
+                           control_period=scn.control_period, cameras=scn.cameras,
+                           seed=scn.seed, view=view, progress=progress)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from testbed.errors import UsageError
+from testbed.errors import InputError
 from testbed.flows.base import Flow
 from testbed.registry import Registry, Spec
 from testbed.sim.base import Simulator
@@ -22,10 +22,10 @@ __all__ = ["BACKENDS", "BackendSpec"]
 
 @dataclass(frozen=True)
 class BackendSpec(Spec):
-    """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng,
-    where)`` makes its simulator (``environmental``: the noise intensity; ``where`` names the
-    scenario in errors); ``table``: the scenario table of its ``settings``, whose
-    ``period_problem(control_period)`` says, at load, what in them does not fit the control
+    """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng)`` makes
+    its simulator (``environmental``: the noise intensity; bad input: an ``InputError`` of the
+    key to blame, docs/design.md "Errors"); ``table``: the scenario table of its ``settings``,
+    whose ``period_problem(control_period)`` says, at load, what in them does not fit the control
     period (``testbed.sim.settings``). Capabilities:
     ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
     robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
@@ -40,7 +40,7 @@ class BackendSpec(Spec):
 
 
 def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_period: float,
-               environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+               environmental: float, rng: np.random.Generator) -> Simulator:
     from testbed.sim.kinematic import KinematicSimulator
 
     return KinematicSimulator(flow, settings, control_period=control_period,
@@ -48,13 +48,15 @@ def _kinematic(settings: KinematicSettings, flow: Flow, n_robots: int, control_p
 
 
 def _pybullet(settings: ArenaSettings, flow: Flow, n_robots: int, control_period: float,
-              environmental: float, rng: np.random.Generator, where: str) -> Simulator:
+              environmental: float, rng: np.random.Generator) -> Simulator:
     from testbed.sim.pybullet_sim import PyBulletSimulator  # pybullet only when asked for
 
     try:
         return PyBulletSimulator(flow, n_robots, settings, control_period=control_period)
+    except InputError:
+        raise
     except ValueError as err:
-        raise UsageError(f"{where}: [arena] {err}") from None
+        raise InputError(str(err), table="arena") from None
 
 
 BACKENDS: Registry[BackendSpec] = Registry("backend", "lcs_testbed.backends", BackendSpec)
