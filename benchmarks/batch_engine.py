@@ -36,7 +36,7 @@ from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import build_flow, load_scenario
 from testbed.sim.settings import substeps
-from testbed.studies.cases import load_suite
+from testbed.studies.case_generator import load_suite
 
 GOAL = 3e6
 ANCHOR = 3.1e4

@@ -1,8 +1,8 @@
 """The ``testbed`` console script (also ``python -m testbed``).
 
-At its top this module imports only the standard library and ``testbed.signals``: ``main``
+At its top this module imports only the standard library and ``testbed.os_signals``: ``main``
 installs the signal handling before it imports the commands, so that a Ctrl-C while they are
-still importing is one line and exit 130 like a later one (``testbed.signals``).
+still importing is one line and exit 130 like a later one (``testbed.os_signals``).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import importlib
 import signal
 import sys
 
-from testbed.signals import Interrupted, interruptible
+from testbed.os_signals import Interrupted, interruptible
 
 COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "report",
                    "assets")
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Bad input or an operating-system error (a full disk): one line and
     exit 2. SIGINT or SIGTERM, from the first import of a command on: one line and exit 130
     or 143. Either way every output in progress removed its temporary files first
-    (``testbed.run.recorder``, ``testbed.signals``)."""
+    (``testbed.run.recorder``, ``testbed.os_signals``)."""
     command = "testbed"
     with interruptible():
         try:

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from robots.team.batching import in_groups
 from robots.team.formation import Formation, chain
-from robots.team.grouping import in_groups
 from robots.team.settings import TeamSettings
 
 __all__ = ["Mode", "TeamObservation", "TeamCommand", "TeamStrategy", "step_teams"]

@@ -20,7 +20,7 @@ import numpy as np
 
 from robots.estimators.flow_fit import AffineFlow, fit_affine
 from robots.estimators.history import SampleHistory
-from robots.team.grouping import in_groups
+from robots.team.batching import in_groups
 from robots.team.settings import TeamSettings
 
 __all__ = ["TripleSamples", "TripleView", "TrackerCommand", "Tracker", "TrackerSpec",

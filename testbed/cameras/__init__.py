@@ -1,11 +1,11 @@
 """The overhead camera network and the marker localizer (docs/cameras.md).
 
 - ``model``: pinhole cameras with radial distortion, the network and its coverage;
-- ``config``: the scenario's ``[cameras]`` table, validated into a ``CameraSetup``;
+- ``layout``: the scenario's ``[cameras]`` table, validated into a ``CameraSetup``;
 - ``markers``: the ArUco markers on the robots' plates and the pose they encode;
 - ``render``, ``planar``, ``bullet``: frames drawn by homographies or by PyBullet;
 - ``detect``: ArUco detection, pose recovery and fusion;
-- ``localizer``, ``build``: the camera localizer and its factory;
+- ``localizer``, ``mode_localizer``: the camera localizer and its factory;
 - ``localizer_modes``: the localizer modes by name (docs/design.md "Registries").
 """
 
@@ -15,9 +15,9 @@ _EXPORTS = {
     "LOCALIZERS": "testbed.cameras.localizer_modes",
     "camera_modes": "testbed.cameras.localizer_modes",
     "rendered_modes": "testbed.cameras.localizer_modes",
-    "make_camera_localizer": "testbed.cameras.build",
+    "make_camera_localizer": "testbed.cameras.mode_localizer",
     "make_renderer": "testbed.cameras.localizer_modes",
-    "CameraSetup": "testbed.cameras.config", "camera_setup": "testbed.cameras.config",
+    "CameraSetup": "testbed.cameras.layout", "camera_setup": "testbed.cameras.layout",
     "CameraSettings": "testbed.cameras.settings",
     "CameraUnitSettings": "testbed.cameras.settings",
     "AnalyticSource": "testbed.cameras.localizer", "CameraLocalizer": "testbed.cameras.localizer",

@@ -25,7 +25,7 @@ from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import ScratchDir, robot_urdf_file, shipped_assets
 from testbed.arena.quiet_import import pybullet as p
 from testbed.arena.world import ArenaSpec, build_arena
-from testbed.cameras.config import ARENA, ROBOT, CameraSetup
+from testbed.cameras.layout import ARENA, ROBOT, CameraSetup
 from testbed.cameras.markers import (
     MAX_MARKERS,
     QUAD_FILE,

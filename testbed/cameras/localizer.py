@@ -22,8 +22,8 @@ from collections import deque
 
 import numpy as np
 
-from testbed.cameras.config import CameraSetup
 from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
+from testbed.cameras.layout import CameraSetup
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.render import Renderer
 from testbed.sensors.localizer import CameraLocalizerSettings, Localizer, LocalizerReading

@@ -36,7 +36,7 @@ def _camera_localizer(renderer):
     analytic mode, no image)."""
     def build(settings: CameraLocalizerSettings, cameras: CameraSettings | None, n_robots: int,
               rng: np.random.Generator):
-        from testbed.cameras.build import make_camera_localizer  # cv2 only when asked for
+        from testbed.cameras.mode_localizer import make_camera_localizer  # cv2 only when asked for
 
         return make_camera_localizer(settings, cameras, n_robots, rng, renderer)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from robots.drive.msrv1 import MSRV1
 from testbed.arena.world import ArenaSpec
-from testbed.cameras.config import ARENA, ROBOT, CameraSetup
+from testbed.cameras.layout import ARENA, ROBOT, CameraSetup
 from testbed.cameras.markers import plate_texture
 from testbed.cameras.render import Canvas, Renderer, SensorNoise
 

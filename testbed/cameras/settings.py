@@ -5,7 +5,7 @@ deviation of each detected corner, px), ``noise`` (rendered modes: sensor noise 
 default of every camera), ``min_marker_pixels``. Cameras are either ``[[cameras.units]]`` tables
 or, without units, a grid: ``grid`` [columns along x, rows along y] at ``height`` with
 ``resolution``, each camera centred over its cell, its focal length the longest that keeps its cell
-plus ``overlap`` in view at the marker's height (``testbed.cameras.config``). The grid keys are
+plus ``overlap`` in view at the marker's height (``testbed.cameras.layout``). The grid keys are
 None when not given, so that they can be told apart from a layout of units.
 
 Sizes are bounded so that every frame can be rendered in reasonable time: ``rate`` at most 240 Hz

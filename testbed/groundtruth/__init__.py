@@ -4,13 +4,6 @@ Everything returns plain arrays (or small frozen results holding arrays);
 nothing here is visible to the robots (docs/design.md "The one rule of the layout").
 """
 
-from testbed.groundtruth.curves import (
-    Projection,
-    Segments,
-    distance_to_polyline,
-    project,
-    side_of_polyline,
-)
 from testbed.groundtruth.ftle import Grid, ftle, ftle_from_flow_map, ftle_series
 from testbed.groundtruth.integrate import (
     advect,
@@ -29,6 +22,13 @@ from testbed.groundtruth.pim import (
     manifold_point,
     propagate_triple,
     refine_triple,
+)
+from testbed.groundtruth.polylines import (
+    Projection,
+    Segments,
+    distance_to_polyline,
+    project,
+    side_of_polyline,
 )
 from testbed.groundtruth.ridges import ridges
 

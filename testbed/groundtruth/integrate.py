@@ -50,7 +50,7 @@ from testbed.flows.steppers import (
 )
 from testbed.groundtruth import _kernels
 from testbed.groundtruth._kernels import NO_GO
-from testbed.signals import held
+from testbed.os_signals import held
 
 __all__ = [
     "BOUNDARIES", "ENGINES", "SCHEMES", "advect", "dop853_steps", "escape_times", "flow_rate",
@@ -67,7 +67,7 @@ _WALL_MARGIN = 1e-9
 """Relative to the domain size: particles riding an edge may round off across it."""
 _BATCH_STEPS = 1_000_000
 """Particle-steps per call of a compiled loop (about 0.1 s): each call holds SIGINT and SIGTERM
-back (``testbed.signals.held``: numba calls back into Python, where an interrupt crashed the
+back (``testbed.os_signals.held``: numba calls back into Python, where an interrupt crashed the
 process), so they wait at most one batch."""
 
 

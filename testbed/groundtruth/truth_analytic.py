@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from testbed.flows.base import AnalyticCurve, Box, FlowError
-from testbed.groundtruth.curves import Segments
+from testbed.groundtruth.polylines import Segments
 from testbed.groundtruth.truth import AnalyticTruth, Truth, TruthContext, TruthRecord, TruthSpec
 
 __all__ = ["SPEC", "CurveTruth"]

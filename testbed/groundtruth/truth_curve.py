@@ -10,7 +10,7 @@ import numpy as np
 
 from testbed.errors import DataFileError
 from testbed.flows.base import Box
-from testbed.groundtruth.curves import (
+from testbed.groundtruth.polylines import (
     Projection,
     inside_closed,
     project,

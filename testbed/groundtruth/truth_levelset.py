@@ -9,8 +9,8 @@ import numpy as np
 
 from testbed.errors import DataFileError
 from testbed.flows.base import Box, FlowError
-from testbed.groundtruth.curves import Segments, project
 from testbed.groundtruth.levelset import LevelSet
+from testbed.groundtruth.polylines import Segments, project
 from testbed.groundtruth.truth import AnalyticTruth, Truth, TruthContext, TruthRecord, TruthSpec
 from testbed.groundtruth.truth_files import TRUTH_PATH, open_truth_file, truth_array
 

@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from testbed.flows.base import Box, Flow, FlowError
-from testbed.groundtruth.curves import hausdorff, side_of_polyline
 from testbed.groundtruth.manifold import manifold
 from testbed.groundtruth.pim import PimError
+from testbed.groundtruth.polylines import hausdorff, side_of_polyline
 from testbed.groundtruth.truth import TracedTruth, TruthContext, TruthSpec
 from testbed.groundtruth.truth_curve import PolylineTruth, _common_vertices, _right_normal
 

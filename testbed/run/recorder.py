@@ -40,7 +40,7 @@ import tomli_w
 
 from testbed import __version__
 from testbed.errors import OutputError
-from testbed.signals import held
+from testbed.os_signals import held
 
 __all__ = ["MARKER", "atomic_directory", "atomic_file", "unique_directory", "open_directory",
            "follow_umask", "write_series", "write_csv", "write_json", "write_toml"]
@@ -262,7 +262,7 @@ def atomic_directory(out: Path, force: bool = False) -> Iterator[Path]:
                 raise _exists(out)  # it appeared while the block ran
             os.replace(tmp, out)
             done = True
-    finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
+    finally:  # on any exception, KeyboardInterrupt and testbed.os_signals.Interrupted included
         with held():
             if not done and old is not None and not os.path.lexists(out):
                 os.replace(old, out)  # put back what was to be replaced
@@ -346,7 +346,7 @@ def atomic_file(out: Path, mine: Callable[[Path], bool] | None = None) -> Iterat
         with held():
             os.replace(tmp, out)
             _record(out)
-    finally:  # on any exception, KeyboardInterrupt and testbed.signals.Interrupted included
+    finally:  # on any exception, KeyboardInterrupt and testbed.os_signals.Interrupted included
         with held():
             if tmp is not None and tmp.exists():
                 tmp.unlink()

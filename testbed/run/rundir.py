@@ -17,8 +17,8 @@ from testbed.errors import placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.truth import TruthRecord
-from testbed.run.disable import scored_triples
 from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
+from testbed.run.robot_loss import scored_triples
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
 from testbed.scoring.map_metrics import map_metrics

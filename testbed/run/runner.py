@@ -6,7 +6,7 @@ one) carries each robot's samples to its teammates, each team's strategy turns
 what its robots know into (V, theta) commands, the simulator advances one
 period holding them, and everything is recorded. Faults (each episode's onset)
 end nothing except a robot leaving the flow's domain (one not disabled by then,
-``testbed.run.disable``), which ends the run as
+``testbed.run.robot_loss``), which ends the run as
 ``diverged``, or as ``reached_edge`` when the team followed the truth to where
 it meets the domain's boundary (``testbed.scoring.verdict``): the manifold ends there, and
 so does the task.

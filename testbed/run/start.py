@@ -30,7 +30,7 @@ from robots.team.formation import straddler_side
 from testbed.errors import StartError
 from testbed.flows.base import Box, Flow
 from testbed.flows.saddle import ARENA
-from testbed.groundtruth.curves import project
+from testbed.groundtruth.polylines import project
 from testbed.groundtruth.truth import Truth
 from testbed.groundtruth.truth_pim import ManifoldTruth
 from testbed.settings.scenario import Scenario

@@ -23,7 +23,7 @@ from testbed.errors import StartError, placed
 from testbed.flows.base import Flow, FlowError
 from testbed.groundtruth.truth import Truth, TruthContext
 from testbed.groundtruth.truths import build_truth
-from testbed.run.disable import Disabled
+from testbed.run.robot_loss import Disabled
 from testbed.run.start import StartMove, chain_positions, check_start, start_moves
 from testbed.sensors.localizer import Localizer
 from testbed.sensors.probe import FlowProbe
@@ -94,7 +94,7 @@ class World:
     @property
     def disabled_at(self) -> np.ndarray:
         """(N,) the time each robot is disabled (``start.disable``), inf for the others: from
-        then on it is out of its chain (``testbed.run.disable``)."""
+        then on it is out of its chain (``testbed.run.robot_loss``)."""
         at = np.full(len(self.initial_poses), np.inf)
         for robot, t in getattr(self.scenario.start, "disable", None) or ():
             at[robot] = t

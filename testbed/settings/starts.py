@@ -26,7 +26,7 @@ class Assumption1Start:
     nearest the point, its trackers ``spacing`` apart along the truth and its straddlers at d_min
     on either side along the normal (paper Assumption 1, ``testbed.run.start``). ``disable``:
     [robot, t] pairs, robots (indices over all teams) whose motors and radio die at time t: the
-    robot drifts and its chain re-forms without it (``testbed.run.disable``)."""
+    robot drifts and its chain re-forms without it (``testbed.run.robot_loss``)."""
 
     kind: str = "assumption1"
     points: tuple[tuple[float, float], ...] = ()

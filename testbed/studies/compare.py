@@ -42,7 +42,7 @@ from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
-from testbed.studies.cases import SPLITS, Case, Suite, load_suite
+from testbed.studies.case_generator import SPLITS, Case, Suite, load_suite
 from testbed.studies.interrupts import interrupt_first
 from testbed.studies.intervals import CONFIDENCE, half_width, interval_cell
 from testbed.studies.sweep import run_sweep
@@ -110,7 +110,7 @@ SUITE_NAMES = (*SUITES, *SPLITS)
 
 def find_suite(name: str) -> Suite:
     """The suite called ``name`` (one of SUITE_NAMES); a generated split is read from its
-    committed file (``testbed.studies.cases.load_suite``). KeyError for another name."""
+    committed file (``testbed.studies.case_generator.load_suite``). KeyError for another name."""
     if name in SUITES:
         return SUITES[name]
     if name in SPLITS:

@@ -11,7 +11,7 @@ import pytest
 
 from robots.estimators.history import SampleHistory
 from robots.team import TeamObservation, TeamSettings, step_teams
-from robots.team.grouping import in_groups
+from robots.team.batching import in_groups
 from robots.team.tracker import TripleSamples, TripleView, command_trackers
 from robots.trackers import TRACKERS, make_team
 from robots.trackers.paper import PaperSettings, PaperTracker

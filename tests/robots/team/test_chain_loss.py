@@ -14,8 +14,8 @@ from robots.team.formation import chain, chain_over, reformed, straddler_side
 from robots.team.settings import TeamSettings
 from robots.trackers import make_team
 from testbed.cli import main
-from testbed.groundtruth.curves import project
-from testbed.run.disable import Disabled, scored_triples
+from testbed.groundtruth.polylines import project
+from testbed.run.robot_loss import Disabled, scored_triples
 from testbed.run.rundir import execute
 from testbed.run.world import build_world
 from testbed.scoring.metrics import compute_metrics, valid_samples

@@ -21,7 +21,7 @@ import pytest
 from robots.drive.msrv1 import MSRV1
 from testbed.arena.assets import URDF_FILE, ScratchDir, robot_urdf_file, shipped_assets
 from testbed.cameras.bullet import SHIPPED_MARKER, PyBulletRenderer, marker_files
-from testbed.cameras.config import CameraSetup
+from testbed.cameras.layout import CameraSetup
 from testbed.cameras.markers import MAX_MARKERS, QUAD_FILE, MarkerSpec, dictionary, texture_file
 from testbed.cameras.model import Camera, CameraNetwork
 from testbed.cli import main

@@ -1,6 +1,6 @@
 """A camera network from a raw ``[cameras]`` table, as a scenario file would give it."""
 
-from testbed.cameras.config import CameraSetup, camera_setup
+from testbed.cameras.layout import CameraSetup, camera_setup
 from testbed.cameras.settings import CameraSettings
 from testbed.errors import placed
 from testbed.validation import Origins, build

@@ -338,7 +338,7 @@ def test_side_of_a_closed_counter_clockwise_square():
 
 @pytest.mark.parametrize("extend", [True, False])
 def test_a_moving_truth_scores_all_times_at_once_as_time_by_time(extend):
-    from testbed.groundtruth.curves import project, side_of_polyline
+    from testbed.groundtruth.polylines import project, side_of_polyline
     from testbed.groundtruth.truth_curve import PolylineTruth
 
     rng = np.random.default_rng(3)

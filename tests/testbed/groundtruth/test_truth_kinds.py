@@ -17,8 +17,8 @@ from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.flows import make_flow
 from testbed.flows.base import Box
-from testbed.groundtruth.curves import hausdorff, project
 from testbed.groundtruth.manifold import manifold
+from testbed.groundtruth.polylines import hausdorff, project
 from testbed.groundtruth.truth_analytic import CurveTruth
 from testbed.groundtruth.truth_curve import PolylineTruth, read_curve
 from testbed.groundtruth.truth_pim import ManifoldTruth

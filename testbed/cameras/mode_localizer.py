@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from testbed.cameras.config import CameraSetup, camera_setup
+from testbed.cameras.layout import CameraSetup, camera_setup
 from testbed.cameras.localizer import AnalyticSource, CameraLocalizer, RenderedSource
 from testbed.cameras.markers import MAX_MARKERS
 from testbed.cameras.model import CameraError

@@ -1,4 +1,4 @@
-"""The held-out protocol's generated cases (testbed.studies.cases, docs/trackers.md "The
+"""The held-out protocol's generated cases (testbed.studies.case_generator, docs/trackers.md "The
 comparison protocol"): deterministic, inside the arena, committed as generated, disjoint splits
 that set no strategy parameter."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from testbed.settings.scenario import load_scenario, resolved_table
-from testbed.studies.cases import (
+from testbed.studies.case_generator import (
     SPLITS,
     STRATEGY_KEYS_ALLOWED,
     SUITE_DIR,

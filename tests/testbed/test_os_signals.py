@@ -1,5 +1,5 @@
 """SIGINT and SIGTERM: exit 130 / 143 with one line, no traceback, no temporary folder or partial
-file (testbed.signals, the recorder's clean-up); the compiled loops in batches, bit for bit."""
+file (testbed.os_signals, the recorder's clean-up); the compiled loops in batches, bit for bit."""
 
 import ctypes
 import os
@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from testbed import signals
+from testbed import os_signals
 from testbed.errors import UsageError
 from testbed.flows import Box, make_flow
 from testbed.groundtruth import Grid, escape_times, ftle, integrate
+from testbed.os_signals import Interrupted, held, interruptible
 from testbed.run.recorder import atomic_directory, atomic_file, unique_directory
-from testbed.signals import Interrupted, held, interruptible
 
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
 
@@ -46,7 +46,7 @@ def test_batches_cover_every_particle_once_in_order():
     assert integrate._batches(0, 10) == []
 
 
-# --- testbed.signals in this process -----------------------------------------------------------
+# --- testbed.os_signals in this process --------------------------------------------------------
 
 
 @pytest.mark.parametrize("sig", SIGNALS)
@@ -115,7 +115,7 @@ def test_a_signal_inside_the_jit_compilers_ctypes_callback_comes_again(capfd):
     with interruptible(), pytest.raises(Interrupted) as caught:
         callback()
         reached.append("after the callback")
-        time.sleep(20 * signals.REDELIVERY_DELAY)
+        time.sleep(20 * os_signals.REDELIVERY_DELAY)
         reached.append("after the wait")
     assert reached == ["after the callback"] and caught.value.signum == signal.SIGTERM
     assert capfd.readouterr().err == ""  # nothing dropped by ctypes
