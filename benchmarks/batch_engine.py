@@ -147,7 +147,7 @@ def shared_truth(seeds: int = 4) -> tuple[float, float]:
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     scn = load_scenario("star")
-    evaluations = 4 * substeps(scn.control_period, scn.kinematic.rk4_step) + 1
+    evaluations = 4 * substeps(scn.control_period, scn.backend_settings.rk4_step) + 1
     cost = evaluation_cost()  # CPU-bound and short: the best of a few takes the load out
     cost = min([cost] + [evaluation_cost() for _ in range(4)])
     limit = 1.0 / (evaluations * cost)

@@ -130,7 +130,7 @@ def initial_poses(scn: Scenario, truth: Truth, flow: Flow, robots: int) -> np.nd
 def _simulator(scn: Scenario, flow: Flow, n_robots: int, rng: np.random.Generator
                ) -> Simulator:
     backend = BACKENDS.get(scn.backend)
-    return backend.build(getattr(scn, backend.table), flow, n_robots, scn.control_period,
+    return backend.build(scn.backend_settings, flow, n_robots, scn.control_period,
                          scn.noise.environmental, rng)
 
 

@@ -30,6 +30,7 @@ import hashlib
 import json
 import math
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -49,7 +50,6 @@ from testbed.sensors.localizer import CameraLocalizerSettings
 from testbed.sensors.radio import RadioSpec
 from testbed.settings.starts import STARTS, ExplicitStart
 from testbed.sim.backends import BACKENDS
-from testbed.sim.settings import ArenaSettings, KinematicSettings
 from testbed.validation import (
     Origins,
     build,
@@ -166,8 +166,9 @@ class Scenario:
     localizer: CameraLocalizerSettings
     radio: RadioSpec
     cameras: CameraSettings | None = None
-    arena: ArenaSettings | None = None
-    kinematic: KinematicSettings | None = None
+    backend_settings: Any = None
+    """The settings of the chosen backend, read from the table its spec names
+    (``BackendSpec.table``, docs/design.md "Registries")."""
     source: str = ""
     dropped: dict[str, Any] = field(default_factory=dict)
     data_files: dict[str, DataFile] = field(default_factory=dict)
@@ -182,8 +183,18 @@ class Scenario:
         return self.origins.of(key) if self.origins is not None else self.source
 
 
-TABLES = ("flow", "truth", "strategy", "start", "noise", "localizer", "cameras", "radio",
-          "arena", "kinematic")
+TABLES = ("flow", "truth", "strategy", "start", "noise", "localizer", "cameras", "radio")
+"""The tables of the components every backend has; each backend adds its own (``tables``)."""
+
+
+def tables(names: Iterable[str] = ()) -> tuple[str, ...]:
+    """``TABLES``, then every backend's table (``BackendSpec.table``) in name order: those of
+    the backends registered so far, and of the plug-ins too, imported, only where ``names``
+    holds a table that none of these is (docs/design.md "Registries")."""
+    known = (*TABLES, *sorted(spec.table for spec in BACKENDS.loaded()))
+    if all(name in known for name in names):
+        return known
+    return (*TABLES, *sorted(spec.table for spec in BACKENDS.specs()))
 
 
 # --- reading, overriding ---------------------------------------------------------------------
@@ -452,9 +463,9 @@ def _check_records(data: dict, origins: Origins) -> None:
             raise refuse(name, "it must be a table")
     for key in data.get("dropped", {}):
         table, _, leaf = key.partition(".")
-        if table not in TABLES or not leaf or "." in leaf:
+        if table not in tables([table]) or not leaf or "." in leaf:
             raise refuse(f"dropped.{key}", "[dropped] holds \"TABLE.KEY\" keys, TABLE one of "
-                         f"{', '.join(TABLES)}")
+                         f"{', '.join(tables())}")
     for key, value in data.get("provenance", {}).items():
         full = f"provenance.{key}"
         if key == "data":
@@ -503,13 +514,13 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
     origins = origins or Origins(source)
     reader = _Reader(data, origins)
     top_keys = fields_of(Top)
-    known = [*top_keys, *TABLES, *RECORDS]
+    backend = BACKENDS.get(reader.choice("", "backend", BACKENDS.names(), "kinematic"))
+    known = [*top_keys, *tables(k for k in data if k not in (*top_keys, *RECORDS)), *RECORDS]
     for key in data:
         if key not in known:
             raise UsageError(f"{origins.of(key)}: key '{key}' is not a setting; allowed keys "
                              f"at the top level: {', '.join(known)}{did_you_mean(key, known)}")
     _check_records(data, origins)
-    backend = BACKENDS.get(reader.choice("", "backend", BACKENDS.names(), "kinematic"))
     top = build(Top, {k: data[k] for k in top_keys if k in data}, "", origins)
     localizer = reader.variant("localizer", "mode", LOCALIZERS, "truth")
     camera_modes = [spec.name for spec in LOCALIZERS.loaded() if spec.cameras]
@@ -518,10 +529,12 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
                               f"({', '.join(camera_modes)}); localizer.mode is "
                               f"{localizer.mode!r}")
     backend_note = f"; backend is {top.backend!r}"
-    tables = {spec.table: reader.optional(spec.table, spec.settings, spec is backend, "backend",
-                                          f"by backend {spec.name!r}" + backend_note)
-              for spec in BACKENDS.loaded()}
-    problem = tables[backend.table].period_problem(top.control_period)
+    backend_tables = {spec.table: reader.optional(spec.table, spec.settings, spec is backend,
+                                                  "backend", f"by backend {spec.name!r}"
+                                                  + backend_note)
+                      for spec in BACKENDS.loaded()}
+    backend_settings = backend_tables[backend.table]
+    problem = backend_settings.period_problem(top.control_period)
     if problem is not None:
         key = f"{backend.table}.{problem[0]}"
         raise UsageError(f"{origins.of(key)}: key '{key}' {problem[1]} (control_period = "
@@ -551,8 +564,7 @@ def parse_scenario(data: dict, source: str, origins: Origins | None = None) -> S
         truth=reader.variant("truth", "kind", TRUTHS, "analytic"),
         strategy=strategy, start=start, noise=noise, localizer=localizer,
         radio=build(RadioSpec, reader.table("radio"), "radio", origins),
-        cameras=cameras, arena=tables.get("arena"), kinematic=tables.get("kinematic"),
-        source=source,
+        cameras=cameras, backend_settings=backend_settings, source=source,
         dropped=reader.dropped, data_files=reader.data_files, origins=origins,
     )
 
@@ -597,9 +609,9 @@ def resolved_table(scn: Scenario, provenance: dict) -> dict:
         "start": _plain(scn.start), "noise": _plain(scn.noise),
         "localizer": _plain(scn.localizer), "radio": _plain(scn.radio),
     }
-    for name in ("cameras", "arena", "kinematic"):
-        if getattr(scn, name) is not None:
-            table[name] = _plain(getattr(scn, name))
+    if scn.cameras is not None:
+        table["cameras"] = _plain(scn.cameras)
+    table[BACKENDS.get(scn.backend).table] = _plain(scn.backend_settings)
     if scn.dropped:
         table["dropped"] = dict(scn.dropped)
     table["provenance"] = dict(provenance)

@@ -1,6 +1,7 @@
 """The JSON Schema of scenario files (``testbed check --schema``), made from the same settings
 models that validate them (``testbed.settings.scenario``, ``testbed.validation``): one variant
-per flow, tracker, truth kind, start kind and localizer mode."""
+per flow, tracker, truth kind, start kind and localizer mode, and one table per backend
+(docs/design.md "Registries")."""
 
 from __future__ import annotations
 
@@ -20,7 +21,6 @@ from testbed.sensors.radio import RadioSpec
 from testbed.settings.scenario import NoiseSettings, Top
 from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
-from testbed.sim.settings import ArenaSettings, KinematicSettings
 from testbed.validation import settings_model
 
 __all__ = ["scenario_schema"]
@@ -72,8 +72,8 @@ def scenario_schema() -> dict:
         localizer=(_variants(LOCALIZERS, "mode", "truth"), None),
         cameras=(settings_model(CameraSettings), None),
         radio=(settings_model(RadioSpec), None),
-        arena=(settings_model(ArenaSettings), None),
-        kinematic=(settings_model(KinematicSettings), None),
+        **{spec.table: (settings_model(spec.settings), None)
+           for spec in sorted(BACKENDS.specs(), key=lambda spec: spec.table)},
         provenance=(dict[str, Any], None),
         dropped=(dict[str, Any], None),
     )

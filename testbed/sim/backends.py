@@ -24,9 +24,10 @@ __all__ = ["BACKENDS", "BackendSpec"]
 class BackendSpec(Spec):
     """A backend: ``build(settings, flow, n_robots, control_period, environmental, rng)`` makes
     its simulator (``environmental``: the noise intensity; bad input: an ``InputError`` of the
-    key to blame, docs/design.md "Errors"); ``table``: the scenario table of its ``settings``,
-    whose ``period_problem(control_period)`` says, at load, what in them does not fit the control
-    period (``testbed.sim.settings``). Capabilities:
+    key to blame, docs/design.md "Errors"); ``table``: the scenario table of its ``settings``
+    (read into ``Scenario.backend_settings``), whose ``period_problem(control_period)`` says,
+    at load, what in them does not fit the control period (``testbed.sim.settings``).
+    Capabilities:
     ``bodies``, the robots are bodies in the arena (a start must clear its walls and the other
     robots; the arena's cameras can film them); ``batches``, its runs can go in lockstep
     (``testbed.run.batch``); ``environmental_noise``, it moves the robots by the

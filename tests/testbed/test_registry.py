@@ -1,7 +1,8 @@
 """The registries of the pluggable kinds (docs/design.md "Registries"): a name is registered
-once, an unknown one is one line with the allowed names, and a truth kind from another package,
-found under the entry point group ``lcs_testbed.truths``, is usable from a scenario like a
-built-in one (a fake installed package: a ``.dist-info`` folder on ``sys.path``)."""
+once, an unknown one is one line with the allowed names, and a truth kind or a backend with its
+own settings table from another package, found under the entry point group of its kind, is
+usable from a scenario like a built-in one (a fake installed package: a ``.dist-info`` folder on
+``sys.path``)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,10 @@ from testbed import registry
 from testbed.errors import UsageError
 from testbed.groundtruth.truths import TRUTHS
 from testbed.registry import PluginError, Registry, Spec
+from testbed.run.runner import run_world
 from testbed.run.world import build_world
-from testbed.settings.scenario import load_scenario
+from testbed.settings.scenario import load_scenario, resolved_table, shipped_scenarios
+from testbed.sim.backends import BACKENDS
 
 PLUGIN = '''
 from dataclasses import dataclass
@@ -42,19 +45,59 @@ SPEC = TruthSpec("rim", RimTruth, build)
 '''
 
 
+TOY_BACKEND = '''
+from dataclasses import dataclass, field
+
+from testbed.sim.backends import BackendSpec
+from testbed.sim.settings import KinematicSettings
+
+
+@dataclass(frozen=True)
+class ToySettings:
+    step: float = field(default=0.05, metadata={"gt": 0})
+
+    def period_problem(self, control_period):
+        return None
+
+
+def build(settings, flow, n_robots, control_period, environmental, rng):
+    from testbed.sim.kinematic import KinematicSimulator
+
+    return KinematicSimulator(flow, KinematicSettings(settings.step),
+                              control_period=control_period, environmental_sigma=environmental,
+                              rng=rng)
+
+
+SPEC = BackendSpec("toy", ToySettings, build, table="toy")
+'''
+
+
+def _install(tmp_path, monkeypatch, kinds: Registry, name: str, module: str, text: str) -> None:
+    """The package ``module`` installed on ``sys.path`` with its entry point ``name`` in the
+    group of ``kinds``, whose registry is put back as it was afterwards."""
+    info = tmp_path / f"{module}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[{kinds.group}]\n{name} = {module}:SPEC\n")
+    (tmp_path / f"{module}.py").write_text(text)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(kinds, "_specs", dict(kinds._specs))
+    monkeypatch.setattr(kinds, "_plugged", set(kinds._plugged))
+    registry._entry_points.cache_clear()
+
+
 @pytest.fixture
 def rim_plugin(tmp_path, monkeypatch):
-    """The package ``rim_truth`` installed on ``sys.path`` with its entry point, and the truth
-    registry put back as it was afterwards."""
-    info = tmp_path / "rim_truth-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rim-truth\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[lcs_testbed.truths]\nrim = rim_truth:SPEC\n")
-    (tmp_path / "rim_truth.py").write_text(PLUGIN)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(TRUTHS, "_specs", dict(TRUTHS._specs))
-    monkeypatch.setattr(TRUTHS, "_plugged", set(TRUTHS._plugged))
+    """The truth kind ``rim`` of the installed package ``rim_truth``."""
+    _install(tmp_path, monkeypatch, TRUTHS, "rim", "rim_truth", PLUGIN)
+    yield
     registry._entry_points.cache_clear()
+
+
+@pytest.fixture
+def toy_backend(tmp_path, monkeypatch):
+    """The backend ``toy`` of the installed package ``toy_backend``, with its table ``[toy]``."""
+    _install(tmp_path, monkeypatch, BACKENDS, "toy", "toy_backend", TOY_BACKEND)
     yield
     registry._entry_points.cache_clear()
 
@@ -108,3 +151,28 @@ def test_a_spec_is_what_its_kind_needs_and_nothing_else():
     spec = TRUTHS.get("pim")
     assert spec.shared and not TRUTHS.get("analytic").shared
     assert {f.name for f in dataclasses.fields(spec)} == {"name", "settings", "build", "shared"}
+
+
+def test_a_plugin_backend_reads_its_own_table_and_runs(toy_backend, tmp_path):
+    import sys
+
+    load_scenario("star")
+    assert BACKENDS.names()[-1] == "toy" and "toy_backend" not in sys.modules
+    star = shipped_scenarios()["star"].read_text()
+    toy = (star.replace('backend = "kinematic"', 'backend = "toy"')
+           .replace("duration = 120.0", "duration = 1.0")
+           .replace("[kinematic]\nrk4_step = 0.02", "[toy]\nstep = 0.025"))
+    path = tmp_path / "toy.toml"
+    path.write_text(toy)
+    scn = load_scenario(str(path))
+    assert type(scn.backend_settings).__name__ == "ToySettings"
+    assert resolved_table(scn, {})["toy"] == {"step": 0.025}
+    assert "kinematic" not in resolved_table(scn, {})
+    with pytest.raises(UsageError) as bad:
+        load_scenario(str(path), ["toy.stepp=0.05"])
+    assert "'toy.stepp' is not a setting" in str(bad.value) and "\n" not in str(bad.value)
+    with pytest.raises(UsageError, match=r"\[toy\] is read only by backend 'toy'"):
+        load_scenario(str(path), ['backend="kinematic"', "toy.step=0.05"])
+    with build_world(scn) as world:
+        record = run_world(world)
+    assert record.series["true_xy"].shape[:2] == (10, 3) and not record.faults

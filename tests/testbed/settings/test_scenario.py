@@ -17,6 +17,7 @@ from testbed.settings.scenario import (
     shipped_scenarios,
 )
 from testbed.settings.schema import scenario_schema
+from testbed.sim.settings import KinematicSettings
 
 REQUIRED = {"saddle", "sine", "star", "star-strong", "double-gyre-static", "double-gyre",
             "saddle-unstable"}
@@ -98,7 +99,7 @@ def test_kinematic_settings_under_pybullet_are_an_error_where_written(tmp_path):
 def test_switching_a_component_by_override_drops_the_files_keys_and_records_them():
     scn = load_scenario("arena-star-planar", ['localizer.mode="truth"', 'backend="kinematic"',
                                               'strategy.name="drifter"'])
-    assert scn.cameras is None and scn.arena is None and scn.kinematic is not None
+    assert scn.cameras is None and isinstance(scn.backend_settings, KinematicSettings)
     assert "strategy.lookahead" in scn.dropped and "cameras.rate" in scn.dropped or \
         any(k.startswith("cameras.") for k in scn.dropped)
     table = resolved_table(scn, {})
