@@ -38,8 +38,9 @@ test: $(STAMP) browser
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+# every benchmark, its output written into docs/performance.md "The benchmarks, as last run"
 bench: $(STAMP)
-	for f in benchmarks/*.py; do $(BIN)/python $$f || exit 1; done
+	$(BIN)/python benchmarks/write_page.py
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

@@ -32,3 +32,27 @@ def test_the_batch_benchmark_measures_a_lockstep_batch():
 
     m = measure(2)
     assert m["steps"] == 2 * 3 * 1200 and m["decide"] > 0 and m["advance"] > 0
+
+
+def test_the_page_writer_rewrites_its_own_section_and_nothing_else(tmp_path, monkeypatch):
+    import benchmarks.write_page as page_writer
+
+    page = tmp_path / "performance.md"
+    page.write_text("# Performance\n\nintro\n\n## History\n\nold figures\n")
+    monkeypatch.setattr(page_writer, "PAGE", page)
+    page_writer.write(f"{page_writer.BEGIN}\nfirst run\n{page_writer.END}")
+    first = page.read_text()
+    assert first.index("first run") < first.index("## History") and "old figures" in first
+    page_writer.write(f"{page_writer.BEGIN}\nsecond run\n{page_writer.END}")
+    second = page.read_text()
+    assert "second run" in second and "first run" not in second
+    assert second.count(page_writer.BEGIN) == 1 and second.endswith("old figures\n")
+
+
+def test_the_page_section_gives_each_benchmark_its_command_and_output():
+    from benchmarks.write_page import BEGIN, END, ROOT, section
+
+    text = section([(ROOT / "benchmarks" / "startup.py", "42 ms", 1.5, (0.5, 0.4, 0.3))])
+    assert text.startswith(BEGIN) and text.endswith(END)
+    assert "`.venv/bin/python benchmarks/startup.py`: 2 s, load average 0.5" in text
+    assert "```\n42 ms\n```" in text
