@@ -118,6 +118,17 @@ def _reach() -> float:
     return D_MAX + MSRV1().circumscribed_radius
 
 
+def _on_backend(rng: np.random.Generator, simulator, scenario: str, label: str,
+                overrides: list[str]) -> Case:
+    """The case of ``label`` and ``overrides`` with its noise drawn (``_noise``, environmental
+    only where the backend has it), on the shipped ``scenario`` or, for a backend with bodies,
+    its ``arena-`` version."""
+    label += _noise(rng, overrides, environmental=simulator.environmental_noise)
+    if simulator.bodies:
+        return Case(f"arena-{label}", f"arena-{scenario}", tuple(overrides))
+    return Case(label, scenario, tuple(overrides))
+
+
 def _star(rng: np.random.Generator, k: int, backend: str) -> Case:
     while True:
         lobes = int(rng.integers(3, 9))
@@ -143,10 +154,7 @@ def _star(rng: np.random.Generator, k: int, backend: str) -> Case:
         spacing = _round(min(1.0, 0.6 * perimeter / ((robots - 1) // 2)), 3)
         overrides += [_set("strategy.robots", robots), _set("start.spacing", spacing)]
         label += f"-N{robots}"
-    label += _noise(rng, overrides, environmental=simulator.environmental_noise)
-    if simulator.bodies:
-        return Case(f"arena-{label}", "arena-star", tuple(overrides))
-    return Case(label, "star", tuple(overrides))
+    return _on_backend(rng, simulator, "star", label, overrides)
 
 
 def _sine(rng: np.random.Generator, k: int, backend: str) -> Case:
@@ -160,11 +168,7 @@ def _sine(rng: np.random.Generator, k: int, backend: str) -> Case:
                  _set("flow.a", a), _set("flow.b", b), _set("start.points", [[4.3, 2.7]]),
                  _set("duration", duration)]
     label = f"sine{k}-A{amplitude:.2g}w{wavelength:.3g}a{a:.2g}"
-    simulator = BACKENDS.get(backend)
-    label += _noise(rng, overrides, environmental=simulator.environmental_noise)
-    if simulator.bodies:
-        return Case(f"arena-{label}", "arena-sine", tuple(overrides))
-    return Case(label, "sine", tuple(overrides))
+    return _on_backend(rng, BACKENDS.get(backend), "sine", label, overrides)
 
 
 def _saddle(rng: np.random.Generator, k: int, manifold: str) -> Case:
