@@ -12,6 +12,7 @@ import numpy as np
 
 from testbed.arena.quiet_import import import_without_banner
 from testbed.cli import main
+from tests.testbed.flows.test_gridded_data import SADDLE
 
 
 def _one_line(err: str, *words: str) -> None:
@@ -46,31 +47,6 @@ def test_the_quiet_import_drops_the_banner_only(tmp_path, monkeypatch, capfd):
 
 # --- gridded flows with no value ---------------------------------------------------------------
 
-GRIDDED = """
-name = "nan-grid"
-duration = 2.0
-
-[flow]
-slug = "gridded"
-path = "{path}"
-
-[truth]
-kind = "pim"
-region = [1.2, 3.6, 0.5, 5.0]
-half_width = 0.1
-every = 10.0
-horizon = 15.0
-levels = 5
-
-[strategy]
-d_min = 0.5
-d_max = 1.0
-
-[start]
-points = [[2.4, 4.5]]
-"""
-
-
 def _unsteady_grid(tmp_path, keep: tuple[slice, slice] | None = None):
     """An unsteady grid over the arena, NaN everywhere but the nodes ``keep``, as a scenario."""
     t, x, y = np.linspace(0.0, 20.0, 3), np.linspace(0.0, 4.8, 25), np.linspace(0.0, 5.4, 28)
@@ -79,7 +55,7 @@ def _unsteady_grid(tmp_path, keep: tuple[slice, slice] | None = None):
         u[(slice(None), *keep)] = 0.1
     np.savez(tmp_path / "grid.npz", t=t, x=x, y=y, u=u, v=u)
     scenario = tmp_path / "grid.toml"
-    scenario.write_text(GRIDDED.format(path="grid.npz"))
+    scenario.write_text(SADDLE.format(path="grid.npz"))
     return scenario
 
 
