@@ -12,14 +12,8 @@ import numpy as np
 
 from testbed.arena.quiet_import import import_without_banner
 from testbed.cli import main
+from tests.cli_checks import one_line
 from tests.testbed.flows.test_gridded_data import SADDLE
-
-
-def _one_line(err: str, *words: str) -> None:
-    assert len(err.strip().splitlines()) == 1, err
-    for word in words:
-        assert word in err, err
-
 
 # --- PyBullet's banner -------------------------------------------------------------------------
 
@@ -29,7 +23,7 @@ def test_an_arena_error_is_one_line_without_pybullets_banner():
                            "--set", "arena.gui=true"], capture_output=True, text=True, env=env)
     assert proc.returncode == 2
     assert proc.stdout == ""
-    _one_line(proc.stderr, "gui = true needs a display")
+    one_line(proc.stderr, "gui = true needs a display")
 
 
 def test_the_quiet_import_drops_the_banner_only(tmp_path, monkeypatch, capfd):
@@ -69,10 +63,10 @@ def _check_without_warnings(scenario, capsys) -> str:
 
 def test_an_all_nan_grid_is_refused_in_one_line_without_warnings(tmp_path, capsys):
     err = _check_without_warnings(_unsteady_grid(tmp_path), capsys)
-    _one_line(err, "grid.npz", "no cell", "four corners")
+    one_line(err, "grid.npz", "no cell", "four corners")
 
 
 def test_a_grid_with_values_only_off_the_samples_is_refused_without_warnings(tmp_path, capsys):
     # one cell with values, in a corner no sample of the flow's rate falls in
     err = _check_without_warnings(_unsteady_grid(tmp_path, (slice(0, 2), slice(0, 2))), capsys)
-    _one_line(err, "grid.toml", "[truth]")
+    one_line(err, "grid.toml", "[truth]")

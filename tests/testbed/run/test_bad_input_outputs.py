@@ -19,27 +19,15 @@ import pytest
 from testbed.cli import main
 from testbed.run.recorder import MARKER
 from testbed.settings.scenario import shipped_scenarios
+from tests.cli_checks import cli, one_line, tree
 
 RUN = ["run", "star", "--set", "duration=1", "--quiet", "--no-report"]
 
 
-def _cli(argv, capsys) -> tuple[int, str]:
-    """(exit code, stderr) of ``testbed ARGV``; an argument error exits (SystemExit)."""
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as stop:
-        code = stop.code
-    return code, capsys.readouterr().err
 
 
-def _one_line(err: str, *words: str) -> None:
-    assert len(err.strip().splitlines()) == 1, err
-    for word in words:
-        assert word in err, err
 
 
-def _tree(root) -> set[str]:
-    return {p.relative_to(root).as_posix() for p in root.rglob("*")}
 
 
 # --- a name is a name --------------------------------------------------------------------------
@@ -51,10 +39,10 @@ def test_a_scenario_name_that_is_a_path_is_refused(tmp_path, monkeypatch, capsys
     work.mkdir()
     monkeypatch.chdir(work)
     argv = [*RUN] if command == "run" else ["check", "star", "--set", "duration=1"]
-    code, err = _cli([*argv, "--set", f"name={name!r}".replace("'", '"')], capsys)
+    code, err = cli([*argv, "--set", f"name={name!r}".replace("'", '"')], capsys)
     assert code == 2
-    _one_line(err, "--set name=", "key 'name'", "plain name")
-    assert _tree(tmp_path) == {"w"}
+    one_line(err, "--set name=", "key 'name'", "plain name")
+    assert tree(tmp_path) == {"w"}
 
 
 def test_a_scenario_file_whose_name_is_a_path_is_refused(tmp_path, monkeypatch, capsys):
@@ -62,10 +50,10 @@ def test_a_scenario_file_whose_name_is_a_path_is_refused(tmp_path, monkeypatch, 
     scenario = tmp_path / "mine.toml"
     shipped = shipped_scenarios()["star"].read_text()
     scenario.write_text(shipped.replace('name = "star"', 'name = "../../escaped"'))
-    code, err = _cli([*RUN[:1], scenario, *RUN[2:]], capsys)
+    code, err = cli([*RUN[:1], scenario, *RUN[2:]], capsys)
     assert code == 2
-    _one_line(err, str(scenario), "key 'name'")
-    assert _tree(tmp_path) == {"mine.toml"}
+    one_line(err, str(scenario), "key 'name'")
+    assert tree(tmp_path) == {"mine.toml"}
 
 
 @pytest.mark.parametrize("name", ["../../x", "/abs/x", ".."])
@@ -74,10 +62,10 @@ def test_a_sweep_name_that_is_a_path_is_refused(tmp_path, monkeypatch, capsys, n
     spec = tmp_path / "spec.toml"
     spec.write_text(f'name = "{name}"\nscenario = "star"\nset = ["duration=1"]\n'
                     '[grid]\n"strategy.d_min" = [0.3]\n')
-    code, err = _cli(["sweep", spec, "--workers", "1", "--quiet"], capsys)
+    code, err = cli(["sweep", spec, "--workers", "1", "--quiet"], capsys)
     assert code == 2
-    _one_line(err, str(spec), "key 'name'", "plain name")
-    assert _tree(tmp_path) == {"spec.toml"}
+    one_line(err, str(spec), "key 'name'", "plain name")
+    assert tree(tmp_path) == {"spec.toml"}
 
 
 # --- --force never takes a user's file ---------------------------------------------------------
@@ -87,9 +75,9 @@ def test_force_refuses_a_run_directory_holding_a_users_file(tmp_path, monkeypatc
     assert main([*RUN, "--out", "R"]) == 0
     (tmp_path / "R" / "notes.txt").write_text("what I saw")
     before = {p: p.read_bytes() for p in (tmp_path / "R").iterdir()}
-    code, err = _cli([*RUN, "--out", "R", "--force"], capsys)
+    code, err = cli([*RUN, "--out", "R", "--force"], capsys)
     assert code == 2
-    _one_line(err, "--force", "R/notes.txt", "did not write")
+    one_line(err, "--force", "R/notes.txt", "did not write")
     assert {p: p.read_bytes() for p in (tmp_path / "R").iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["R"], "no temporary folder is left"
 
@@ -113,10 +101,10 @@ def test_force_replaces_what_the_testbed_added_later(tmp_path, monkeypatch, caps
     ["localization-study"]])
 def test_an_empty_out_is_refused(tmp_path, monkeypatch, capsys, argv):
     monkeypatch.chdir(tmp_path)
-    code, err = _cli([*argv, "--out", ""], capsys)
+    code, err = cli([*argv, "--out", ""], capsys)
     assert code == 2
-    _one_line(err, "--out", "empty")
-    assert _tree(tmp_path) == set()
+    one_line(err, "--out", "empty")
+    assert tree(tmp_path) == set()
 
 
 # --- what a killed run leaves ------------------------------------------------------------------
@@ -148,7 +136,7 @@ def test_a_run_again_after_a_killed_one_recovers_what_it_left(tmp_path, monkeypa
     assert list(tmp_path.glob(".R.*")), "the killed run left its temporary folder"
     (tmp_path / "mine").mkdir()  # a user's folder beside it stays
     monkeypatch.chdir(tmp_path)
-    code, err = _cli([*RUN, "--out", "R", *force], capsys)
+    code, err = cli([*RUN, "--out", "R", *force], capsys)
     assert code == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["R", "mine"]
     assert (tmp_path / "R" / "summary.json").is_file()
@@ -157,13 +145,13 @@ def test_a_run_again_after_a_killed_one_recovers_what_it_left(tmp_path, monkeypa
 def test_a_users_empty_directory_is_still_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "R").mkdir()
-    code, err = _cli([*RUN, "--out", "R"], capsys)
+    code, err = cli([*RUN, "--out", "R"], capsys)
     assert code == 2
-    _one_line(err, "R already exists")
-    code, err = _cli([*RUN, "--out", "R", "--force"], capsys)
+    one_line(err, "R already exists")
+    code, err = cli([*RUN, "--out", "R", "--force"], capsys)
     assert code == 2
-    _one_line(err, "did not write it")
-    assert _tree(tmp_path) == {"R"}
+    one_line(err, "did not write it")
+    assert tree(tmp_path) == {"R"}
 
 
 def test_a_live_runs_temporary_folder_is_left_alone(tmp_path, monkeypatch, capsys):
@@ -193,9 +181,9 @@ def test_record_tables_accept_only_what_the_testbed_writes(tmp_path, capsys, tab
     shipped = shipped_scenarios()["star"].read_text()
     # a table goes after the file's own tables, a top-level key before them
     scenario.write_text(shipped + "\n" + table if table.startswith("[") else table + shipped)
-    code, err = _cli(["check", scenario], capsys)
+    code, err = cli(["check", scenario], capsys)
     assert code == 2
-    _one_line(err, str(scenario), *words)
+    one_line(err, str(scenario), *words)
 
 
 def test_a_run_directorys_scenario_runs_again_with_its_record_tables(tmp_path, monkeypatch,
@@ -204,7 +192,7 @@ def test_a_run_directorys_scenario_runs_again_with_its_record_tables(tmp_path, m
     assert main([*RUN, "--set", 'strategy.name="drifter"', "--out", "R"]) == 0
     resolved = tomllib.loads((tmp_path / "R" / "scenario.toml").read_text())
     assert resolved["dropped"] and resolved["provenance"]
-    code, err = _cli(["check", tmp_path / "R" / "scenario.toml"], capsys)
+    code, err = cli(["check", tmp_path / "R" / "scenario.toml"], capsys)
     assert code == 0, err
 
 
@@ -217,14 +205,14 @@ def test_a_nan_start_from_set_names_the_set_argument(capsys, override):
     argv = ["check", "star"]
     for item in override:
         argv += ["--set", item]
-    code, err = _cli(argv, capsys)
+    code, err = cli(argv, capsys)
     assert code == 2
-    _one_line(err, f"--set {override[-1]}", "finite number")
+    one_line(err, f"--set {override[-1]}", "finite number")
     assert "star.toml" not in err
 
 
 def test_an_explicit_start_switched_on_by_set_without_positions_names_that_set(capsys):
-    code, err = _cli(["check", "star", "--set", 'start.kind="explicit"'], capsys)
+    code, err = cli(["check", "star", "--set", 'start.kind="explicit"'], capsys)
     assert code == 2
-    _one_line(err, '--set start.kind="explicit"', "key 'start.positions'")
+    one_line(err, '--set start.kind="explicit"', "key 'start.positions'")
     assert "star.toml" not in err

@@ -16,6 +16,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.run.recorder import MARKER, atomic_directory, unique_directory
+from tests.cli_checks import cli, one_line, tree
 
 RUN = ["run", "star", "--set", "duration=1", "--quiet"]
 SPEC = """
@@ -29,20 +30,10 @@ set = ["duration=1"]
 """
 
 
-def _cli(argv, capsys) -> tuple[int, str]:
-    """(exit code, stderr) of ``testbed ARGV``."""
-    code = main([str(a) for a in argv])
-    return code, capsys.readouterr().err
 
 
-def _one_line(err: str, *words: str) -> None:
-    assert len(err.strip().splitlines()) == 1, err
-    for word in words:
-        assert word in err, err
 
 
-def _tree(root) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")}
 
 
 def _user_dir(path, text="my thesis"):
@@ -71,11 +62,11 @@ def test_force_never_replaces_the_current_directory(tmp_path, capsys, monkeypatc
     work = _user_dir(tmp_path / "w")
     (work / MARKER).write_text("")  # even one that looks like the testbed's
     monkeypatch.chdir(work)
-    code, err = _cli([*RUN, "--out", ".", "--force"], capsys)
+    code, err = cli([*RUN, "--out", ".", "--force"], capsys)
     assert code == 2
-    _one_line(err, "current directory")
+    one_line(err, "current directory")
     assert (work / "thesis.tex").read_text() == "my thesis"
-    assert _tree(tmp_path) == {"w", "w/thesis.tex", f"w/{MARKER}"}
+    assert tree(tmp_path) == {"w", "w/thesis.tex", f"w/{MARKER}"}
 
 
 def test_force_never_replaces_a_parent_of_the_current_directory(tmp_path, capsys, monkeypatch):
@@ -84,11 +75,11 @@ def test_force_never_replaces_a_parent_of_the_current_directory(tmp_path, capsys
     work = _user_dir(parent / "w")
     monkeypatch.chdir(work)
     for out in (parent, ".."):
-        code, err = _cli([*RUN, "--out", out, "--force"], capsys)
+        code, err = cli([*RUN, "--out", out, "--force"], capsys)
         assert code == 2
-        _one_line(err, "current directory")
+        one_line(err, "current directory")
     assert (parent / "thesis.tex").read_text() == (work / "thesis.tex").read_text() == "my thesis"
-    assert _tree(tmp_path) == {"parent", "parent/thesis.tex", f"parent/{MARKER}", "parent/w",
+    assert tree(tmp_path) == {"parent", "parent/thesis.tex", f"parent/{MARKER}", "parent/w",
                                "parent/w/thesis.tex"}
 
 
@@ -98,27 +89,27 @@ def test_force_never_replaces_the_home_directory_or_the_root(tmp_path, capsys, m
     monkeypatch.setenv("HOME", str(home))
     monkeypatch.chdir(_user_dir(tmp_path / "elsewhere"))
     for out in (home, "/"):
-        code, err = _cli(["ftle", "saddle", "--grid", "5x5", "--T", "1", "--out", out,
+        code, err = cli(["ftle", "saddle", "--grid", "5x5", "--T", "1", "--out", out,
                           "--force"], capsys)
         assert code == 2
-        _one_line(err, "refusing to replace", "home directory")
+        one_line(err, "refusing to replace", "home directory")
     assert (home / "thesis.tex").read_text() == "my thesis"
 
 
 def test_force_never_replaces_a_directory_the_testbed_did_not_write(tmp_path, capsys):
     mine = _user_dir(tmp_path / "mine")
-    code, err = _cli([*RUN, "--out", mine, "--force"], capsys)
+    code, err = cli([*RUN, "--out", mine, "--force"], capsys)
     assert code == 2
-    _one_line(err, "did not write it", MARKER)
-    assert _tree(tmp_path) == {"mine", "mine/thesis.tex"}
+    one_line(err, "did not write it", MARKER)
+    assert tree(tmp_path) == {"mine", "mine/thesis.tex"}
 
 
 def test_force_replaces_a_directory_the_testbed_wrote_and_nothing_else(tmp_path, capsys):
     out = tmp_path / "run"
     assert main([*RUN, "--out", str(out)]) == 0
-    code, err = _cli([*RUN, "--out", out], capsys)
+    code, err = cli([*RUN, "--out", out], capsys)
     assert code == 2
-    _one_line(err, "already exists", "--force")
+    one_line(err, "already exists", "--force")
     first = (out / "summary.json").stat().st_ino
     assert main([*RUN, "--out", str(out), "--force"]) == 0
     assert (out / "summary.json").stat().st_ino != first  # written again
@@ -129,10 +120,10 @@ def test_force_replaces_a_directory_the_testbed_wrote_and_nothing_else(tmp_path,
 def test_demo_refuses_a_directory_it_did_not_write(tmp_path, capsys):
     mine = _user_dir(tmp_path / "mine")
     for extra in ([], ["--force"]):
-        code, err = _cli(["demo", "--out", mine, *extra], capsys)
+        code, err = cli(["demo", "--out", mine, *extra], capsys)
         assert code == 2
-        _one_line(err, str(mine))
-    assert _tree(tmp_path) == {"mine", "mine/thesis.tex"}
+        one_line(err, str(mine))
+    assert tree(tmp_path) == {"mine", "mine/thesis.tex"}
 
 
 def test_two_runs_in_the_same_second_get_two_directories(tmp_path, capsys, monkeypatch):
@@ -155,17 +146,17 @@ def test_a_default_name_is_reserved_exclusively_and_released_when_left_empty(tmp
         assert all(p.is_dir() for p in (a, b, c))
         with atomic_directory(b) as tmp:
             (tmp / "result.txt").write_text("kept")
-    assert _tree(tmp_path) == {"runs", "runs/x-2", "runs/x-2/result.txt", f"runs/x-2/{MARKER}"}
+    assert tree(tmp_path) == {"runs", "runs/x-2", "runs/x-2/result.txt", f"runs/x-2/{MARKER}"}
 
 
 def test_a_run_that_fails_leaves_nothing_not_even_its_default_name(tmp_path, capsys,
                                                                    monkeypatch):
     monkeypatch.chdir(tmp_path)
     # nine robots 2 m apart need more boundary than the sine has: only the world can tell
-    code, err = _cli(["run", "sine", "--set", "strategy.robots=9", "--set", "start.spacing=2.0",
+    code, err = cli(["run", "sine", "--set", "strategy.robots=9", "--set", "start.spacing=2.0",
                       "--quiet"], capsys)
     assert code == 2
-    _one_line(err, "does not fit")
+    one_line(err, "does not fit")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -202,11 +193,11 @@ def test_video_never_overwrites_a_file_and_leaves_no_partial_file(tmp_path, caps
     assert main(["video", str(run_dir), "--view", "topdown", "--out", str(out),
                  "--quiet"]) == 0
     written = out.read_bytes()
-    code, err = _cli(["video", run_dir, "--view", "topdown", "--out", out, "--quiet"], capsys)
+    code, err = cli(["video", run_dir, "--view", "topdown", "--out", out, "--quiet"], capsys)
     assert code == 2
-    _one_line(err, "already exists")
+    one_line(err, "already exists")
     assert out.read_bytes() == written
-    code, err = _cli(["video", run_dir, "--view", "sideways", "--out", tmp_path / "b.mp4"],
+    code, err = cli(["video", run_dir, "--view", "sideways", "--out", tmp_path / "b.mp4"],
                      capsys)
     assert code == 2
     assert [p.name for p in tmp_path.iterdir()] == ["run.mp4"], "no temporary file is left"
@@ -244,15 +235,15 @@ def test_a_bad_out_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     argv = _commands(tmp_path, run_dir)[command]
     thesis = tmp_path / "thesis.tex"
     thesis.write_text("my thesis")
-    before = _tree(tmp_path)
+    before = tree(tmp_path)
     cases = [[thesis], [thesis / "sub"]]
     if command in FORCED:
         cases.append([thesis, "--force"])
     for extra in cases:
-        code, err = _cli([*argv, "--out", *extra], capsys)
+        code, err = cli([*argv, "--out", *extra], capsys)
         assert code == 2, extra
-        _one_line(err, "thesis.tex")
-    assert _tree(tmp_path) == before
+        one_line(err, "thesis.tex")
+    assert tree(tmp_path) == before
     assert thesis.read_text() == "my thesis"
 
 
@@ -263,11 +254,11 @@ def test_an_out_in_a_read_only_folder_is_one_line_and_exit_2(tmp_path, capsys):
     locked.mkdir()
     locked.chmod(0o555)
     try:
-        code, err = _cli([*RUN, "--out", locked / "run"], capsys)
+        code, err = cli([*RUN, "--out", locked / "run"], capsys)
     finally:
         locked.chmod(0o755)
     assert code == 2
-    _one_line(err, "not writable")
+    one_line(err, "not writable")
     assert list(locked.iterdir()) == []
 
 
@@ -276,13 +267,13 @@ def test_resume_writes_only_into_a_directory_the_testbed_wrote(tmp_path, capsys,
                                                                run_dir):
     argv = _commands(tmp_path, run_dir)[command]
     mine = _user_dir(tmp_path / "mine")
-    code, err = _cli([*argv, "--out", mine], capsys)
+    code, err = cli([*argv, "--out", mine], capsys)
     assert code == 2
-    _one_line(err, "already exists", "--resume")
-    code, err = _cli([*argv, "--out", mine, "--resume"], capsys)
+    one_line(err, "already exists", "--resume")
+    code, err = cli([*argv, "--out", mine, "--resume"], capsys)
     assert code == 2
-    _one_line(err, "not written by the testbed")
-    assert _tree(mine) == {"thesis.tex"}
+    one_line(err, "not written by the testbed")
+    assert tree(mine) == {"thesis.tex"}
     out = tmp_path / "study"
     assert main([*argv, "--out", str(out)]) == 0
     assert (out / MARKER).is_file() and (out / "results.csv").is_file()

@@ -36,6 +36,7 @@ from testbed.studies.compare import (
 from testbed.studies.interrupts import interrupt_first
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import load_spec
+from tests.cli_checks import one_line
 
 TWO_BLOCKS = """
 name = "two"
@@ -100,10 +101,6 @@ def _mine(tmp_path):
     return path
 
 
-def _one_line(err, *words):
-    assert len(err.strip().splitlines()) == 1, err
-    for word in words:
-        assert word in err, err
 
 
 def test_errored_points_exit_1_with_counts_and_retry_errors_reruns_only_them(tmp_path, capsys):
@@ -167,7 +164,7 @@ def test_one_process_at_a_time_writes_a_table_and_the_lock_goes_with_it(tmp_path
     result = run_sweep(spec, out, workers=2, progress=False, figures=False, on_row=second_writer)
     (code, err, holder), = second
     assert code == 2
-    _one_line(err, f"{out / 'results.csv'} is in use (by PID {os.getpid()})")
+    one_line(err, f"{out / 'results.csv'} is in use (by PID {os.getpid()})")
     assert holder == f"{os.getpid()}\n", "the refused writer left the holder's PID"
     assert result.ran == len(spec.points) == 4, "the first writer went on"
     assert not (out / "results.csv.lock").exists(), "the lock went with the sweep"
@@ -194,7 +191,7 @@ def test_resume_refuses_a_spec_whose_points_changed(tmp_path, capsys):
     spec_path.write_text(GRID.format(seeds=2, duration=1))
     capsys.readouterr()
     assert main([*argv, "--resume"]) == 2
-    _one_line(capsys.readouterr().err, "--resume: the spec's points differ from those of the "
+    one_line(capsys.readouterr().err, "--resume: the spec's points differ from those of the "
               f"sweep in {out}")
     assert main([*argv, "--retry-errors"]) == 2
     assert {name: (out / name).read_bytes() for name in written} == written, "nothing mixed"
@@ -212,7 +209,7 @@ def test_resume_refuses_a_table_that_records_no_spec_hash(tmp_path, capsys):
     (out / "spec.sha256").unlink()
     capsys.readouterr()
     assert main([*argv, "--resume"]) == 2
-    _one_line(capsys.readouterr().err, "records no spec.sha256")
+    one_line(capsys.readouterr().err, "records no spec.sha256")
 
 
 def test_compare_resumes_and_retries_like_a_sweep(tmp_path, monkeypatch, capsys):
