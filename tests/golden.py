@@ -9,7 +9,8 @@ AVX-512 than where it does not, a few ulps apart, and those ulps grow along a ru
 - ``true_xy`` up to ``horizon``, every ``TRAJECTORY_EVERY``-th sample, to be met within ``bound``;
 - every scalar metric of ``summary.json`` (timings aside), within ``rel`` and ``abs`` or a
   per-metric tolerance;
-- the status, whether the team held, and the time it lost the straddle (within ``loss_t``).
+- the status, whether the team held and how many samples the run recorded, exactly, and the time
+  it lost the straddle (within ``loss_t``).
 
 Both numeric paths run on one machine with AVX-512: ``OTHER_PATH`` is the environment that turns
 numpy's AVX-512 dispatch off (its feature names before numpy 2.4 and after).
@@ -102,7 +103,7 @@ def differences(name: str, scored: dict, xy: np.ndarray) -> list[str]:
     record = recorded()["scenarios"][name]
     tol = record["tolerance"]
     found = []
-    for key in ("status", "held"):
+    for key in ("status", "held", "samples"):
         if scored[key] != record[key]:
             found.append(f"{key}: {scored[key]!r}, recorded {record[key]!r}")
     if not _close(scored["lost_at_t"], record["lost_at_t"], 0.0, tol["loss_t"]):
