@@ -79,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
                     parser.print_help()
                     return 2
                 command = f"testbed {args.command}"
+                from testbed.run.recorder import record_command  # what every output records
+
+                record_command(sys.argv[1:] if argv is None else argv)
                 if getattr(args, "format", "png") != "png":
                     _use_formats(args.format)
                 return int(args.func(args) or 0)

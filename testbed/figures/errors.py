@@ -12,7 +12,7 @@ import numpy as np
 
 from testbed.figures.style import ESTIMATE_COLOUR, ROLE_COLOURS, Units
 
-__all__ = ["ERROR_ARRAYS", "draw_errors", "has_errors"]
+__all__ = ["ERROR_ARRAYS", "draw_errors", "draw_seed_errors", "has_errors"]
 
 ERROR_ARRAYS = ("c_error", "estimate_error", "straddle_ok")
 D_MIN_SHOWN = 0.1
@@ -65,3 +65,20 @@ def draw_errors(ax, series: dict, units: Units, d_min: float | None = None) -> N
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right")
+
+
+def draw_seed_errors(ax, runs: list[tuple[str, dict]], units: Units) -> None:
+    """C's distance to the truth over time for each run of a set of seeds (``runs``: label and
+    series), the worst tracker of each run at each sample, one line per run, on ``ax``."""
+    ax.set_xlabel(units.axis("time t", units.time))
+    ax.set_ylabel(units.axis("C's distance to the truth", units.length))
+    drawn = [(label, s) for label, s in runs if has_errors(s)]
+    for label, series in drawn:
+        ax.plot(series["t"], np.nanmax(series["c_error"], axis=1), lw=0.9, label=label)
+    if not drawn:
+        ax.text(0.5, 0.5, "no run of the set records its error over time", ha="center",
+                va="center", transform=ax.transAxes)
+        return
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", ncols=max(1, len(drawn) // 8))

@@ -1,5 +1,5 @@
 """The summary figures of a sweep: each metric against each swept parameter, with each axis in
-its unit (the block's scenario's length and time units, ``testbed.figures.style``)."""
+its unit (the block's scenario's length and time units, ``testbed.figures.quantities``)."""
 
 from __future__ import annotations
 
@@ -9,35 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from testbed.figures.quantities import quantity_unit
 from testbed.figures.style import Units, plt, save_figure
 from testbed.settings.scenario import toml_literal
 
-__all__ = ["plot_summary", "quantity_unit"]
-
-_UNITLESS = {"fraction": ("_fraction", "radio.drop", "radio.burst_"),
-             "d_min": ("_dmin",), "robots": ("strategy.robots",)}
-_DIMENSIONS = {
-    "time": ("first_straddle_loss_t", "duration", "radio_age", "radio.latency", "radio.jitter",
-             "radio.message_period", "radio.hold_after", "control_period"),
-    "length/time": ("arc_speed", "map_rate", "top_speed"),
-    "length": ("error", "map_length", "map_span", "d_min", "d_max", "lookahead", "spacing",
-               "radio.range"),
-}
-"""What each metric or swept key measures, by a piece of its name, first match wins."""
-
-
-def quantity_unit(key: str, units: Units) -> str:
-    """The unit of the metric or scenario key ``key`` in ``units`` ("" if it has none known):
-    "fraction", "d_min", "robots", or a length, time or speed unit."""
-    for unit, pieces in _UNITLESS.items():
-        if any(piece in key for piece in pieces):
-            return unit
-    for dimension, pieces in _DIMENSIONS.items():
-        if any(piece in key for piece in pieces):
-            if not units.length:
-                return "paper units"
-            return dimension.replace("length", units.length).replace("time", units.time)
-    return ""
+__all__ = ["plot_summary"]
 
 
 def _label(key: str, units: Units) -> str:

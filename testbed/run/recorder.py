@@ -24,6 +24,7 @@ import csv
 import itertools
 import json
 import os
+import platform
 import shlex
 import shutil
 import socket
@@ -42,7 +43,8 @@ from testbed import __version__
 from testbed.errors import OutputError
 from testbed.os_signals import held
 
-__all__ = ["MARKER", "atomic_directory", "atomic_file", "unique_directory", "open_directory",
+__all__ = ["MARKER", "atomic_directory", "machine", "read_marker", "record_command", "atomic_file",
+           "unique_directory", "open_directory",
            "follow_umask", "write_series", "write_csv", "write_json", "write_toml"]
 
 MARKER = ".lcs-testbed"
@@ -65,18 +67,49 @@ def follow_umask(path: Path) -> None:
     os.chmod(path, (0o777 if Path(path).is_dir() else 0o666) & ~_umask())
 
 
+_COMMAND: list[str] = []
+"""The arguments of the ``testbed`` command this process runs (``record_command``)."""
+
+
+def record_command(arguments: Sequence[str]) -> None:
+    """Name the ``testbed`` command (its ``arguments``) that the markers of this process's
+    outputs record, in place of the process's own command line."""
+    _COMMAND[:] = [str(a) for a in arguments]
+
+
+def _command() -> str:
+    """``testbed ARGS`` of the command being run, else the command line of this process."""
+    if _COMMAND:
+        return shlex.join(["testbed", *_COMMAND])
+    return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
+
+
+def machine() -> str:
+    """The machine a directory was written on: its system, processor and number of cores."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((line.split(":", 1)[1].strip() for line in fh
+                          if line.startswith("model name")), model)
+    except OSError:
+        pass
+    return f"{platform.system()} {platform.release()}, {model}, {os.cpu_count()} cores"
+
+
 def _mark(directory: Path, **writing) -> None:
-    """The marker of ``directory``; ``writing`` (``pid``, ``host``) while it is being written."""
-    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
+    """The marker of ``directory``: what wrote it, the command, when, the Python and the machine;
+    ``writing`` (``pid``, ``host``) while it is being written."""
     (directory / MARKER).write_text(tomli_w.dumps({
         "written_by": f"lcs-testbed {__version__}",
-        "command": command,
+        "command": _command(),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "python": f"{platform.python_implementation()} {platform.python_version()}",
+        "machine": machine(),
         **writing,
     }))
 
 
-def _marker(directory: Path) -> dict | None:
+def read_marker(directory: Path) -> dict | None:
     """The marker of ``directory`` as a table, or None if it has none that the testbed wrote."""
     try:
         found = tomllib.loads((directory / MARKER).read_text())
@@ -96,7 +129,7 @@ def _entries(directory: Path) -> list[str]:
 
 def _complete(tmp: Path) -> None:
     """Mark ``tmp`` complete: the files it holds instead of the process writing it."""
-    marker = {k: v for k, v in (_marker(tmp) or {}).items() if k not in ("pid", "host")}
+    marker = {k: v for k, v in (read_marker(tmp) or {}).items() if k not in ("pid", "host")}
     (tmp / MARKER).write_text(tomli_w.dumps({**marker, "files": _entries(tmp)}))
 
 
@@ -105,7 +138,7 @@ def _record(out: Path) -> None:
     (the nearest folder above it with a marker)."""
     path = Path(os.path.abspath(out))
     parent = next((p for p in path.parents if (p / MARKER).is_file()), None)
-    marker = _marker(parent) if parent is not None else None
+    marker = read_marker(parent) if parent is not None else None
     if marker is None or not isinstance(marker.get("files"), list):
         return  # not in a complete testbed directory, or in one filled as it goes (a sweep's)
     marker["files"] = sorted({*marker["files"], path.relative_to(parent).as_posix()})
@@ -139,7 +172,7 @@ def _recover(parent: Path) -> None:
         return
     for entry in entries:
         if entry.is_dir(follow_symlinks=False):
-            marker = _marker(Path(entry.path))
+            marker = read_marker(Path(entry.path))
             if marker is not None and _gone(marker):
                 shutil.rmtree(entry.path, ignore_errors=True)
 
@@ -192,7 +225,7 @@ def _replaceable(out: Path, force: bool) -> bool:
     if not (out / MARKER).is_file():
         raise OutputError(f"--force: refusing to replace {out}: the testbed did not write it (it "
                           f"has no {MARKER} file)")
-    files = (_marker(out) or {}).get("files")
+    files = (read_marker(out) or {}).get("files")
     if not isinstance(files, list):
         raise OutputError(f"--force: refusing to replace {out}: its {MARKER} lists no files (an "
                           "older testbed's, or one still being written); remove it by hand")

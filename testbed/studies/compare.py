@@ -396,9 +396,10 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
               f"Means over the seeds ± the half-width of the {100 * CONFIDENCE:.0f}% Student t "
               "interval (with two seeds or more); us per step: the team strategy alone, "
               "replayed on seed 0's recorded observations (best of 3).", "",
-              "| strategy | case | straddle mean | straddle min | lost (runs) | first loss t | "
-              "C err mean | C err p95 | C err mean / d_min | C err p95 / d_min | arc speed | "
-              "us per step | status |",
+              "Lengths in m and times in s, the double gyres' in the paper's own units.", "",
+              "| strategy | case | straddle mean | straddle min | lost (runs) | first loss t (s) "
+              "| C err mean (m) | C err p95 (m) | C err mean (d_min) | C err p95 (d_min) "
+              "| arc speed (m/s) | us per step | status |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in (r for r in rows if not r.not_applicable):  # listed with the reason below
         loss = "never" if r.first_loss is None else f"{r.first_loss:.3g}"

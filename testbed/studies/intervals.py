@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 
 import numpy as np
 from scipy.stats import t as student_t
 
-__all__ = ["CONFIDENCE", "half_width", "interval_cell", "last_digit", "mean_cell"]
+__all__ = ["CONFIDENCE", "counted", "half_width", "interval_cell", "last_digit", "mean_cell"]
 
 CONFIDENCE = 0.95
 """The level of the intervals about the means over seeds."""
@@ -46,3 +47,12 @@ def mean_cell(values: Sequence[float], spec: str, scale: float = 1.0, unit: str 
     """The mean of ``values`` with the half-width of its interval (``half_width``), printed by
     ``interval_cell``."""
     return interval_cell(float(np.mean(values)), half_width(values), spec, scale, unit)
+
+
+def counted(words: Sequence[str]) -> str:
+    """What a set of seeds says: "holds" when every seed says so, else each word with its
+    count, commonest first ("lost 3, holds 2")."""
+    counts = Counter(words).most_common()
+    if len(counts) == 1:
+        return counts[0][0]
+    return ", ".join(f"{word} {n}" for word, n in counts)

@@ -16,7 +16,6 @@ machine's run (docs/paper-readings.md "The reproduction over seeds").
 from __future__ import annotations
 
 import json
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +31,7 @@ from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
 from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario, override_list
-from testbed.studies.intervals import mean_cell
+from testbed.studies.intervals import counted, mean_cell
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "ReadingRuns",
            "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "report"]
@@ -175,14 +174,6 @@ def run_readings(out: Path, scenarios=PAPER_SCENARIOS, overrides: str | Sequence
     return rows
 
 
-def _counted(words: Sequence[str]) -> str:
-    """"holds" when every seed says so, else each word with its count, commonest first."""
-    counts = Counter(words).most_common()
-    if len(counts) == 1:
-        return counts[0][0]
-    return ", ".join(f"{word} {n}" for word, n in counts)
-
-
 _VERDICT_WORDS = {"held": "holds"}
 
 
@@ -202,9 +193,9 @@ def _row(runs: ReadingRuns) -> str:
                mean_cell([m["c_error_p95"] for m in metric], ".4g"),
                mean_cell([m["arc_speed"] for m in metric], ".3g")]
     reading = runs.reading
-    return (f"| {runs.name} | {reading.name} | {_counted(verdicts)} | {reading.segment_path} "
+    return (f"| {runs.name} | {reading.name} | {counted(verdicts)} | {reading.segment_path} "
             f"| {reading.switching} | {runs.first_mode} "
-            f"| {_counted([s['status'] for s in seeds])} | " + " | ".join(numbers) + " |")
+            f"| {counted([s['status'] for s in seeds])} | " + " | ".join(numbers) + " |")
 
 
 def report(rows: Sequence[ReadingRuns]) -> str:
@@ -224,10 +215,12 @@ def report(rows: Sequence[ReadingRuns]) -> str:
         f"{START_JITTER:g} (the scenario's length unit): the verdicts and statuses of the "
         "seeds, and each number as the mean with the half-width of its 95% t-interval where "
         "that shows at the printed digits (first loss t: over the seeds that lost).",
-        "Errors are C's distance to the true boundary; d_min is the straddlers' distance.",
+        "Errors are C's distance to the true boundary; d_min is the straddlers' distance. "
+        "Lengths in m and times in s, the double gyres' in the paper's own units.",
         "",
         "| scenario | reading | verdict | J_t | switching | first mode | status | straddle "
-        "| first loss t | C error mean | C error mean / d_min | C error p95 | arc speed |",
+        "| first loss t (s) | C error mean (m) | C error mean (d_min) | C error p95 (m) "
+        "| arc speed (m/s) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         *(_row(runs) for runs in rows),
         "",

@@ -9,7 +9,7 @@ from testbed.cli import main
 from testbed.figures import style
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
 from testbed.figures.style import Units, plt, use_formats
-from testbed.figures.sweep_plots import quantity_unit
+from testbed.figures.quantities import quantity_unit
 from testbed.run.world import build_flow
 from testbed.settings.scenario import load_scenario
 

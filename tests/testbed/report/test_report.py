@@ -111,6 +111,13 @@ def test_a_sweep_on_dask_prints_its_dashboard_address(tmp_path, capsys):
     err = capsys.readouterr().err
     assert re.search(r"^Dask dashboard: http://127\.0\.0\.1:\d+/status$", err, re.M), err
     assert is_report(tmp_path / "s" / "report.html")
+    # titled by its spec's name; its two runs counted though it kept no run directory
+    page = (tmp_path / "s" / "report.html").read_text()
+    assert "<title>sweep two</title>" in page
+    assert "2 runs (sweep); their run directories were not kept" in page
+    assert "<th>d_min (m)</th><th>seeds</th><th>verdicts</th><th>straddle (%)</th>" in page
+    assert re.search(r"<td>star</td><td>0.3</td><td class=\"num\">2</td><td>holds</td>"
+                     r"<td class=\"num\">100.0</td>", page), "one row per point, its seeds' mean"
 
 
 def test_a_comparison_index_links_every_run_and_shows_its_tables(tmp_path):
@@ -122,12 +129,16 @@ def test_a_comparison_index_links_every_run_and_shows_its_tables(tmp_path):
     compare(["paper"], TINY, (0, 1), out, workers=1)
     write_report(out)
     page = (out / "report.html").read_text()
-    assert "<title>comparison c</title>" in page
+    assert "<title>comparison on suite tiny</title>" in page
     links = [lk for lk in _links(out / "report.html") if lk.endswith("/report.html")]
     assert links == [f"runs/paper/{case.label}-seed{seed}/report.html"
                      for case in TINY.cases for seed in (0, 1)]
     assert all((out / link).is_file() for link in links)
-    assert "<h2>table.csv</h2>" in page and "<h2>results.csv</h2>" in page
+    # its summary, table.md, as HTML tables; the CSV tables are linked, not dumped
+    assert "<h2>Summary</h2>" in page and "<h2>table.csv</h2>" not in page
+    assert "|---|" not in page and "<th>case</th><th>paper</th>" in page
+    assert "<th>C err mean (d_min)</th>" in page and "<th>C err mean (m)</th>" in page
+    assert 'href="table.csv"' in page and 'href="results.csv"' in page
     assert 'src="trajectories.png"' in page
 
 
@@ -173,10 +184,19 @@ def test_a_run_that_holds_is_badged_holds(run_dir):
     assert _badges((run_dir / "report.html").read_text()) == [("held", "holds")]
 
 
-def test_a_seeds_index_has_a_verdict_column(lost_seeds):
+def test_a_seeds_index_has_a_verdict_column_and_a_mean_row(lost_seeds):
     page = (lost_seeds / "report.html").read_text()
     assert "<th>run</th><th>verdict</th><th>status</th>" in page
     assert _badges(page) == [("lost", "lost at t = 38.30")] * 2
+    assert "<title>star-strong (paper), seeds 0, 1</title>" in page
+    foot = page[page.index("<tfoot>"):page.index("</tfoot>")]
+    summaries = [json.loads((lost_seeds / f"seed{k}" / "summary.json").read_text())
+                 for k in (0, 1)]
+    straddle = [s["metrics"]["straddle_fraction"] for s in summaries]
+    assert "<td>mean ± 95%</td><td>lost</td><td>completed</td>" in foot
+    assert f"{100 * sum(straddle) / 2:.1f}" in foot
+    # the error over time of every seed, drawn into the page
+    assert "Error over time of every seed" in page
 
 
 def test_a_comparison_index_has_a_verdict_column(tmp_path):

@@ -92,12 +92,24 @@ def run_dir(tmp_path_factory):
     return out
 
 
+def _no_sideways_scroll(page) -> None:
+    """The page is no wider than a 1400 px window (wide tables scroll in their own box)."""
+    page.set_viewport_size({"width": 1400, "height": 1000})
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1400
+
+
+def _provenance(page) -> dict[str, str]:
+    return page.evaluate("""() => Object.fromEntries(Array.from(
+        document.querySelectorAll('#provenance dt'), dt => [dt.textContent,
+        dt.nextElementSibling.textContent]))""")
+
+
 def test_a_run_page_loads_its_images_and_plays_its_video(run_dir):
     with _browser() as (page, errors), _served(run_dir) as url:
         page.goto(url + "report.html", wait_until="load")
         images = _images(page)
-        # the fault timeline, the error over time and trajectories.png
-        assert len(images) == 3
+        # the fault timeline and trajectories.png (the error over time is interactive)
+        assert len(images) == 2
         assert all(i["complete"] and i["width"] > 0 for i in images), images
         # Debian's Chromium decodes H.264 (through its ffmpeg), so no WebM copy is needed
         assert page.evaluate("""() => document.querySelector('video')
@@ -112,8 +124,35 @@ def test_a_run_page_loads_its_images_and_plays_its_video(run_dir):
         assert page.title() == "star (paper, seed 0)"
         assert errors == []
         if os.environ.get(SCREENSHOT):
-            page.set_viewport_size({"width": 1100, "height": 1500})
+            page.set_viewport_size({"width": 1400, "height": 1800})
+            page.wait_for_timeout(500)  # Bokeh lays its plots out again for the width
             page.screenshot(path=os.environ[SCREENSHOT])
+
+
+def test_a_run_page_has_its_provenance_tables_with_units_and_interactive_plots(run_dir):
+    with _browser() as (page, errors), _served(run_dir) as url:
+        page.goto(url + "report.html", wait_until="load")
+        found = _provenance(page)
+        assert found["command"] == (f"testbed run star --set duration=20 --out {run_dir} "
+                                    "--quiet --video")
+        assert found["testbed"].startswith("lcs-testbed ")
+        assert found["python"].startswith("CPython 3.") and "cores" in found["machine"]
+        assert "numpy" in found["packages"]
+        headings = page.evaluate("""() => Array.from(document.querySelectorAll('.metrics span'),
+            s => s.textContent)""")
+        assert "C error, mean (m)" in headings and "straddle (%)" in headings
+        # Bokeh draws both plots (canvases) and answers a hover over the error plot
+        page.wait_for_function("document.querySelectorAll('.bk-Figure, .bk-Canvas').length >= 2"
+                               " || window.Bokeh && Bokeh.documents.length > 0",
+                               timeout=30_000)
+        plots = page.evaluate("""() => Bokeh.documents[0].roots().map(r => r.type)""")
+        assert plots.count("Figure") == 2, plots
+        box = page.locator(".plot").first.bounding_box()
+        assert box["width"] > 600 and box["height"] > 250
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.wheel(0, -200)  # a zoom by the wheel raises nothing
+        _no_sideways_scroll(page)
+        assert errors == []
 
 
 def test_a_sweep_index_links_every_run_page(tmp_path):
@@ -126,6 +165,13 @@ def test_a_sweep_index_links_every_run_page(tmp_path):
         images = _images(page)
         assert len(images) == 1  # sweep-strategy_d_min.png
         assert all(i["complete"] and i["width"] > 0 for i in images), images
+        assert page.title() == "sweep tiny"
+        assert _provenance(page)["command"] == (f"testbed sweep {spec} --workers 1 --out {out} "
+                                                "--quiet")
+        summary = page.locator("h2:text('Summary') + p + div.table table")
+        assert summary.locator("th").all_text_contents()[:5] == [
+            "block", "d_min (m)", "seeds", "verdicts", "straddle (%)"]
+        _no_sideways_scroll(page)
         links = page.evaluate("""() => Array.from(document.querySelectorAll('a'),
             a => a.getAttribute('href')).filter(h => h.endsWith('/report.html'))""")
         assert len(links) == 4

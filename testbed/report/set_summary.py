@@ -1,0 +1,84 @@
+"""The summaries of a set of runs on its page (docs/design.md "Reports"): the units its runs
+share, each sweep point's mean over its seeds with the 95% interval, and the mean row of a
+batch of seeds (``testbed.studies.intervals``)."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from testbed.figures.quantities import Number, heading, quantity_unit
+from testbed.figures.style import Units
+from testbed.report.html import table
+from testbed.report.run_page import run_units
+from testbed.studies.intervals import counted, half_width, interval_cell
+
+__all__ = ["MIXED", "interval_number", "set_units", "sweep_summary", "verdict_word"]
+
+MIXED = Units("m or paper units", "s or paper units")
+"""The units of a set whose runs are in different units (the gyres in the paper's, the others
+in metres and seconds): each run's page says which."""
+
+
+def set_units(runs: Sequence[Path]) -> Units:
+    """The units every run of ``runs`` is in, ``MIXED`` when they differ (metres and seconds
+    for a set with no run directory: each run's page says its own)."""
+    found = {run_units(tomllib.loads((run / "scenario.toml").read_text())) for run in runs}
+    return found.pop() if len(found) == 1 else MIXED if found else Units("m", "s")
+
+
+def verdict_word(row: Mapping[str, str]) -> str:
+    """What a results row's run did, in a word: holds, lost, diverged, ... or error."""
+    if row.get("status") == "error":
+        return "error"
+    return "holds" if row.get("held") == "True" else (row.get("verdict") or "–").split(" at ")[0]
+
+
+def _numbers(rows: Sequence[Mapping[str, str]], key: str) -> list[float]:
+    values = []
+    for row in rows:
+        try:
+            value = float(row.get(key) or "nan")
+        except ValueError:
+            continue
+        if math.isfinite(value):
+            values.append(value)
+    return values
+
+
+def interval_number(key: str, values: Sequence[float], units: Units) -> Number | str:
+    """The mean of ``values`` with the half-width of its 95% t-interval where it shows at the
+    printed digits (``intervals.interval_cell``), a fraction in % (as ``heading`` says)."""
+    if not values:
+        return "–"
+    fraction = heading(key, units).endswith("(%)")
+    return Number(interval_cell(float(np.mean(values)), half_width(values),
+                                ".1f" if fraction else ".4g", 100.0 if fraction else 1.0))
+
+
+def sweep_summary(rows: Sequence[Mapping[str, str]], metrics: Sequence[str], units: Units
+                  ) -> str:
+    """One row per point of a sweep (its block and swept values) of its ``results.csv``
+    ``rows``: its seeds, what they say (verdicts counted) and each of ``metrics`` as
+    ``interval_number`` over them. The swept keys are the columns between ``block`` and
+    ``seed``."""
+    if not rows:
+        return "<p>No run has finished yet.</p>"
+    columns = list(rows[0])
+    swept = columns[columns.index("block") + 1:columns.index("seed")]
+    points: dict[tuple, list[Mapping[str, str]]] = {}
+    for row in rows:
+        points.setdefault((row["block"], *(row[k] for k in swept)), []).append(row)
+    header = ["block", *(heading(k, units) if quantity_unit(k, units) else k for k in swept),
+              "seeds", "verdicts", *(heading(m, units) for m in metrics)]
+    body = []
+    for key, group in points.items():
+        done = [r for r in group if r["status"] != "error"]
+        body.append([key[0], *key[1:], len(group),
+                     counted([verdict_word(r) for r in group]),
+                     *(interval_number(m, _numbers(done, m), units) for m in metrics)])
+    return table(header, body)
