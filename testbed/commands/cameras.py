@@ -62,6 +62,7 @@ def _frames(args) -> int:
 
 def _video(args) -> int:
     from testbed.groundtruth.truth import TruthRecord
+    from testbed.report import refresh_run_page
     from testbed.run.rundir import write_run_video
     from testbed.settings.scenario import parse_scenario
 
@@ -82,6 +83,8 @@ def _video(args) -> int:
         except ValueError as err:
             raise UsageError(str(err)) from None
     print(f"video: {out} ({len(series['t'])} frames)")
+    if out.resolve().parent == run.resolve() and (page := refresh_run_page(run)):
+        print(f"report: {page}")
     return 0
 
 

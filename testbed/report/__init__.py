@@ -10,6 +10,8 @@ any other ``report.html`` is refused. It is written under a temporary name and r
 from __future__ import annotations
 
 import os
+import re
+from html import unescape
 from pathlib import Path
 
 from tqdm import tqdm
@@ -17,10 +19,10 @@ from tqdm import tqdm
 from testbed.errors import OutputError, UsageError
 from testbed.report.html import is_report
 from testbed.report.index_page import index_page, run_directories
-from testbed.report.run_page import is_run, run_page
+from testbed.report.run_page import UP, is_run, run_page
 from testbed.run.recorder import atomic_file
 
-__all__ = ["REPORT", "write_report"]
+__all__ = ["REPORT", "refresh_run_page", "write_report"]
 
 REPORT = "report.html"
 
@@ -51,3 +53,16 @@ def write_report(directory: Path, progress: bool = False) -> Path:
         _write(run / REPORT, run_page(run, up=Path(up).as_posix()))
     _write(directory / REPORT, index_page(directory, runs))
     return directory / REPORT
+
+
+def refresh_run_page(run: Path) -> Path | None:
+    """Write the page of the run directory ``run`` again (after a file was added to it, a
+    video), keeping the link up to its set's page; only where the page there is a report the
+    testbed wrote (``--no-report`` left none, and another file is not replaced). Returns the
+    page's path, or None if there was none to refresh."""
+    path = Path(run) / REPORT
+    if not is_report(path):
+        return None
+    up = re.search(f'<a href="([^"]*)">{re.escape(UP)}</a>', path.read_text(encoding="utf-8"))
+    _write(path, run_page(Path(run), up=unescape(up[1]) if up else None))
+    return path

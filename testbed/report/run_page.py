@@ -22,13 +22,15 @@ from testbed.report.html import embedded_figure, figure, file_links, page, pairs
 from testbed.report.provenance import provenance_block
 from testbed.scoring.verdict import outcome, verdict
 
-__all__ = ["FIGURE_SUFFIXES", "VIDEO_TYPES", "is_run", "run_page", "run_units", "status_tag",
+__all__ = ["FIGURE_SUFFIXES", "UP", "VIDEO_TYPES", "is_run", "run_page", "run_units", "status_tag",
            "verdict_badge"]
 
 FIGURE_SUFFIXES = (".png", ".svg")
 """Figures shown in the page; other copies (``.pdf``) are listed with the files."""
 VIDEO_TYPES = {".mp4": "video/mp4", ".webm": "video/webm"}
 RUN_FILES = ("summary.json", "scenario.toml", "run.npz")
+UP = "up: the whole set"
+"""The text of a run page's link to the page of its set."""
 
 
 def is_run(directory: Path) -> bool:
@@ -132,7 +134,7 @@ def run_page(directory: Path, up: str | None = None) -> str:
                            "</figure>")
     head, plots = _plots(directory, series, summary, units, d_min)
     body = [
-        f'<p><a href="{escape(up)}">up: the whole set</a></p>' if up else "",
+        f'<p><a href="{escape(up)}">{UP}</a></p>' if up else "",
         f"<h1>{escape(title)}</h1>",
         provenance_block(directory),
         f"<p>{verdict_badge(summary)} {status_tag(summary['status'])} "

@@ -241,3 +241,21 @@ def test_the_verdict_of_each_way_a_run_ends(summary, held, label, lost_at_t):
 
     assert verdict(summary) == {"held": held, "label": label, "lost_at_t": lost_at_t,
                                 "straddle_fraction": 0.5}
+
+
+def test_a_video_made_later_refreshes_the_run_page_and_keeps_its_link_up(tmp_path, capsys):
+    out = tmp_path / "set"
+    assert main(["run", "star", "--set", "duration=2", "--seeds", "0,1", "--out", str(out),
+                 "--quiet"]) == 0
+    run = out / "seed0"
+    assert "<video" not in (run / "report.html").read_text()
+    capsys.readouterr()
+    assert main(["video", str(run), "--view", "topdown", "--quiet"]) == 0
+    assert f"report: {run / 'report.html'}" in capsys.readouterr().out
+    page = (run / "report.html").read_text()
+    assert '<source src="video.mp4" type="video/mp4">' in page
+    assert "../report.html" in _links(run / "report.html")
+    # a page the testbed did not write is left as it is
+    (out / "seed1" / "report.html").write_text("<p>my notes</p>")
+    assert main(["video", str(out / "seed1"), "--view", "topdown", "--quiet"]) == 0
+    assert (out / "seed1" / "report.html").read_text() == "<p>my notes</p>"
