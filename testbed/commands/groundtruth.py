@@ -170,8 +170,8 @@ def _ftle_cmd(args) -> int:
         direction = "backward" if args.backward else "forward"
         which = "" if series is None else f" (first of {len(t0s)})"
         plot_ftle(tmp / "ftle.png", grid.x, grid.y, fields[0], lines,
-                  f"{args.flow}: {direction} FTLE, t0 = {t0:g}{which}, T = {T:g}",
-                  flow_units(args.flow, mapped=False))
+                  f"{args.flow}: {direction} FTLE, t0 = {t0:g}{which}",
+                  flow_units(args.flow, mapped=False), T, backward=args.backward)
     fields_note = "" if series is None else f", {len(t0s)} fields"
     print(f"wrote {out / 'ftle.npz'} and {out / 'ftle.png'} ({grid.nx}x{grid.ny} grid, "
           f"T = {T:g}{fields_note}, {len(lines)} ridges in the first)")

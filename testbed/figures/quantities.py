@@ -3,13 +3,23 @@ person reads, for axis labels, table headings and CSV headers (docs/design.md "R
 
 from __future__ import annotations
 
+import csv
 import math
+from collections.abc import Iterable
+from pathlib import Path
 
 from testbed.figures.style import Units
 
-__all__ = ["Number", "heading", "quantity_name", "quantity_unit", "shown"]
+__all__ = ["MIXED", "Number", "common_units", "csv_heading", "csv_key", "heading",
+           "quantity_name", "quantity_unit", "read_rows", "shown"]
 
-_UNITLESS = {"fraction": ("_fraction", "radio.drop", "radio.burst_"),
+MIXED = Units("m or paper units", "s or paper units")
+"""The units of a set of runs in different units (the gyres in the paper's, the others in
+metres and seconds): each run's own files say which."""
+_MIXED_UNITS = {"length": MIXED.length, "time": MIXED.time, "length/time": "m/s or paper units"}
+
+_UNITLESS = {"fraction": ("_fraction", "radio.drop", "radio.burst_", "straddle_mean",
+                          "straddle_min", "straddle_ci"),
              "d_min": ("_dmin",), "robots": ("strategy.robots",)}
 _DIMENSIONS = {
     "time": ("first_straddle_loss_t", "duration", "radio_age", "radio.latency", "radio.jitter",
@@ -53,6 +63,8 @@ def quantity_unit(key: str, units: Units) -> str:
             return unit
     for dimension, pieces in _DIMENSIONS.items():
         if any(piece in key for piece in pieces):
+            if units == MIXED:
+                return _MIXED_UNITS[dimension]
             if not units.length:
                 return "paper units"
             return dimension.replace("length", units.length).replace("time", units.time)
@@ -60,7 +72,7 @@ def quantity_unit(key: str, units: Units) -> str:
 
 
 def _is_fraction(key: str) -> bool:
-    return quantity_unit(key, Units("", "")) == "fraction" or key.startswith("straddle_")
+    return quantity_unit(key, Units("", "")) == "fraction"
 
 
 def quantity_name(key: str) -> str:
@@ -102,3 +114,31 @@ def shown(key: str, value):
     if isinstance(value, int) or float(value).is_integer() and abs(value) < 1e6:
         return Number(f"{value:g}")
     return Number(f"{value:.4g}")
+
+
+def common_units(found: Iterable[Units]) -> Units:
+    """The units all of ``found`` share, ``MIXED`` when they differ (metres and seconds for
+    none)."""
+    distinct = set(found)
+    return distinct.pop() if len(distinct) == 1 else MIXED if distinct else Units("m", "s")
+
+
+def csv_heading(key: str, units: Units) -> str:
+    """A CSV column's heading: the key with its unit in brackets (``c_error_mean [m]``,
+    ``straddle_fraction [fraction]``), the key alone where it has none (``seed``)."""
+    unit = quantity_unit(key, units)
+    return f"{key} [{unit}]" if unit else key
+
+
+def csv_key(text: str) -> str:
+    """The key of a CSV heading (``csv_heading``), of one with no unit too."""
+    return text.split(" [", 1)[0]
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a CSV table the testbed wrote (``results.csv``, ``table.csv``), each keyed
+    by its columns' keys (``csv_key``), whether its headings carry units or not."""
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        keys = [csv_key(h) for h in next(reader, [])]
+        return [dict(zip(keys, row, strict=True)) for row in reader if len(row) == len(keys)]

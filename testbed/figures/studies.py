@@ -5,14 +5,15 @@ localization study")."""
 from __future__ import annotations
 
 import json
+import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.lines import Line2D
 
-from testbed.figures.plots import draw_tracks
-from testbed.figures.style import ROLE_COLOURS, TRUTH_COLOUR, plt
+from testbed.figures.plots import draw_scale, draw_tracks, markers
+from testbed.figures.style import ROLE_COLOURS, TRUTH_COLOUR, flow_units, plt
 from testbed.groundtruth.truth import TruthRecord
 
 __all__ = ["compare_grid", "localization_figure"]
@@ -26,8 +27,9 @@ PANEL = 3.0
 
 def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
     """Seed 0 of every (case, tracker) run in ``runs`` (``TRACKER/CASE-seed0``): the truth it
-    recorded at its end and the tracks, a row per case, a column per tracker, one legend; the
-    rows are those of the comparison's ``results.csv``. Returns the figure."""
+    recorded at its end and the tracks, a row per case, a column per tracker, one legend, each
+    panel with its axes (in the case's units) and a scale bar of d_min; the rows are those of
+    the comparison's ``results.csv``. Returns the figure."""
     first = {(r["block"], r["strategy.name"]): r for r in rows if r["seed"] == "0"}
     cases = list(dict.fromkeys(k[0] for k in first))
     trackers = list(dict.fromkeys(k[1] for k in first))
@@ -38,8 +40,7 @@ def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
     for i, case in enumerate(cases):
         for j, tracker in enumerate(trackers):
             ax, row = axes[i, j], first.get((case, tracker))
-            ax.set_xticks([])
-            ax.set_yticks([])
+            ax.tick_params(labelsize=6, length=2, pad=1)
             if i == len(cases) - 1:
                 ax.set_xlabel(tracker)
             if j == 0:
@@ -47,9 +48,12 @@ def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
             run = runs / f"{tracker}/{case}-seed0"
             if row is None or row["status"] == "error" or not (run / "run.npz").is_file():
                 ax.set_title("failed", fontsize="small")
+                ax.set_xticks([])
+                ax.set_yticks([])
                 continue
             series = dict(np.load(run / "run.npz"))
-            roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+            summary = json.loads((run / "summary.json").read_text())
+            roles = summary["team"]["roles"]
             roles_seen.update(dict.fromkeys(roles))
             truth = TruthRecord.load(run / "truth.npz")
             t_end = float(series["t"][-1]) if len(series["t"]) else 0.0
@@ -60,15 +64,19 @@ def compare_grid(rows: Sequence[Mapping[str, str]], runs: Path):
             ax.set_xlim(box.xmin, box.xmax)
             ax.set_ylim(box.ymin, box.ymax)
             ax.set_aspect("equal")
+            flow = tomllib.loads((run / "scenario.toml").read_text()).get("flow", {})
+            length = flow_units(flow.get("slug", ""), "transform" in flow).length
+            d_min = summary["metrics"]["d_min"]
+            draw_scale(ax, d_min, f"d_min = {d_min:g} {length or '(paper units)'}")
             ax.set_title(f"{100 * float(row['straddle_fraction']):.0f}% straddle, "
                          f"{float(row['c_error_mean_dmin']):.2f} d_min", fontsize="small")
     handles = [Line2D([], [], color=TRUTH_COLOUR, label="truth")]
     handles += [Line2D([], [], color=ROLE_COLOURS[r], marker="o", mec="k", label=r)
                 for r in roles_seen]
-    handles += [Line2D([], [], color="0.4", marker="^", ls="none", label="start"),
-                Line2D([], [], color="0.4", marker="o", ls="none", label="end")]
+    handles += markers()
     fig.legend(handles=handles, loc="outside upper center", ncols=len(handles))
-    fig.supxlabel("tracker (strategy.name); seed 0 of each case, rows are cases")
+    fig.supxlabel("tracker (strategy.name); seed 0 of each case, rows are cases; axes in "
+                  "each case's units, the bar d_min")
     return fig
 
 

@@ -18,7 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (pyplot only once the backend is chosen)
 
-__all__ = ["ESTIMATE_COLOUR", "FORMATS", "PAPER_UNIT_FLOWS", "ROLE_COLOURS", "STYLE",
+__all__ = ["ESTIMATE_COLOUR", "FORMATS", "PAPER_UNIT_FLOWS", "PRINT_DPI", "ROLE_COLOURS", "STYLE",
            "TRUTH_COLOUR", "Units", "figure_paths", "flow_units", "plt", "save_figure",
            "flow_settings_units", "use_formats"]
 
@@ -30,6 +30,9 @@ TRUTH_COLOUR = "k"
 ESTIMATE_COLOUR = "r"
 """The team's estimate of the boundary."""
 
+PRINT_DPI = 300.0
+"""The resolution every figure file is written at, dots per inch: print resolution."""
+
 STYLE = {
     "font.size": 10.0,
     "axes.titlesize": "large",
@@ -37,7 +40,7 @@ STYLE = {
     "legend.fontsize": 8.0,
     "figure.dpi": 100.0,
     "figure.constrained_layout.use": True,
-    "savefig.dpi": 110.0,
+    "savefig.dpi": PRINT_DPI,
     "image.cmap": "viridis",
     "svg.fonttype": "none",
     "pdf.fonttype": 42,
@@ -60,6 +63,16 @@ class Units(NamedTuple):
     def axis(self, what: str, unit: str) -> str:
         """``what (unit)``, or ``what (paper units)`` when the unit is the paper's."""
         return f"{what} ({unit})" if unit else f"{what} (paper units)"
+
+    @property
+    def rate(self) -> str:
+        """The unit of a rate (an FTLE): 1/s, or one over the paper's time unit."""
+        return f"1/{self.time}" if self.time else "1/time, paper units"
+
+    @property
+    def time_text(self) -> str:
+        """The time unit as a figure writes it after a number: "s" or "(paper units)"."""
+        return self.time or "(paper units)"
 
 
 def flow_units(slug: str, mapped: bool) -> Units:

@@ -87,7 +87,7 @@ def plot_summary(spec, rows: list[dict[str, str]], out: Path, block_units: dict[
             row_axes[0].legend(fontsize=7)
         fig.suptitle(f"sweep {spec.name}: mean and one standard deviation over seeds")
         path = out / f"sweep-{param.replace('.', '_')}.png"
-        save_figure(fig, path, dpi=110)
+        save_figure(fig, path)
         plt.close(fig)
         paths.append(path)
     return paths

@@ -6,7 +6,9 @@ with that eigenvalue < 0 and the field above a threshold. g . n is evaluated
 at the nodes; along each grid edge whose two nodes qualify, n is oriented
 consistently (eigenvectors have no sign) and a sign change of g . n gives a
 crossing by linear interpolation. Crossings on the edges of one cell are
-joined, and the joins are chained into polylines.
+joined, and the joins are chained into polylines. ``joined_ridges`` joins the pieces of one
+ridge that the criterion broke (where the ridge is under-resolved or the field saturates) into
+continuous curves, for figures.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 from testbed.flows.base import FlowError
 
-__all__ = ["ridges"]
+__all__ = ["joined_ridges", "ridges"]
 
 
 def _ridge_normal(field: np.ndarray, x: np.ndarray, y: np.ndarray):
@@ -150,3 +152,51 @@ def ridges(
         if keep.sum() >= min_points:
             out.append(line[keep])
     return out
+
+
+def _outward(line: np.ndarray, end: int, reach: int = 3) -> np.ndarray:
+    """The unit direction in which ``line`` leaves through its start (``end`` 0) or end (1)."""
+    k = min(reach, len(line) - 1)
+    step = line[0] - line[k] if end == 0 else line[-1] - line[-1 - k]
+    size = float(np.hypot(*step))
+    return step / size if size > 0 else step
+
+
+def joined_ridges(lines: list[np.ndarray], gap: float, min_length: float = 0.0,
+                  facing: float = 0.5) -> list[np.ndarray]:
+    """``lines`` (ridge polylines) with the ends that face each other across at most ``gap``
+    joined, nearest first, each end at most once: two ends face each other when the cosine
+    between one's outward direction and the other's inward one exceeds ``facing``. Curves
+    shorter than ``min_length`` are dropped. A figure's continuous curves, not new truth: the
+    points are those of ``lines``."""
+    open_lines = [np.asarray(line, dtype=float) for line in lines if len(line) >= 2]
+    if not open_lines:
+        return []
+    ends = np.array([line[0] if e == 0 else line[-1] for line in open_lines for e in (0, 1)])
+    out = np.array([_outward(line, e) for line in open_lines for e in (0, 1)])
+    distance = np.hypot(*(ends[:, None, :] - ends[None, :, :]).transpose(2, 0, 1))
+    face = -out @ out.T
+    a, b = np.nonzero(np.triu((distance <= gap) & (face > facing), 1))
+    partner: dict[int, int] = {}
+    for k in np.argsort(distance[a, b], kind="stable"):
+        e, f = int(a[k]), int(b[k])
+        if e // 2 != f // 2 and e not in partner and f not in partner:
+            partner[e], partner[f] = f, e
+    curves, done = [], set()
+    starts = [e for e in range(len(ends)) if e not in partner] + list(range(len(ends)))
+    for start in starts:
+        if start // 2 in done:
+            continue
+        pieces, enter = [], start
+        while enter // 2 not in done:
+            line = open_lines[enter // 2]
+            done.add(enter // 2)
+            pieces.append(line if enter % 2 == 0 else line[::-1])
+            leave = enter ^ 1
+            if leave not in partner:
+                break
+            enter = partner[leave]
+        curve = np.concatenate(pieces)
+        if float(np.sum(np.hypot(*np.diff(curve, axis=0).T))) >= min_length:
+            curves.append(curve)
+    return curves

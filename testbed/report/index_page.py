@@ -6,7 +6,6 @@ run's own page."""
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import tomllib
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from testbed.figures.errors import draw_seed_errors
-from testbed.figures.quantities import heading, shown
+from testbed.figures.quantities import heading, read_rows, shown
 from testbed.figures.style import Units, plt
 from testbed.report.html import embedded_figure, figure, file_links, link, page, table
 from testbed.report.markdown import markdown_html
@@ -47,10 +46,7 @@ def run_directories(directory: Path) -> list[Path]:
 
 def _results(directory: Path) -> list[dict[str, str]]:
     path = directory / "results.csv"
-    if not path.is_file():
-        return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    return read_rows(path) if path.is_file() else []
 
 
 def _kind(directory: Path) -> str:

@@ -11,24 +11,20 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.figures.quantities import Number, heading, quantity_unit
+from testbed.figures.quantities import Number, common_units, heading, quantity_unit
 from testbed.figures.style import Units
 from testbed.report.html import table
 from testbed.report.run_page import run_units
 from testbed.studies.intervals import counted, half_width, interval_cell
 
-__all__ = ["MIXED", "interval_number", "set_units", "sweep_summary", "verdict_word"]
-
-MIXED = Units("m or paper units", "s or paper units")
-"""The units of a set whose runs are in different units (the gyres in the paper's, the others
-in metres and seconds): each run's page says which."""
+__all__ = ["interval_number", "set_units", "sweep_summary", "verdict_word"]
 
 
 def set_units(runs: Sequence[Path]) -> Units:
-    """The units every run of ``runs`` is in, ``MIXED`` when they differ (metres and seconds
-    for a set with no run directory: each run's page says its own)."""
-    found = {run_units(tomllib.loads((run / "scenario.toml").read_text())) for run in runs}
-    return found.pop() if len(found) == 1 else MIXED if found else Units("m", "s")
+    """The units every run of ``runs`` is in (``figures.quantities.common_units``; metres and
+    seconds for a set with no run directory: each run's page says its own)."""
+    return common_units(run_units(tomllib.loads((run / "scenario.toml").read_text()))
+                        for run in runs)
 
 
 def verdict_word(row: Mapping[str, str]) -> str:

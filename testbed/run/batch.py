@@ -29,6 +29,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from testbed.figures.quantities import common_units, csv_heading
+from testbed.figures.style import Units, flow_settings_units
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
 from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
@@ -105,7 +107,8 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
                   force: bool = False, figures: bool = True) -> list[dict]:
     """Run ``scenarios`` with ``batched_runs`` and write ``out`` atomically: one run directory
     per scenario (``seedN``, or ``NAME-seedN`` when the scenarios differ in name) and
-    ``results.csv``, one row per run (``RESULTS_COLUMNS`` and the metrics); returns the
+    ``results.csv``, one row per run (``RESULTS_COLUMNS`` and the metrics, each heading with its
+    unit, ``figures.quantities.csv_heading``); returns the
     summaries in order."""
     names = {scn.name for scn in scenarios}
     dirs = [f"seed{scn.seed}" if len(names) == 1 else f"{scn.name}-seed{scn.seed}"
@@ -119,16 +122,17 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
                 summaries[i] = summarize(world, record)
                 (tmp / dirs[i]).mkdir()
                 write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
-        _write_results(tmp / "results.csv", dirs, summaries)
+        _write_results(tmp / "results.csv", dirs, summaries,
+                       common_units(flow_settings_units(scn.flow) for scn in scenarios))
     return summaries
 
 
-def _write_results(path: Path, dirs: list[str], summaries: list[dict]) -> None:
+def _write_results(path: Path, dirs: list[str], summaries: list[dict], units: Units) -> None:
     metrics = [key for key, value in summaries[0]["metrics"].items()
                if value is None or isinstance(value, int | float | str)]
     with path.open("w", newline="") as f:
         table = csv.writer(f)
-        table.writerow([*RESULTS_COLUMNS, *metrics])
+        table.writerow([csv_heading(key, units) for key in (*RESULTS_COLUMNS, *metrics)])
         for name, s in zip(dirs, summaries, strict=True):
             cells = [name, s["scenario"], s["seed"], s["verdict"]["label"], s["verdict"]["held"],
                      s["status"], len(s["faults"]),

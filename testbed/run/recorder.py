@@ -390,17 +390,24 @@ def write_series(path: Path, series: dict[str, np.ndarray]) -> None:
 
 
 def write_csv(path: Path, series: dict[str, np.ndarray], teams: Sequence[slice],
-              roles: Sequence[str]) -> None:
+              roles: Sequence[str], length: str = "m", time: str = "s") -> None:
     """One row per (time, robot); ``teams`` are each team's rows, ``roles`` every robot's role
-    (``TeamStrategy.roles``); the team's estimate is repeated on its robots' rows."""
+    (``TeamStrategy.roles``); the team's estimate is repeated on its robots' rows. Each heading
+    carries its unit (``t [s]``, ``true_x [m]``, ``V [m/s]``, ``theta [rad]``), in the
+    scenario's ``length`` and ``time`` units ("" for the paper's)."""
     t, n = series["t"], series["true_xy"].shape[1]
     estimate = series["estimate_xy"]
     team_of = np.empty(n, dtype=int)
     for k, rows in enumerate(teams):
         team_of[rows] = k
-    columns = ["t", "robot", "team", "role", "true_x", "true_y", "measured_x", "measured_y",
-               "measured_u", "measured_v", "V", "theta", "mode", "saturated",
-               "estimate_x", "estimate_y"]
+    length, time = length or "paper units", time or "paper units"
+    speed = f"{length}/{time}" if length != "paper units" else length
+    columns = [f"t [{time}]", "robot", "team", "role",
+               *(f"{name} [{length}]" for name in ("true_x", "true_y", "measured_x",
+                                                   "measured_y")),
+               *(f"{name} [{speed}]" for name in ("measured_u", "measured_v", "V")),
+               "theta [rad]", "mode", "saturated", f"estimate_x [{length}]",
+               f"estimate_y [{length}]"]
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(columns)

@@ -132,14 +132,15 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     scn = world.scenario
     write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
     write_series(tmp / "run.npz", record.series)
-    write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
+    units = flow_settings_units(scn.flow)
+    write_csv(tmp / "run.csv", record.series, world.teams, world.roles, *units)
     write_json(tmp / "summary.json", summary)
     truth = world.truth.record()
     truth.save(tmp / "truth.npz")
     if figures:
         plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
                           f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles,
-                          flow_settings_units(scn.flow), scn.strategy.team.d_min)
+                          units, scn.strategy.team.d_min, world.flow)
     if video and len(record.series["t"]):
         write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
                         progress=progress)

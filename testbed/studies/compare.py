@@ -36,8 +36,9 @@ import tomli_w
 
 from robots.team.contract import TeamObservation
 from robots.trackers import make_team
+from testbed.figures.quantities import common_units, csv_heading, read_rows
 from testbed.figures.studies import compare_grid
-from testbed.figures.style import figure_paths, plt
+from testbed.figures.style import Units, figure_paths, plt
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
@@ -45,13 +46,15 @@ from testbed.sim.backends import BACKENDS
 from testbed.studies.case_generator import SPLITS, Case, Suite, load_suite
 from testbed.studies.interrupts import interrupt_first
 from testbed.studies.intervals import CONFIDENCE, half_width, interval_cell
-from testbed.studies.sweep import run_sweep
+from testbed.studies.sweep import block_units, run_sweep
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
 __all__ = ["Case", "Suite", "SUITES", "SUITE_NAMES", "find_suite", "Row", "GOAL_ERROR",
            "NOISE_SIGMA", "arena_misfit", "not_applicable", "compare_spec", "aggregate",
            "write_tables", "plot_grid", "compare"]
 
+METRES = Units("m", "s")
+"""The units of a table whose cases' units are not given."""
 GOAL_ERROR = 0.1
 """The mean C error to reach, in d_min (docs/trackers.md "The comparison")."""
 
@@ -358,12 +361,13 @@ def _means_cell(r: Row) -> str:
             f"{interval_cell(r.error_mean_dmin, r.error_dmin_ci, '.2g')}")
 
 
-def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
-    """Write ``table.csv`` and ``table.md`` into the directory ``out``, each replacing the old
-    one whole; return the markdown."""
+def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int,
+                 units: Units = METRES) -> str:
+    """Write ``table.csv`` (its headings with their units in ``units``) and ``table.md`` into
+    the directory ``out``, each replacing the old one whole; return the markdown."""
     table = io.StringIO(newline="")
     writer = csv.writer(table)
-    writer.writerow(CSV_COLUMNS)
+    writer.writerow([csv_heading(c, units) for c in CSV_COLUMNS])
     for r in rows:
         values = {**vars(r), "holds": r.holds, "accurate": r.accurate,
                   "status": _status(r), "errors": " | ".join(r.errors)}
@@ -447,10 +451,7 @@ def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Pa
     result = run_sweep(spec, out, scheduler=scheduler, workers=workers, resume=resume,
                        retry_errors=retry_errors, progress=progress, figures=False,
                        on_row=on_row)
-    rows = []
-    if result.table.exists():  # not when no case applies
-        with open(result.table, newline="") as fh:
-            rows = list(csv.DictReader(fh))
+    rows = read_rows(result.table) if result.table.exists() else []  # none if no case applies
     order = {p.point_id: k for k, p in enumerate(spec.points)}
     rows.sort(key=lambda r: order.get(r["point_id"], len(order)))
     scored = {(r.strategy, r.case): r for r in aggregate(rows)}
@@ -464,7 +465,7 @@ def compare(trackers: Sequence[str], suite: Suite, seeds: Sequence[int], out: Pa
              if case.label in skipped else scored[(tracker, case.label)]
              for case in suite.cases for tracker in trackers]
     title = f"Tracker comparison: suite '{suite.name}' ({suite.description})"
-    text = write_tables(table, out, title, len(seeds))
+    text = write_tables(table, out, title, len(seeds), common_units(block_units(spec).values()))
     if figures:
         with interrupt_first():
             plot_grid(out / "trajectories.png", rows, out / "runs")

@@ -137,7 +137,7 @@ def _table(rows: list[dict]) -> str:
 
 def _plot(path: Path, rows: list[dict]) -> None:
     fig = localization_figure(rows, BASE_NOISE)
-    save_figure(fig, path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -22,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
+from testbed.figures.plots import plot_gyre_panels, plot_paper_trajectories, plot_phase_portrait
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.ftle import Grid, ftle_series
+from testbed.groundtruth.truth import TruthRecord
 from testbed.run.batch import batched_runs
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
@@ -92,6 +93,14 @@ def _phase_portrait(path: Path) -> None:
                         "s = 50)", flow_settings_units(scn.flow))
 
 
+def _fig1(path: Path, run_dir: Path, letter: str) -> None:
+    """A panel of Fig. 1 from the run directory of its scenario (seed 0, the first reading)."""
+    with np.load(run_dir / "run.npz") as npz:
+        series = {key: npz[key] for key in ("t", "true_xy", "estimate_xy")}
+    units = flow_settings_units(load_scenario(str(run_dir / "scenario.toml")).flow)
+    plot_paper_trajectories(path, series, TruthRecord.load(run_dir / "truth.npz"), letter, units)
+
+
 def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
     scn = load_scenario("double-gyre")
     flow = build_flow(scn)
@@ -101,7 +110,7 @@ def _fig5(path: Path, run_dir: Path, roles: list[str]) -> None:
               in zip(FIG5_TIMES, ftle_series(flow, grid, FIG5_TIMES, FIG5_FTLE_T), strict=True)]
     plot_gyre_panels(path, series, fields,
                      "Fig. 5: team tracking the LCS of the noisy periodic double gyre", roles,
-                     flow_settings_units(scn.flow))
+                     flow_settings_units(scn.flow), FIG5_FTLE_T)
 
 
 def first_mode(run: Path, roles: list[str]) -> str:
@@ -240,8 +249,8 @@ def reproduce(out: Path, progress: bool = True, force: bool = False,
         table = run_readings(tmp, progress=progress, seeds=seeds)
         rows = [(runs.name, runs.illustration) for runs in table
                 if runs.reading is READINGS[0]]
-        (tmp / "fig1a-sine.png").write_bytes((tmp / "sine" / "trajectories.png").read_bytes())
-        (tmp / "fig1b-star.png").write_bytes((tmp / "star" / "trajectories.png").read_bytes())
+        _fig1(tmp / "fig1a-sine.png", tmp / "sine", "a")
+        _fig1(tmp / "fig1b-star.png", tmp / "star", "b")
         _phase_portrait(tmp / "fig4-phase-portrait.png")
         _fig5(tmp / "fig5-double-gyre.png", tmp / "double-gyre",
               dict(rows)["double-gyre"]["team"]["roles"])

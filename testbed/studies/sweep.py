@@ -45,7 +45,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from testbed.errors import OutputError
+from testbed.errors import InputError, OutputError
+from testbed.figures.quantities import common_units
 from testbed.figures.style import Units, flow_settings_units
 from testbed.figures.sweep_plots import plot_summary
 from testbed.run.recorder import atomic_file, open_directory
@@ -56,7 +57,7 @@ from testbed.studies.sweep_points import ERROR, batches, counts, point_row, run_
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, spec_hash
 from testbed.studies.sweep_table import LEADING, TRAILING, ResultsTable, table_lock
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["SweepResult", "block_units", "run_sweep"]
 
 HASH = "spec.sha256"
 
@@ -113,7 +114,9 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     try:
         with table_lock(out):
             _claim(out, spec)
-            table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING])
+            units = block_units(spec)
+            table = ResultsTable(table_path, [*LEADING, *spec.parameters, *TRAILING],
+                                 common_units(units.values()))
             if retry_errors:
                 table.forget({r["point_id"] for r in table.rows if r["status"] == ERROR})
             todo = [p for p in spec.points if p.point_id not in table.done]
@@ -134,7 +137,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
             shutil.rmtree(out)
         raise
     wall = time.perf_counter() - started
-    paths = tuple(plot_summary(spec, table.rows, out, _block_units(spec))) if figures else ()
+    paths = tuple(plot_summary(spec, table.rows, out, units)) if figures else ()
     errored = sum(r["status"] == ERROR for r in table.rows)
     return SweepResult(len(spec.points), len(spec.points) - len(todo), len(todo), *counts(new),
                        errored, wall, table_path, paths)
@@ -171,11 +174,18 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
     close_client(client, cluster)
 
 
-def _block_units(spec: SweepSpec) -> dict[str, Units]:
-    """Each block's units: those of its first point's scenario (``flow_settings_units``)."""
+def block_units(spec: SweepSpec) -> dict[str, Units]:
+    """Each block's units: those of its first point's scenario (``flow_settings_units``); a
+    block whose scenario cannot be read now is left out (its points record the error)."""
     units: dict[str, Units] = {}
+    tried: set[str] = set()
     for point in spec.points:
-        if point.block not in units:
-            scn = load_scenario(point.scenario, list(point.overrides), point.seed, point.label)
+        if point.block not in tried:
+            tried.add(point.block)
+            try:
+                scn = load_scenario(point.scenario, list(point.overrides), point.seed,
+                                    point.label)
+            except (InputError, OSError):
+                continue
             units[point.block] = flow_settings_units(scn.flow)
     return units

@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from testbed.errors import OutputError
+from testbed.figures.quantities import csv_heading, csv_key
+from testbed.figures.style import Units
 from testbed.run.recorder import follow_umask
 
 __all__ = ["LEADING", "TRAILING", "LOCK", "ResultsTable", "table_lock"]
@@ -28,6 +30,8 @@ TRAILING = ("seed", "verdict", "held", "status", "error", "wall_seconds")
 whether it held the structure; empty in an error row, and in the rows of a table written before
 they were columns."""
 
+METRES = Units("m", "s")
+"""The units of a table whose runs' units are not given."""
 LOCK = "results.csv.lock"
 """The lock file beside the table (``table_lock``)."""
 
@@ -41,7 +45,9 @@ def _cell(value: Any) -> str:
 
 
 class ResultsTable:
-    """The sweep's tidy CSV, one row per finished point, in the order they finished.
+    """The sweep's tidy CSV, one row per finished point, in the order they finished, each
+    heading with its unit in ``units`` (``figures.quantities.csv_heading``), the rows keyed by
+    the columns' keys.
 
     ``append`` adds a line and fsyncs it; a row with a column the header lacks
     rewrites the file with the wider header (to a temporary file, renamed into
@@ -49,22 +55,28 @@ class ResultsTable:
     interrupted sweep resumes from every complete row.
     """
 
-    def __init__(self, path: Path, columns: list[str]) -> None:
+    def __init__(self, path: Path, columns: list[str], units: Units = METRES) -> None:
         self.path = Path(path)
         self.columns = list(columns)
+        self.units = units
         self.rows: list[dict[str, str]] = []
         if self.path.exists():
             with open(self.path, newline="") as fh:
                 reader = csv.reader(fh)
-                header = next(reader, [])
+                written = next(reader, [])
+                header = [csv_key(h) for h in written]
                 lines = list(reader)
             complete = [r for r in lines if len(r) == len(header) and r[header.index("status")]] \
                 if "status" in header else []
             self.rows = [dict(zip(header, r, strict=True)) for r in complete]
             self.columns = _widened(header, self.columns)
-            if len(complete) != len(lines) or self.columns != header:
+            if len(complete) != len(lines) or self._headings() != written:
                 self._rewrite()
         self.done = {r["point_id"] for r in self.rows}
+
+    def _headings(self) -> list[str]:
+        """The file's header: each column's key with its unit (``csv_heading``)."""
+        return [csv_heading(c, self.units) for c in self.columns]
 
     def forget(self, ids: set[str]) -> None:
         """Drop the rows of the points ``ids`` (rewriting the table atomically), to run again."""
@@ -96,7 +108,7 @@ class ResultsTable:
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
         with os.fdopen(fd, "w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(self.columns)
+            writer.writerow(self._headings())
             writer.writerows([r.get(c, "") for c in self.columns] for r in self.rows)
             fh.flush()
             os.fsync(fh.fileno())

@@ -6,7 +6,6 @@ its settings validated like a built-in tracker's; a broken plug-in is one line a
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
@@ -15,6 +14,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from testbed.figures.quantities import read_rows
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "plugin-tracker"
@@ -81,8 +82,7 @@ def test_compare_scores_the_plugin(plugin, tmp_path):
                     "1", "--workers", "1", "--no-figures", "--quiet", "--out", "cmp",
                     path=plugin, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    with open(tmp_path / "cmp" / "results.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_rows(tmp_path / "cmp" / "results.csv")
     ours = [r for r in rows if r["strategy.name"] == "midpoint"]
     assert len(ours) == 3 and {r["status"] for r in ours} <= {"completed", "diverged",
                                                                 "reached_edge"}
@@ -97,8 +97,7 @@ def test_a_sweep_over_the_plugins_setting_on_dask_workers(plugin, tmp_path):
     done = _testbed("sweep", "spec.toml", "--workers", "2", "--quiet", "--out", "sweep",
                     path=plugin, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    with open(tmp_path / "sweep" / "results.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_rows(tmp_path / "sweep" / "results.csv")
     assert sorted(float(r["strategy.pull"]) for r in rows) == [0.25, 1.0]
     assert {r["status"] for r in rows} == {"completed"}
 

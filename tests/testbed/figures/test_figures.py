@@ -8,8 +8,8 @@ from matplotlib.text import Text
 from testbed.cli import main
 from testbed.figures import style
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
-from testbed.figures.style import Units, plt, use_formats
 from testbed.figures.quantities import quantity_unit
+from testbed.figures.style import Units, plt, use_formats
 from testbed.run.world import build_flow
 from testbed.settings.scenario import load_scenario
 
@@ -30,10 +30,25 @@ def _png_only():
     use_formats("png")
 
 
+def _undrawn_ticks(fig) -> set[int]:
+    """The tick labels of ``fig`` at locations outside their axis' view: not drawn."""
+    found = set()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                if not lo - 1e-9 * (hi - lo) <= tick.get_loc() <= hi + 1e-9 * (hi - lo):
+                    found.update((id(tick.label1), id(tick.label2)))
+    return found
+
+
 def _texts(fig):
     """Every visible piece of text of ``fig`` with its extent in pixels."""
+    fig.canvas.draw()  # laid out at the figure's own resolution, not the file's
     renderer = fig.canvas.get_renderer()
-    found = {id(t): t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()}
+    undrawn = _undrawn_ticks(fig)
+    found = {id(t): t for t in fig.findobj(Text)
+             if t.get_visible() and t.get_text().strip() and id(t) not in undrawn}
     return [(t.get_text(), t.get_window_extent(renderer)) for t in found.values()]
 
 
@@ -44,21 +59,104 @@ def _no_overlap(fig):
             assert not box_a.overlaps(box_b), f"{a!r} overlaps {b!r}"
 
 
-def test_a_run_figure_has_units_a_legend_and_the_error_over_time(tmp_path, drawn):
+def test_a_run_figure_draws_the_tracks_over_the_flow_at_print_resolution(tmp_path, drawn):
+    from matplotlib.collections import LineCollection
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+    from PIL import Image
+
     from testbed.run.rundir import execute
 
     execute(load_scenario("star", ["duration=10"]), tmp_path / "run")
     fig = drawn[-1]
-    plane, errors = fig.axes
+    (plane,) = fig.axes  # the error over time is on the run's page, once
     assert (plane.get_xlabel(), plane.get_ylabel()) == ("x (m)", "y (m)")
-    assert errors.get_xlabel() == "time t (s)"
-    assert errors.get_ylabel() == "distance to the truth (m)"
     labels = [t.get_text() for t in plane.get_legend().get_texts()]
-    assert labels == ["boundary", "estimate", "L", "C", "R"]
+    assert labels == ["boundary", "estimate", "L", "C", "R", "start", "end", "flow"]
+    assert any(isinstance(c, LineCollection) for c in plane.collections), "streamlines"
+    (bar,) = [a for a in plane.artists if isinstance(a, AnchoredSizeBar)]
+    assert bar.txt_label.get_text() == "d_min = 0.3 m"
     series = np.load(tmp_path / "run" / "run.npz")
-    line = next(ln for ln in errors.get_lines() if ln.get_label() == "C (tracker)")
-    assert np.array_equal(line.get_ydata(), series["c_error"][:, 0])
+    line = next(ln for ln in plane.get_lines() if ln.get_label() == "C")
+    assert np.array_equal(line.get_xydata(), series["true_xy"][:, 1])
+    with Image.open(tmp_path / "run" / "trajectories.png") as png:
+        assert png.size[0] == round(fig.get_size_inches()[0] * style.PRINT_DPI) == 1860
+        assert png.info["dpi"] == pytest.approx((300, 300), abs=0.1)
     _no_overlap(fig)
+
+
+def test_fig1_is_drawn_as_the_papers_panel_not_the_run_plot(tmp_path, drawn):
+    from testbed.figures.plots import plot_paper_trajectories
+    from testbed.run.rundir import execute
+
+    execute(load_scenario("sine", ["duration=20"]), tmp_path / "run", figures=False)
+    from testbed.groundtruth.truth import TruthRecord
+
+    series = dict(np.load(tmp_path / "run" / "run.npz"))
+    truth = TruthRecord.load(tmp_path / "run" / "truth.npz")
+    plot_paper_trajectories(tmp_path / "fig1a.png", series, truth, "a")
+    fig = drawn[-1]
+    (ax,) = fig.axes
+    assert ax.get_title() == "" and not fig.get_suptitle()
+    assert ax.get_xlabel() == "x (m)\n(a)"
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["boundary", "estimate", "robots", "start", "end"]
+    tracks = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-."]
+    assert len(tracks) == 3 and all(ln.get_color() == "tab:blue" for ln in tracks)
+    # the part of the plane the team covered, not the whole, mostly empty, arena
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    xy = series["true_xy"].reshape(-1, 2)
+    assert x0 <= xy[:, 0].min() and xy[:, 0].max() <= x1
+    assert y0 <= xy[:, 1].min() and xy[:, 1].max() <= y1
+    assert (x1 - x0) * (y1 - y0) < 0.5 * truth.window.width * truth.window.height
+    _no_overlap(fig)
+
+
+def test_an_ftle_figure_is_smooth_in_1_per_time_with_continuous_ridges(tmp_path):
+    from matplotlib.image import AxesImage
+    from matplotlib.text import Text
+
+    from testbed.figures import groundtruth
+
+    x, y = np.linspace(0, 2, 101), np.linspace(0, 1, 51)
+    gx, gy = np.meshgrid(x, y)
+    field = np.exp(-((np.hypot(gx - 1.0, gy - 0.5) - 0.3) / 0.04) ** 2)
+    # its ridge, the circle, in six pieces with gaps of two grid steps (0.04) between them
+    angle = np.linspace(0, 2 * np.pi, 601)[:-1]
+    ring = np.stack([1.0 + 0.3 * np.cos(angle), 0.5 + 0.3 * np.sin(angle)], axis=-1)
+    pieces = [ring[k * 100:k * 100 + 87] for k in range(6)]
+    figures = []
+    saved = groundtruth.save_figure
+    groundtruth.save_figure = lambda fig, path: figures.append(fig) or saved(fig, path)
+    try:
+        groundtruth.plot_ftle(tmp_path / "ftle.png", x, y, field, pieces, "ring",
+                              Units("m", "s"), 2.5)
+    finally:
+        groundtruth.save_figure = saved
+    fig = figures[-1]
+    ax, bar = fig.axes
+    assert bar.get_ylabel() == "forward FTLE (1/s)"
+    (image,) = [a for a in ax.get_children() if isinstance(a, AxesImage)]
+    assert image.get_interpolation() == "bilinear", "no visible blocks"
+    curves = [ln for ln in ax.get_lines()]
+    assert len(curves) == 1, "one continuous curve"
+    assert ax.get_title() == "ring (1 ridge curves)"
+    texts = [t.get_text() for t in ax.findobj(Text)]
+    assert "integration time T = 2.5 s" in texts
+
+
+def test_joined_ridges_close_facing_gaps_only():
+    from testbed.groundtruth.ridges import joined_ridges
+
+    angle = np.linspace(0, 2 * np.pi, 361)[:-1]
+    ring = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    arcs = [ring[k * 60:k * 60 + 57] for k in range(6)]  # gaps of 4 degrees, 0.07
+    (whole,) = joined_ridges(arcs, gap=0.1)
+    assert len(whole) == sum(len(a) for a in arcs)
+    assert len(joined_ridges(arcs, gap=0.05)) == 6, "a gap wider than allowed stays"
+    # two ends near each other but side by side, not facing: not joined
+    side = [np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 0.05], [1.0, 0.05]])]
+    assert len(joined_ridges(side, gap=0.1)) == 2
+    assert joined_ridges(arcs, gap=0.1, min_length=100.0) == []
 
 
 def test_fig5_is_laid_out_as_the_papers_panels(tmp_path, drawn):
@@ -78,7 +176,7 @@ def test_fig5_is_laid_out_as_the_papers_panels(tmp_path, drawn):
     assert captions == [f"({c}) t = {s:g}" for c, s in zip("abcdefgh", times, strict=True)]
     assert panels[4].get_xlabel().startswith("x (paper units)")
     assert panels[0].get_ylabel() == "y (paper units)" and panels[1].get_ylabel() == ""
-    assert fig.axes[-1].get_ylabel() == "forward FTLE (paper units)"
+    assert fig.axes[-1].get_ylabel() == "forward FTLE (1/time, paper units)"
     _no_overlap(fig)
 
 
@@ -132,6 +230,12 @@ def test_the_compare_grid_has_a_legend_and_a_readable_width(tmp_path, drawn):
     panels = fig.axes  # one column: the tracker under the last case, each case at its left
     assert panels[-1].get_xlabel() == "paper"
     assert [ax.get_ylabel() for ax in panels] == [case.label for case in TINY.cases]
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    for ax in panels:  # axes with their numbers, and a scale
+        assert len(ax.get_xticks()) > 1 and len(ax.get_yticks()) > 1
+        (bar,) = [a for a in ax.artists if isinstance(a, AnchoredSizeBar)]
+        assert bar.txt_label.get_text().startswith("d_min = ")
     _no_overlap(fig)
 
 

@@ -42,9 +42,9 @@ def run_dir(tmp_path_factory):
 def test_every_run_writes_its_report_and_escapes_what_it_shows(run_dir):
     page = (run_dir / "report.html").read_text()
     assert is_report(run_dir / "report.html") and GENERATOR in page
-    assert "<script>" not in page
+    assert "<script>alert(1)" not in page
     assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; more" in page
-    assert "c_error_mean" in page and "trajectories.png" in page
+    assert "<span>C error, mean (m)</span>" in page and "trajectories.png" in page
 
 
 def test_a_report_links_only_files_beside_it_or_data(run_dir):
@@ -55,8 +55,11 @@ def test_a_report_links_only_files_beside_it_or_data(run_dir):
             continue
         assert "://" not in link and not link.startswith("/"), link
         assert (run_dir / unquote(link)).is_file(), link
-    # the drawn panels (fault timeline, error over time) are inside the page
-    assert sum(link.startswith("data:image/svg+xml;base64,") for link in links) == 2
+    # the drawn panel (the fault timeline) and the interactive plots, their script too, are
+    # inside the page
+    assert sum(link.startswith("data:image/svg+xml;base64,") for link in links) == 1
+    page = (run_dir / "report.html").read_text()
+    assert "/* BEGIN bokeh.min.js */" in page and "<script src" not in page
 
 
 def test_no_report_writes_none(tmp_path):
@@ -259,3 +262,15 @@ def test_a_video_made_later_refreshes_the_run_page_and_keeps_its_link_up(tmp_pat
     (out / "seed1" / "report.html").write_text("<p>my notes</p>")
     assert main(["video", str(out / "seed1"), "--view", "topdown", "--quiet"]) == 0
     assert (out / "seed1" / "report.html").read_text() == "<p>my notes</p>"
+
+
+def test_without_bokeh_the_run_page_draws_the_error_over_time_as_a_picture(run_dir,
+                                                                         monkeypatch):
+    from testbed.report import interactive
+    from testbed.report.run_page import run_page
+
+    monkeypatch.setattr(interactive, "available", lambda: False)
+    page = run_page(run_dir)
+    assert "bokeh" not in page.lower()
+    assert page.count("data:image/svg+xml;base64,") == 2, "the timeline and the error over time"
+    assert page.count("<h2>Error over time</h2>") == 1

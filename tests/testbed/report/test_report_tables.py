@@ -98,3 +98,22 @@ def test_the_testbeds_markdown_is_an_html_table_not_raw_text():
     assert cells.classes[:3] == [None, None, None]
     assert "<td><strong>holds</strong></td>" in html
     assert "<ul><li>a list item</li></ul>" in html
+
+
+def test_a_csv_heading_carries_its_unit_and_reads_back_to_its_key(tmp_path):
+    from testbed.figures.quantities import MIXED, common_units, csv_heading, read_rows
+
+    assert csv_heading("c_error_mean", METRES) == "c_error_mean [m]"
+    assert csv_heading("c_error_mean_dmin", PAPER) == "c_error_mean_dmin [d_min]"
+    assert csv_heading("arc_speed", PAPER) == "arc_speed [paper units]"
+    assert csv_heading("straddle_mean", METRES) == "straddle_mean [fraction]"
+    assert csv_heading("first_straddle_loss_t", METRES) == "first_straddle_loss_t [s]"
+    assert csv_heading("seed", METRES) == "seed"
+    # a set of runs in metres and in the paper's units says both
+    assert common_units([METRES, PAPER, METRES]) is MIXED
+    assert csv_heading("error_mean", MIXED) == "error_mean [m or paper units]"
+    assert csv_heading("arc_speed", MIXED) == "arc_speed [m/s or paper units]"
+    assert common_units([PAPER, PAPER]) == PAPER
+    path = tmp_path / "t.csv"
+    path.write_text("point_id,c_error_mean [m],seed\na,0.5,3\n")
+    assert read_rows(path) == [{"point_id": "a", "c_error_mean": "0.5", "seed": "3"}]

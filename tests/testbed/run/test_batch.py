@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from testbed.cli import main
+from testbed.figures.quantities import read_rows
 from testbed.run.batch import execute_batch, run_batch
 from testbed.run.rundir import execute
 from testbed.run.runner import run_world
@@ -92,7 +93,17 @@ def test_run_seeds_writes_a_directory_per_seed_and_results_csv(tmp_path, capsys)
                  "--quiet", "--no-report"]) == 0
     assert "results.csv" in capsys.readouterr().out
     with (out / "results.csv").open() as f:
-        rows = list(csv.DictReader(f))
+        header = next(csv.reader(f))
+    # every heading with its unit, in the scenario's (the star's are metres and seconds)
+    for heading in ("straddle_fraction [fraction]", "c_error_mean [m]", "c_error_mean_dmin [d_min]",
+                    "arc_speed [m/s]", "first_straddle_loss_t [s]", "simulated_seconds [s]",
+                    "wall_seconds [s]", "seed", "verdict", "status"):
+        assert heading in header, heading
+    assert (out / "seed3" / "run.csv").read_text().splitlines()[0] == (
+        "t [s],robot,team,role,true_x [m],true_y [m],measured_x [m],measured_y [m],"
+        "measured_u [m/s],measured_v [m/s],V [m/s],theta [rad],mode,saturated,estimate_x [m],"
+        "estimate_y [m]")
+    rows = read_rows(out / "results.csv")
     assert [(r["run"], r["seed"], r["status"]) for r in rows] == [
         ("seed3", "3", "completed"), ("seed4", "4", "completed")]
     for row in rows:

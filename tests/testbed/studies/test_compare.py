@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -11,6 +10,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.errors import UsageError
+from testbed.figures.quantities import read_rows
 from testbed.settings.scenario import load_scenario
 from testbed.studies.compare import (
     GOAL_ERROR,
@@ -92,8 +92,9 @@ def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
     assert "| **cases** | 1 hold, 1 accurate of 1 | 1 hold, 0 accurate of 1 | " \
            "0 hold, 0 accurate of 1 |" in text
     assert (tmp_path / "table.md").read_text() == text
-    with open(tmp_path / "table.csv") as fh:
-        table = list(csv.DictReader(fh))
+    assert (tmp_path / "table.csv").read_text().startswith(
+        "strategy,case,runs,failed,ended_early,earliest_end [s],straddle_mean [fraction],")
+    table = read_rows(tmp_path / "table.csv")
     assert [r["strategy"] for r in table] == ["good", "close", "broken"]
     assert [r["accurate"] for r in table] == ["True", "False", "False"]
     assert table[2]["errors"] == "RuntimeError: no"
@@ -162,8 +163,7 @@ def test_the_cli_closes_with_the_runs_verdicts_then_statuses_as_its_table_gives_
     assert main(["compare", "--suite", "quick", "--strategies", "paper", "--seeds", "1",
                  "--workers", "1", "--out", str(out), "--no-figures", "--quiet"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    with open(out / "results.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = read_rows(out / "results.csv")
     for row in rows:
         summary = json.loads((out / "runs" / "paper" / f"{row['block']}-seed0" /
                               "summary.json").read_text())

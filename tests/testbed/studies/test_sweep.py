@@ -21,6 +21,7 @@ from dask.distributed import Client, LocalCluster
 
 from testbed.cli import main
 from testbed.errors import UsageError
+from testbed.figures.quantities import read_rows
 from testbed.settings.scenario import parse_value
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import load_spec, shipped_sweeps
@@ -45,8 +46,7 @@ def _spec(tmp_path, seeds=2, duration=2, d_min="[0.3, 0.25]", name="tiny.toml"):
 
 
 def _rows(out):
-    with open(out / "results.csv", newline="") as fh:
-        return list(csv.DictReader(fh))
+    return read_rows(out / "results.csv")
 
 
 def _assert_each_point_once(spec_path, out):
@@ -319,6 +319,8 @@ def test_a_sweeps_line_and_rows_lead_with_the_verdict_before_the_status(tmp_path
     with open(out / "results.csv", newline="") as fh:
         header = next(csv.reader(fh))
     assert header[header.index("status") - 2:header.index("status")] == ["verdict", "held"]
+    assert {"straddle_fraction [fraction]", "c_error_mean [m]", "wall_seconds [s]"} <= \
+        set(header), "headings with their units"
     rows = {r["block"]: r for r in _rows(out)}
     assert (rows["star"]["verdict"], rows["star"]["held"]) == ("holds", "True")
     assert (rows["star-strong"]["verdict"], rows["star-strong"]["held"]) == \

@@ -9,7 +9,6 @@ error is the engine's real one, and moving the file back lets the same spec run 
 
 from __future__ import annotations
 
-import csv
 import logging
 import os
 import signal
@@ -21,6 +20,7 @@ import time
 import pytest
 
 from testbed.cli import main
+from testbed.figures.quantities import read_rows
 from testbed.settings.scenario import shipped_scenarios
 from testbed.studies import sweep_cluster, sweep_points
 from testbed.studies.compare import (
@@ -84,8 +84,7 @@ class Interrupted(Exception):
 
 
 def _rows(out):
-    with open(out / "results.csv", newline="") as fh:
-        return list(csv.DictReader(fh))
+    return read_rows(out / "results.csv")
 
 
 def _write(tmp_path, text, name="spec.toml"):
@@ -272,8 +271,7 @@ def test_compare_on_pybullet_runs_what_fits_and_marks_the_rest_not_applicable(
     assert "| **cases** | 1 hold, 1 accurate of 1 (2 n/a) |" in text
     assert f"- gyre-2s: {ARENA_FLOOR}" in text and f"- saddle-2s+noise: {NOISE}" in text
     assert "| paper | saddle-2s | 100.0% |" in text and "| paper | gyre-2s |" not in text
-    with open(out / "table.csv", newline="") as fh:
-        table = list(csv.DictReader(fh))
+    table = read_rows(out / "table.csv")
     assert [(r["case"], r["status"]) for r in table] == [
         ("saddle-2s", "ok"), ("gyre-2s", f"not applicable: {ARENA_FLOOR}"),
         ("saddle-2s+noise", f"not applicable: {NOISE}")]
