@@ -21,6 +21,8 @@ a long run's page stays small and quick."""
 ROLE_COLOURS = {"L": "#1f77b4", "C": "#2ca02c", "R": "#ff7f0e", "S": "#9467bd"}
 """``figures.style.ROLE_COLOURS`` as the browser writes them."""
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+MAP_PIXELS = 560
+"""The longer side of the trajectories' frame, pixels."""
 
 
 def available() -> bool:
@@ -71,15 +73,29 @@ def _errors(series: dict, units: Units, d_min: float | None):
     return fig
 
 
+def _frame(width: float, height: float) -> tuple[int, int]:
+    """The plot's frame in pixels for a window ``width`` x ``height``: one unit of x as long as
+    one of y (a circle stays round), at most ``MAP_PIXELS`` on its longer side."""
+    if not (width > 0 and height > 0):
+        return MAP_PIXELS, MAP_PIXELS
+    scale = MAP_PIXELS / max(width, height)
+    return max(120, round(width * scale)), max(120, round(height * scale))
+
+
 def _tracks(series: dict, roles: Sequence[str], boundary: list[np.ndarray], units: Units,
             window: tuple[float, float, float, float] | None):
     from bokeh.models import ColumnDataSource, HoverTool
     from bokeh.plotting import figure
 
-    options = {} if window is None else {"x_range": window[:2], "y_range": window[2:]}
-    fig = figure(height=520, sizing_mode="stretch_width", tools=TOOLS, match_aspect=True,
+    if window is None:
+        xy = series["true_xy"].reshape(-1, 2)
+        window = (float(np.nanmin(xy[:, 0])), float(np.nanmax(xy[:, 0])),
+                  float(np.nanmin(xy[:, 1])), float(np.nanmax(xy[:, 1])))
+    width, height = _frame(window[1] - window[0], window[3] - window[2])
+    fig = figure(frame_width=width, frame_height=height, tools=TOOLS,
+                 x_range=window[:2], y_range=window[2:],
                  x_axis_label=units.axis("x", units.length),
-                 y_axis_label=units.axis("y", units.length), **options)
+                 y_axis_label=units.axis("y", units.length))
     for k, line in enumerate(boundary):
         fig.line(line[:, 0], line[:, 1], color="black", line_width=2,
                  legend_label="boundary" if k == 0 else None)
@@ -104,6 +120,8 @@ def _tracks(series: dict, roles: Sequence[str], boundary: list[np.ndarray], unit
     fig.add_tools(HoverTool(renderers=hovered, tooltips=[
         ("robot", "@robot"), ("t", "@t{0.00}"), ("x, y", "@x{0.000}, @y{0.000}")]))
     fig.legend.click_policy = "hide"
+    fig.add_layout(fig.legend[0], "right")
+    fig.match_aspect = True  # a wheel or box zoom keeps one unit of x as long as one of y
     return fig
 
 
