@@ -16,8 +16,8 @@ def test_without_a_system_chromium_the_browser_tests_skip_with_one_line():
                           timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     skipped = [line for line in done.stdout.splitlines() if line.startswith("SKIPPED")]
-    assert len(skipped) == 2, done.stdout
+    assert len(skipped) == 3, done.stdout
     for line in skipped:
         assert "no Chromium at /nonexistent/chromium" in line
         assert "apt-get install chromium" in line
-    assert "2 skipped" in done.stdout
+    assert "3 skipped" in done.stdout

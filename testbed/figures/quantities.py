@@ -10,7 +10,7 @@ from pathlib import Path
 
 from testbed.figures.style import Units
 
-__all__ = ["MIXED", "Number", "common_units", "csv_heading", "csv_key", "heading",
+__all__ = ["MIXED", "Number", "common_units", "csv_heading", "csv_key", "heading", "is_fraction",
            "quantity_name", "quantity_unit", "read_rows", "shown"]
 
 MIXED = Units("m or paper units", "s or paper units")
@@ -71,7 +71,8 @@ def quantity_unit(key: str, units: Units) -> str:
     return ""
 
 
-def _is_fraction(key: str) -> bool:
+def is_fraction(key: str) -> bool:
+    """Whether ``key`` is a fraction (shown in %)."""
     return quantity_unit(key, Units("", "")) == "fraction"
 
 
@@ -88,7 +89,7 @@ def quantity_name(key: str) -> str:
 def heading(key: str, units: Units) -> str:
     """A table heading: the name and the unit, a fraction in %: "C error, mean (m)",
     "straddle (%)", "C error, mean (d_min)"."""
-    unit = "%" if _is_fraction(key) else quantity_unit(key, units)
+    unit = "%" if is_fraction(key) else quantity_unit(key, units)
     return f"{quantity_name(key)} ({unit})" if unit else quantity_name(key)
 
 
@@ -109,7 +110,7 @@ def shown(key: str, value):
         return "–"
     if isinstance(value, bool):
         return str(value).lower()
-    if _is_fraction(key):
+    if is_fraction(key):
         return Number(f"{100 * value:.1f}")
     if isinstance(value, int) or float(value).is_integer() and abs(value) < 1e6:
         return Number(f"{value:g}")

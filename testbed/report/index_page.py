@@ -21,7 +21,7 @@ from testbed.report.html import embedded_figure, figure, file_links, link, page,
 from testbed.report.markdown import markdown_html
 from testbed.report.provenance import provenance_block
 from testbed.report.run_page import FIGURE_SUFFIXES, is_run, verdict_badge
-from testbed.report.set_summary import interval_number, set_units, sweep_summary
+from testbed.report.set_summary import interval_number, set_units, sweep_summary, verdict_word
 from testbed.studies.intervals import CONFIDENCE, counted
 
 __all__ = ["index_page", "run_directories"]
@@ -150,7 +150,7 @@ def _runs_table(directory: Path, runs: list[Path], summaries: list[dict], units:
     if mean_row:
         values = {m: [s["metrics"][m] for s in summaries if s["metrics"].get(m) is not None]
                   for m in RUN_METRICS}
-        words = ["holds" if s["verdict"]["held"] else s["verdict"]["label"].split(" at ")[0]
+        words = [verdict_word(s["verdict"]["held"], s["verdict"]["label"], s["status"])
                  for s in summaries]
         foot = [(f"mean ± {100 * CONFIDENCE:.0f}%", escape(counted(words)),
                  counted([s["status"] for s in summaries]), "", "",

@@ -11,7 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from testbed.figures.quantities import Number, common_units, heading, quantity_unit
+from testbed.figures.quantities import (
+    Number,
+    common_units,
+    heading,
+    is_fraction,
+    quantity_unit,
+    shown,
+)
 from testbed.figures.style import Units
 from testbed.report.html import table
 from testbed.report.run_page import run_units
@@ -27,11 +34,12 @@ def set_units(runs: Sequence[Path]) -> Units:
                         for run in runs)
 
 
-def verdict_word(row: Mapping[str, str]) -> str:
-    """What a results row's run did, in a word: holds, lost, diverged, ... or error."""
-    if row.get("status") == "error":
+def verdict_word(held: bool, label: str, status: str) -> str:
+    """What a run did, in a word (its verdict's ``held`` and ``label``, its ``status``): holds,
+    lost, diverged, ... or error."""
+    if status == "error":
         return "error"
-    return "holds" if row.get("held") == "True" else (row.get("verdict") or "–").split(" at ")[0]
+    return "holds" if held else (label or "–").split(" at ")[0]
 
 
 def _numbers(rows: Sequence[Mapping[str, str]], key: str) -> list[float]:
@@ -51,7 +59,7 @@ def interval_number(key: str, values: Sequence[float], units: Units) -> Number |
     printed digits (``intervals.interval_cell``), a fraction in % (as ``heading`` says)."""
     if not values:
         return "–"
-    fraction = heading(key, units).endswith("(%)")
+    fraction = is_fraction(key)
     return Number(interval_cell(float(np.mean(values)), half_width(values),
                                 ".1f" if fraction else ".4g", 100.0 if fraction else 1.0))
 
@@ -74,7 +82,9 @@ def sweep_summary(rows: Sequence[Mapping[str, str]], metrics: Sequence[str], uni
     body = []
     for key, group in points.items():
         done = [r for r in group if r["status"] != "error"]
-        body.append([key[0], *key[1:], len(group),
-                     counted([verdict_word(r) for r in group]),
+        body.append([key[0], *(shown(k, v) for k, v in zip(swept, key[1:], strict=True)),
+                     len(group),
+                     counted([verdict_word(r["held"] == "True", r["verdict"], r["status"])
+                              for r in group]),
                      *(interval_number(m, _numbers(done, m), units) for m in metrics)])
     return table(header, body)

@@ -119,7 +119,8 @@ def test_a_sweep_on_dask_prints_its_dashboard_address(tmp_path, capsys):
     assert "<title>sweep two</title>" in page
     assert "2 runs (sweep); their run directories were not kept" in page
     assert "<th>d_min (m)</th><th>seeds</th><th>verdicts</th><th>straddle (%)</th>" in page
-    assert re.search(r"<td>star</td><td>0.3</td><td class=\"num\">2</td><td>holds</td>"
+    assert re.search(r"<td>star</td><td class=\"num\">0.3</td><td class=\"num\">2</td>"
+                     r"<td>holds</td>"
                      r"<td class=\"num\">100.0</td>", page), "one row per point, its seeds' mean"
 
 
