@@ -33,7 +33,7 @@ td, th { border: 1px solid #ddd; padding: 0.2em 0.5em; text-align: left; vertica
 th { background: #f4f4f4; font-weight: 600; } tfoot td { border-top: 2px solid #888;
        font-weight: 600; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
-figure { margin: 1em 0; } figure img, video { max-width: 100%; border: 1px solid #ddd; }
+figure { margin: 1em 0; } figure img, video { max-width: min(100%, 60em); border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
 .verdict, .status { display: inline-block; padding: 0.1em 0.6em; border-radius: 0.3em; }

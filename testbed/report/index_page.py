@@ -79,6 +79,8 @@ def _count(kind: str, runs: list[Path], rows: list[dict]) -> str:
                 "their run directories were not kept (save_runs = false): results.csv "
                 "holds every metric")
         return f"<p>{len(rows)} runs ({kind}); {kept}.</p>"
+    if len(runs) == 1:
+        return "<p>1 run, with its directory and its page.</p>"
     return f"<p>{len(runs)} runs, each with its directory and its page.</p>"
 
 
@@ -122,10 +124,10 @@ def index_page(directory: Path, runs: list[Path]) -> str:
                  "digits.</p>", sweep_summary(rows, metrics, units)]
     figures = [name for name in files if Path(name).suffix in FIGURE_SUFFIXES]
     if figures or (kind == "seeds" and runs):
-        body.append("<h2>Figures</h2>")
-        body += [figure(name, name) for name in figures]
+        shown = [figure(name, name) for name in figures]
         if kind == "seeds" and runs:
-            body.append(_seeds_figure(runs, directory, units))
+            shown.append(_seeds_figure(runs, directory, units))
+        body += ["<h2>Figures</h2>", f'<div class="row">{"".join(shown)}</div>']
     if runs:
         body += ["<h2>Runs</h2>", _runs_table(directory, runs, summaries, units,
                                               mean_row=kind == "seeds")]

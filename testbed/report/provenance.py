@@ -30,7 +30,8 @@ def recorded_provenance(directory: Path, runs: list[Path] = ()) -> list[tuple[st
         except (OSError, tomllib.TOMLDecodeError):
             record = {}
     found = [("command", marker.get("command")), ("written", marker.get("created")),
-             ("testbed", marker.get("written_by") or record.get("lcs-testbed"))]
+             ("testbed", marker.get("written_by") or
+              (f"lcs-testbed {record['lcs-testbed']}" if "lcs-testbed" in record else None))]
     commit = record.get("git_commit")
     if commit:
         found.append(("git commit", commit + (" (with local changes)" if record.get("git_dirty")
