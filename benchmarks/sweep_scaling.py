@@ -16,7 +16,6 @@ the plain loop.
 
 from __future__ import annotations
 
-import csv
 import os
 import statistics
 import tempfile
@@ -25,6 +24,7 @@ from pathlib import Path
 
 from dask.distributed import Client, LocalCluster
 
+from testbed.figures.quantities import read_rows
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_points import run_point
 from testbed.studies.sweep_spec import load_spec
@@ -61,8 +61,7 @@ def on_cluster(spec, workers: int, out: Path) -> tuple[float, float, list[float]
                                progress=False, figures=False)
             assert result.ran == len(spec.points) == result.statuses["completed"]
             walls.append(result.wall_seconds)
-            with open(result.table, newline="") as fh:
-                inside += [float(row["wall_seconds"]) for row in csv.DictReader(fh)]
+            inside += [float(row["wall_seconds"]) for row in read_rows(result.table)]
     return up, warm, walls, statistics.median(inside)
 
 

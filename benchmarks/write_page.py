@@ -36,13 +36,9 @@ def machine() -> str:
     """The CPU model, its cores, Python and numpy: what the figures were measured on."""
     import numpy as np
 
-    model = platform.processor() or platform.machine()
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        names = [line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
-                 if line.startswith("model name")]
-        model = names[0] if names else model
-    return (f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    from testbed.run.recorder import cpu_model
+
+    return (f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"numpy {np.__version__}")
 
 

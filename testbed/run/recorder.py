@@ -43,9 +43,9 @@ from testbed import __version__
 from testbed.errors import OutputError
 from testbed.os_signals import held
 
-__all__ = ["MARKER", "atomic_directory", "machine", "read_marker", "record_command", "atomic_file",
-           "unique_directory", "open_directory",
-           "follow_umask", "write_series", "write_csv", "write_json", "write_toml"]
+__all__ = ["MARKER", "atomic_directory", "atomic_file", "cpu_model", "follow_umask", "machine",
+           "open_directory", "read_marker", "record_command", "unique_directory", "write_csv",
+           "write_json", "write_series", "write_toml"]
 
 MARKER = ".lcs-testbed"
 """The file that marks a directory the testbed wrote: ``--force`` replaces only such a one."""
@@ -84,16 +84,20 @@ def _command() -> str:
     return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
 
 
-def machine() -> str:
-    """The machine a directory was written on: its system, processor and number of cores."""
+def cpu_model() -> str:
+    """The processor's model name (``/proc/cpuinfo``), else what ``platform`` knows of it."""
     model = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
-            model = next((line.split(":", 1)[1].strip() for line in fh
-                          if line.startswith("model name")), model)
+            return next((line.split(":", 1)[1].strip() for line in fh
+                         if line.startswith("model name")), model)
     except OSError:
-        pass
-    return f"{platform.system()} {platform.release()}, {model}, {os.cpu_count()} cores"
+        return model
+
+
+def machine() -> str:
+    """The machine a directory was written on: its system, processor and number of cores."""
+    return f"{platform.system()} {platform.release()}, {cpu_model()}, {os.cpu_count()} cores"
 
 
 def _mark(directory: Path, **writing) -> None:
