@@ -101,10 +101,10 @@ class PyBulletRenderer(Renderer):
     def __init__(self, setup: CameraSetup, n_robots: int, rng: np.random.Generator,
                  robot: MSRV1 = ROBOT, arena: ArenaSpec = ARENA):
         self.setup, self.robot = setup, robot
-        self.canvases = [Canvas(c) for c in setup.cameras]
+        self.canvases = [Canvas(c) for c in setup.true_cameras]
         self.matrices = [gl_matrices(c) for c in self.canvases]
-        self.noise = SensorNoise(max(c.width for c in setup.cameras),
-                                 max(c.height for c in setup.cameras), rng)
+        self.noise = SensorNoise(max(c.width for c in setup.true_cameras),
+                                 max(c.height for c in setup.true_cameras), rng)
         self.client = cid = p.connect(p.DIRECT)
         scratch = ScratchDir(prefix="lcs-cameras-")
         self._finalizer = weakref.finalize(self, _release, cid, scratch)
@@ -136,7 +136,7 @@ class PyBulletRenderer(Renderer):
 
     def render(self, camera: int, poses: np.ndarray) -> np.ndarray:
         self._place(np.asarray(poses, dtype=float))
-        canvas, cam = self.canvases[camera], self.setup.cameras[camera]
+        canvas, cam = self.canvases[camera], self.setup.true_cameras[camera]
         view, proj = self.matrices[camera]
         w, h = canvas.size
         _, _, rgba, _, _ = p.getCameraImage(
@@ -144,7 +144,7 @@ class PyBulletRenderer(Renderer):
             renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self.client)
         rgb = np.ascontiguousarray(np.reshape(rgba, (h, w, 4))[..., :3], dtype=np.uint8)
-        return self.noise(canvas.finish(rgb), cam.noise)
+        return self.noise(canvas.finish(rgb), cam.noise, cam.gain)
 
     def close(self) -> None:
         self._finalizer()

@@ -5,10 +5,15 @@ and its focal length the longest that keeps its cell plus ``overlap`` in view at
 height. The network must see a whole marker, at ``min_marker_pixels`` or more per side,
 everywhere a robot's centre can be (the arena inset by the robot's circumscribed radius);
 otherwise the error names the part no camera sees.
+
+The cameras laid out so are the nominal ones. Their true parameters (the renderers') are the
+nominal ones moved by errors drawn within ``[cameras.tolerance]``; the localizer's are those of
+the ``calibration`` file, or the nominal ones without one (docs/cameras.md "Calibration").
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -18,9 +23,10 @@ from robots.drive.msrv1 import MSRV1
 from testbed.arena.world import ArenaSpec
 from testbed.cameras.markers import MarkerSpec
 from testbed.cameras.model import Camera, CameraError, CameraNetwork
-from testbed.cameras.settings import CameraSettings, CameraUnitSettings
+from testbed.cameras.settings import CameraSettings, CameraTolerances, CameraUnitSettings
 
-__all__ = ["CameraSetup", "camera_setup", "ROBOT", "ARENA"]
+__all__ = ["CameraSetup", "camera_setup", "true_cameras", "nominal_cameras", "ROBOT",
+           "ARENA"]
 
 BORDER_PX = 2.0
 ROBOT = MSRV1()
@@ -32,15 +38,30 @@ ARENA = ArenaSpec()
 class CameraSetup:
     """A validated camera network with the markers it looks for, laid out from ``settings``
     (``[cameras]``), which the parts that need them read (the analytic mode its
-    ``pixel_noise``, the coverage check its ``min_marker_pixels``)."""
+    ``pixel_noise``, the coverage check its ``min_marker_pixels``). ``network`` is what the
+    localizer knows of the cameras (calibrated, or nominal: ``parameters`` says which),
+    ``truth`` the cameras the renderers draw through (``network`` when None)."""
 
     network: CameraNetwork
     marker: MarkerSpec
     settings: CameraSettings = CameraSettings()
+    truth: CameraNetwork | None = None
+    parameters: str = "nominal"
 
     @property
     def cameras(self) -> tuple[Camera, ...]:
+        """The cameras as the localizer knows them."""
         return self.network.cameras
+
+    @property
+    def true_cameras(self) -> tuple[Camera, ...]:
+        """The cameras as they are: what the renderers and the analytic mode see through."""
+        return (self.truth or self.network).cameras
+
+
+def _lens(values: tuple[float, ...]) -> dict[str, float]:
+    k1, k2, p1, p2, k3 = (tuple(values) + (0.0, 0.0, 0.0))[:5]
+    return {"k1": k1, "k2": k2, "p1": p1, "p2": p2, "k3": k3}
 
 
 def _grid(settings: CameraSettings, marker: MarkerSpec) -> list[Camera]:
@@ -61,11 +82,12 @@ def _grid(settings: CameraSettings, marker: MarkerSpec) -> list[Camera]:
     yaw = 0.0 if f0 >= f90 else math.pi / 2
     f = max(f0, f90)
     return [Camera(f"cam{r * cols + c}", ((c + 0.5) * dx, (r + 0.5) * dy, z), yaw, 0.0,
-                   width, height, f, f, (width - 1) / 2, (height - 1) / 2, noise=settings.noise)
+                   width, height, f, f, (width - 1) / 2, (height - 1) / 2, noise=settings.noise,
+                   gain=settings.gain, **_lens(settings.distortion))
             for r in range(rows) for c in range(cols)]
 
 
-def _unit(unit: CameraUnitSettings, k: int, noise: float) -> Camera:
+def _unit(unit: CameraUnitSettings, k: int, settings: CameraSettings) -> Camera:
     width, height = unit.resolution
     if unit.focal is not None:
         fx, fy = unit.focal
@@ -74,10 +96,36 @@ def _unit(unit: CameraUnitSettings, k: int, noise: float) -> Camera:
         fx = fy = (height / 2) / math.tan(math.radians(fov) / 2)
     cx, cy = unit.principal if unit.principal is not None else ((width - 1) / 2,
                                                                  (height - 1) / 2)
-    k1, k2 = unit.distortion
+    lens = _lens(settings.distortion if unit.distortion is None else unit.distortion)
     return Camera(unit.name or f"cam{k}", unit.position, math.radians(unit.yaw),
-                  math.radians(unit.tilt), width, height, fx, fy, cx, cy, k1, k2,
-                  noise if unit.noise is None else unit.noise)
+                  math.radians(unit.tilt), width, height, fx, fy, cx, cy,
+                  noise=settings.noise if unit.noise is None else unit.noise,
+                  gain=settings.gain, **lens)
+
+
+def true_cameras(nominal: tuple[Camera, ...], tolerance: CameraTolerances
+                 ) -> tuple[Camera, ...]:
+    """The cameras as built: each of ``nominal``'s parameters moved by an error drawn uniformly
+    within +- its ``tolerance`` (seeded by ``tolerance.seed``, camera by camera in order)."""
+    if tolerance.zero:
+        return nominal
+    rng = np.random.default_rng(tolerance.seed)
+    out = []
+    for cam in nominal:
+        u = rng.uniform(-1.0, 1.0, 17)
+        scale = 1 + tolerance.focal * u[0]
+        fy = cam.fy * scale * (1 + tolerance.aspect * u[1])
+        lens = cam.distortion + np.asarray(tolerance.distortion) * u[4:9]
+        position = tuple(float(v) for v in np.asarray(cam.position)
+                         + tolerance.position * u[9:12])
+        yaw, tilt, lean = np.radians(tolerance.angle) * u[12:15]
+        out.append(dataclasses.replace(
+            cam, fx=cam.fx * scale, fy=fy, cx=cam.cx + tolerance.principal * u[2],
+            cy=cam.cy + tolerance.principal * u[3], position=position, yaw=cam.yaw + yaw,
+            tilt=cam.tilt + tilt, lean=cam.lean + lean,
+            gain=cam.gain * (1 + tolerance.gain * u[15]),
+            **_lens(tuple(float(v) for v in lens))))
+    return tuple(out)
 
 
 def _blind_tiles(cover, region: tuple[float, float, float, float], tiles: int = 3,
@@ -122,21 +170,40 @@ def _check_coverage(setup: CameraSetup, robot: MSRV1) -> None:
             "closer, narrow their field of view or use a larger marker", table="cameras")
 
 
+def nominal_cameras(settings: CameraSettings, marker: MarkerSpec) -> tuple[Camera, ...]:
+    """The cameras ``settings`` lay out, as drawn and specified (module docstring)."""
+    try:
+        cameras = ([_unit(u, k, settings) for k, u in enumerate(settings.units)]
+                   if settings.units else _grid(settings, marker))
+        return CameraNetwork(tuple(cameras), settings.rate).cameras
+    except CameraError as err:
+        raise CameraError(err.reason, table="cameras") from None
+
+
 def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT) -> CameraSetup:
     """The camera network of ``settings`` (the default grid when None), checked to see every
     robot (module docstring); a CameraError of the ``cameras`` key to blame if not
-    (docs/design.md "Errors")."""
+    (docs/design.md "Errors"). The localizer's cameras are the ``calibration``'s, else the
+    nominal ones; the true ones are drawn within the tolerances."""
+    from testbed.cameras.calibration_file import check_matches, read_calibration
+
     settings = settings if settings is not None else CameraSettings()
     try:
         marker = MarkerSpec.on(robot, settings.marker_size)
     except ValueError as err:
         raise CameraError(str(err), key="cameras.marker_size") from None
+    nominal = nominal_cameras(settings, marker)
     try:
-        cameras = ([_unit(u, k, settings.noise) for k, u in enumerate(settings.units)]
-                   if settings.units else _grid(settings, marker))
-        network = CameraNetwork(tuple(cameras), settings.rate)
+        truth = CameraNetwork(true_cameras(nominal, settings.tolerance), settings.rate)
     except CameraError as err:
-        raise CameraError(err.reason, table="cameras") from None
-    setup = CameraSetup(network, marker, settings)
+        raise CameraError(f"a camera drawn within the tolerances is impossible: {err.reason}",
+                          table="cameras.tolerance") from None
+    known, parameters = nominal, "nominal"
+    if settings.calibration is not None:
+        known = check_matches(read_calibration(settings.calibration), nominal,
+                              settings.calibration)
+        parameters = f"calibration {settings.calibration}"
+    setup = CameraSetup(CameraNetwork(known, settings.rate), marker, settings,
+                        None if truth.cameras is nominal else truth, parameters)
     _check_coverage(setup, robot)
     return setup

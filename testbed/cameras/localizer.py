@@ -50,7 +50,7 @@ class FrameSource(ABC):
 
 
 class AnalyticSource(FrameSource):
-    """No image: the marker corners projected through the camera model, N(0, pixel_noise^2)
+    """No image: the marker corners projected through the true cameras, N(0, pixel_noise^2)
     (``[cameras]``) added to each coordinate; a marker counts as seen when its corners are in
     the image."""
 
@@ -61,7 +61,7 @@ class AnalyticSource(FrameSource):
         world = marker_corners(poses, self.setup.marker)
         noise, parts = self.setup.settings.pixel_noise, []
         for k in cameras:
-            camera = self.setup.cameras[k]
+            camera = self.setup.true_cameras[k]
             px, front = camera.project(world)
             if noise > 0:
                 px = px + noise * self.rng.standard_normal(px.shape)
@@ -87,15 +87,14 @@ class RenderedSource(FrameSource):
                                    np.full(int(np.sum(wanted)), self.setup.marker.height)])
         parts, self.frames = [], {}
         for k in cameras:
-            camera = self.setup.cameras[k]
-            if not np.any(camera.sees(centres)):
+            if not np.any(self.setup.true_cameras[k].sees(centres)):
                 continue
             image = self.renderer.render(k, poses)
             self.frames[k] = image
             found = self.detector.detect(image, k)
             missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
-            parts += [found, self.detector.detect_near(image, k, camera, missed, prior,
-                                                       self.setup.marker)]
+            parts += [found, self.detector.detect_near(image, k, self.setup.cameras[k], missed,
+                                                       prior, self.setup.marker)]
         return Sightings.concat(parts)
 
     def close(self) -> None:

@@ -5,10 +5,14 @@ a camera's frame is OpenCV's (x along image columns, y along image rows, z
 along the optical axis); pixel coordinates put the centre of pixel (0, 0) at
 (0, 0). A nadir camera with ``yaw`` = 0 sees the arena like a map with +y up
 the image; ``yaw`` turns the image's column axis to (cos yaw, sin yaw) on
-the floor and ``tilt`` turns the optical axis about the column axis.
+the floor, ``tilt`` turns the optical axis about the column axis and ``lean``
+about the row axis (a mounting error; any rotation near nadir is a yaw, tilt and
+lean, ``mounting_angles``).
 
-Lens: radial distortion x_d = x (1 + k1 r^2 + k2 r^4) on normalized
-coordinates, inverted by fixed-point iteration.
+Lens: OpenCV's radial and tangential model on normalized coordinates (x, y),
+r^2 = x^2 + y^2: x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2),
+y_d = y (1 + k1 r^2 + k2 r^4 + k3 r^6) + p1 (r^2 + 2 y^2) + 2 p2 x y, inverted by
+fixed-point iteration as ``cv2.undistortPoints`` does.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import numpy as np
 
 from testbed.errors import InputError
 
-__all__ = ["Camera", "CameraError", "CameraNetwork", "Coverage"]
+__all__ = ["Camera", "CameraError", "CameraNetwork", "Coverage", "mounting_angles"]
 
 UNDISTORT_ITERATIONS = 40
 
@@ -33,10 +37,11 @@ class CameraError(InputError):
 
 @dataclass(frozen=True)
 class Camera:
-    """One camera: ``position`` (x, y, z) of the optical centre (m), ``yaw`` and
-    ``tilt`` (rad), image ``width`` x ``height`` (px), focal lengths ``fx``,
-    ``fy`` and principal point ``cx``, ``cy`` (px), distortion ``k1``, ``k2``,
-    and sensor ``noise`` (standard deviation in grey levels of rendered frames)."""
+    """One camera: ``position`` (x, y, z) of the optical centre (m), ``yaw``,
+    ``tilt`` and ``lean`` (rad), image ``width`` x ``height`` (px), focal lengths ``fx``,
+    ``fy`` and principal point ``cx``, ``cy`` (px), distortion ``k1``, ``k2``, ``p1``,
+    ``p2``, ``k3`` (OpenCV's), sensor ``noise`` (standard deviation in grey levels of
+    rendered frames) and ``gain`` (exposure: rendered grey levels are scaled by it)."""
 
     name: str
     position: tuple[float, float, float]
@@ -51,11 +56,17 @@ class Camera:
     k1: float = 0.0
     k2: float = 0.0
     noise: float = 0.0
+    p1: float = 0.0
+    p2: float = 0.0
+    k3: float = 0.0
+    lean: float = 0.0
+    gain: float = 1.0
 
     def __post_init__(self) -> None:
         numbers = {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
-                   "k1": self.k1, "k2": self.k2, "noise": self.noise, "yaw": self.yaw,
-                   "tilt": self.tilt, **dict(zip("xyz", self.position, strict=True))}
+                   "k1": self.k1, "k2": self.k2, "p1": self.p1, "p2": self.p2, "k3": self.k3,
+                   "noise": self.noise, "gain": self.gain, "yaw": self.yaw, "tilt": self.tilt,
+                   "lean": self.lean, **dict(zip("xyz", self.position, strict=True))}
         for key, value in numbers.items():
             if not math.isfinite(value):
                 raise CameraError(f"camera {self.name!r}: {key} = {value!r} must be finite")
@@ -67,17 +78,23 @@ class Camera:
             raise CameraError(f"camera {self.name!r}: focal lengths must be > 0 px")
         if self.noise < 0:
             raise CameraError(f"camera {self.name!r}: noise = {self.noise} must be >= 0")
-        if not abs(self.tilt) < math.radians(60):
-            raise CameraError(f"camera {self.name!r}: tilt = {math.degrees(self.tilt):.3g} deg "
-                              "must be within +-60 deg of straight down")
+        if self.gain <= 0:
+            raise CameraError(f"camera {self.name!r}: gain = {self.gain} must be > 0")
+        for key in ("tilt", "lean"):
+            if not abs(getattr(self, key)) < math.radians(60):
+                raise CameraError(f"camera {self.name!r}: {key} = "
+                                  f"{math.degrees(getattr(self, key)):.3g} deg must be within "
+                                  "+-60 deg of straight down")
         corner = np.array([[-self.cx / self.fx, -self.cy / self.fy],
                            [(self.width - 1 - self.cx) / self.fx,
                             (self.height - 1 - self.cy) / self.fy]])
         r2 = float(np.max(np.sum(corner**2, axis=1))) * 1.5
-        # the lens map r -> r (1 + k1 r^2 + k2 r^4) must be increasing over the image
-        if min(1 + 3 * self.k1 * s + 5 * self.k2 * s * s for s in np.linspace(0, r2, 64)) <= 0.05:
-            raise CameraError(f"camera {self.name!r}: distortion k1 = {self.k1}, k2 = {self.k2} "
-                              "folds the image over (the radial map is not increasing)")
+        # the lens map r -> r (1 + k1 r^2 + k2 r^4 + k3 r^6) must be increasing over the image
+        if min(1 + 3 * self.k1 * s + 5 * self.k2 * s * s + 7 * self.k3 * s**3
+               for s in np.linspace(0, r2, 64)) <= 0.05:
+            raise CameraError(f"camera {self.name!r}: distortion k1 = {self.k1}, k2 = {self.k2}, "
+                              f"k3 = {self.k3} folds the image over (the radial map is not "
+                              "increasing)")
 
     @functools.cached_property
     def rotation(self) -> np.ndarray:
@@ -87,6 +104,9 @@ class Camera:
         nadir = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
         ct, st = math.cos(self.tilt), math.sin(self.tilt)
         rotation = nadir @ np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+        if self.lean != 0:
+            cl, sl = math.cos(self.lean), math.sin(self.lean)
+            rotation = rotation @ np.array([[cl, 0.0, sl], [0.0, 1.0, 0.0], [-sl, 0.0, cl]])
         rotation.setflags(write=False)
         return rotation
 
@@ -94,24 +114,42 @@ class Camera:
     def intrinsics(self) -> np.ndarray:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
+    @property
+    def distortion(self) -> np.ndarray:
+        """(5,) OpenCV's distortion coefficients (k1, k2, p1, p2, k3)."""
+        return np.array([self.k1, self.k2, self.p1, self.p2, self.k3])
+
+    @property
+    def distorted(self) -> bool:
+        return any((self.k1, self.k2, self.p1, self.p2, self.k3))
+
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """World points (..., 3) in the camera frame (..., 3)."""
         return (np.asarray(points, dtype=float) - np.asarray(self.position)) @ self.rotation
 
+    def _radial_tangential(self, normalized: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The radial factor (..., 1) and tangential shift (..., 2) at ``normalized``."""
+        x, y = normalized[..., 0], normalized[..., 1]
+        r2 = x * x + y * y
+        radial = 1 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3))
+        shift = np.stack([2 * self.p1 * x * y + self.p2 * (r2 + 2 * x * x),
+                          self.p1 * (r2 + 2 * y * y) + 2 * self.p2 * x * y], -1)
+        return radial[..., None], shift
+
     def distort(self, normalized: np.ndarray) -> np.ndarray:
-        if self.k1 == 0 and self.k2 == 0:
+        if not self.distorted:
             return normalized
-        r2 = np.sum(normalized**2, axis=-1, keepdims=True)
-        return normalized * (1 + self.k1 * r2 + self.k2 * r2 * r2)
+        radial, shift = self._radial_tangential(normalized)
+        return normalized * radial + shift
 
     def undistort(self, distorted: np.ndarray) -> np.ndarray:
         """Inverse of ``distort`` on normalized coordinates (..., 2)."""
-        if self.k1 == 0 and self.k2 == 0:
+        if not self.distorted:
             return distorted
         x = distorted
         for _ in range(UNDISTORT_ITERATIONS):
-            r2 = np.sum(x**2, axis=-1, keepdims=True)
-            x = distorted / (1 + self.k1 * r2 + self.k2 * r2 * r2)
+            radial, shift = self._radial_tangential(x)
+            x = (distorted - shift) / radial
         return x
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +193,17 @@ class Camera:
         """Mask (...) of world points (..., 3) in front of the camera and inside its image."""
         px, front = self.project(points)
         return front & self.inside(px, margin)
+
+
+def mounting_angles(rotation: np.ndarray) -> tuple[float, float, float]:
+    """(yaw, tilt, lean) rad of a camera-to-world ``rotation`` (3, 3) looking down: the
+    inverse of ``Camera.rotation``."""
+    r = np.asarray(rotation, dtype=float)
+    yaw = math.atan2(r[0, 1], -r[1, 1])
+    c, s = math.cos(yaw), math.sin(yaw)
+    nadir = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+    m = nadir.T @ r  # Rx(tilt) @ Ry(lean)
+    return yaw, math.atan2(m[2, 1], m[1, 1]), math.atan2(m[0, 2], m[0, 0])
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,9 @@ class PlanarRenderer(Renderer):
     def __init__(self, setup: CameraSetup, n_robots: int, rng: np.random.Generator,
                  robot: MSRV1 = ROBOT, arena: ArenaSpec = ARENA):
         self.setup, self.robot = setup, robot
-        self.canvases = [Canvas(c) for c in setup.cameras]
-        self.noise = SensorNoise(max(c.width for c in setup.cameras),
-                                 max(c.height for c in setup.cameras), rng)
+        self.canvases = [Canvas(c) for c in setup.true_cameras]
+        self.noise = SensorNoise(max(c.width for c in setup.true_cameras),
+                                 max(c.height for c in setup.true_cameras), rng)
         self.pyramids = []
         for i in range(n_robots):
             levels = [plate_texture(i, setup.marker)]
@@ -63,7 +63,7 @@ class PlanarRenderer(Renderer):
         return image
 
     def render(self, camera: int, poses: np.ndarray) -> np.ndarray:
-        canvas, cam = self.canvases[camera], self.setup.cameras[camera]
+        canvas, cam = self.canvases[camera], self.setup.true_cameras[camera]
         image = self._backgrounds[camera].copy()
         h_chassis = canvas.homography(self._chassis_z)
         h_plate = canvas.homography(self.setup.marker.height)
@@ -79,7 +79,7 @@ class PlanarRenderer(Renderer):
             cv2.fillConvexPoly(image, np.round(top * (1 << SHIFT)).astype(np.int32),
                                CHASSIS_GREY, cv2.LINE_AA, SHIFT)
             self._warp_plate(image, h_plate @ body, plate, i)
-        return self.noise(canvas.finish(image), cam.noise)
+        return self.noise(canvas.finish(image), cam.noise, cam.gain)
 
     def _warp_plate(self, image: np.ndarray, to_image: np.ndarray, plate: np.ndarray,
                     robot: int) -> None:

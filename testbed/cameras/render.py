@@ -3,9 +3,10 @@
 A renderer draws the undistorted pinhole image on a ``Canvas`` padded so that
 it holds everything the distorted image shows, and the lens (``Canvas.finish``)
 remaps it into the camera's own image; without distortion the canvas is the
-image. Sensor noise is Gaussian in grey levels, drawn from a seeded bank of
-noise fields at a random offset per frame (a fresh 640 x 480 normal field per
-frame would cost more than rendering it).
+image. The sensor scales grey levels by the camera's exposure ``gain`` and adds
+Gaussian noise in grey levels, drawn from a seeded bank of noise fields at a
+random offset per frame (a fresh 640 x 480 normal field per frame would cost more
+than rendering it).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class Canvas:
 
     def __init__(self, camera: Camera):
         self.camera = camera
-        if camera.k1 == 0 and camera.k2 == 0:
+        if not camera.distorted:
             self.intrinsics, self.size, self._maps = camera.intrinsics, (camera.width,
                                                                          camera.height), None
             return
@@ -56,14 +57,17 @@ class Canvas:
 
 
 class SensorNoise:
-    """Adds N(0, sigma^2) grey levels to uint8 frames of up to ``width`` x ``height``."""
+    """Scales uint8 frames of up to ``width`` x ``height`` by an exposure gain and adds
+    N(0, sigma^2) grey levels."""
 
     def __init__(self, width: int, height: int, rng: np.random.Generator):
         self.rng = rng
         self.bank = rng.standard_normal(
             (NOISE_FIELDS, height + NOISE_PAD, width + NOISE_PAD)).astype(np.float32)
 
-    def __call__(self, image: np.ndarray, sigma: float) -> np.ndarray:
+    def __call__(self, image: np.ndarray, sigma: float, gain: float = 1.0) -> np.ndarray:
+        if gain != 1:
+            image = cv2.convertScaleAbs(image, alpha=gain)
         if sigma == 0:
             return image
         h, w = image.shape[:2]

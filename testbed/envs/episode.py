@@ -235,7 +235,7 @@ class Episode:
             scn = self.scenario
             with placed(scn.origin):
                 setup = camera_setup(scn.cameras)
-            self._cameras = setup.cameras
+            self._cameras = setup.true_cameras
             # its own stream: drawing frames never changes the run's numbers
             self._renderer = make_renderer("planar", setup, self.n,
                                            np.random.default_rng(scn.seed))

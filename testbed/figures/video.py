@@ -192,7 +192,7 @@ def _mosaic(overlay: _Overlay, k: int, setup, renderer, detector) -> np.ndarray:
     s = overlay.series
     poses = np.column_stack([s["true_xy"][k], s["true_heading"][k]])
     tiles = []
-    for index, camera in enumerate(setup.cameras):
+    for index, camera in enumerate(setup.true_cameras):
         frame = renderer.render(index, poses)
         found = detector.detect(frame, index)
         image = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR) if frame.ndim == 2 else frame[..., ::-1]

@@ -107,6 +107,11 @@ def summarize(world: World, record: RunRecord) -> dict:
         "wall_seconds": record.wall_seconds,
         "realtime_factor": simulated / record.wall_seconds if record.wall_seconds else None,
     }
+    if scn.cameras is not None:
+        # what the camera localizer knew of its cameras (docs/cameras.md "Calibration")
+        summary["camera_parameters"] = ("nominal (no calibration)"
+                                        if scn.cameras.calibration is None
+                                        else f"calibration {scn.cameras.calibration}")
     return {"verdict": verdict(summary), **summary}
 
 

@@ -382,7 +382,7 @@ class _Reader:
         """A table read only when ``wanted`` (the backend or localizer mode reads it)."""
         table = self.table(name)
         if wanted:
-            return build(cls, table, name, self.origins)
+            return build(cls, self.data_files_of(name, cls, table), name, self.origins)
         if table:
             if self.origins.overridden(switch):
                 self.dropped.update({f"{name}.{k}": v for k, v in table.items()
