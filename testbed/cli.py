@@ -14,8 +14,8 @@ import sys
 
 from testbed.os_signals import Interrupted, interruptible
 
-COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "report",
-                   "assets")
+COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "calibrate",
+                   "report", "assets")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 

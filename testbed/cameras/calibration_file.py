@@ -53,7 +53,7 @@ def _camera(entry: dict, where: str) -> Camera:
     yaw, tilt, lean = mounting_angles(rotation)
     k1, k2, p1, p2, k3 = (d + [0.0])[:5]
     return Camera(name, position, yaw, tilt, width, height, float(k[0, 0]), float(k[1, 1]),
-                  float(k[0, 2]), float(k[1, 2]), k1, k2, p1=p1, p2=p2, k3=k3)
+                  float(k[0, 2]), float(k[1, 2]), k1, k2, p1=p1, p2=p2, k3=k3, lean=lean)
 
 
 def read_calibration(path: str | Path) -> tuple[Camera, ...]:

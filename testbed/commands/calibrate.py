@@ -1,0 +1,94 @@
+"""``testbed calibrate``: the cameras of a scenario calibrated from board views (docs/cameras.md
+"Calibration")."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from testbed.commands import FORCE_HELP, out_path
+from testbed.errors import UsageError, placed
+from testbed.run.recorder import atomic_directory, write_json
+from testbed.settings.scenario import load_scenario
+
+DEFAULT_VIEWS = 30
+GOALS = {"reprojection_rms_px": 0.3, "focal_error_rel": 0.005, "position_error_m": 0.01}
+"""docs/cameras.md "Calibration": what a calibration from rendered boards should reach."""
+
+
+def calibrate(setup, views: int, seed: int, images: Path | None = None) -> tuple[dict, dict]:
+    """(calibration.json, summary.json) of ``setup``'s cameras, from ``views`` rendered views per
+    camera (seeded by ``seed``) through its true cameras, or from the real ``images``."""
+    from testbed.cameras.boards import rendered_views
+    from testbed.cameras.calibrate import (
+        CalibrationViews,
+        fit_camera,
+        parameter_errors,
+        read_views,
+    )
+    from testbed.cameras.calibration_file import FORMAT, camera_entry
+
+    if images is not None:
+        sets = read_views(images, [c.name for c in setup.cameras])
+    else:
+        rngs = np.random.default_rng(seed).spawn(len(setup.cameras))
+        sets = [CalibrationViews(nominal.name, *rendered_views(true, nominal, views, rng))
+                for true, nominal, rng in zip(setup.true_cameras, setup.cameras, rngs,
+                                              strict=True)]
+    fits = [fit_camera(v, nominal) for v, nominal in zip(sets, setup.cameras, strict=True)]
+    calibration = {"format": FORMAT,
+                   "cameras": [camera_entry(f.camera, f.rms, f.views) for f in fits]}
+    summary = {"cameras": len(fits), "source": "images" if images else "rendered",
+               "views_per_camera": [f.views for f in fits],
+               "reprojection_rms_px": max(f.rms for f in fits)}
+    if images is None:
+        errors = [parameter_errors(f.camera, true) for f, true in
+                  zip(fits, setup.true_cameras, strict=True)]
+        for key in ("focal_error_rel", "principal_error_px", "position_error_m",
+                    "rotation_error_deg"):
+            summary[key] = max(e[key] for e in errors)
+        summary["per_camera"] = {f.camera.name: e for f, e in zip(fits, errors, strict=True)}
+    summary["goals"] = {key: {"goal": goal, "met": summary[key] <= goal}
+                        for key, goal in GOALS.items() if key in summary}
+    return calibration, summary
+
+
+def _calibrate(args) -> int:
+    if args.views < 1:
+        raise UsageError(f"--views {args.views}: must be >= 1")
+    images = Path(args.images) if args.images else None
+    if images is not None and not images.is_dir():
+        raise UsageError(f"--images {images}: not a folder")
+    scn = load_scenario(args.scenario, list(args.set or []))
+    from testbed.cameras import CameraSettings, camera_setup
+
+    with placed(scn.origin):
+        setup = camera_setup(scn.cameras if scn.cameras is not None else CameraSettings())
+    out = Path(args.out)
+    with atomic_directory(out, force=args.force) as tmp:
+        calibration, summary = calibrate(setup, args.views, scn.seed, images)
+        write_json(tmp / "calibration.json", calibration)
+        write_json(tmp / "summary.json", {"scenario": scn.name, **summary})
+    lines = [f"calibration {out / 'calibration.json'}: {summary['cameras']} cameras, "
+             f"reprojection RMS <= {summary['reprojection_rms_px']:.3f} px"]
+    if "focal_error_rel" in summary:
+        lines.append(f"against the true cameras: focal <= {100 * summary['focal_error_rel']:.2f}%, "
+                     f"position <= {1e3 * summary['position_error_m']:.1f} mm, rotation <= "
+                     f"{summary['rotation_error_deg']:.3f} deg")
+    print("\n".join(lines))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="calibrate a scenario's cameras from ChArUco board views")
+    p.add_argument("scenario", help="a shipped scenario name or a TOML file")
+    p.add_argument("--out", type=out_path, required=True, help="output directory")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    p.add_argument("--images", help="a folder of real board images (CAMERA/held/*.png, "
+                   "CAMERA/floor/PLACE.png, survey.json) instead of rendered views")
+    p.add_argument("--views", type=int, default=DEFAULT_VIEWS,
+                   help=f"rendered views of the held board per camera (default {DEFAULT_VIEWS})")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key")
+    p.set_defaults(func=_calibrate)

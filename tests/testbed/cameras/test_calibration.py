@@ -1,0 +1,137 @@
+"""Calibration from rendered ChArUco boards, and the localizer that knows only it
+(docs/cameras.md "Calibration")."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from testbed.cameras import make_renderer
+from testbed.cameras.calibration_file import read_calibration
+from testbed.cameras.detect import MarkerDetector, fuse, recover
+from testbed.commands.calibrate import GOALS, calibrate
+from testbed.run.rundir import execute
+from testbed.settings.scenario import load_scenario
+from tests.cli_checks import cli, one_line
+from tests.testbed.cameras.cameras_setup import setup_of
+from tests.testbed.cameras.test_camera_model import LAB
+from tests.testbed.cameras.test_cameras import heading_error, spread_poses
+
+LAB_SET = [f"cameras.distortion={LAB['distortion']}".replace(" ", "")] + [
+    f"cameras.tolerance.{k}={v}".replace(" ", "") for k, v in LAB["tolerance"].items()]
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """The lab's cameras (LAB), their calibration from 30 rendered views each, its file."""
+    setup = setup_of(LAB, "t.toml")
+    calibration, summary = calibrate(setup, 30, seed=0)
+    path = tmp_path_factory.mktemp("calibration") / "calibration.json"
+    path.write_text(json.dumps(calibration))
+    return setup, calibration, summary, path
+
+
+def test_calibration_recovers_the_true_cameras_within_the_goals(lab):
+    setup, calibration, summary, path = lab
+    assert [c["name"] for c in calibration["cameras"]] == [c.name for c in setup.cameras]
+    for key, goal in GOALS.items():
+        assert summary[key] <= goal, (key, summary[key])
+        assert summary["goals"][key]["met"]
+    assert summary["rotation_error_deg"] < 0.2
+    for entry, true in zip(calibration["cameras"], setup.true_cameras, strict=True):
+        assert (entry["width"], entry["height"]) == (true.width, true.height)
+        assert entry["distortion_model"] == "plumb_bob" and len(entry["D"]) == 5
+    # lens, intrinsics and pose together: where each pixel looks on the markers' plane
+    u, v = np.meshgrid(np.linspace(0, 639, 33), np.linspace(0, 479, 25))
+    pixels = np.stack([u, v], -1)
+    for fitted, true in zip(read_calibration(path), setup.true_cameras, strict=True):
+        off = np.linalg.norm(fitted.to_plane(pixels, setup.marker.height)
+                             - true.to_plane(pixels, setup.marker.height), axis=-1)
+        # (the extreme corners, where no held board reached, are extrapolated: up to 8 mm)
+        assert np.sqrt(np.mean(off**2)) < 1.5e-3 and off.max() < 1e-2, (off.mean(), off.max())
+
+
+def _marker_errors(setup, cameras, n=120):
+    """Position (m) and heading (deg) errors of planar-rendered markers recovered through
+    ``cameras`` (the localizer's idea of ``setup``'s true cameras)."""
+    rng = np.random.default_rng(5)
+    renderer = make_renderer("planar", setup, 10, rng)
+    detector = MarkerDetector(10)
+    position, heading = [], []
+    for _ in range(n // 10):
+        poses = spread_poses(rng, 10, (0.3, 4.5, 0.3, 5.1))
+        ids, estimates, weights = [], [], []
+        for k, camera in enumerate(cameras):
+            found = detector.detect(renderer.render(k, poses), k)
+            pose, weight = recover(camera, found.corners, setup.marker.height)
+            ids.append(found.ids)
+            estimates.append(pose)
+            weights.append(weight)
+        fused, views = fuse(10, np.concatenate(ids), np.concatenate(estimates),
+                            np.concatenate(weights))
+        seen = views > 0
+        position.append(np.linalg.norm(fused[seen, :2] - poses[seen, :2], axis=1))
+        heading.append(np.degrees(heading_error(fused[seen, 2], poses[seen, 2])))
+    renderer.close()
+    return np.concatenate(position), np.concatenate(heading)
+
+
+def test_calibrated_markers_are_as_good_as_true_ones_and_uncorrected_ones_worse(lab):
+    setup, _, _, path = lab
+    calibrated = setup_of({**LAB, "calibration": str(path)}, "t.toml")
+    assert calibrated.parameters.startswith("calibration") and calibrated.truth is not None
+    true_pos, true_head = _marker_errors(setup, setup.true_cameras)
+    cal_pos, cal_head = _marker_errors(setup, calibrated.cameras)
+    nominal_pos, _ = _marker_errors(setup, setup.cameras)
+    assert true_pos.mean() < 0.5e-3 and true_head.mean() < 0.5
+    assert cal_pos.mean() <= 1.5 * true_pos.mean() and cal_head.mean() <= 1.5 * true_head.mean()
+    # nominal parameters of a lens and mounting that are off: centimetres, shown not hidden
+    assert nominal_pos.mean() > 10 * cal_pos.mean() and nominal_pos.mean() > 0.005
+
+
+def test_a_run_says_which_camera_parameters_its_localizer_knew(lab, tmp_path):
+    _, _, _, path = lab
+    base = ["duration=2", 'localizer.mode="analytic"', *LAB_SET]
+    runs = {}
+    for name, extra in (("nominal", []), ("calibrated", [f'cameras.calibration="{path}"'])):
+        runs[name] = execute(load_scenario("arena-star-analytic", base + extra),
+                             tmp_path / name, figures=False)
+        run = np.load(tmp_path / name / "run.npz")
+        runs[name]["error"] = np.linalg.norm(run["measured_xy"] - run["true_xy"], axis=-1).mean()
+    assert runs["nominal"]["camera_parameters"] == "nominal (no calibration)"
+    assert runs["calibrated"]["camera_parameters"] == f"calibration {path}"
+    assert runs["calibrated"]["error"] < 2e-3 < runs["nominal"]["error"]
+
+
+def test_bad_calibration_inputs_are_one_line_and_exit_2(lab, tmp_path, capsys):
+    _, calibration, _, path = lab
+    code, err = cli(["calibrate", "arena-star-planar", "--out", tmp_path / "few", "--views", 3],
+                    capsys)
+    assert code == 2 and not (tmp_path / "few").exists()
+    one_line(err, "cam0", "found in 3 of 3 views", "fewer than the 8")
+    images = tmp_path / "blank"
+    for name in ("cam0", "cam1", "cam2", "cam3"):
+        for part in ("held", "floor"):
+            (images / name / part).mkdir(parents=True)
+        for i in range(3):
+            cv2.imwrite(str(images / name / "held" / f"{i}.png"), np.full((480, 640), 128,
+                                                                          np.uint8))
+    (images / "survey.json").write_text("{}")
+    code, err = cli(["calibrate", "arena-star-planar", "--out", tmp_path / "none", "--images",
+                     images], capsys)
+    assert code == 2 and not (tmp_path / "none").exists()
+    one_line(err, "cam0", "no board found")
+    code, err = cli(["run", "arena-star-analytic", "--set", "duration=0.5", "--set",
+                     "cameras.grid=[3,2]", "--set", f'cameras.calibration="{path}"', "--out",
+                     tmp_path / "other", "--quiet"], capsys)
+    assert code == 2 and not (tmp_path / "other").exists()
+    one_line(err, "cameras.calibration", "calibrates cameras cam0", "the scenario has")
+    shifted = json.loads(json.dumps(calibration))
+    shifted["cameras"][0]["translation"][0] += 1.0
+    (tmp_path / "moved.json").write_text(json.dumps(shifted))
+    code, err = cli(["run", "arena-star-analytic", "--set", "duration=0.5", "--set",
+                     f'cameras.calibration="{tmp_path / "moved.json"}"', "--out",
+                     tmp_path / "moved", "--quiet"], capsys)
+    assert code == 2 and not (tmp_path / "moved").exists()
+    one_line(err, "cameras.calibration", "from its place in the scenario")
