@@ -7,16 +7,14 @@ import cv2
 import numpy as np
 import pytest
 
-from testbed.cameras import make_renderer
 from testbed.cameras.calibration_file import read_calibration
-from testbed.cameras.detect import MarkerDetector, fuse, recover
+from testbed.cameras.calibration_quality import marker_errors
 from testbed.commands.calibrate import GOALS, calibrate
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
 from tests.cli_checks import cli, one_line
 from tests.testbed.cameras.cameras_setup import setup_of
 from tests.testbed.cameras.test_camera_model import LAB
-from tests.testbed.cameras.test_cameras import heading_error, spread_poses
 
 LAB_SET = [f"cameras.distortion={LAB['distortion']}".replace(" ", "")] + [
     f"cameras.tolerance.{k}={v}".replace(" ", "") for k, v in LAB["tolerance"].items()]
@@ -52,38 +50,13 @@ def test_calibration_recovers_the_true_cameras_within_the_goals(lab):
         assert np.sqrt(np.mean(off**2)) < 1.5e-3 and off.max() < 1e-2, (off.mean(), off.max())
 
 
-def _marker_errors(setup, cameras, n=120):
-    """Position (m) and heading (deg) errors of planar-rendered markers recovered through
-    ``cameras`` (the localizer's idea of ``setup``'s true cameras)."""
-    rng = np.random.default_rng(5)
-    renderer = make_renderer("planar", setup, 10, rng)
-    detector = MarkerDetector(10)
-    position, heading = [], []
-    for _ in range(n // 10):
-        poses = spread_poses(rng, 10, (0.3, 4.5, 0.3, 5.1))
-        ids, estimates, weights = [], [], []
-        for k, camera in enumerate(cameras):
-            found = detector.detect(renderer.render(k, poses), k)
-            pose, weight = recover(camera, found.corners, setup.marker.height)
-            ids.append(found.ids)
-            estimates.append(pose)
-            weights.append(weight)
-        fused, views = fuse(10, np.concatenate(ids), np.concatenate(estimates),
-                            np.concatenate(weights))
-        seen = views > 0
-        position.append(np.linalg.norm(fused[seen, :2] - poses[seen, :2], axis=1))
-        heading.append(np.degrees(heading_error(fused[seen, 2], poses[seen, 2])))
-    renderer.close()
-    return np.concatenate(position), np.concatenate(heading)
-
-
 def test_calibrated_markers_are_as_good_as_true_ones_and_uncorrected_ones_worse(lab):
     setup, _, _, path = lab
     calibrated = setup_of({**LAB, "calibration": str(path)}, "t.toml")
     assert calibrated.parameters.startswith("calibration") and calibrated.truth is not None
-    true_pos, true_head = _marker_errors(setup, setup.true_cameras)
-    cal_pos, cal_head = _marker_errors(setup, calibrated.cameras)
-    nominal_pos, _ = _marker_errors(setup, setup.cameras)
+    true_pos, true_head = marker_errors(setup, setup.true_cameras)
+    cal_pos, cal_head = marker_errors(setup, calibrated.cameras)
+    nominal_pos, _ = marker_errors(setup, setup.cameras)
     assert true_pos.mean() < 0.5e-3 and true_head.mean() < 0.5
     assert cal_pos.mean() <= 1.5 * true_pos.mean() and cal_head.mean() <= 1.5 * true_head.mean()
     # nominal parameters of a lens and mounting that are off: centimetres, shown not hidden
