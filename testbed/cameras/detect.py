@@ -18,7 +18,8 @@ import numpy as np
 from testbed.cameras.markers import MarkerSpec, dictionary, pose_from_corners
 from testbed.cameras.model import Camera
 
-__all__ = ["MarkerDetector", "Sightings", "recover", "fuse", "polygon_area"]
+__all__ = ["MarkerDetector", "Sightings", "recover", "fuse", "polygon_area", "find_markers",
+           "locate"]
 
 SEARCH_RADIUS = 0.15
 """Half-width (m) of the window searched again about a missed marker's last fix."""
@@ -178,3 +179,26 @@ def fuse(n_robots: int, ids: np.ndarray, poses: np.ndarray, weights: np.ndarray
     fused[:, 2] = np.arctan2(np.bincount(ids, weights * np.sin(poses[:, 2]), minlength=n_robots),
                              np.bincount(ids, weights * np.cos(poses[:, 2]), minlength=n_robots))
     return fused, views
+
+
+def find_markers(detector: MarkerDetector, image: np.ndarray, index: int, camera: Camera,
+                 wanted: np.ndarray, prior: np.ndarray, marker: MarkerSpec) -> Sightings:
+    """The markers in one frame of camera number ``index`` (``camera`` as the localizer knows
+    it): the whole frame searched, then each ``wanted`` (N,) robot it missed searched again,
+    magnified, about its ``prior`` pose (N, 3)."""
+    found = detector.detect(image, index)
+    missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
+    return Sightings.concat([found, detector.detect_near(image, index, camera, missed, prior,
+                                                         marker)])
+
+
+def locate(seen: Sightings, cameras: tuple[Camera, ...], height: float, n_robots: int
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Robots seen (N,), their poses (N, 3) fused over the cameras and views (N,) from the
+    ``seen`` markers at ``height`` in the images of ``cameras``."""
+    estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
+    for k in np.unique(seen.camera):
+        rows = seen.camera == k
+        estimates[rows], weights[rows] = recover(cameras[k], seen.corners[rows], height)
+    fused, views = fuse(n_robots, seen.ids, estimates, weights)
+    return views > 0, fused, views

@@ -40,7 +40,8 @@ class CameraSetup:
     (``[cameras]``), which the parts that need them read (the analytic mode its
     ``pixel_noise``, the coverage check its ``min_marker_pixels``). ``network`` is what the
     localizer knows of the cameras (calibrated, or nominal: ``parameters`` says which),
-    ``truth`` the cameras the renderers draw through (``network`` when None)."""
+    ``truth`` the cameras the renderers draw through (``network`` when None: a network built
+    by hand, whose cameras are what they were said to be)."""
 
     network: CameraNetwork
     marker: MarkerSpec
@@ -203,7 +204,6 @@ def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT) -
         known = check_matches(read_calibration(settings.calibration), nominal,
                               settings.calibration)
         parameters = f"calibration {settings.calibration}"
-    setup = CameraSetup(CameraNetwork(known, settings.rate), marker, settings,
-                        None if truth.cameras is nominal else truth, parameters)
+    setup = CameraSetup(CameraNetwork(known, settings.rate), marker, settings, truth, parameters)
     _check_coverage(setup, robot)
     return setup

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
-from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
+from testbed.cameras.detect import MarkerDetector, Sightings, find_markers, locate
 from testbed.cameras.layout import CameraSetup
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.render import Renderer
@@ -91,10 +92,8 @@ class RenderedSource(FrameSource):
                 continue
             image = self.renderer.render(k, poses)
             self.frames[k] = image
-            found = self.detector.detect(image, k)
-            missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
-            parts += [found, self.detector.detect_near(image, k, self.setup.cameras[k], missed,
-                                                       prior, self.setup.marker)]
+            parts.append(find_markers(self.detector, image, k, self.setup.cameras[k], wanted,
+                                      prior, self.setup.marker))
         return Sightings.concat(parts)
 
     def close(self) -> None:
@@ -103,7 +102,10 @@ class RenderedSource(FrameSource):
 
 class CameraLocalizer(Localizer):
     """Poses of ``n_robots`` robots from a camera network, with the timing of ``settings``
-    (see the module docstring)."""
+    (see the module docstring). ``footage``, when set, receives the capture time and the
+    frames by camera of the newest frame each call brought (``testbed.cameras.footage``)."""
+
+    footage: Callable[[float, dict[int, np.ndarray]], None] | None = None
 
     def __init__(self, source: FrameSource, n_robots: int, settings: CameraLocalizerSettings,
                  rng: np.random.Generator):
@@ -149,6 +151,8 @@ class CameraLocalizer(Localizer):
             cameras = [c for c in range(len(self.setup.cameras)) if not dropped[c]]
             found, fused, views = self._sight(self._poses_at(self._frame_time(k)), cameras,
                                               ~fresh)
+            if self.footage is not None and k == arrived[-1]:
+                self.footage(self._frame_time(k), getattr(self.source, "frames", {}))
             new = found & ~fresh
             self.fix[new], self.views[new] = fused[new], views[new]
             self.stamp[new] = self._frame_time(k)
@@ -166,13 +170,7 @@ class CameraLocalizer(Localizer):
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Robots seen (N,), their fused poses (N, 3) and views (N,) in one frame."""
         seen = self.source.sightings(poses, cameras, self.fix, wanted)
-        estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
-        for k in np.unique(seen.camera):
-            rows = seen.camera == k
-            estimates[rows], weights[rows] = recover(self.setup.cameras[k], seen.corners[rows],
-                                                     self.setup.marker.height)
-        fused, views = fuse(self.n, seen.ids, estimates, weights)
-        return views > 0, fused, views
+        return locate(seen, self.setup.cameras, self.setup.marker.height, self.n)
 
     def close(self) -> None:
         self.source.close()

@@ -28,6 +28,8 @@ from testbed.errors import InputError
 __all__ = ["Camera", "CameraError", "CameraNetwork", "Coverage", "mounting_angles"]
 
 UNDISTORT_ITERATIONS = 40
+UNDISTORT_TOLERANCE = 1e-13
+"""The fixed-point iteration stops once no coordinate moves by more (normalized units)."""
 
 
 class CameraError(InputError):
@@ -149,7 +151,9 @@ class Camera:
         x = distorted
         for _ in range(UNDISTORT_ITERATIONS):
             radial, shift = self._radial_tangential(x)
-            x = (distorted - shift) / radial
+            x, last = (distorted - shift) / radial, x
+            if np.max(np.abs(x - last), initial=0.0) < UNDISTORT_TOLERANCE:
+                break
         return x
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,8 +1,11 @@
 """``testbed calibrate``: the cameras of a scenario calibrated from board views (docs/cameras.md
-"Calibration")."""
+"Calibration"); ``testbed localize``: recorded footage localized through a calibration
+(docs/cameras.md "Footage")."""
 
 from __future__ import annotations
 
+import csv
+import time
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +83,55 @@ def _calibrate(args) -> int:
     return 0
 
 
+CSV_HEADER = ("t_s", "robot", "x_m", "y_m", "heading_rad", "fresh", "views")
+
+
+def _localize(args) -> int:
+    from testbed.cameras.calibration_file import read_calibration
+    from testbed.cameras.footage import read_footage
+    from testbed.cameras.replay import localize_footage
+
+    footage = read_footage(args.frames)
+    cameras = read_calibration(args.calibration)
+    have = {c.name: c for c in cameras}
+    missing = [name for name in footage.names if name not in have]
+    wrong = [name for name, size in zip(footage.names, footage.sizes, strict=True)
+             if name in have and (have[name].width, have[name].height) != size]
+    if missing or wrong:
+        calibrated = ", ".join(f"{c.name} ({c.width} x {c.height})" for c in cameras)
+        filmed = ", ".join(f"{n} ({w} x {h})" for n, (w, h) in zip(footage.names, footage.sizes,
+                                                                    strict=True))
+        raise UsageError(f"--calibration {args.calibration}: calibrates cameras {calibrated}, "
+                         f"but the footage has {filmed}")
+    ordered = tuple(have[name] for name in footage.names)
+    out = Path(args.out)
+    start = time.perf_counter()
+    with atomic_directory(out, force=args.force) as tmp:
+        result = localize_footage(footage, ordered, progress=not args.quiet)
+        seconds = time.perf_counter() - start
+        np.savez_compressed(tmp / "poses.npz", t=result.t, xy=result.pose[..., :2],
+                            heading=result.pose[..., 2], fresh=result.fresh, views=result.views)
+        with open(tmp / "poses.csv", "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(CSV_HEADER)
+            for k, t in enumerate(result.t):
+                for i in range(footage.robots):
+                    if np.isfinite(result.pose[k, i, 0]):
+                        writer.writerow([f"{t:.6f}", i, *(f"{v:.6f}" for v in result.pose[k, i]),
+                                         int(result.fresh[k, i]), int(result.views[k, i])])
+        span = float(result.t[-1] - result.t[0]) + (float(np.median(np.diff(result.t)))
+                                                    if len(result.t) > 1 else 0.0)
+        summary = {"footage": str(args.frames), "calibration": str(args.calibration),
+                   "frames": len(result.t), "robots": footage.robots,
+                   "fresh_fraction": float(result.fresh.mean()), "footage_seconds": span,
+                   "wall_seconds": seconds, "realtime_factor": span / seconds}
+        write_json(tmp / "summary.json", summary)
+    print(f"poses {out / 'poses.csv'} and poses.npz: {len(result.t)} frames, "
+          f"{footage.robots} robots, {100 * summary['fresh_fraction']:.1f}% seen, "
+          f"{summary['realtime_factor']:.1f}x real time")
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("calibrate", help="calibrate a scenario's cameras from ChArUco board views")
     p.add_argument("scenario", help="a shipped scenario name or a TOML file")
@@ -92,3 +144,13 @@ def register(sub) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario field by dotted key")
     p.set_defaults(func=_calibrate)
+
+    p = sub.add_parser("localize", help="localize the robots in recorded camera footage")
+    p.add_argument("frames", help="a video with its .json sidecar (testbed run --footage) or a "
+                   "folder of images with footage.json")
+    p.add_argument("--calibration", required=True,
+                   help="the cameras' calibration.json (testbed calibrate)")
+    p.add_argument("--out", type=out_path, required=True, help="output directory")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_localize)

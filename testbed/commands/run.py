@@ -58,8 +58,9 @@ def _run_seeds(args) -> int:
     """``--seeds``: one process, the batch engine, one directory (``testbed.run.batch``)."""
     from testbed.run.batch import execute_batch
 
-    if args.seed is not None or args.video:
-        raise UsageError("--seeds runs a batch: it takes neither --seed nor --video")
+    if args.seed is not None or args.video or args.footage:
+        raise UsageError("--seeds runs a batch: it takes neither --seed nor --video nor "
+                         "--footage")
     scns = [load_scenario(args.scenario, args.set or [], seed)
             for seed in parse_seeds(args.seeds)]
     named = args.seeds.replace(":", "-").replace(",", "_").replace(" ", "")
@@ -80,10 +81,13 @@ def _run(args) -> int:
         return _run_seeds(args)
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
-        summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
+        summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video,
+                          footage=args.footage)
     _report(out, summary)
     if args.video:
         print(f"  video:   {out / 'video.mp4'}")
+    if args.footage:
+        print(f"  footage: {out / 'footage.mkv'} (time stamps in footage.json)")
     if not args.no_report:
         print(f"  report:  {write_report(out)}")
     return 0
@@ -126,6 +130,10 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", action="store_true",
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
+    p.add_argument("--footage", action="store_true",
+                   help="also write footage.mkv and footage.json: the frames a rendered "
+                        "localizer mode searched, lossless, with their time stamps "
+                        "(testbed localize reads them)")
     p.add_argument("--no-report", action="store_true",
                    help="do not write report.html (testbed report DIR writes it later)")
     add_format_option(p)

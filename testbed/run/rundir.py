@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from testbed.errors import placed
+from testbed.errors import UsageError, placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.truth import TruthRecord
@@ -122,13 +122,36 @@ def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:
 
 
 def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
-            figures: bool = True, video: bool = False) -> dict:
+            figures: bool = True, video: bool = False, footage: bool = False) -> dict:
     """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
-    ``video.mp4`` (``testbed.figures.video``)."""
+    ``video.mp4`` (``testbed.figures.video``), ``footage`` the frames the camera localizer
+    searched, ``footage.mkv`` and its sidecar ``footage.json`` (``testbed.cameras.footage``)."""
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
-        record, summary = simulate(world, progress)
+        writer = _footage_writer(world, tmp / "footage.mkv") if footage else None
+        try:
+            record, summary = simulate(world, progress)
+        finally:
+            if writer is not None:
+                writer.close()
         write_run(tmp, world, record, summary, progress=progress, figures=figures, video=video)
     return summary
+
+
+def _footage_writer(world: World, path: Path):
+    """A ``FootageWriter`` fed by ``world``'s camera localizer with the newest frame of each
+    control period; a UsageError if the localizer renders no frames."""
+    from testbed.cameras.footage import FootageWriter
+    from testbed.cameras.localizer import CameraLocalizer, RenderedSource
+
+    localizer = world.localizer
+    if not (isinstance(localizer, CameraLocalizer)
+            and isinstance(localizer.source, RenderedSource)):
+        raise UsageError(f"--footage records the frames of a rendered localizer mode; "
+                         f"localizer.mode is {world.scenario.localizer.mode!r}")
+    writer = FootageWriter(path, localizer.setup.cameras, localizer.setup.marker,
+                           world.initial_poses, 1.0 / world.scenario.control_period)
+    localizer.footage = writer.add
+    return writer
 
 
 def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,

@@ -9,6 +9,7 @@ import pytest
 
 from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.calibration_quality import marker_errors
+from testbed.cameras.footage import read_footage
 from testbed.commands.calibrate import GOALS, calibrate
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
@@ -108,3 +109,64 @@ def test_bad_calibration_inputs_are_one_line_and_exit_2(lab, tmp_path, capsys):
                      tmp_path / "moved", "--quiet"], capsys)
     assert code == 2 and not (tmp_path / "moved").exists()
     one_line(err, "cameras.calibration", "from its place in the scenario")
+
+
+def test_localize_on_a_runs_own_footage_reproduces_its_measured_poses(lab, tmp_path, capsys):
+    _, _, _, path = lab
+    run, out = tmp_path / "run", tmp_path / "poses"
+    code, err = cli(["run", "arena-star-planar", "--set", "duration=1.5", *sum(
+        (["--set", s] for s in [*LAB_SET, f'cameras.calibration="{path}"']), []), "--footage",
+        "--out", run, "--quiet", "--no-report"], capsys)
+    assert code == 0, err
+    code, err = cli(["localize", run / "footage.mkv", "--calibration", path, "--out", out,
+                     "--quiet"], capsys)
+    assert code == 0, err
+    measured, poses = np.load(run / "run.npz"), np.load(out / "poses.npz")
+    np.testing.assert_allclose(poses["t"], measured["t"], atol=1e-9)  # capture = control times
+    np.testing.assert_array_equal(poses["fresh"], measured["localizer_fresh"])
+    np.testing.assert_array_equal(poses["xy"], measured["measured_xy"])
+    header = (out / "poses.csv").read_text().splitlines()[0]
+    assert header == "t_s,robot,x_m,y_m,heading_rad,fresh,views"
+    # the same footage as a folder of images with footage.json
+    folder = tmp_path / "images"
+    folder.mkdir()
+    sidecar = json.loads((run / "footage.json").read_text())
+    footage = read_footage(run / "footage.mkv")
+    frames = []
+    for k, (t, images) in enumerate(footage.frames()):
+        files = {}
+        for index, image in images.items():
+            name = f"{k:04d}-{footage.names[index]}.png"
+            cv2.imwrite(str(folder / name), image)
+            files[footage.names[index]] = name
+        frames.append({"t": t, "images": files})
+    (folder / "footage.json").write_text(json.dumps({**sidecar, "video": None,
+                                                     "frames": frames}))
+    code, err = cli(["localize", folder, "--calibration", path, "--out", tmp_path / "again",
+                     "--quiet"], capsys)
+    assert code == 0, err
+    np.testing.assert_array_equal(np.load(tmp_path / "again" / "poses.npz")["xy"], poses["xy"])
+
+
+def test_bad_footage_is_one_line_and_exit_2(lab, tmp_path, capsys):
+    _, calibration, _, path = lab
+    run = tmp_path / "run"
+    assert cli(["run", "arena-star-planar", "--set", "duration=0.3", "--footage", "--out", run,
+                "--quiet", "--no-report"], capsys)[0] == 0
+    stamped = run / "footage.json"
+    stamped.rename(tmp_path / "kept.json")
+    code, err = cli(["localize", run / "footage.mkv", "--calibration", path, "--out",
+                     tmp_path / "a", "--quiet"], capsys)
+    assert code == 2 and not (tmp_path / "a").exists()
+    one_line(err, "footage.mkv", "without time stamps")
+    (tmp_path / "kept.json").rename(stamped)
+    other = {**calibration, "cameras": calibration["cameras"][:2]}
+    (tmp_path / "two.json").write_text(json.dumps(other))
+    code, err = cli(["localize", run / "footage.mkv", "--calibration", tmp_path / "two.json",
+                     "--out", tmp_path / "b", "--quiet"], capsys)
+    assert code == 2 and not (tmp_path / "b").exists()
+    one_line(err, "--calibration", "calibrates cameras cam0 (640 x 480), cam1", "cam3")
+    code, err = cli(["run", "arena-star-analytic", "--set", "duration=0.3", "--footage",
+                     "--out", tmp_path / "c", "--quiet"], capsys)
+    assert code == 2 and not (tmp_path / "c").exists()
+    one_line(err, "--footage", "rendered localizer mode", "'analytic'")

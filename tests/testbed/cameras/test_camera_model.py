@@ -46,7 +46,7 @@ def test_mounting_angles_invert_the_rotation():
 
 def test_default_tolerances_leave_the_true_cameras_the_nominal_ones():
     setup = setup_of({}, "t.toml")
-    assert setup.truth is None and setup.true_cameras == setup.cameras
+    assert setup.true_cameras == setup.cameras
     assert setup.parameters == "nominal"
 
 
