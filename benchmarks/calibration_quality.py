@@ -20,14 +20,18 @@ from pathlib import Path
 import numpy as np
 
 from testbed.cameras.calibration_file import read_calibration
-from testbed.cameras.calibration_quality import marker_errors, with_pose_of, without_lens
+from testbed.cameras.calibration_quality import (
+    LAB_LENS,
+    LAB_TOLERANCE,
+    marker_errors,
+    with_pose_of,
+    without_lens,
+)
 from testbed.cameras.layout import camera_setup
-from testbed.cameras.settings import CameraSettings, CameraTolerances
+from testbed.cameras.settings import CameraSettings
 from testbed.commands.calibrate import calibrate
 
-LAB = CameraSettings(distortion=(-0.12, 0.03, 0.001, -0.0008, -0.004), tolerance=CameraTolerances(
-    focal=0.02, principal=4.0, distortion=(0.02, 0.005, 5e-4, 5e-4, 0.0), position=0.02,
-    angle=1.0, gain=0.1, seed=3))
+LAB = CameraSettings(distortion=LAB_LENS, tolerance=LAB_TOLERANCE)
 VIEWS = (8, 12, 20, 30)
 
 

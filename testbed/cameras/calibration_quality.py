@@ -13,10 +13,28 @@ from testbed.cameras.detect import MarkerDetector, fuse, recover
 from testbed.cameras.layout import CameraSetup
 from testbed.cameras.localizer_modes import make_renderer
 from testbed.cameras.model import Camera
+from testbed.cameras.settings import CameraTolerances
 
-__all__ = ["marker_errors", "random_poses", "without_lens", "with_pose_of"]
+__all__ = ["marker_errors", "random_poses", "without_lens", "with_pose_of", "LAB_LENS",
+           "LAB_TOLERANCE", "lab_overrides"]
 
 ROBOTS = 10
+LAB_LENS = (-0.12, 0.03, 0.001, -0.0008, -0.004)
+"""The nominal lens of the lab network the calibration studies use (a mild barrel lens)."""
+LAB_TOLERANCE = CameraTolerances(focal=0.02, principal=4.0,
+                                 distortion=(0.02, 0.005, 5e-4, 5e-4, 0.0), position=0.02,
+                                 angle=1.0, gain=0.1, seed=3)
+"""Its stated tolerances: 2% focal, 4 px principal point, the lens, 2 cm, 1 deg, 10% gain."""
+
+
+def lab_overrides() -> list[str]:
+    """``--set`` arguments that give a scenario's default grid the lab's lens and tolerances."""
+    out = [f"cameras.distortion=[{','.join(map(repr, LAB_LENS))}]"]
+    for f in dataclasses.fields(LAB_TOLERANCE):
+        value = getattr(LAB_TOLERANCE, f.name)
+        text = f"[{','.join(map(repr, value))}]" if isinstance(value, tuple) else repr(value)
+        out.append(f"cameras.tolerance.{f.name}={text}")
+    return out
 
 
 def random_poses(rng: np.random.Generator, n: int, box: tuple[float, float, float, float],

@@ -204,6 +204,6 @@ def camera_setup(settings: CameraSettings | None = None, robot: MSRV1 = ROBOT) -
         known = check_matches(read_calibration(settings.calibration), nominal,
                               settings.calibration)
         parameters = f"calibration {settings.calibration}"
-    setup = CameraSetup(CameraNetwork(known, settings.rate), marker, settings, truth, parameters)
-    _check_coverage(setup, robot)
-    return setup
+    # the layout as drawn must see the floor (what a calibration believes cannot make it blind)
+    _check_coverage(CameraSetup(CameraNetwork(nominal, settings.rate), marker, settings), robot)
+    return CameraSetup(CameraNetwork(known, settings.rate), marker, settings, truth, parameters)

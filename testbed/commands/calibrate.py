@@ -1,6 +1,7 @@
 """``testbed calibrate``: the cameras of a scenario calibrated from board views (docs/cameras.md
 "Calibration"); ``testbed localize``: recorded footage localized through a calibration
-(docs/cameras.md "Footage")."""
+(docs/cameras.md "Footage"); ``testbed calibration-study`` (docs/cameras.md "The calibration
+study")."""
 
 from __future__ import annotations
 
@@ -132,6 +133,26 @@ def _localize(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from testbed.studies.calibration_study import VIEWS, run_calibration_study
+
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration {args.duration}: must be > 0 s")
+    try:
+        views = tuple(int(v) for v in args.views.split(",")) if args.views else VIEWS
+    except ValueError:
+        raise UsageError(f"--views {args.views!r}: a comma-separated list of view counts, "
+                         "e.g. 8,12,30") from None
+    if not views or min(views) < 1:
+        raise UsageError(f"--views {args.views!r}: each count must be >= 1")
+    out = Path(args.out)
+    rows = run_calibration_study(out, args.scenario, args.duration, views,
+                                 progress=not args.quiet, force=args.force)
+    print((out / "study.md").read_text())
+    print(f"table {out / 'study.csv'}, plots {out / 'study.png'} ({len(rows)} runs)")
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("calibrate", help="calibrate a scenario's cameras from ChArUco board views")
     p.add_argument("scenario", help="a shipped scenario name or a TOML file")
@@ -154,3 +175,15 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_localize)
+
+    p = sub.add_parser("calibration-study",
+                       help="tracking vs calibration quality (views, lens, mounting)")
+    p.add_argument("--scenario", default="arena-star", help="scenario to study")
+    p.add_argument("--out", type=out_path, default="runs/calibration-study",
+                   help="output directory")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
+    p.add_argument("--duration", type=float, help="override each run's duration (s)")
+    p.add_argument("--views", help="comma-separated board views per camera of the "
+                   "calibrations (default 8,12,20,30)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_study)

@@ -45,16 +45,17 @@ COLUMNS = ("case", "mode", "sweep", "pixel_noise", "latency", "position_error_me
 @dataclass(frozen=True)
 class StudyCase:
     """One run: localizer ``mode``, corner ``pixel_noise`` (px, analytic mode) and
-    ``latency`` (s); None keeps the scenario's value."""
+    ``latency`` (s); None keeps the scenario's value; ``extra`` overrides (``--set``)."""
 
     label: str
     mode: str
     pixel_noise: float | None = None
     latency: float | None = None
     sweep: str = "mode"
+    extra: tuple[str, ...] = ()
 
     def overrides(self) -> list[str]:
-        out = [f'localizer.mode="{self.mode}"']
+        out = [f'localizer.mode="{self.mode}"', *self.extra]
         if self.pixel_noise is not None:
             out.append(f"cameras.pixel_noise={self.pixel_noise}")
         if self.latency is not None:

@@ -1,6 +1,7 @@
 """Calibration from rendered ChArUco boards, and the localizer that knows only it
 (docs/cameras.md "Calibration")."""
 
+import csv
 import json
 
 import cv2
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from testbed.cameras.calibration_file import read_calibration
-from testbed.cameras.calibration_quality import marker_errors
+from testbed.cameras.calibration_quality import lab_overrides, marker_errors
 from testbed.cameras.footage import read_footage
 from testbed.commands.calibrate import GOALS, calibrate
 from testbed.run.rundir import execute
@@ -17,8 +18,7 @@ from tests.cli_checks import cli, one_line
 from tests.testbed.cameras.cameras_setup import setup_of
 from tests.testbed.cameras.test_camera_model import LAB
 
-LAB_SET = [f"cameras.distortion={LAB['distortion']}".replace(" ", "")] + [
-    f"cameras.tolerance.{k}={v}".replace(" ", "") for k, v in LAB["tolerance"].items()]
+LAB_SET = lab_overrides()
 
 
 @pytest.fixture(scope="module")
@@ -170,3 +170,25 @@ def test_bad_footage_is_one_line_and_exit_2(lab, tmp_path, capsys):
                      "--out", tmp_path / "c", "--quiet"], capsys)
     assert code == 2 and not (tmp_path / "c").exists()
     one_line(err, "--footage", "rendered localizer mode", "'analytic'")
+
+
+def test_the_calibration_study_shows_what_each_part_of_the_calibration_is_worth(tmp_path,
+                                                                                 capsys):
+    code, err = cli(["calibration-study", "--duration", "1", "--views", "8", "--out",
+                     tmp_path / "study", "--quiet"], capsys)
+    assert code == 0, err
+    with open(tmp_path / "study" / "study.csv") as fh:
+        rows = {r["case"]: r for r in csv.DictReader(fh)}
+    error = {case: float(r["position_error_mean"]) for case, r in rows.items()}
+    assert list(error) == ["true parameters", "calibrated, 8 views",
+                           "8 views, distortion uncorrected", "8 views, mounting uncalibrated",
+                           "nominal (no calibration)"]
+    assert error["true parameters"] < error["calibrated, 8 views"] < 2e-3
+    assert 5 * error["calibrated, 8 views"] < error["8 views, distortion uncorrected"]
+    assert error["8 views, distortion uncorrected"] < error["nominal (no calibration)"]
+    assert float(rows["calibrated, 8 views"]["views"]) == 8
+    assert (tmp_path / "study" / "study.png").stat().st_size > 0
+    assert (tmp_path / "study" / "calibration-8.json").is_file()
+    code, err = cli(["calibration-study", "--views", "eight"], capsys)
+    assert code == 2
+    one_line(err, "--views", "comma-separated")
