@@ -3,11 +3,13 @@
 
 import csv
 import json
+import math
 
 import cv2
 import numpy as np
 import pytest
 
+from testbed.cameras.boards import rendered_views
 from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.calibration_quality import lab_overrides, marker_errors
 from testbed.cameras.footage import read_footage
@@ -192,3 +194,28 @@ def test_the_calibration_study_shows_what_each_part_of_the_calibration_is_worth(
     code, err = cli(["calibration-study", "--views", "eight"], capsys)
     assert code == 2
     one_line(err, "--views", "comma-separated")
+
+
+def test_calibrate_reads_real_images_as_it_renders_them(tmp_path, capsys):
+    setup = setup_of(LAB, "t.toml")
+    folder, survey = tmp_path / "images", {}
+    rngs = np.random.default_rng(0).spawn(len(setup.cameras))
+    for true, nominal, rng in zip(setup.true_cameras, setup.cameras, rngs, strict=True):
+        held, floor, places = rendered_views(true, nominal, 10, rng)
+        for part, images in (("held", held), ("floor", floor)):
+            (folder / nominal.name / part).mkdir(parents=True)
+            for k, image in enumerate(images):
+                cv2.imwrite(str(folder / nominal.name / part / f"{k:02d}.png"), image)
+        survey[nominal.name] = {f"{k:02d}": [x, y, math.degrees(yaw)]
+                                for k, (x, y, yaw) in enumerate(places)}
+    (folder / "survey.json").write_text(json.dumps(survey))
+    code, err = cli(["calibrate", "arena-star-planar", "--images", folder, "--out",
+                     tmp_path / "real", *sum((["--set", s] for s in LAB_SET), [])], capsys)
+    assert code == 0, err
+    real = json.loads((tmp_path / "real" / "calibration.json").read_text())
+    rendered, _ = calibrate(setup, 10, seed=0)
+    for a, b in zip(real["cameras"], rendered["cameras"], strict=True):
+        np.testing.assert_allclose(a["K"], b["K"], rtol=1e-9)
+        np.testing.assert_allclose(a["translation"], b["translation"], atol=1e-6)
+    summary = json.loads((tmp_path / "real" / "summary.json").read_text())
+    assert summary["source"] == "images" and "focal_error_rel" not in summary
