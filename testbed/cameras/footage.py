@@ -131,7 +131,8 @@ class Footage:
 
 
 def read_footage(path: str | Path) -> Footage:
-    """The footage of a video (with its sidecar) or a folder of images with ``footage.json``."""
+    """The footage of a video (with its sidecar), a folder of images with ``footage.json``, or
+    a folder whose ``footage.json`` names its video (a run directory)."""
     path = Path(path)
     if path.is_dir():
         sidecar = path / FOLDER_SIDECAR
@@ -152,12 +153,16 @@ def read_footage(path: str | Path) -> Footage:
         names = [str(c["name"]) for c in meta["cameras"]]
         sizes = [(int(c["width"]), int(c["height"])) for c in meta["cameras"]]
         times = np.array([float(f["t"]) for f in meta["frames"]])
+        if path.is_dir() and meta.get("video") is not None:  # a run directory: its video
+            path = path / str(meta["video"])
+            if not path.is_file():
+                raise FootageError(f"{sidecar}: its video {path} is missing")
         robots = int(meta["robots"])
         marker = MarkerSpec(**{k: float(v) for k, v in meta["marker"].items()})
         start = None if meta.get("start") is None else np.asarray(meta["start"], dtype=float)
         if start is not None and start.shape != (robots, 3):
             raise ValueError(f"start must be {robots} poses [x, y, heading]")
-        key = "images" if path.is_dir() else "cameras"
+        key = "images" if meta.get("video") is None else "cameras"
         for frame in meta["frames"]:
             if set(frame[key]) - set(names):
                 raise FootageError(f"{sidecar}: a frame at t = {frame['t']} names a camera "

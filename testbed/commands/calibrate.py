@@ -90,10 +90,14 @@ CSV_HEADER = ("t_s", "robot", "x_m", "y_m", "heading_rad", "fresh", "views")
 def _localize(args) -> int:
     from testbed.cameras.calibration_file import read_calibration
     from testbed.cameras.footage import read_footage
+    from testbed.cameras.model import CameraError
     from testbed.cameras.replay import localize_footage
 
     footage = read_footage(args.frames)
-    cameras = read_calibration(args.calibration)
+    try:
+        cameras = read_calibration(args.calibration)
+    except CameraError as err:
+        raise UsageError(f"--calibration: {err.reason}") from None
     have = {c.name: c for c in cameras}
     missing = [name for name in footage.names if name not in have]
     wrong = [name for name, size in zip(footage.names, footage.sizes, strict=True)

@@ -127,6 +127,10 @@ def test_localize_on_a_runs_own_footage_reproduces_its_measured_poses(lab, tmp_p
     np.testing.assert_allclose(poses["t"], measured["t"], atol=1e-9)  # capture = control times
     np.testing.assert_array_equal(poses["fresh"], measured["localizer_fresh"])
     np.testing.assert_array_equal(poses["xy"], measured["measured_xy"])
+    code, err = cli(["localize", run, "--calibration", path, "--out", tmp_path / "dir",
+                     "--quiet"], capsys)  # the run directory names its video
+    assert code == 0, err
+    np.testing.assert_array_equal(np.load(tmp_path / "dir" / "poses.npz")["xy"], poses["xy"])
     header = (out / "poses.csv").read_text().splitlines()[0]
     assert header == "t_s,robot,x_m,y_m,heading_rad,fresh,views"
     # the same footage as a folder of images with footage.json
