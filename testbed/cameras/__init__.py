@@ -1,12 +1,15 @@
 """The overhead camera network and the marker localizer (docs/cameras.md).
 
-- ``model``: pinhole cameras with radial distortion, the network and its coverage;
+- ``model``: pinhole cameras with OpenCV's lens, the network and its coverage;
 - ``layout``: the scenario's ``[cameras]`` table, validated into a ``CameraSetup``;
 - ``markers``: the ArUco markers on the robots' plates and the pose they encode;
 - ``render``, ``planar``, ``bullet``: frames drawn by homographies or by PyBullet;
 - ``detect``: ArUco detection, pose recovery and fusion;
 - ``localizer``, ``mode_localizer``: the camera localizer and its factory;
-- ``localizer_modes``: the localizer modes by name (docs/design.md "Registries").
+- ``localizer_modes``: the localizer modes by name (docs/design.md "Registries");
+- ``boards``, ``calibrate``, ``calibration_file``: ChArUco views, the fit and calibration.json;
+- ``calibration_quality``: marker error through what the localizer knows of the cameras;
+- ``footage``, ``replay``: recorded frames with time stamps, and the localizer run on them.
 """
 
 import importlib
