@@ -99,19 +99,27 @@ def held_poses(camera: Camera, n: int, rng: np.random.Generator, margin: float =
     return poses
 
 
-def floor_placements(camera: Camera, inset: float = 0.15) -> list[tuple[float, float, float]]:
-    """Surveyed places (x, y, yaw rad) of the floor board's origin: five spread over the floor
-    that ``camera`` (as the lab drew it) sees, ``inset`` of its view in from the edges, turned
-    by different yaws."""
+SPREAD = 0.63
+"""How far towards the corners and edges of a camera's view the floor board is laid (0: all at
+its centre, 1: at its corners). On the default grid markers through the calibration were off by
+0.18 mm at 0.63 (0.13 mm through the true cameras), 0.20 mm at 0.49 and at 0.77 (boards partly
+out of view), 0.33 mm with five places at 0.39."""
+
+
+def floor_placements(camera: Camera) -> list[tuple[float, float, float]]:
+    """Surveyed places (x, y, yaw rad) of the floor board's origin: nine over the floor that
+    ``camera`` (as the lab drew it) sees, its centre and ``SPREAD`` of the way to each corner and
+    edge of its view, turned by different yaws."""
     w, h = camera.width, camera.height
     px = np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], dtype=float)
     floor = camera.to_plane(px, 0.0)
     centre = floor.mean(axis=0)
-    spots = [centre] + [centre + (1 - 2 * inset) * (corner - centre) * 0.55 for corner in floor]
+    edges = (floor + np.roll(floor, -1, axis=0)) / 2
+    spots = [centre] + [centre + SPREAD * (p - centre) for p in (*floor, *edges)]
     half = np.array(FLOOR.size) / 2
     out = []
     for k, spot in enumerate(spots):
-        yaw = camera.yaw + math.radians(12 * (k - 2))
+        yaw = camera.yaw + math.radians(8 * (k - 4))
         c, s = math.cos(yaw), math.sin(yaw)
         origin = spot - np.array([[c, -s], [s, c]]) @ half
         out.append((float(origin[0]), float(origin[1]), yaw))

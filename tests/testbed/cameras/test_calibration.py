@@ -66,6 +66,17 @@ def test_calibrated_markers_are_as_good_as_true_ones_and_uncorrected_ones_worse(
     assert nominal_pos.mean() > 10 * cal_pos.mean() and nominal_pos.mean() > 0.005
 
 
+def test_on_the_default_network_calibrated_markers_are_within_1_5x_of_true_ones(tmp_path):
+    setup = setup_of({}, "t.toml")
+    calibration, summary = calibrate(setup, 30, seed=0)
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps(calibration))
+    true_pos, true_head = marker_errors(setup, setup.true_cameras, frames=40)
+    cal_pos, cal_head = marker_errors(setup, read_calibration(path), frames=40)
+    assert true_pos.mean() < 0.2e-3 and true_head.mean() < 0.3
+    assert cal_pos.mean() <= 1.5 * true_pos.mean() and cal_head.mean() <= 1.5 * true_head.mean()
+
+
 def test_a_run_says_which_camera_parameters_its_localizer_knew(lab, tmp_path):
     _, _, _, path = lab
     base = ["duration=2", 'localizer.mode="analytic"', *LAB_SET]
