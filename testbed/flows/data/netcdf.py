@@ -1,5 +1,7 @@
-"""CF NetCDF velocity files, read lazily with xarray (engine h5netcdf, dask-backed).
+"""CF NetCDF velocity files, read lazily with xarray (dask-backed).
 
+The engine is chosen by the file's signature (``netcdf_engine``): NetCDF4 (HDF5 underneath) by
+h5netcdf, NetCDF3 classic and 64-bit offset by scipy; anything else is refused in one line.
 ``open_netcdf`` opens the file with ``chunks="auto"`` (every variable a dask array, nothing read),
 selects the velocity variables, the depth level, the region and the time window on the
 coordinates alone, and returns the cut still lazy (``NetcdfCut``); ``read_netcdf`` then loads
@@ -35,8 +37,8 @@ import numpy as np
 
 from testbed.flows.data.grid import Grid, check_size, covering, fail
 
-__all__ = ["EARTH_RADIUS", "NetcdfCut", "lonlat_to_metres", "open_netcdf", "read_netcdf",
-           "speed_factor"]
+__all__ = ["EARTH_RADIUS", "NetcdfCut", "lonlat_to_metres", "netcdf_engine", "open_netcdf",
+           "read_netcdf", "speed_factor"]
 
 EARTH_RADIUS = 6371008.8
 """The WGS84 mean radius (m) of the sphere of the tangent-plane projection."""
@@ -46,6 +48,13 @@ STANDARD_NAMES = {
     "v": ("northward_sea_water_velocity", "surface_northward_sea_water_velocity"),
 }
 KNOT = 1852.0 / 3600.0
+
+SIGNATURES = (
+    (b"\x89HDF\r\n\x1a\n", "h5netcdf"),  # NetCDF4 / HDF5
+    (b"CDF\x01", "scipy"),  # NetCDF3 classic
+    (b"CDF\x02", "scipy"),  # NetCDF3 64-bit offset
+)
+"""The xarray engine of each file signature (the first bytes of the file)."""
 
 
 def _speed_units() -> dict[str, float]:
@@ -187,6 +196,24 @@ def _flip_increasing(var, dim: str, values: np.ndarray):
     return var, values
 
 
+def netcdf_engine(path: str) -> str:
+    """The xarray engine that reads ``path``, by its signature (``SIGNATURES``); a FlowError
+    naming what the file is not when it is neither NetCDF4 nor NetCDF3 (CDF-5, the 64-bit data
+    variant of NetCDF3, is not read: scipy's reader does not know it)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except OSError as err:
+        raise fail(path, f"cannot open as NetCDF ({err.strerror})") from None
+    for magic, engine in SIGNATURES:
+        if head.startswith(magic):
+            return engine
+    if head.startswith(b"CDF\x05"):
+        raise fail(path, "is NetCDF3 CDF-5 (64-bit data), which is not read; convert it to "
+                         "NetCDF4 (nccopy -k nc4 IN OUT)")
+    raise fail(path, f"is neither NetCDF4 (HDF5) nor NetCDF3: its first bytes are {head[:4]!r}")
+
+
 def open_netcdf(path: str, *, u_var: str = "", v_var: str = "", depth: float | None = None,
                 origin_lon: float | None = None, origin_lat: float | None = None,
                 region: tuple[float, float, float, float] | None = None,
@@ -195,8 +222,9 @@ def open_netcdf(path: str, *, u_var: str = "", v_var: str = "", depth: float | N
     caller closes ``NetcdfCut.dataset``."""
     import xarray as xr
 
+    engine = netcdf_engine(path)
     try:
-        ds = xr.open_dataset(path, engine="h5netcdf", chunks="auto",
+        ds = xr.open_dataset(path, engine=engine, chunks="auto",
                              decode_times=xr.coders.CFDatetimeCoder(use_cftime=True))
     except (OSError, ValueError, TypeError, KeyError) as err:
         raise fail(path, f"cannot open as NetCDF ({type(err).__name__}: {err})") from None

@@ -18,6 +18,7 @@ from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.flows import Box, FlowError, GriddedFlow, make_flow, sample_grid
 from testbed.flows.data import Grid, open_netcdf, read_netcdf, read_piv
+from testbed.flows.data.netcdf import netcdf_engine
 from testbed.groundtruth.ftle import Grid as FtleGrid
 from testbed.groundtruth.ftle import ftle
 from testbed.groundtruth.integrate import advect, escape_times, flow_rate
@@ -241,6 +242,43 @@ def test_the_example_script_writes_the_file_the_gyre_netcdf_scenario_runs_on(tmp
     assert summary["status"] == "completed" and summary["metrics"]["straddle_fraction"] > 0.5
     data = resolved_table(made, {})["provenance"]["data"]["flow.path"]
     assert data["path"] == str(nc)
+
+
+@pytest.mark.parametrize("kind", ["NETCDF3_CLASSIC", "NETCDF3_64BIT"])
+def test_a_netcdf3_copy_of_the_shipped_file_gives_the_same_flow(tmp_path, kind):
+    shipped = load_scenario("gyre-netcdf", seed=0)
+    copy = tmp_path / "gyre3.nc"
+    with xr.open_dataset(shipped.flow.params.path, engine="h5netcdf", decode_cf=False) as raw:
+        assert raw["uo"].dtype == np.int16  # the packed values are copied as they are
+        raw.to_netcdf(copy, engine="scipy", format=kind)
+    assert copy.read_bytes()[:4] == (b"CDF\x01" if kind == "NETCDF3_CLASSIC" else b"CDF\x02")
+    assert netcdf_engine(str(copy)) == "scipy"
+    assert netcdf_engine(shipped.flow.params.path) == "h5netcdf"
+    made = load_scenario("gyre-netcdf", [f"flow.path = {json.dumps(str(copy))}"], seed=0)
+    four, three = (GriddedFlow(s.flow.params) for s in (shipped, made))
+    for axis in ("t", "x", "y"):
+        assert np.array_equal(getattr(four, axis), getattr(three, axis))
+    assert np.array_equal(four.grid.u, three.grid.u) and np.array_equal(four.grid.v, three.grid.v)
+    points = np.array([[1.0e4, 2.0e4], [7.3e4, 4.1e4]])
+    assert np.array_equal(four.velocity(3.3e5, points), three.velocity(3.3e5, points))
+    assert np.abs(three.grid.u).max() > 0.1  # cm/s unpacked and converted, not raw int16
+
+
+def test_a_file_that_is_neither_netcdf4_nor_netcdf3_is_one_line_naming_it(tmp_path, capsys):
+    text = tmp_path / "notes.nc"
+    text.write_text("u v\n1 2\n")
+    with pytest.raises(FlowError, match=r"notes.nc: is neither NetCDF4 \(HDF5\) nor NetCDF3: "
+                                        r"its first bytes are b'u v\\n'"):
+        read_netcdf(str(text))
+    cdf5 = tmp_path / "big.nc"
+    cdf5.write_bytes(b"CDF\x05" + bytes(60))
+    with pytest.raises(FlowError, match="big.nc: is NetCDF3 CDF-5"):
+        read_netcdf(str(cdf5))
+    argv = ["ftle", "gridded", "--param", f"path={text}", "--out", str(tmp_path / "f")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "neither NetCDF4" in err and "Traceback" not in err
+    assert not (tmp_path / "f").exists()
 
 
 # --- PIV ---------------------------------------------------------------------------------------
