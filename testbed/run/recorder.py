@@ -14,6 +14,7 @@ Layout of a run directory (docs/design.md "The run directory"):
 - ``scenario.toml``  the resolved scenario with its seed and package versions;
 - ``run.npz``        time series, (T, N, ...) arrays keyed as in ``RunRecord``;
 - ``run.csv``        the same, tidy: one row per (time, robot);
+- ``run.nc``         the same as CF NetCDF trajectories (``testbed.run.netcdf_series``);
 - ``summary.json``   status, faults, metrics, timing;
 - figures (PNG) drawn by the caller into the temporary directory.
 """
@@ -42,8 +43,9 @@ from testbed import __version__
 from testbed.errors import OutputError
 from testbed.os_signals import held
 
-__all__ = ["MARKER", "atomic_directory", "atomic_file", "unique_directory", "open_directory",
-           "follow_umask", "write_series", "write_csv", "write_json", "write_toml"]
+__all__ = ["MARKER", "atomic_directory", "atomic_file", "command_line", "unique_directory",
+           "open_directory", "follow_umask", "write_series", "write_csv", "write_json",
+           "write_toml"]
 
 MARKER = ".lcs-testbed"
 """The file that marks a directory the testbed wrote: ``--force`` replaces only such a one."""
@@ -65,12 +67,16 @@ def follow_umask(path: Path) -> None:
     os.chmod(path, (0o777 if Path(path).is_dir() else 0o666) & ~_umask())
 
 
+def command_line() -> str:
+    """The command this process runs, as a shell would take it ("" when embedded)."""
+    return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
+
+
 def _mark(directory: Path, **writing) -> None:
     """The marker of ``directory``; ``writing`` (``pid``, ``host``) while it is being written."""
-    command = shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
     (directory / MARKER).write_text(tomli_w.dumps({
         "written_by": f"lcs-testbed {__version__}",
-        "command": command,
+        "command": command_line(),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         **writing,
     }))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import subprocess
 import time
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -17,7 +18,15 @@ from testbed.errors import placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.truth import TruthRecord
-from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
+from testbed.run.netcdf_series import write_netcdf
+from testbed.run.recorder import (
+    atomic_directory,
+    command_line,
+    write_csv,
+    write_json,
+    write_series,
+    write_toml,
+)
 from testbed.run.robot_loss import scored_triples
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
@@ -28,7 +37,7 @@ from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import PACKAGES, Scenario, build_flow, resolved_table
 
 __all__ = ["execute", "simulate", "summarize", "write_run", "write_run_video", "default_out",
-           "provenance"]
+           "netcdf_attributes", "provenance"]
 
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""
@@ -130,9 +139,11 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
               progress: bool = False, figures: bool = True, video: bool = False) -> None:
     """The files of a run directory, into ``tmp`` (the caller's ``atomic_directory``)."""
     scn = world.scenario
-    write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
+    write_toml(tmp / "scenario.toml", resolved_table(scn, found := provenance()))
     write_series(tmp / "run.npz", record.series)
     write_csv(tmp / "run.csv", record.series, world.teams, world.roles)
+    write_netcdf(tmp / "run.nc", record.series, world.roles, world.teams,
+                 flow_settings_units(scn.flow), netcdf_attributes(scn, summary, found))
     write_json(tmp / "summary.json", summary)
     truth = world.truth.record()
     truth.save(tmp / "truth.npz")
@@ -143,6 +154,28 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     if video and len(record.series["t"]):
         write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
                         progress=progress)
+
+
+def netcdf_attributes(scn: Scenario, summary: dict, found: dict) -> dict:
+    """The global attributes of a run's ``run.nc`` (``testbed.run.netcdf_series``): what ran,
+    with which seed and testbed, and how it ended."""
+    return {
+        "title": f"{scn.name} ({scn.strategy.name}, seed {scn.seed}): robot trajectories",
+        "source": f"lcs-testbed {found.get('lcs-testbed')}, backend {scn.backend}",
+        "history": f"{datetime.now(UTC).isoformat(timespec='seconds')} {command_line()}",
+        "references": "M. A. Hsieh, E. Forgoston, T. W. Mather and I. B. Schwartz, Robotic "
+                      "Manifold Tracking of Coherent Structures in Flows, ICRA 2012",
+        "scenario": scn.name,
+        "seed": scn.seed,
+        "backend": scn.backend,
+        "strategy": scn.strategy.name,
+        "control_period": scn.control_period,
+        "d_min": scn.strategy.team.d_min,
+        "status": summary["status"],
+        "held": int(bool(summary["verdict"]["held"])),
+        "testbed_version": found.get("lcs-testbed"),
+        "git_commit": found.get("git_commit"),
+    }
 
 
 def write_run_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],

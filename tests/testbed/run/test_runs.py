@@ -79,7 +79,7 @@ def test_same_seed_same_run_and_another_seed_another_run(tmp_path):
 def test_run_directory_holds_the_documented_files(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "star", "--set", "duration=3", "--out", str(out), "--quiet"]) == 0
-    assert {p.name for p in out.iterdir()} == {"scenario.toml", "run.npz", "run.csv",
+    assert {p.name for p in out.iterdir()} == {"scenario.toml", "run.npz", "run.csv", "run.nc",
                                                "summary.json", "trajectories.png", "truth.npz",
                                                "report.html", ".lcs-testbed"}
     truth = TruthRecord.load(out / "truth.npz")
