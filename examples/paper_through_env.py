@@ -10,8 +10,8 @@ of ``testbed run SCENARIO --seed SEED`` bit for bit (``tests/testbed/envs/test_e
     python examples/paper_through_env.py --compare runs/star-seed0-TIME/run.npz
 
 Only teams whose radio is perfect are reproduced exactly; behind a radio the policy reads the
-environment's ``heard_*`` views, in which a teammate not yet heard is zeros (the run's channel
-holds NaN there).
+environment's ``heard_*`` views, in which a teammate not yet heard is zeros with the stamp
+``bounds.not_heard`` (the run's channel holds NaN and -inf there).
 """
 
 from __future__ import annotations
@@ -60,9 +60,11 @@ def paper_through_env(scenario: str = "star", seed: int = 0, overrides=()) -> di
             if scn.radio.perfect:
                 cmd = strategy.step(TeamObservation(t, obs["pose"][rows_of, :2],
                                                     obs["flow"][rows_of], obs["stamp"][rows_of]))
-            else:
+            else:  # the env's stamp of a sample not heard yet is the run's -inf
+                stamp = obs["heard_stamp"][rows_of]
+                stamp = np.where(stamp == episode.bounds.not_heard, -np.inf, stamp)
                 cmd = strategy.step_views(t, obs["heard_position"][rows_of],
-                                          obs["heard_flow"][rows_of], obs["heard_stamp"][rows_of])
+                                          obs["heard_flow"][rows_of], stamp)
             action[rows_of, 0], action[rows_of, 1] = cmd.speed, cmd.heading
             mode[rows_of], saturated[rows_of] = cmd.mode, cmd.saturated
             estimate[k] = strategy.estimate

@@ -9,7 +9,7 @@ import gymnasium
 
 from testbed.envs.episode import ResetNeeded
 from testbed.envs.parallel import RobotsEnv, parallel_env
-from testbed.envs.team import TeamEnv
+from testbed.envs.team import MAX_EPISODE_STEPS, TeamEnv
 
 __all__ = ["ENV_ID", "ResetNeeded", "RobotsEnv", "TeamEnv", "parallel_env"]
 
@@ -17,4 +17,4 @@ ENV_ID = "lcs_testbed/Team-v0"
 
 if ENV_ID not in gymnasium.registry:
     gymnasium.register(ENV_ID, entry_point="testbed.envs.team:TeamEnv",
-                       disable_env_checker=False)
+                       max_episode_steps=MAX_EPISODE_STEPS, disable_env_checker=False)

@@ -15,10 +15,11 @@ import gymnasium
 import numpy as np
 
 from robots.trackers import make_team
+from testbed.envs.spaces import observation_bounds
 from testbed.errors import placed
 from testbed.run.runner import Sensing, Stepper
 from testbed.run.world import World, build_world
-from testbed.settings.scenario import Scenario, load_scenario, override_list
+from testbed.settings.scenario import Scenario, build_flow, load_scenario, override_list
 from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 
@@ -63,6 +64,8 @@ class Episode:
     TypeError), validated once here; a ``Scenario`` is already resolved and takes none.
     ``reset(seed)`` builds a fresh world with the scenario's seed replaced (the same seed gives
     the same observations bit for bit); ``step`` clips the commands to the robots' limits.
+    ``bounds`` (``testbed.envs.spaces``) bound every observation, ``space`` is the team's Dict
+    space, and ``clipped`` counts the observed values clipped into it this episode.
     """
 
     def __init__(self, scenario: str | Scenario, overrides: str | Sequence[str] = (),
@@ -99,6 +102,13 @@ class Episode:
         self.top_speed = scn.strategy.team.top_speed
         self.n = len(self.roles)
         self.sensing: Sensing | None = None
+        with placed(scn.origin):
+            self.bounds = observation_bounds(scn, build_flow(scn))
+        n, m = self.n, self.team_size
+        self.space = self.bounds.space({"t": (1,), "pose": (n, 3), "flow": (n, 2), "stamp": (n,),
+                                        "heard_position": (n, m, 2), "heard_flow": (n, m, 2),
+                                        "heard_stamp": (n, m)})
+        self.clipped = 0
 
     # --- the episode -------------------------------------------------------------------------
 
@@ -108,6 +118,7 @@ class Episode:
         self.world = build_world(replace(self.scenario, seed=int(seed)))
         self.stepper = Stepper(self.world)
         self.ended = None
+        self.clipped = 0
         self.sensing = self.stepper.reset()
         self._observation = self.observe(self.sensing)
         return self._observation
@@ -165,7 +176,7 @@ class Episode:
         truncated = bool(stepper.done and not terminated)
         info = {"t": t, "straddle": straddle, "c_distance": c_distance, "faults": faults,
                 "status": stepper.status if stepper.done else "running",
-                "true_pose": self.true_pose()}
+                "true_pose": self.true_pose(), "clipped": self.clipped}
         return Outcome(reward, straddle, c_distance, terminated, truncated, info)
 
     def observe(self, sensing: Sensing) -> dict[str, np.ndarray]:
@@ -173,8 +184,9 @@ class Episode:
         (1,), the localized ``pose`` (N, 3), the measured ``flow`` (N, 2) and ``stamp`` (N,),
         and what each robot holds of its own team's samples, ``heard_position``,
         ``heard_flow`` (N, n, 2) and ``heard_stamp`` (N, n), n the team's size: its own on
-        the diagonal, a teammate's as the radio delivered it (zeros, stamp -inf, until it
-        first arrives), everyone's at once where the radio is perfect."""
+        the diagonal, a teammate's as the radio delivered it (zeros, stamp
+        ``bounds.not_heard``, until it first arrives), everyone's at once where the radio is
+        perfect; clipped into ``space`` (``testbed.envs.spaces``)."""
         reading, n, m = sensing.reading, self.n, self.team_size
         position = np.zeros((n, m, 2))
         flow = np.zeros((n, m, 2))
@@ -190,10 +202,15 @@ class Episode:
                 out[team] = view
         unheard = ~np.isfinite(stamp)
         position[unheard], flow[unheard] = 0.0, 0.0
-        return {"t": np.array([sensing.t]), "pose": np.array(reading.pose, dtype=float),
-                "flow": np.array(sensing.flow, dtype=float),
-                "stamp": np.array(reading.stamp, dtype=float),
-                "heard_position": position, "heard_flow": flow, "heard_stamp": stamp}
+        stamp[unheard] = self.bounds.not_heard
+        own = np.array(reading.stamp, dtype=float)
+        own[~np.isfinite(own)] = self.bounds.not_heard
+        obs, clipped = self.bounds.clip(self.space, {
+            "t": np.array([sensing.t]), "pose": np.array(reading.pose, dtype=float),
+            "flow": np.array(sensing.flow, dtype=float), "stamp": own,
+            "heard_position": position, "heard_flow": flow, "heard_stamp": stamp})
+        self.clipped += clipped
+        return obs
 
     # --- frames ------------------------------------------------------------------------------
 

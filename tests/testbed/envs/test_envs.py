@@ -40,9 +40,10 @@ def _example():
 def test_team_env_passes_gymnasiums_checker(scenario, overrides, view):
     env = gym.make(testbed.envs.ENV_ID, scenario=scenario, overrides=overrides,
                    render_mode="rgb_array", render_view=view)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*infinity.*")  # stamps start at -inf
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         check_env(env.unwrapped)
+    assert [str(w.message) for w in caught] == []  # 13 warnings of infinite bounds before
     env.reset(seed=0)
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
