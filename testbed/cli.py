@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import signal
 import sys
 
@@ -19,8 +20,33 @@ COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras",
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 
+class DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's help ends with its default, as argparse writes it, unless the help says
+    its default itself ("(default ..." in it) or there is none to show (None, False)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if re.search(r"\(default\b", text) or action.default in (None, False,
+                                                                argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
+VERBOSE_HELP = ("more diagnostics on stderr: -v the testbed's debug messages, -vv also every "
+                "library's (testbed.logs); before or after the command")
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """Argument errors as one line on stderr and exit code 2, like every other CLI error."""
+    """Argument errors as one line on stderr and exit code 2, like every other CLI error;
+    defaults shown by ``DefaultsFormatter``; ``-v`` taken before or after the command."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+        # after the command: SUPPRESS, so a command's parser never resets the count given
+        # before it
+        self.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
+                          help=VERBOSE_HELP)
 
     def error(self, message: str):
         print(f"{self.prog}: error: {message}", file=sys.stderr)
@@ -63,6 +89,13 @@ def _reported_errors() -> tuple[type[Exception], ...]:
     return InputError, PluginError, OSError
 
 
+def configure_logs(verbosity: int) -> None:
+    """``testbed.logs.configure``, imported once ``main``'s signal handling is in place."""
+    from testbed.logs import configure
+
+    configure(verbosity)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Bad input or an operating-system error (a full disk): one line and
     exit 2. SIGINT or SIGTERM, from the first import of a command on: one line and exit 130
@@ -75,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 parser = build_parser()
                 args = parser.parse_args(argv)
+                configure_logs(getattr(args, "verbose", 0))
                 if not getattr(args, "func", None):
                     parser.print_help()
                     return 2

@@ -28,7 +28,7 @@ ROBOTS_ALLOWED = frozenset({"__future__", "numpy", "scipy", "robots", *sys.stdli
 ROBOTS_FORBIDDEN = ("testbed", "pybullet", "cv2", "matplotlib", "pydantic", "tqdm", "dask")
 
 LAYERS = (
-    ("", "errors", "validation", "os_signals", "registry"),
+    ("", "errors", "logs", "validation", "os_signals", "registry"),
     ("flows", "groundtruth", "sensors", "sim", "arena", "cameras"),
     ("settings",),
     ("scoring",),
@@ -40,8 +40,8 @@ LAYERS = (
     ("commands", "cli", "__main__"),
 )
 """testbed's parts (subpackages and top-level modules; "" is ``testbed/__init__.py``) by
-layer, low to high: the errors, the one validation mechanism, the OS signals and the registries of
-the pluggable kinds; the components of the
+layer, low to high: the errors and the diagnostics (logs), the one validation mechanism, the OS
+signals and the registries of the pluggable kinds; the components of the
 world, each with its own settings types; the scenario, which assembles those settings into one
 validated whole; scoring; figures; running a scenario; the learning environments around one
 run; studies made of many runs; the report pages of their directories; the command line."""

@@ -8,7 +8,7 @@ FORCE_HELP = "replace --out if the testbed wrote it (docs/design.md, \"The run d
 
 
 FORMAT_HELP = ("figure formats, comma-separated: png (always written), pdf, svg (vector copies "
-               "beside each PNG); default png")
+               "beside each PNG)")
 """The help of every ``--format`` (``testbed.figures.style.use_formats``, chosen in
 ``testbed.cli.main``)."""
 

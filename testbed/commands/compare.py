@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 
 from robots.trackers import ALIASES, available_trackers
@@ -13,6 +13,8 @@ from testbed.settings.seeds import SEEDS_HELP, parse_seeds
 from testbed.sim.backends import BACKENDS
 from testbed.studies.compare import SUITE_NAMES, compare, find_suite
 from testbed.studies.sweep_points import counts
+
+log = logging.getLogger(__name__)
 
 DEFAULT_TRACKERS = ("paper", "drifter", "normal", "affine", "local-pim", "hybrid")
 
@@ -41,8 +43,8 @@ def _compare(args) -> int:
     def report(row: dict) -> None:
         ran.append(row)
         if row["status"] == "error":
-            print(f"failed: {row['strategy.name']} / {row['block']} seed {row['seed']}: "
-                  f"{row['error']}")
+            log.warning("failed: %s / %s seed %s: %s", row["strategy.name"], row["block"],
+                        row["seed"], row["error"])
 
     rows, text = compare(trackers, suite, seeds, out, args.backend, args.workers,
                          args.scheduler, args.resume, figures=not args.no_figures,
@@ -56,8 +58,8 @@ def _compare(args) -> int:
     print(f"report: {write_report(out, progress=not args.quiet)}")
     failed = sum(r.failed for r in rows)
     if failed:
-        print(f"testbed compare: {failed} of {sum(r.runs for r in rows)} runs failed (see "
-              f"{out / 'table.md'}; --retry-errors runs them again)", file=sys.stderr)
+        log.error("testbed compare: %d of %d runs failed (see %s; --retry-errors runs them "
+                  "again)", failed, sum(r.runs for r in rows), out / "table.md")
         return 1
     return 0
 
@@ -65,11 +67,10 @@ def _compare(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("compare", help="score trackers on a suite of scenarios over seeds")
     p.add_argument("--strategies", default=",".join(DEFAULT_TRACKERS),
-                   help=f"comma-separated tracker names (strategy.name; default "
-                        f"{','.join(DEFAULT_TRACKERS)})")
+                   help="comma-separated tracker names (strategy.name)")
     p.add_argument("--suite", default="default",
-                   help=f"suite of cases (default 'default'; allowed: {', '.join(SUITE_NAMES)})")
-    p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP} (default 3)")
+                   help=f"suite of cases (allowed: {', '.join(SUITE_NAMES)})")
+    p.add_argument("--seeds", default="3", help=f"seeds: {SEEDS_HELP}")
     p.add_argument("--backend", choices=BACKENDS.names(),
                    help="replace every scenario's backend (default: each scenario's own)")
     add_batch_options(p, "comparison")

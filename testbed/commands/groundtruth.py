@@ -206,9 +206,9 @@ def _common(p, series: bool = False) -> None:
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="a flow parameter (repeatable); see 'testbed flows'")
     if series:
-        p.add_argument("--t0", default="0", help=f"{T0_HELP} (default 0)")
+        p.add_argument("--t0", default="0", help=T0_HELP)
     else:
-        p.add_argument("--t0", type=float, default=0.0, help="start time (default 0)")
+        p.add_argument("--t0", type=float, default=0.0, help="start time")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     add_format_option(p)
 

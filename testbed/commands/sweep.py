@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 
 from testbed.commands import add_batch_options, add_format_option, out_path, tally
@@ -11,6 +11,8 @@ from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.studies.sweep import run_sweep
 from testbed.studies.sweep_spec import load_spec
+
+log = logging.getLogger(__name__)
 
 
 def _sweep(args) -> int:
@@ -33,8 +35,8 @@ def _sweep(args) -> int:
         print(f"  figure:  {path}")
     print(f"  report:  {write_report(out, progress=not args.quiet)}")
     if result.errored:
-        print(f"testbed sweep: {result.errored} of {result.total} points errored (see the error "
-              "column; --retry-errors runs them again)", file=sys.stderr)
+        log.error("testbed sweep: %d of %d points errored (see the error column; "
+                  "--retry-errors runs them again)", result.errored, result.total)
         return 1
     return 0
 

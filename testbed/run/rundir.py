@@ -7,6 +7,7 @@ and videos drawn from the directory later reuse it.
 
 from __future__ import annotations
 
+import logging
 import subprocess
 import time
 from collections.abc import Sequence
@@ -38,6 +39,8 @@ from testbed.settings.scenario import PACKAGES, Scenario, build_flow, resolved_t
 
 __all__ = ["execute", "simulate", "summarize", "write_run", "write_run_video", "default_out",
            "netcdf_attributes", "provenance"]
+
+log = logging.getLogger(__name__)
 
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""
@@ -154,6 +157,8 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     if video and len(record.series["t"]):
         write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
                         progress=progress)
+    log.debug("%s seed %d: %d samples written to %s (%s)", scn.name, scn.seed,
+              len(record.series["t"]), tmp, ", ".join(sorted(p.name for p in tmp.iterdir())))
 
 
 def netcdf_attributes(scn: Scenario, summary: dict, found: dict) -> dict:

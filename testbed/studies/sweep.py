@@ -51,7 +51,12 @@ from testbed.figures.sweep_plots import plot_summary
 from testbed.run.recorder import atomic_file, open_directory
 from testbed.settings.scenario import load_scenario
 from testbed.studies.interrupts import interrupt_first
-from testbed.studies.sweep_cluster import close_client, deaf_workers, open_client
+from testbed.studies.sweep_cluster import (
+    close_client,
+    deaf_workers,
+    import_distributed,
+    open_client,
+)
 from testbed.studies.sweep_points import ERROR, batches, counts, point_row, run_points
 from testbed.studies.sweep_spec import SweepPoint, SweepSpec, spec_hash
 from testbed.studies.sweep_table import LEADING, TRAILING, ResultsTable, table_lock
@@ -148,8 +153,7 @@ def _rows(todo: list[SweepPoint], runs_dir: str | None, scheduler: str | None,
         for task in batches(todo, 1):
             yield from run_points(task, runs_dir)
         return
-    from dask.distributed import as_completed
-
+    as_completed = import_distributed().as_completed
     with nullcontext() if scheduler else deaf_workers():
         client, cluster = open_client(scheduler, workers)
     try:

@@ -3,25 +3,41 @@ deaf to Ctrl-C and closed quietly while an error unwinds (docs/design.md "Studie
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import signal
-import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from tqdm import tqdm
-
 from testbed.errors import UsageError
 from testbed.studies.dask_loggers import shutdown_loggers
 
-__all__ = ["SCHEDULER_ADDRESS", "WORKER_TIMEOUT", "open_client", "deaf_workers", "close_client"]
+__all__ = ["SCHEDULER_ADDRESS", "SWEEP_EXTRA", "WORKER_TIMEOUT", "close_client", "deaf_workers",
+           "import_distributed", "open_client"]
+
+log = logging.getLogger(__name__)
+
+SWEEP_EXTRA = "pip install 'lcs-testbed[sweep]'"
+"""How to install Dask's distributed scheduler, an extra of the package (README "Install")."""
 
 SCHEDULER_ADDRESS = re.compile(r"(?:(?:tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})")
 """A ``--scheduler`` address: [tcp:// or tls://]HOST:PORT, HOST a name, IPv4 or [IPv6]."""
 WORKER_TIMEOUT = 30.0
 """Seconds a ``--scheduler`` has to offer its first worker before the sweep gives up."""
+
+
+def import_distributed():
+    """``dask.distributed``, or a UsageError saying how to install it: the scheduler is an
+    extra (``sweep``), needed only for studies on more than one worker and their dashboard."""
+    try:
+        import dask.distributed as distributed
+    except ImportError as err:
+        raise UsageError(f"Dask's distributed scheduler is not installed ({err}); sweeps and "
+                         f"comparisons on a cluster need it: {SWEEP_EXTRA} (--workers 1 runs "
+                         f"them in this process without it)") from None
+    return distributed
 
 
 def open_client(scheduler: str | None, workers: int | None):
@@ -35,7 +51,8 @@ def open_client(scheduler: str | None, workers: int | None):
             raise UsageError(f"--scheduler {scheduler!r}: not an address tcp://HOST:PORT "
                              "(e.g. tcp://127.0.0.1:8786)")
     # imported here, not at the top: it would cost every other command a second at start-up
-    from dask.distributed import Client, LocalCluster
+    distributed = import_distributed()
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
 
     if scheduler:
         try:
@@ -48,7 +65,7 @@ def open_client(scheduler: str | None, workers: int | None):
             client.close()
             raise UsageError(f"--scheduler {scheduler}: no worker joined the scheduler within "
                              f"{WORKER_TIMEOUT:g} s") from None
-        tqdm.write(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
+        log.info("Dask dashboard: %s", client.dashboard_link)
         return client, None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -57,7 +74,8 @@ def open_client(scheduler: str | None, workers: int | None):
     from testbed.studies.quiet_workers import QuietWorkers
 
     client.register_plugin(QuietWorkers())
-    tqdm.write(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
+    log.debug("embedded LocalCluster: %d worker processes, one thread each", n)
+    log.info("Dask dashboard: %s", client.dashboard_link)
     return client, cluster
 
 

@@ -29,6 +29,7 @@ that cut only, so a file larger than memory is never read whole.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -48,6 +49,8 @@ STANDARD_NAMES = {
     "v": ("northward_sea_water_velocity", "surface_northward_sea_water_velocity"),
 }
 KNOT = 1852.0 / 3600.0
+
+log = logging.getLogger(__name__)
 
 SIGNATURES = (
     (b"\x89HDF\r\n\x1a\n", "h5netcdf"),  # NetCDF4 / HDF5
@@ -207,6 +210,7 @@ def netcdf_engine(path: str) -> str:
         raise fail(path, f"cannot open as NetCDF ({err.strerror})") from None
     for magic, engine in SIGNATURES:
         if head.startswith(magic):
+            log.debug("%s: signature %r, read by xarray's %s engine", path, magic, engine)
             return engine
     if head.startswith(b"CDF\x05"):
         raise fail(path, "is NetCDF3 CDF-5 (64-bit data), which is not read; convert it to "
