@@ -37,7 +37,8 @@ from gymnasium import spaces
 from testbed.flows.base import Flow
 from testbed.settings.scenario import Scenario
 
-__all__ = ["ACTIONS", "OBSERVATIONS", "ActionScale", "ObservationBounds", "observation_bounds"]
+__all__ = ["ACTIONS", "OBSERVATIONS", "ActionScale", "ObservationBounds", "check_choice",
+           "observation_bounds"]
 
 Actions = Literal["raw", "normalized"]
 ACTIONS = typing.get_args(Actions)
