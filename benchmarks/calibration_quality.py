@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from testbed.cameras.calibrate import calibrate_setup
 from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.calibration_quality import (
     LAB_LENS,
@@ -29,7 +30,6 @@ from testbed.cameras.calibration_quality import (
 )
 from testbed.cameras.layout import camera_setup
 from testbed.cameras.settings import CameraSettings
-from testbed.commands.calibrate import calibrate
 
 LAB = CameraSettings(distortion=LAB_LENS, tolerance=LAB_TOLERANCE)
 VIEWS = (8, 12, 20, 30)
@@ -55,7 +55,7 @@ def main() -> None:
         fitted = {}
         for views in VIEWS:
             start = time.perf_counter()
-            calibration, summary = calibrate(setup, views, seed=0)
+            calibration, summary = calibrate_setup(setup, views, seed=0)
             seconds = time.perf_counter() - start
             path = Path(tmp) / f"calibration-{views}.json"
             path.write_text(json.dumps(calibration))

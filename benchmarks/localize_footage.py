@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from testbed.cameras.calibrate import calibrate_setup
 from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.footage import read_footage
 from testbed.cameras.layout import camera_setup
 from testbed.cameras.replay import localize_footage
-from testbed.commands.calibrate import calibrate
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
 
@@ -33,7 +33,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         scn = load_scenario("arena-star-planar", [f"duration={args.duration}"])
-        calibration, _ = calibrate(camera_setup(scn.cameras), 30, seed=0)
+        calibration, _ = calibrate_setup(camera_setup(scn.cameras), 30, seed=0)
         (tmp / "calibration.json").write_text(json.dumps(calibration))
         scn = load_scenario("arena-star-planar", [
             f"duration={args.duration}", f'cameras.calibration="{tmp / "calibration.json"}"'])

@@ -20,12 +20,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from testbed.cameras.boards import FLOOR, HELD, placement_matrix
+from testbed.cameras.boards import FLOOR, HELD, placement_matrix, rendered_views
+from testbed.cameras.calibration_file import FORMAT, camera_entry
 from testbed.cameras.model import Camera, mounting_angles
 from testbed.errors import InputError
 
 __all__ = ["CalibrationViews", "Fit", "MIN_VIEWS", "MIN_CORNERS", "fit_camera", "read_views",
-           "CalibrationError", "parameter_errors"]
+           "CalibrationError", "parameter_errors", "calibrate_setup", "GOALS"]
 
 MIN_VIEWS = 8
 """Fewest held-board views a camera's fit accepts."""
@@ -170,3 +171,35 @@ def _read_grey(path: Path) -> np.ndarray:
     if image is None:
         raise CalibrationError(f"{path}: not an image OpenCV can read")
     return image
+
+
+GOALS = {"reprojection_rms_px": 0.3, "focal_error_rel": 0.005, "position_error_m": 0.01}
+"""docs/cameras.md "Calibration": what a calibration from rendered boards should reach."""
+
+
+def calibrate_setup(setup, views: int, seed: int, images: Path | None = None) -> tuple[dict, dict]:
+    """(calibration.json, summary.json) of ``setup``'s cameras, from ``views`` rendered views per
+    camera (seeded by ``seed``) through its true cameras, or from the real ``images``."""
+    if images is not None:
+        sets = read_views(images, [c.name for c in setup.cameras])
+    else:
+        rngs = np.random.default_rng(seed).spawn(len(setup.cameras))
+        sets = [CalibrationViews(nominal.name, *rendered_views(true, nominal, views, rng))
+                for true, nominal, rng in zip(setup.true_cameras, setup.cameras, rngs,
+                                              strict=True)]
+    fits = [fit_camera(v, nominal) for v, nominal in zip(sets, setup.cameras, strict=True)]
+    calibration = {"format": FORMAT,
+                   "cameras": [camera_entry(f.camera, f.rms, f.views) for f in fits]}
+    summary = {"cameras": len(fits), "source": "images" if images else "rendered",
+               "views_per_camera": [f.views for f in fits],
+               "reprojection_rms_px": max(f.rms for f in fits)}
+    if images is None:
+        errors = [parameter_errors(f.camera, true) for f, true in
+                  zip(fits, setup.true_cameras, strict=True)]
+        for key in ("focal_error_rel", "principal_error_px", "position_error_m",
+                    "rotation_error_deg"):
+            summary[key] = max(e[key] for e in errors)
+        summary["per_camera"] = {f.camera.name: e for f, e in zip(fits, errors, strict=True)}
+    summary["goals"] = {key: {"goal": goal, "met": summary[key] <= goal}
+                        for key, goal in GOALS.items() if key in summary}
+    return calibration, summary

@@ -17,45 +17,6 @@ from testbed.run.recorder import atomic_directory, write_json
 from testbed.settings.scenario import load_scenario
 
 DEFAULT_VIEWS = 30
-GOALS = {"reprojection_rms_px": 0.3, "focal_error_rel": 0.005, "position_error_m": 0.01}
-"""docs/cameras.md "Calibration": what a calibration from rendered boards should reach."""
-
-
-def calibrate(setup, views: int, seed: int, images: Path | None = None) -> tuple[dict, dict]:
-    """(calibration.json, summary.json) of ``setup``'s cameras, from ``views`` rendered views per
-    camera (seeded by ``seed``) through its true cameras, or from the real ``images``."""
-    from testbed.cameras.boards import rendered_views
-    from testbed.cameras.calibrate import (
-        CalibrationViews,
-        fit_camera,
-        parameter_errors,
-        read_views,
-    )
-    from testbed.cameras.calibration_file import FORMAT, camera_entry
-
-    if images is not None:
-        sets = read_views(images, [c.name for c in setup.cameras])
-    else:
-        rngs = np.random.default_rng(seed).spawn(len(setup.cameras))
-        sets = [CalibrationViews(nominal.name, *rendered_views(true, nominal, views, rng))
-                for true, nominal, rng in zip(setup.true_cameras, setup.cameras, rngs,
-                                              strict=True)]
-    fits = [fit_camera(v, nominal) for v, nominal in zip(sets, setup.cameras, strict=True)]
-    calibration = {"format": FORMAT,
-                   "cameras": [camera_entry(f.camera, f.rms, f.views) for f in fits]}
-    summary = {"cameras": len(fits), "source": "images" if images else "rendered",
-               "views_per_camera": [f.views for f in fits],
-               "reprojection_rms_px": max(f.rms for f in fits)}
-    if images is None:
-        errors = [parameter_errors(f.camera, true) for f, true in
-                  zip(fits, setup.true_cameras, strict=True)]
-        for key in ("focal_error_rel", "principal_error_px", "position_error_m",
-                    "rotation_error_deg"):
-            summary[key] = max(e[key] for e in errors)
-        summary["per_camera"] = {f.camera.name: e for f, e in zip(fits, errors, strict=True)}
-    summary["goals"] = {key: {"goal": goal, "met": summary[key] <= goal}
-                        for key, goal in GOALS.items() if key in summary}
-    return calibration, summary
 
 
 def _calibrate(args) -> int:
@@ -66,12 +27,13 @@ def _calibrate(args) -> int:
         raise UsageError(f"--images {images}: not a folder")
     scn = load_scenario(args.scenario, list(args.set or []))
     from testbed.cameras import CameraSettings, camera_setup
+    from testbed.cameras.calibrate import calibrate_setup
 
     with placed(scn.origin):
         setup = camera_setup(scn.cameras if scn.cameras is not None else CameraSettings())
     out = Path(args.out)
     with atomic_directory(out, force=args.force) as tmp:
-        calibration, summary = calibrate(setup, args.views, scn.seed, images)
+        calibration, summary = calibrate_setup(setup, args.views, scn.seed, images)
         write_json(tmp / "calibration.json", calibration)
         write_json(tmp / "summary.json", {"scenario": scn.name, **summary})
     lines = [f"calibration {out / 'calibration.json'}: {summary['cameras']} cameras, "

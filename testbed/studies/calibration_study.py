@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from testbed.cameras.calibrate import calibrate_setup
 from testbed.cameras.calibration_file import FORMAT, camera_entry, read_calibration
 from testbed.cameras.calibration_quality import lab_overrides, with_pose_of, without_lens
 from testbed.cameras.layout import camera_setup
-from testbed.commands.calibrate import calibrate
 from testbed.figures.style import plt, save_figure
 from testbed.run.recorder import atomic_directory
 from testbed.settings.scenario import load_scenario
@@ -46,7 +46,7 @@ def _parameter_sets(tmp: Path, setup, views: tuple[int, ...], progress: bool):
     sets = [("true parameters", _write(tmp / "calibration-true.json", setup.true_cameras), {})]
     fitted = None
     for n in tqdm(views, desc="calibrations", unit="fit", disable=not progress, leave=False):
-        calibration, summary = calibrate(setup, n, seed=0)
+        calibration, summary = calibrate_setup(setup, n, seed=0)
         path = tmp / f"calibration-{n}.json"
         path.write_text(json.dumps(calibration))
         figures = {"views": n, "reprojection_rms_px": summary["reprojection_rms_px"],

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from testbed.cameras.boards import rendered_views
+from testbed.cameras.calibrate import GOALS, calibrate_setup
 from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.calibration_quality import lab_overrides, marker_errors
 from testbed.cameras.footage import read_footage
-from testbed.commands.calibrate import GOALS, calibrate
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
 from tests.cli_checks import cli, one_line
@@ -27,7 +27,7 @@ LAB_SET = lab_overrides()
 def lab(tmp_path_factory):
     """The lab's cameras (LAB), their calibration from 30 rendered views each, its file."""
     setup = setup_of(LAB, "t.toml")
-    calibration, summary = calibrate(setup, 30, seed=0)
+    calibration, summary = calibrate_setup(setup, 30, seed=0)
     path = tmp_path_factory.mktemp("calibration") / "calibration.json"
     path.write_text(json.dumps(calibration))
     return setup, calibration, summary, path
@@ -68,7 +68,7 @@ def test_calibrated_markers_are_as_good_as_true_ones_and_uncorrected_ones_worse(
 
 def test_on_the_default_network_calibrated_markers_are_within_1_5x_of_true_ones(tmp_path):
     setup = setup_of({}, "t.toml")
-    calibration, summary = calibrate(setup, 30, seed=0)
+    calibration, summary = calibrate_setup(setup, 30, seed=0)
     path = tmp_path / "calibration.json"
     path.write_text(json.dumps(calibration))
     true_pos, true_head = marker_errors(setup, setup.true_cameras, frames=40)
@@ -228,7 +228,7 @@ def test_calibrate_reads_real_images_as_it_renders_them(tmp_path, capsys):
                      tmp_path / "real", *sum((["--set", s] for s in LAB_SET), [])], capsys)
     assert code == 0, err
     real = json.loads((tmp_path / "real" / "calibration.json").read_text())
-    rendered, _ = calibrate(setup, 10, seed=0)
+    rendered, _ = calibrate_setup(setup, 10, seed=0)
     for a, b in zip(real["cameras"], rendered["cameras"], strict=True):
         np.testing.assert_allclose(a["K"], b["K"], rtol=1e-9)
         np.testing.assert_allclose(a["translation"], b["translation"], atol=1e-6)
