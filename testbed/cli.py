@@ -15,7 +15,7 @@ import sys
 from testbed.os_signals import Interrupted, interruptible
 
 COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "report",
-                   "assets")
+                   "assets", "ros2")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 

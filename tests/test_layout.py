@@ -34,7 +34,7 @@ LAYERS = (
     ("scoring",),
     ("figures",),
     ("run",),
-    ("envs",),
+    ("envs", "transport"),
     ("studies",),
     ("report",),
     ("commands", "cli", "__main__"),

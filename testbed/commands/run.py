@@ -75,18 +75,61 @@ def _run_seeds(args) -> int:
     return 0
 
 
+def _transport(args):
+    """The ``--transport`` settings of a run; UsageError for an option its transport does not
+    take (``testbed.transport``)."""
+    from testbed.commands.ros2 import default_domain, domain_id
+    from testbed.transport.settings import InProcessSettings, Ros2Settings
+    from testbed.transport.transports import TRANSPORTS
+
+    TRANSPORTS.get(args.transport)
+    if args.transport == "inprocess":
+        given = [f"--{k}" for k in ("clock", "domain", "nodes") if getattr(args, k) is not None]
+        if given:
+            raise UsageError(f"{', '.join(given)} need --transport ros2")
+        return InProcessSettings()
+    if args.seeds is not None or args.video:
+        raise UsageError("--transport ros2 runs one seed: it takes neither --seeds nor --video")
+    domain = default_domain() if args.domain is None else domain_id(args.domain)
+    launch = None if args.nodes == "external" else (
+        args.scenario, *(f"--set={s}" for s in args.set or []),
+        *(() if args.seed is None else (f"--seed={args.seed}",)))
+    return Ros2Settings(domain=domain, clock=args.clock or "lockstep", launch=launch)
+
+
 def _run(args) -> int:
+    settings = _transport(args)
     if args.seeds is not None:
         return _run_seeds(args)
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
-        summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
+        if args.transport == "inprocess" and not args.mcap:
+            summary = execute(scn, out, progress=not args.quiet, force=args.force,
+                              video=args.video)
+        else:
+            from testbed.transport.execute import execute_over
+
+            summary = execute_over(scn, out, args.transport, settings,
+                                   progress=not args.quiet, force=args.force, mcap=args.mcap)
     _report(out, summary)
+    if "transport" in summary:
+        _report_transport(summary["transport"])
+    if args.mcap:
+        print(f"  bag:     {out / 'run.mcap'}")
     if args.video:
         print(f"  video:   {out / 'video.mp4'}")
     if not args.no_report:
         print(f"  report:  {write_report(out)}")
     return 0
+
+
+def _report_transport(found: dict) -> None:
+    ms = {k: "-" if found[k] is None else f"{1e3 * found[k]:.2f}"
+          for k in ("latency_p50", "latency_p99", "jitter_p99")}
+    print(f"  ros2 ({found['clock']}, domain {found['domain']}): command latency p50 "
+          f"{ms['latency_p50']} ms, p99 {ms['latency_p99']} ms; jitter p99 {ms['jitter_p99']} "
+          f"ms; {found['deadline_misses']} deadline(s) missed; nodes lost "
+          f"{found['nodes_lost'] or 'none'}")
 
 
 def _demo(args) -> int:
@@ -128,6 +171,19 @@ def register(sub) -> None:
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
     p.add_argument("--no-report", action="store_true",
                    help="do not write report.html (testbed report DIR writes it later)")
+    p.add_argument("--transport", default="inprocess", metavar="NAME",
+                   help="how the world reaches the onboard software: inprocess (default) or "
+                        "ros2, one node process per robot over DDS (docs/hardware.md)")
+    p.add_argument("--clock", choices=("lockstep", "realtime"),
+                   help="ros2: the world waits for every node each period (lockstep, default) "
+                        "or the wall clock drives (realtime)")
+    p.add_argument("--domain", metavar="ID",
+                   help="ros2: the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    p.add_argument("--nodes", choices=("spawn", "external"),
+                   help="ros2: start one node per robot (spawn, default) or wait for nodes "
+                        "started by hand with `testbed node` (external)")
+    p.add_argument("--mcap", action="store_true",
+                   help="also write run.mcap, the run as a ROS 2 bag (docs/hardware.md)")
     add_format_option(p)
     p.set_defaults(func=_run)
 

@@ -30,7 +30,7 @@ the random streams are drawn exactly as many times as there are recorded periods
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,7 +166,6 @@ class Stepper:
         self.status, self.faults, self.new_faults, self.k = "completed", [], [], 0
         self._was_lost = np.zeros(n, dtype=bool)
         self._teams = world.teams
-        self._disabled_at = world.disabled_at
         self._outside: set[int] = set()
         self.done = n_steps == 0
         self._true = world.simulator.poses()
@@ -233,7 +232,7 @@ class Stepper:
         sim.faults.clear()
         self.k = k + 1
         # a disabled robot that drifts out is out of its chain already: the run goes on
-        ending = [i for i in outside if self._disabled_at[i] > t]
+        ending = [i for i in outside if world.disabled_at[i] > t]
         if ending:
             self.status = exit_status(world.truth, world.flow.domain, world.triples,
                                       world.scenario.strategy.team.d_min, t, buf["true_xy"][k],
@@ -253,8 +252,10 @@ class Stepper:
         return RunRecord(series, list(self.faults), self.status, wall_seconds)
 
 
-def run_world(world: World, progress: bool = False) -> RunRecord:
-    """Run ``world`` for its scenario's duration with its teams' onboard software; never
+def run_world(world: World, progress: bool = False,
+              decider: Callable[[World, Sensing], Decision] = decide) -> RunRecord:
+    """Run ``world`` for its scenario's duration with its teams' onboard software, reached
+    through ``decider`` (``decide`` in process, or a transport's: ``testbed.transport``); never
     raises on a fault."""
     started = time.perf_counter()
     stepper = Stepper(world)
@@ -263,6 +264,6 @@ def run_world(world: World, progress: bool = False) -> RunRecord:
                disable=not progress)
     with bar:
         while sensing is not None:
-            sensing = stepper.step(*decide(world, sensing))
+            sensing = stepper.step(*decider(world, sensing))
             bar.update()
     return stepper.record(time.perf_counter() - started)

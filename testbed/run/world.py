@@ -93,11 +93,13 @@ class World:
 
     @property
     def disabled_at(self) -> np.ndarray:
-        """(N,) the time each robot is disabled (``start.disable``), inf for the others: from
-        then on it is out of its chain (``testbed.run.robot_loss``)."""
+        """(N,) the time each robot is disabled (``start.disable``, or lost on the bus:
+        ``Disabled``), inf for the others: from then on it is out of its chain
+        (``testbed.run.robot_loss``)."""
         at = np.full(len(self.initial_poses), np.inf)
-        for robot, t in getattr(self.scenario.start, "disable", None) or ():
-            at[robot] = t
+        for team, strategy in zip(self.teams, self.strategies, strict=True):
+            for robot, t in (strategy.at if isinstance(strategy, Disabled) else {}).items():
+                at[team.start + robot] = t
         return at
 
     @property

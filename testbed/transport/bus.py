@@ -1,0 +1,396 @@
+"""The world's side of the bus: each period's ``TeamInput`` out to every robot's node, its
+``RobotCommand`` back, on DDS (docs/hardware.md).
+
+Two clocks. ``lockstep``: the world publishes the period on ``/clock`` and to every node and
+waits for every live node's command before it steps (PX4's software in the loop), so the run
+is the in-process run bit for bit. ``realtime``: the wall clock drives; the world publishes each
+period on its wall-clock schedule and takes the commands that arrive within the period; a
+command that does not is a ``deadline_missed`` fault and the robot holds its last command. Each
+command's latency (the period published to its command received, on the world's clock) and
+each period's jitter (published late against the schedule) are recorded.
+
+A node that exits, or sends no command for ``node_timeout`` wall seconds, is a robot lost
+(fault ``node_lost``): from the next period on its team is told so, the chain re-forms without
+it (``testbed.run.robot_loss``: the world's team becomes ``Disabled`` from that time, which is
+also how the run is scored) and the robot drifts, as a robot of ``start.disable`` does. Its row
+of the team's commands comes, until then, from a teammate's copy, which computes the same.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from cyclonedds.core import ReadCondition, SampleState, WaitSet
+from cyclonedds.util import duration
+
+from robots.team import Mode
+from testbed.errors import UsageError
+from testbed.run.robot_loss import Disabled
+from testbed.run.runner import Decision, Sensing
+from testbed.run.world import World
+from testbed.sim.base import Fault
+from testbed.transport.dds import HISTORY, participant, reader, writer
+from testbed.transport.messages import (
+    FRAME,
+    Clock,
+    Header,
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    RobotCommand,
+    TeamInput,
+    Time,
+    Vector3,
+    Vector3Stamped,
+    robot_topic,
+    ros_time,
+    team_topic,
+    topic,
+)
+from testbed.transport.settings import Ros2Settings
+
+__all__ = ["Bus"]
+
+POLL = 0.02
+"""Wall seconds between looks at the node processes while waiting for commands."""
+STOP_GRACE = 3.0
+"""Wall seconds a node has to exit after the run's end before it is terminated."""
+
+
+def _die_with_parent() -> None:
+    """In a node process started by the world: SIGTERM when the world dies (Linux prctl)."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+@dataclass
+class _Node:
+    """One robot's node as the world sees it: its topics, and its process if the world
+    started it."""
+
+    robot: int
+    team: int
+    row: int
+    commands: object
+    pose: object
+    flow: object
+    process: subprocess.Popen | None = None
+    log: Path | None = None
+    alive: bool = True
+    held: RobotCommand | None = None
+    """The last command received (real time: what the robot does after a missed deadline)."""
+
+
+@dataclass
+class TransportStats:
+    """The per-period series of the bus: ``command_latency`` (T, N) wall seconds from the period
+    published to each command received (NaN: none arrived in time), ``period_jitter`` (T,) how
+    late each period was published against its schedule (real time; 0 in lockstep)."""
+
+    latency: list[np.ndarray] = field(default_factory=list)
+    jitter: list[float] = field(default_factory=list)
+    deadline_misses: int = 0
+
+
+class Bus:
+    """The world ``world``'s half of the bus (module docstring); ``decide`` is its turn of the
+    onboard software, as ``testbed.run.runner.decide``. Use as a context manager: entering
+    starts the nodes it launches and waits for all it expects; leaving stops them all."""
+
+    def __init__(self, world: World, settings: Ros2Settings) -> None:
+        if any(radio is not None for radio in world.radios):
+            raise UsageError("the ros2 transport runs teams with the perfect radio only (the "
+                             "default [radio]); a lossy radio runs in process", key="transport")
+        self.world, self.settings = world, settings
+        self.k = 0
+        self.stats = TransportStats()
+        self._pending_losses: list[tuple[int, str]] = []
+        self._tmp: tempfile.TemporaryDirectory | None = None
+        self._dp = participant(settings.domain)
+        self._clock = writer(self._dp, topic("clock"), Clock)
+        self._waitset = WaitSet(self._dp)
+        self._inputs = [writer(self._dp, team_topic(team), TeamInput)
+                        for team in range(len(world.teams))]
+        self.nodes: list[_Node] = []
+        for team, part in enumerate(world.teams):
+            for row in range(part.stop - part.start):
+                i = part.start + row
+                node = _Node(i, team, row,
+                             reader(self._dp, robot_topic(i, "command"), RobotCommand),
+                             writer(self._dp, robot_topic(i, "pose"), PoseStamped),
+                             writer(self._dp, robot_topic(i, "flow"), Vector3Stamped))
+                self._waitset.attach(ReadCondition(node.commands, SampleState.Any))
+                self.nodes.append(node)
+        self._schedule = math.nan
+
+    # -- the nodes' lives -------------------------------------------------------------------
+
+    def __enter__(self) -> Bus:
+        try:
+            if self.settings.launch is not None:
+                self._launch()
+            self._wait_for_nodes()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _launch(self) -> None:
+        self._tmp = tempfile.TemporaryDirectory(prefix="lcs-nodes-")
+        env = {**os.environ, "ROS_DOMAIN_ID": str(self.settings.domain)}
+        for node in self.nodes:
+            node.log = Path(self._tmp.name) / f"robot_{node.robot}.log"
+            with open(node.log, "wb") as log:
+                node.process = subprocess.Popen(
+                    [sys.executable, "-m", "testbed", "node", str(node.robot),
+                     *self.settings.launch, "--domain", str(self.settings.domain)],
+                    stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                    start_new_session=True, preexec_fn=_die_with_parent)
+
+    def _wait_for_nodes(self) -> None:
+        """Until every node reads its inputs and writes its commands; UsageError when one of
+        the world's own exits first or ``startup_timeout`` passes."""
+        deadline = time.monotonic() + self.settings.startup_timeout
+        while True:
+            missing = [n.robot for n in self.nodes if not n.commands.get_matched_publications()
+                       or len(self._inputs[n.team].get_matched_subscriptions())
+                       < n.row + 1]
+            if not missing:
+                return
+            for node in self.nodes:
+                if node.process is not None and node.process.poll() is not None:
+                    raise UsageError(f"robot {node.robot}'s node exited before the run "
+                                     f"started: {self._last_words(node)}")
+            if time.monotonic() > deadline:
+                raise UsageError(f"no node answered for robot(s) {missing} within "
+                                 f"{self.settings.startup_timeout:g} s; start each with "
+                                 "`testbed node ROBOT_ID SCENARIO` (same --set, --seed, "
+                                 f"--domain {self.settings.domain})")
+            time.sleep(POLL)
+
+    @staticmethod
+    def _last_words(node: _Node) -> str:
+        code = node.process.poll() if node.process is not None else None
+        lines = node.log.read_text(errors="replace").strip().splitlines() if node.log else []
+        said = f": {lines[-1]}" if lines else ""
+        return f"exit code {code}{said}"
+
+    def close(self) -> None:
+        """Tell every node the run has ended, then stop the processes the world started: they
+        exit, or are terminated and at last killed; closing twice is harmless."""
+        for inputs in self._inputs:
+            inputs.write(TeamInput(stop=True))
+        started = [n.process for n in self.nodes if n.process is not None]
+        deadline = time.monotonic() + STOP_GRACE
+        for process in started:
+            try:
+                process.wait(max(deadline - time.monotonic(), 0.01))
+            except subprocess.TimeoutExpired:
+                process.terminate()
+        for process in started:
+            try:
+                process.wait(STOP_GRACE)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        for node in self.nodes:
+            node.process = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    # -- one period -------------------------------------------------------------------------
+
+    def decide(self, world: World, sensing: Sensing) -> Decision:
+        """The commands of the period ``sensing`` opens, from the nodes over the bus."""
+        t, k = sensing.t, self.k
+        self._take_losses(t)
+        published = self._publish(sensing)
+        got = self._collect(k, published)
+        self.k += 1
+        return self._decision(t, got)
+
+    def _take_losses(self, t: float) -> None:
+        """The robots found lost in the last period are lost from ``t`` on (module docstring)."""
+        world = self.world
+        for robot, _ in self._pending_losses:
+            node = self.nodes[robot]
+            team = world.strategies[node.team]
+            if not isinstance(team, Disabled):
+                team = world.strategies[node.team] = Disabled(team, {})
+            team.at.setdefault(node.row, t)
+        self._pending_losses.clear()
+
+    def _lost(self, team: int, t: float) -> list[int]:
+        strategy = self.world.strategies[team]
+        if not isinstance(strategy, Disabled):
+            return []
+        return [row for row, at in strategy.losses() if t >= at]
+
+    def _publish(self, sensing: Sensing) -> float:
+        """Publish the period (``/clock``, every robot's pose, flow and team input); the wall
+        time it went out."""
+        t, k, reading = sensing.t, self.k, sensing.reading
+        if self.settings.clock == "realtime":
+            if k == 0:
+                self._schedule = time.monotonic()
+            due = self._schedule + k * self.world.scenario.control_period
+            pause = due - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            self.stats.jitter.append(max(time.monotonic() - due, 0.0))
+        else:
+            self.stats.jitter.append(0.0)
+        stamp = ros_time(t)
+        self._clock.write(Clock(stamp))
+        teams = self.world.teams
+        inputs = []
+        for team, part in enumerate(teams):
+            xy, uv = reading.pose[part, :2], sensing.flow[part]
+            inputs.append(TeamInput(Header(stamp, FRAME), k, t,
+                                    list(range(part.stop - part.start)),
+                                    reading.stamp[part].tolist(), xy[:, 0].tolist(),
+                                    xy[:, 1].tolist(), uv[:, 0].tolist(), uv[:, 1].tolist(),
+                                    self._lost(team, t)))
+        self._publish_standard(sensing, stamp)
+        published = time.monotonic()
+        for writer_, msg in zip(self._inputs, inputs, strict=True):
+            writer_.write(msg)
+        return published
+
+    def _publish_standard(self, sensing: Sensing, stamp: Time) -> None:
+        """Every robot's pose (``PoseStamped``, stamped when the fix was taken) and flow sample
+        (``Vector3Stamped``), each only while someone listens (a ROS 2 tool, a recorder): the
+        nodes read their team input, and a write nobody reads is time lost in lockstep."""
+        reading = sensing.reading
+        for node in self.nodes:
+            i = node.robot
+            if node.pose.get_matched_subscriptions():
+                yaw = float(reading.pose[i, 2])
+                node.pose.write(PoseStamped(
+                    Header(ros_time(float(reading.stamp[i])), FRAME),
+                    Pose(Point(float(reading.pose[i, 0]), float(reading.pose[i, 1]), 0.0),
+                         Quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))))
+            if node.flow.get_matched_subscriptions():
+                node.flow.write(Vector3Stamped(Header(stamp, FRAME),
+                                               Vector3(float(sensing.flow[i, 0]),
+                                                       float(sensing.flow[i, 1]), 0.0)))
+
+    def _collect(self, k: int, published: float) -> dict[int, RobotCommand]:
+        """Every live node's command for period ``k``: lockstep waits up to ``node_timeout``
+        for each, real time until the period ends."""
+        realtime = self.settings.clock == "realtime"
+        period = self.world.scenario.control_period
+        deadline = (self._schedule + (k + 1) * period) if realtime else \
+            published + self.settings.node_timeout
+        got: dict[int, RobotCommand] = {}
+        latency = np.full(len(self.nodes), np.nan)
+        waiting = {n.robot for n in self.nodes if n.alive}
+        while waiting:
+            for robot in sorted(waiting):
+                for msg in self.nodes[robot].commands.take(N=HISTORY):
+                    if msg.period == k:
+                        got[robot] = msg
+                        latency[robot] = time.monotonic() - published
+                        waiting.discard(robot)
+            for robot in sorted(waiting):
+                node = self.nodes[robot]
+                if node.process is not None and node.process.poll() is not None:
+                    self._lose(node, f"its node exited ({self._last_words(node)})")
+                    waiting.discard(robot)
+            remaining = deadline - time.monotonic()
+            if not waiting:
+                break
+            if remaining <= 0:
+                for robot in sorted(waiting):
+                    self._missed(self.nodes[robot], realtime)
+                break
+            self._waitset.wait(duration(seconds=min(remaining, POLL)))
+        self.stats.latency.append(latency)
+        for robot, msg in got.items():
+            self.nodes[robot].held = msg
+        return got
+
+    def _lose(self, node: _Node, why: str) -> None:
+        node.alive = False
+        self._pending_losses.append((node.robot, why))
+        self.world.simulator.faults.append(Fault(self.world.simulator.t, node.robot,
+                                                 "node_lost", why))
+
+    def _missed(self, node: _Node, realtime: bool) -> None:
+        """No command from ``node`` by the deadline: lost in lockstep; in real time a
+        ``deadline_missed`` fault, and lost once it has been silent for ``node_timeout``."""
+        sim = self.world.simulator
+        if not realtime:
+            self._lose(node, f"no command within {self.settings.node_timeout:g} s")
+            return
+        self.stats.deadline_misses += 1
+        sim.faults.append(Fault(sim.t, node.robot, "deadline_missed",
+                                f"no command within the {self.world.scenario.control_period:g}"
+                                " s period"))
+        silent = (self.k - (node.held.period if node.held is not None else -1)) * \
+            self.world.scenario.control_period
+        if silent >= self.settings.node_timeout:
+            self._lose(node, f"no command for {silent:g} s")
+
+    def _decision(self, t: float, got: dict[int, RobotCommand]) -> Decision:
+        n = len(self.nodes)
+        speed, heading = np.zeros(n), np.zeros(n)
+        mode, saturated = np.full(n, int(Mode.HOLD), dtype=np.int8), np.zeros(n, dtype=bool)
+        world = self.world
+        estimate = np.full((len(world.strategies), 2), np.nan)
+        for team, part in enumerate(world.teams):
+            heard = [got[i] for i in range(part.start, part.stop) if i in got]
+            for row, i in enumerate(range(part.start, part.stop)):
+                own = got.get(i) or (self.nodes[i].held if self.settings.clock == "realtime"
+                                     else None)
+                if own is not None:
+                    speed[i], heading[i] = own.speed, own.heading
+                    mode[i], saturated[i] = own.mode, own.saturated
+                elif heard:  # a teammate's copy computed this robot's row as well
+                    speed[i], heading[i] = heard[0].team_speed[row], heard[0].team_heading[row]
+                    mode[i], saturated[i] = heard[0].team_mode[row], heard[0].team_saturated[row]
+            source = got.get(part.start + world.strategies[team].estimator) or \
+                (heard[0] if heard else None)
+            if source is not None:
+                estimate[team] = source.estimate.x, source.estimate.y
+            for row in self._lost(team, t):
+                i = part.start + row
+                speed[i], mode[i], saturated[i] = 0.0, Mode.HOLD, False
+        return speed, heading, mode, saturated, estimate
+
+    def annotate(self, series: dict, summary: dict) -> None:
+        """``command_latency`` (T, N) and ``period_jitter`` (T,) into ``series`` (``run.npz``);
+        into ``summary`` the ``transport``: its clock, the latency's and jitter's percentiles
+        (wall seconds), the deadlines missed and the nodes lost."""
+        latency = np.array(self.stats.latency).reshape(-1, len(self.nodes))
+        jitter = np.array(self.stats.jitter)
+        series["command_latency"], series["period_jitter"] = latency, jitter
+        seen = latency[np.isfinite(latency)]
+
+        def pct(values: np.ndarray, q: float) -> float | None:
+            return float(np.percentile(values, q)) if values.size else None
+
+        summary["transport"] = {
+            "name": "ros2", "clock": self.settings.clock, "domain": self.settings.domain,
+            "latency_p50": pct(seen, 50), "latency_p99": pct(seen, 99),
+            "latency_max": pct(seen, 100), "jitter_p99": pct(jitter, 99),
+            "jitter_max": pct(jitter, 100), "deadline_misses": self.stats.deadline_misses,
+            "nodes_lost": [n.robot for n in self.nodes if not n.alive],
+        }

@@ -1,0 +1,152 @@
+"""The message set of one control period, as DDS types with ROS 2 names (docs/hardware.md
+"Topics and types").
+
+ROS 2 maps a message ``pkg/msg/Name`` to the DDS type ``pkg::msg::dds_::Name_`` and a topic
+``/name`` to the DDS topic ``rt/name``; the types below are those, field for field, so that a
+ROS 2 system on the same network reads and writes them (CDR encoding). The standard ones
+(``std_msgs``, ``builtin_interfaces``, ``geometry_msgs``, ``rosgraph_msgs``) are copies of the ROS
+definitions; the team's own, in package ``lcs_testbed_msgs``, carry what no standard message does:
+the team's samples as one robot holds them in one period (docs/radio.md: position, flow and the
+time each was taken) and one robot's command with its copy of the team's commands. Times the
+onboard code computes with travel as float64 seconds (``t``, ``stamp``), so that a run over the
+bus is the in-process run bit for bit; every header carries the same time
+rounded to nanoseconds for ROS tools.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
+
+__all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
+           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "robot_topic",
+           "ros_time", "team_topic", "topic"]
+
+FRAME = "arena"
+"""The ``frame_id`` of every pose: the scenario's world frame (x right, y up, docs/design.md)."""
+
+
+def topic(name: str) -> str:
+    """The DDS topic of the ROS 2 topic ``/name`` (ROS 2's ``rt/`` prefix)."""
+    return "rt/" + name.lstrip("/")
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+def ros_time(seconds: float) -> Time:
+    """``seconds`` (simulated or wall) as a ROS time, rounded to the nanosecond; a time that is
+    not finite (a sample never taken) is time zero."""
+    if not math.isfinite(seconds):
+        return Time()
+    ns = round(seconds * 1e9)
+    return Time(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time = field(default_factory=Time)
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+    w: float64 = 1.0
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class Vector3Stamped(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3Stamped_"):
+    header: Header = field(default_factory=Header)
+    vector: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class TeamInput(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::TeamInput_"):
+    """What one robot knows at the start of control period ``period`` (time ``t``): the team's
+    messages, each teammate's latest sample as the radio delivered it, its own included (always
+    fresh): the robot (team index), the time its position was taken (``stamp``), its localized
+    position (``x``, ``y``) and the flow it measured there (``u``, ``v``), one array per field
+    (docs/radio.md); and the teammates lost so far, in the order they were lost. ``stop``: the
+    run has ended."""
+
+    header: Header = field(default_factory=Header)
+    period: uint32 = 0
+    t: float64 = 0.0
+    robot: sequence[uint16] = field(default_factory=list)
+    stamp: sequence[float64] = field(default_factory=list)
+    x: sequence[float64] = field(default_factory=list)
+    y: sequence[float64] = field(default_factory=list)
+    u: sequence[float64] = field(default_factory=list)
+    v: sequence[float64] = field(default_factory=list)
+    lost: sequence[uint16] = field(default_factory=list)
+    stop: bool = False
+
+
+@dataclass
+class RobotCommand(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::RobotCommand_"):
+    """Robot ``robot``'s command for ``period``: through-water speed V and heading theta
+    (eq. kinematics), its mode (``robots.team.Mode``) and whether it was cut to the top speed;
+    and its copy's commands for the whole team and the team's estimate (P7), from which the
+    world takes a lost teammate's row (docs/hardware.md "A node that dies")."""
+
+    header: Header = field(default_factory=Header)
+    period: uint32 = 0
+    robot: uint16 = 0
+    speed: float64 = 0.0
+    heading: float64 = 0.0
+    mode: int8 = 0
+    saturated: bool = False
+    team_speed: sequence[float64] = field(default_factory=list)
+    team_heading: sequence[float64] = field(default_factory=list)
+    team_mode: sequence[int8] = field(default_factory=list)
+    team_saturated: sequence[bool] = field(default_factory=list)
+    estimate: Point = field(default_factory=Point)
+
+
+def robot_topic(robot: int, leaf: str) -> str:
+    """The DDS topic of robot ``robot``'s ``/robot_<robot>/<leaf>`` (docs/hardware.md)."""
+    return topic(f"robot_{robot}/{leaf}")
+
+
+def team_topic(team: int) -> str:
+    """The DDS topic of team ``team``'s ``/team_<team>/team_input``, every robot's of the team
+    (docs/hardware.md)."""
+    return topic(f"team_{team}/team_input")

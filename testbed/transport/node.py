@@ -1,0 +1,95 @@
+"""One robot's onboard node on the bus: ``testbed node ROBOT_ID SCENARIO`` (docs/hardware.md
+"One node per robot").
+
+The node is the wire around ``robots.team.onboard.OnboardRobot``: it subscribes to its team's
+``/team_<k>/team_input`` (``TeamInput``), steps its copy of the team strategy on it and
+publishes ``/robot_<i>/command`` (``RobotCommand``), until the world says the run has ended.
+It knows the world only through those topics; the scenario tells it which team strategy it
+runs (the settings a robot is flashed with). Robot ids count over all teams, team after team.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from cyclonedds.core import ReadCondition, SampleState, WaitSet
+from cyclonedds.util import duration
+
+from robots.team import TeamCommand, TeamObservation
+from robots.team.onboard import OnboardRobot
+from robots.trackers import make_team
+from testbed.errors import UsageError
+from testbed.settings.scenario import Scenario
+from testbed.settings.starts import STARTS
+from testbed.transport.dds import HISTORY, participant, reader, writer
+from testbed.transport.messages import (
+    FRAME,
+    Header,
+    Point,
+    RobotCommand,
+    TeamInput,
+    robot_topic,
+    ros_time,
+    team_topic,
+)
+from testbed.transport.settings import IDLE_TIMEOUT
+
+__all__ = ["onboard_robot", "observation", "command_message", "serve"]
+
+def onboard_robot(scn: Scenario, robot: int) -> OnboardRobot:
+    """Robot ``robot`` (over all teams) of ``scn`` with a fresh copy of its team's strategy;
+    UsageError for a robot the scenario does not have."""
+    strategy = scn.strategy
+    n = strategy.team.robots
+    total = n * STARTS.get(scn.start.kind).teams(scn.start, n)
+    if not 0 <= robot < total:
+        raise UsageError(f"robot {robot} is not one of the scenario's {total} robots "
+                         f"(0 ... {total - 1})", key="ROBOT_ID")
+    return OnboardRobot(make_team(strategy.name, strategy.team, strategy.tracker), robot % n)
+
+
+def observation(msg: TeamInput) -> TeamObservation:
+    """The team's observation in ``msg``, its samples in team order."""
+    order = np.argsort(np.asarray(msg.robot), kind="stable")
+    return TeamObservation(msg.t, np.column_stack([msg.x, msg.y])[order],
+                           np.column_stack([msg.u, msg.v])[order], np.asarray(msg.stamp)[order])
+
+
+def command_message(msg: TeamInput, robot: int, row: int, cmd: TeamCommand,
+                    estimate: np.ndarray) -> RobotCommand:
+    """Robot ``robot``'s command (row ``row`` of its copy's ``cmd``) for the period of ``msg``."""
+    return RobotCommand(
+        Header(ros_time(msg.t), FRAME), msg.period, robot, float(cmd.speed[row]),
+        float(cmd.heading[row]), int(cmd.mode[row]), bool(cmd.saturated[row]),
+        [float(v) for v in cmd.speed], [float(v) for v in cmd.heading],
+        [int(v) for v in cmd.mode], [bool(v) for v in cmd.saturated],
+        Point(float(estimate[0]), float(estimate[1]), 0.0))
+
+
+def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIMEOUT) -> int:
+    """Run robot ``robot``'s node until the world's last period: 0 then, 1 (with a line on
+    stderr) when the world has been silent for ``idle_timeout`` seconds after its first period.
+    Before the first period it waits for the world as long as it takes."""
+    onboard = onboard_robot(scn, robot)
+    dp = participant(domain)
+    inputs = reader(dp, team_topic(robot // onboard.team.size), TeamInput)
+    commands = writer(dp, robot_topic(robot, "command"), RobotCommand)
+    waitset = WaitSet(dp)
+    waitset.attach(ReadCondition(inputs, SampleState.Any))
+    started = False
+    while True:
+        samples = inputs.take(N=HISTORY)
+        if not samples:
+            wait = duration(seconds=idle_timeout) if started else duration(infinite=True)
+            if waitset.wait(wait) == 0:
+                print(f"testbed node: robot {robot}: no period from the world for "
+                      f"{idle_timeout:g} s; stopping", file=sys.stderr, flush=True)
+                return 1
+            continue
+        for msg in samples:
+            if msg.stop:
+                return 0
+            started = True
+            cmd = onboard.step(observation(msg), list(msg.lost))
+            commands.write(command_message(msg, robot, onboard.row, cmd, onboard.team.estimate))

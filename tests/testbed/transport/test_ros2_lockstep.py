@@ -1,0 +1,107 @@
+"""Runs over ROS 2 (DDS, one node process per robot) in lockstep: the in-process run bit for
+bit, a killed node a robot lost as ``start.disable`` loses one, and no process left behind
+(docs/hardware.md)."""
+
+import os
+import signal
+
+import numpy as np
+import psutil
+import pytest
+
+from testbed.run.runner import run_world
+from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario
+from testbed.transport.bus import Bus
+from testbed.transport.settings import Ros2Settings
+
+pytest.importorskip("cyclonedds")
+
+
+def _domain() -> int:
+    """A DDS domain of this test process alone, so that parallel runs on the machine never
+    hear each other."""
+    return 100 + os.getpid() % 120
+
+
+@pytest.fixture(autouse=True)
+def _no_process_left():
+    """Every test starts and stops its own node processes: none is left when it ends."""
+    yield
+    children = psutil.Process().children(recursive=True)
+    assert not [p for p in children if p.is_running() and p.status() != psutil.STATUS_ZOMBIE], \
+        children
+
+
+def _in_process(name, overrides):
+    with build_world(load_scenario(name, overrides)) as world:
+        return run_world(world)
+
+
+def _over_bus(name, overrides, after_period=None, **settings):
+    """The run over the bus; ``after_period(bus, k)`` is called after period k's decision."""
+    scn = load_scenario(name, overrides)
+    launch = (name, *(f"--set={o}" for o in overrides))
+    with build_world(scn) as world:
+        with Bus(world, Ros2Settings(domain=_domain(), launch=launch, **settings)) as bus:
+            def decide(world, sensing):
+                decision = bus.decide(world, sensing)
+                if after_period is not None:
+                    after_period(bus, bus.k - 1)
+                return decision
+
+            record = run_world(world, False, decide)
+            series = dict(record.series)
+            summary: dict = {}
+            bus.annotate(series, summary)
+            return record, series, summary, world.disabled_at
+
+
+def _assert_same_arrays(bus, local):
+    assert set(local.series) <= set(bus.series)
+    for key, value in local.series.items():
+        assert np.array_equal(bus.series[key], value, equal_nan=True), key
+    assert [f.as_dict() for f in bus.faults] == [f.as_dict() for f in local.faults]
+    assert bus.status == local.status
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("star", ["duration=4"]),
+    ("arena-star", ["duration=2"]),
+], ids=["kinematic", "pybullet"])
+def test_a_lockstep_run_over_the_bus_is_the_in_process_run_bit_for_bit(name, overrides):
+    local = _in_process(name, overrides)
+    bus, series, summary, _ = _over_bus(name, overrides)
+    _assert_same_arrays(bus, local)
+    latency = series["command_latency"]
+    assert latency.shape == bus.series["command"].shape[:2]
+    assert np.isfinite(latency).all() and (latency > 0).all()
+    assert summary["transport"]["clock"] == "lockstep"
+    assert summary["transport"]["nodes_lost"] == []
+
+
+def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one():
+    """Robot 0's node is killed with SIGKILL at period 10: the world records ``node_lost``, its
+    team re-forms from the next period on, and the run is, array for array, the in-process run
+    that disables robot 0 at that time."""
+    overrides = ["duration=3", "strategy.robots=5"]
+
+    def kill(bus, k):
+        if k == 10:
+            os.kill(bus.nodes[0].process.pid, signal.SIGKILL)
+
+    bus, series, summary, disabled_at = _over_bus("star", overrides, kill)
+    lost = [f for f in bus.faults if f.kind == "node_lost"]
+    assert [f.robot for f in lost] == [0]
+    assert "exited" in lost[0].detail
+    assert summary["transport"]["nodes_lost"] == [0]
+    t_lost = float(disabled_at[0])
+    assert np.isfinite(t_lost) and np.isinf(disabled_at[1:]).all()
+    assert t_lost == bus.series["t"][np.searchsorted(bus.series["t"], lost[0].t) + 1]
+    local = _in_process("star", [*overrides, f"start.disable=[[0, {t_lost!r}]]"])
+    for key, value in local.series.items():
+        assert np.array_equal(bus.series[key], value, equal_nan=True), key
+    after = bus.series["t"] >= t_lost
+    assert (bus.series["mode"][after, 0] == 3).all() and (bus.series["command"][after, 0, 0]
+                                                           == 0).all()
+    assert np.isnan(series["command_latency"][after, 0]).all()
