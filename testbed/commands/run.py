@@ -85,6 +85,7 @@ def _transport(args):
     TRANSPORTS.get(args.transport)
     if args.transport == "inprocess":
         given = [f"--{k}" for k in ("clock", "domain", "nodes") if getattr(args, k) is not None]
+        given += ["--mcap"] if args.mcap else []
         if given:
             raise UsageError(f"{', '.join(given)} need --transport ros2")
         return InProcessSettings()
@@ -94,7 +95,8 @@ def _transport(args):
     launch = None if args.nodes == "external" else (
         args.scenario, *(f"--set={s}" for s in args.set or []),
         *(() if args.seed is None else (f"--seed={args.seed}",)))
-    return Ros2Settings(domain=domain, clock=args.clock or "lockstep", launch=launch)
+    return Ros2Settings(domain=domain, clock=args.clock or "lockstep", launch=launch,
+                        record=args.mcap)
 
 
 def _run(args) -> int:
@@ -103,7 +105,7 @@ def _run(args) -> int:
         return _run_seeds(args)
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
-        if args.transport == "inprocess" and not args.mcap:
+        if args.transport == "inprocess":
             summary = execute(scn, out, progress=not args.quiet, force=args.force,
                               video=args.video)
         else:

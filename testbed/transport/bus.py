@@ -44,15 +44,13 @@ from testbed.transport.messages import (
     FRAME,
     Clock,
     Header,
-    Point,
-    Pose,
     PoseStamped,
-    Quaternion,
     RobotCommand,
     TeamInput,
     Time,
     Vector3,
     Vector3Stamped,
+    pose_of,
     robot_topic,
     ros_time,
     team_topic,
@@ -135,6 +133,9 @@ class Bus:
                 self._waitset.attach(ReadCondition(node.commands, SampleState.Any))
                 self.nodes.append(node)
         self._schedule = math.nan
+        self._t = math.nan
+        self.log: list[tuple[float, str, str, object]] | None = [] if settings.record else None
+        """With ``record``: every message of the run, (time, ROS topic, ROS type, message)."""
 
     # -- the nodes' lives -------------------------------------------------------------------
 
@@ -220,6 +221,7 @@ class Bus:
     def decide(self, world: World, sensing: Sensing) -> Decision:
         """The commands of the period ``sensing`` opens, from the nodes over the bus."""
         t, k = sensing.t, self.k
+        self._t = t
         self._take_losses(t)
         published = self._publish(sensing)
         got = self._collect(k, published)
@@ -259,6 +261,7 @@ class Bus:
             self.stats.jitter.append(0.0)
         stamp = ros_time(t)
         self._clock.write(Clock(stamp))
+        self._logged(t, "/clock", "rosgraph_msgs/msg/Clock", Clock(stamp))
         teams = self.world.teams
         inputs = []
         for team, part in enumerate(teams):
@@ -270,27 +273,34 @@ class Bus:
                                     self._lost(team, t)))
         self._publish_standard(sensing, stamp)
         published = time.monotonic()
-        for writer_, msg in zip(self._inputs, inputs, strict=True):
+        for team, (writer_, msg) in enumerate(zip(self._inputs, inputs, strict=True)):
             writer_.write(msg)
+            self._logged(t, f"/team_{team}/team_input", "lcs_testbed_msgs/msg/TeamInput", msg)
         return published
+
+    def _logged(self, t: float, name: str, kind: str, msg: object) -> None:
+        if self.log is not None:
+            self.log.append((t, name, kind, msg))
 
     def _publish_standard(self, sensing: Sensing, stamp: Time) -> None:
         """Every robot's pose (``PoseStamped``, stamped when the fix was taken) and flow sample
         (``Vector3Stamped``), each only while someone listens (a ROS 2 tool, a recorder): the
         nodes read their team input, and a write nobody reads is time lost in lockstep."""
-        reading = sensing.reading
+        reading, recording = sensing.reading, self.log is not None
         for node in self.nodes:
             i = node.robot
-            if node.pose.get_matched_subscriptions():
-                yaw = float(reading.pose[i, 2])
-                node.pose.write(PoseStamped(
-                    Header(ros_time(float(reading.stamp[i])), FRAME),
-                    Pose(Point(float(reading.pose[i, 0]), float(reading.pose[i, 1]), 0.0),
-                         Quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))))
-            if node.flow.get_matched_subscriptions():
-                node.flow.write(Vector3Stamped(Header(stamp, FRAME),
-                                               Vector3(float(sensing.flow[i, 0]),
-                                                       float(sensing.flow[i, 1]), 0.0)))
+            if recording or node.pose.get_matched_subscriptions():
+                pose = PoseStamped(Header(ros_time(float(reading.stamp[i])), FRAME),
+                                   pose_of(reading.pose[i]))
+                node.pose.write(pose)
+                self._logged(sensing.t, f"/robot_{i}/pose", "geometry_msgs/msg/PoseStamped",
+                             pose)
+            if recording or node.flow.get_matched_subscriptions():
+                flow = Vector3Stamped(Header(stamp, FRAME), Vector3(float(sensing.flow[i, 0]),
+                                                                    float(sensing.flow[i, 1])))
+                node.flow.write(flow)
+                self._logged(sensing.t, f"/robot_{i}/flow", "geometry_msgs/msg/Vector3Stamped",
+                             flow)
 
     def _collect(self, k: int, published: float) -> dict[int, RobotCommand]:
         """Every live node's command for period ``k``: lockstep waits up to ``node_timeout``
@@ -307,6 +317,8 @@ class Bus:
                 for msg in self.nodes[robot].commands.take(N=HISTORY):
                     if msg.period == k:
                         got[robot] = msg
+                        self._logged(self._t, f"/robot_{robot}/command",
+                                     "lcs_testbed_msgs/msg/RobotCommand", msg)
                         latency[robot] = time.monotonic() - published
                         waiting.discard(robot)
             for robot in sorted(waiting):

@@ -20,8 +20,8 @@ __all__ = ["execute_over"]
 def execute_over(scn: Scenario, out: Path, transport: str, settings, *, progress: bool = False,
                  force: bool = False, figures: bool = True, mcap: bool = False) -> dict:
     """Run ``scn`` over ``transport`` (its ``settings``) and write ``out`` atomically; returns
-    the summary. Nothing is left in place when the run stops halfway (Ctrl-C, a node that will
-    not start)."""
+    the summary. ``mcap`` (a transport that keeps its messages, ``log``) adds ``run.mcap``.
+    Nothing is left in place when the run stops halfway (Ctrl-C, a node that will not start)."""
     spec = TRANSPORTS.get(transport)
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
         with spec.build(world, settings) as link:
@@ -32,5 +32,5 @@ def execute_over(scn: Scenario, out: Path, transport: str, settings, *, progress
         if mcap:
             from testbed.transport.bag import write_bag  # mcap only when asked for
 
-            write_bag(tmp / "run.mcap", world, record.series)
+            write_bag(tmp / "run.mcap", world, record, link.log)
     return summary

@@ -20,8 +20,8 @@ from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
 
 __all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
-           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "robot_topic",
-           "ros_time", "team_topic", "topic"]
+           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "pose_of",
+           "robot_topic", "ros_time", "team_topic", "topic"]
 
 FRAME = "arena"
 """The ``frame_id`` of every pose: the scenario's world frame (x right, y up, docs/design.md)."""
@@ -150,3 +150,10 @@ def team_topic(team: int) -> str:
     """The DDS topic of team ``team``'s ``/team_<team>/team_input``, every robot's of the team
     (docs/hardware.md)."""
     return topic(f"team_{team}/team_input")
+
+
+def pose_of(pose) -> Pose:
+    """The ``Pose`` of an (x, y, theta) pose in the plane: theta about +z."""
+    yaw = float(pose[2])
+    return Pose(Point(float(pose[0]), float(pose[1]), 0.0),
+                Quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))

@@ -27,10 +27,12 @@ class Ros2Settings:
     seconds without a command after which a node is a robot lost; startup_timeout: wall seconds
     the world waits for every node it expects; launch: the arguments after ``testbed node
     ROBOT_ID`` with which the world starts each node itself (the scenario, its --set and
-    --seed), or None when the nodes are started by hand."""
+    --seed), or None when the nodes are started by hand; record: keep every message of the run
+    for its bag (``testbed.transport.bag``)."""
 
     domain: int = 0
     clock: Clock = "lockstep"
     node_timeout: float = 5.0
     startup_timeout: float = 60.0
     launch: tuple[str, ...] | None = None
+    record: bool = False

@@ -46,7 +46,19 @@ def test_ros2_options_need_the_ros2_transport(tmp_path, capsys):
                      tmp_path / "r"], capsys)
     assert code == 2
     one_line(err, "0 ... 232")
+    code, err = cli(["run", "star", "--mcap", "--out", tmp_path / "r"], capsys)
+    assert code == 2
+    one_line(err, "--mcap", "--transport ros2")
     assert not (tmp_path / "r").exists()
+
+
+def test_score_refuses_a_file_that_is_not_a_bag(tmp_path, capsys):
+    (tmp_path / "notes.mcap").write_text("not a bag\n")
+    code, err = cli(["score", tmp_path / "notes.mcap", "--scenario", "star", "--out",
+                     tmp_path / "scored"], capsys)
+    assert code == 2
+    one_line(err, "notes.mcap", "not a readable MCAP bag")
+    assert tree(tmp_path) == {"notes.mcap"}
 
 
 def test_a_run_over_ros2_writes_the_usual_run_directory(tmp_path, capsys):

@@ -9,13 +9,28 @@ import numpy as np
 import psutil
 import pytest
 
+from testbed.run.rundir import summarize
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
+from testbed.transport.bag import score_bag, write_bag
 from testbed.transport.bus import Bus
 from testbed.transport.settings import Ros2Settings
 
 pytest.importorskip("cyclonedds")
+
+ROS2_TYPES = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/robot_0/pose": "geometry_msgs/msg/PoseStamped",
+    "/robot_0/truth": "geometry_msgs/msg/PoseStamped",
+    "/robot_0/flow": "geometry_msgs/msg/Vector3Stamped",
+    "/robot_0/command": "lcs_testbed_msgs/msg/RobotCommand",
+    "/team_0/team_input": "lcs_testbed_msgs/msg/TeamInput",
+    "/team_0/estimate": "visualization_msgs/msg/Marker",
+    "/truth/boundary": "visualization_msgs/msg/Marker",
+    "/faults": "lcs_testbed_msgs/msg/Fault",
+}
+"""The bag's topics and their ROS 2 types (docs/hardware.md "The bag")."""
 
 
 def _domain() -> int:
@@ -38,12 +53,14 @@ def _in_process(name, overrides):
         return run_world(world)
 
 
-def _over_bus(name, overrides, after_period=None, **settings):
-    """The run over the bus; ``after_period(bus, k)`` is called after period k's decision."""
+def _over_bus(name, overrides, after_period=None, bag=None, **settings):
+    """The run over the bus; ``after_period(bus, k)`` is called after period k's decision; with
+    ``bag`` the run's summary is ``summarize``'s and its messages are written there."""
     scn = load_scenario(name, overrides)
     launch = (name, *(f"--set={o}" for o in overrides))
     with build_world(scn) as world:
-        with Bus(world, Ros2Settings(domain=_domain(), launch=launch, **settings)) as bus:
+        with Bus(world, Ros2Settings(domain=_domain(), launch=launch, record=bag is not None,
+                                     **settings)) as bus:
             def decide(world, sensing):
                 decision = bus.decide(world, sensing)
                 if after_period is not None:
@@ -51,10 +68,12 @@ def _over_bus(name, overrides, after_period=None, **settings):
                 return decision
 
             record = run_world(world, False, decide)
-            series = dict(record.series)
-            summary: dict = {}
-            bus.annotate(series, summary)
-            return record, series, summary, world.disabled_at
+        series = dict(record.series)
+        summary = summarize(world, record) if bag is not None else {}
+        bus.annotate(series, summary)
+        if bag is not None:
+            write_bag(bag, world, record, bus.log)
+        return record, series, summary, world.disabled_at
 
 
 def _assert_same_arrays(bus, local):
@@ -105,3 +124,36 @@ def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one():
     assert (bus.series["mode"][after, 0] == 3).all() and (bus.series["command"][after, 0, 0]
                                                            == 0).all()
     assert np.isnan(series["command_latency"][after, 0]).all()
+
+
+def test_the_bag_of_a_run_that_lost_a_node_scores_as_the_run(tmp_path):
+    """run.mcap: ROS 2 schemas (read with the mcap library), one message per period and robot,
+    and ``score_bag`` gives the run's straddle fraction and C error, loss of robot 1 included."""
+    from mcap.reader import make_reader
+
+    overrides = ["duration=3", "strategy.robots=5"]
+    bag = tmp_path / "run.mcap"
+
+    def kill(bus, k):
+        if k == 12:
+            os.kill(bus.nodes[1].process.pid, signal.SIGKILL)
+
+    record, _, summary, _ = _over_bus("star", overrides, kill, bag=bag)
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh)
+        found = reader.get_summary()
+        types = {c.topic: found.schemas[c.schema_id].name for c in found.channels.values()}
+        counts = {found.channels[c].topic: n for c, n in found.statistics.channel_message_counts
+                  .items()}
+        assert all(found.schemas[c.schema_id].encoding == "ros2msg" and
+                   c.message_encoding == "cdr" for c in found.channels.values())
+    assert {topic: types.get(topic) for topic in ROS2_TYPES} == ROS2_TYPES
+    periods = len(record.series["t"])
+    assert counts["/clock"] == counts["/team_0/team_input"] == counts["/robot_0/truth"] \
+        == periods
+    assert counts["/robot_1/command"] < periods == counts["/robot_0/command"]
+    scored = score_bag(bag, load_scenario("star", overrides), tmp_path / "scored")
+    for key in ("straddle_fraction", "c_error_mean", "c_error_p95", "first_straddle_loss_t"):
+        assert scored["metrics"][key] == summary["metrics"][key], key
+    assert [f["kind"] for f in scored["faults"]] == [f["kind"] for f in summary["faults"]]
+    assert (tmp_path / "scored" / "summary.json").exists()
