@@ -4,8 +4,10 @@
 Two clocks. ``lockstep``: the world publishes the period on ``/clock`` and to every node and
 waits for every live node's command before it steps (PX4's software in the loop), so the run
 is the in-process run bit for bit. ``realtime``: the wall clock drives; the world publishes each
-period on its wall-clock schedule and takes the commands that arrive within the period; a
-command that does not is a ``deadline_missed`` fault and the robot holds its last command. Each
+period on its wall-clock schedule and takes the commands that arrive within the period (the
+schedule starts once every node has answered period 0, as in lockstep: the nodes' boot); a
+command that does not is a missed deadline (fault ``deadline_missed`` at the onset of each
+episode, every miss counted) and the robot holds its last command. Each
 command's latency (the period published to its command received, on the world's clock) and
 each period's jitter (published late against the schedule) are recorded.
 
@@ -90,6 +92,8 @@ class _Node:
     alive: bool = True
     held: RobotCommand | None = None
     """The last command received (real time: what the robot does after a missed deadline)."""
+    missing: bool = False
+    """Real time: its last deadline passed without its command (a fault's episode is on)."""
 
 
 @dataclass
@@ -249,9 +253,7 @@ class Bus:
         """Publish the period (``/clock``, every robot's pose, flow and team input); the wall
         time it went out."""
         t, k, reading = sensing.t, self.k, sensing.reading
-        if self.settings.clock == "realtime":
-            if k == 0:
-                self._schedule = time.monotonic()
+        if self.settings.clock == "realtime" and k > 0:
             due = self._schedule + k * self.world.scenario.control_period
             pause = due - time.monotonic()
             if pause > 0:
@@ -305,7 +307,7 @@ class Bus:
     def _collect(self, k: int, published: float) -> dict[int, RobotCommand]:
         """Every live node's command for period ``k``: lockstep waits up to ``node_timeout``
         for each, real time until the period ends."""
-        realtime = self.settings.clock == "realtime"
+        realtime = self.settings.clock == "realtime" and k > 0
         period = self.world.scenario.control_period
         deadline = (self._schedule + (k + 1) * period) if realtime else \
             published + self.settings.node_timeout
@@ -335,8 +337,10 @@ class Bus:
                 break
             self._waitset.wait(duration(seconds=min(remaining, POLL)))
         self.stats.latency.append(latency)
+        if k == 0:  # the wall clock's schedule starts once every node has answered period 0
+            self._schedule = time.monotonic() - period
         for robot, msg in got.items():
-            self.nodes[robot].held = msg
+            self.nodes[robot].held, self.nodes[robot].missing = msg, False
         return got
 
     def _lose(self, node: _Node, why: str) -> None:
@@ -353,9 +357,11 @@ class Bus:
             self._lose(node, f"no command within {self.settings.node_timeout:g} s")
             return
         self.stats.deadline_misses += 1
-        sim.faults.append(Fault(sim.t, node.robot, "deadline_missed",
-                                f"no command within the {self.world.scenario.control_period:g}"
-                                " s period"))
+        if not node.missing:  # one fault per episode, at its onset (docs/design.md "Faults")
+            sim.faults.append(Fault(sim.t, node.robot, "deadline_missed",
+                                    "no command within the "
+                                    f"{self.world.scenario.control_period:g} s period"))
+        node.missing = True
         silent = (self.k - (node.held.period if node.held is not None else -1)) * \
             self.world.scenario.control_period
         if silent >= self.settings.node_timeout:

@@ -157,3 +157,31 @@ def test_the_bag_of_a_run_that_lost_a_node_scores_as_the_run(tmp_path):
         assert scored["metrics"][key] == summary["metrics"][key], key
     assert [f["kind"] for f in scored["faults"]] == [f["kind"] for f in summary["faults"]]
     assert (tmp_path / "scored" / "summary.json").exists()
+
+
+def test_the_realtime_clock_records_latency_jitter_and_a_missed_deadline():
+    """The wall clock drives: robot 2's node is frozen (SIGSTOP) from period 5 to period 12, so
+    its deadlines pass: one ``deadline_missed`` fault at the onset, every miss counted, its
+    latency NaN there, and it is not lost (frozen for less than ``node_timeout``)."""
+    import time
+
+    def freeze(bus, k):
+        if k == 5:
+            os.kill(bus.nodes[2].process.pid, signal.SIGSTOP)
+        if k == 12:
+            os.kill(bus.nodes[2].process.pid, signal.SIGCONT)
+
+    started = time.monotonic()
+    record, series, summary, _ = _over_bus("star", ["duration=3"], freeze, clock="realtime")
+    assert time.monotonic() - started >= 3.0
+    missed = [f for f in record.faults if f.kind == "deadline_missed"]
+    assert [f.robot for f in missed] == [2]
+    assert missed[0].t == pytest.approx(0.6)
+    transport = summary["transport"]
+    assert transport["clock"] == "realtime" and transport["nodes_lost"] == []
+    assert transport["deadline_misses"] >= 6
+    latency = series["command_latency"]
+    assert np.isnan(latency[6:12, 2]).all()
+    assert np.isfinite(latency[:, :2]).all() and np.isfinite(latency[-5:, 2]).all()
+    assert (latency[np.isfinite(latency)] < 0.1).all()
+    assert series["period_jitter"].shape == (30,) and (series["period_jitter"] >= 0).all()
