@@ -3,41 +3,21 @@ scored against its scenario's truth); docs/hardware.md."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from testbed.commands import FORCE_HELP, out_path
-from testbed.errors import UsageError
 from testbed.settings.scenario import load_scenario
 from testbed.transport.settings import IDLE_TIMEOUT
 
 DOMAIN_HELP = "the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)"
 
 
-def default_domain() -> int:
-    """$ROS_DOMAIN_ID, else 0; a value that is not a domain is a UsageError."""
-    text = os.environ.get("ROS_DOMAIN_ID", "0")
-    return domain_id(text)
-
-
-def domain_id(text: str) -> int:
-    """The ``type`` of every ``--domain``: a DDS domain id, 0 ... 232 (ROS 2's range)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 232:
-        raise UsageError(f"the DDS domain must be an integer 0 ... 232, got {text!r}",
-                         key="--domain / ROS_DOMAIN_ID")
-    return value
-
-
 def _node(args) -> int:
     from testbed.transport.node import serve  # cyclonedds only for this command
+    from testbed.transport.transports import domain_id
 
     scn = load_scenario(args.scenario, args.set or [], args.seed)
-    domain = default_domain() if args.domain is None else domain_id(args.domain)
-    return serve(scn, args.robot, domain, args.idle_timeout)
+    return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout)
 
 
 def _score(args) -> int:

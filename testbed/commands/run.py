@@ -8,6 +8,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from testbed.commands import FORCE_HELP, add_format_option, out_path
+from testbed.commands.ros2 import DOMAIN_HELP
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.run.recorder import unique_directory
@@ -75,44 +76,40 @@ def _run_seeds(args) -> int:
     return 0
 
 
+TRANSPORT_OPTIONS = ("clock", "domain", "nodes", "mcap")
+"""The ``testbed run`` options that only some transports take (``TransportSpec.options``)."""
+
+
 def _transport(args):
-    """The ``--transport`` settings of a run; UsageError for an option its transport does not
-    take (``testbed.transport``)."""
-    from testbed.commands.ros2 import default_domain, domain_id
-    from testbed.transport.settings import InProcessSettings, Ros2Settings
+    """The ``--transport`` spec of a run and its settings; UsageError for an option its
+    transport does not take (``testbed.transport.transports``)."""
     from testbed.transport.transports import TRANSPORTS
 
-    TRANSPORTS.get(args.transport)
-    if args.transport == "inprocess":
-        given = [f"--{k}" for k in ("clock", "domain", "nodes") if getattr(args, k) is not None]
-        given += ["--mcap"] if args.mcap else []
-        if given:
-            raise UsageError(f"{', '.join(given)} need --transport ros2")
-        return InProcessSettings()
-    if args.seeds is not None or args.video:
-        raise UsageError("--transport ros2 runs one seed: it takes neither --seeds nor --video")
-    domain = default_domain() if args.domain is None else domain_id(args.domain)
-    launch = None if args.nodes == "external" else (
-        args.scenario, *(f"--set={s}" for s in args.set or []),
-        *(() if args.seed is None else (f"--seed={args.seed}",)))
-    return Ros2Settings(domain=domain, clock=args.clock or "lockstep", launch=launch,
-                        record=args.mcap)
+    spec = TRANSPORTS.get(args.transport)
+    given = {o: getattr(args, o) for o in TRANSPORT_OPTIONS if getattr(args, o) not in
+             (None, False)}
+    refused = [o for o in given if o not in spec.options]
+    if refused:
+        takers = " or ".join(s.name for s in TRANSPORTS.specs() if refused[0] in s.options)
+        raise UsageError(f"{', '.join('--' + o for o in refused)} need --transport {takers}")
+    if (args.seeds is not None and not spec.seeds) or (args.video and not spec.video):
+        raise UsageError(f"--transport {spec.name} runs one seed: it takes "
+                         f"{'neither --seeds nor --video' if not spec.video else 'no --seeds'}")
+    launch = (args.scenario, *(f"--set={s}" for s in args.set or []),
+              *(() if args.seed is None else (f"--seed={args.seed}",)))
+    return spec, spec.configure(launch, **given)
 
 
 def _run(args) -> int:
-    settings = _transport(args)
+    spec, settings = _transport(args)
     if args.seeds is not None:
         return _run_seeds(args)
+    from testbed.transport.execute import execute_over
+
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
-        if args.transport == "inprocess":
-            summary = execute(scn, out, progress=not args.quiet, force=args.force,
-                              video=args.video)
-        else:
-            from testbed.transport.execute import execute_over
-
-            summary = execute_over(scn, out, args.transport, settings,
-                                   progress=not args.quiet, force=args.force, mcap=args.mcap)
+        summary = execute_over(scn, out, spec.name, settings, progress=not args.quiet,
+                               force=args.force, video=args.video, mcap=args.mcap)
     _report(out, summary)
     if "transport" in summary:
         _report_transport(summary["transport"])
@@ -179,8 +176,7 @@ def register(sub) -> None:
     p.add_argument("--clock", choices=("lockstep", "realtime"),
                    help="ros2: the world waits for every node each period (lockstep, default) "
                         "or the wall clock drives (realtime)")
-    p.add_argument("--domain", metavar="ID",
-                   help="ros2: the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    p.add_argument("--domain", metavar="ID", help=f"ros2: {DOMAIN_HELP}")
     p.add_argument("--nodes", choices=("spawn", "external"),
                    help="ros2: start one node per robot (spawn, default) or wait for nodes "
                         "started by hand with `testbed node` (external)")

@@ -18,17 +18,19 @@ __all__ = ["execute_over"]
 
 
 def execute_over(scn: Scenario, out: Path, transport: str, settings, *, progress: bool = False,
-                 force: bool = False, figures: bool = True, mcap: bool = False) -> dict:
+                 force: bool = False, figures: bool = True, video: bool = False,
+                 mcap: bool = False) -> dict:
     """Run ``scn`` over ``transport`` (its ``settings``) and write ``out`` atomically; returns
-    the summary. ``mcap`` (a transport that keeps its messages, ``log``) adds ``run.mcap``.
-    Nothing is left in place when the run stops halfway (Ctrl-C, a node that will not start)."""
+    the summary. ``video`` adds ``video.mp4``; ``mcap`` (a transport that keeps its messages,
+    ``log``) adds ``run.mcap``. Nothing is left in place when the run stops halfway (Ctrl-C, a
+    node that will not start)."""
     spec = TRANSPORTS.get(transport)
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
         with spec.build(world, settings) as link:
             record = run_world(world, progress, link.decide)
         summary = summarize(world, record)
         link.annotate(record.series, summary)
-        write_run(tmp, world, record, summary, progress=progress, figures=figures)
+        write_run(tmp, world, record, summary, progress=progress, figures=figures, video=video)
         if mcap:
             from testbed.transport.bag import write_bag  # mcap only when asked for
 

@@ -8,14 +8,53 @@ transport needs. A transport from another package registers under ``lcs_testbed.
 
 from __future__ import annotations
 
-from typing import Protocol
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
 
+from testbed.errors import UsageError
 from testbed.registry import Registry, Spec
 from testbed.run.runner import Decision, Sensing, decide
 from testbed.run.world import World
 from testbed.transport.settings import InProcessSettings, Ros2Settings
 
-__all__ = ["TRANSPORTS", "InProcess", "Link"]
+__all__ = ["TRANSPORTS", "InProcess", "Link", "TransportSpec", "domain_id"]
+
+
+@dataclass(frozen=True)
+class TransportSpec(Spec):
+    """A transport: ``build(world, settings)`` gives its ``Link``; ``configure(launch,
+    **options)`` its settings from the ``testbed run`` options it takes (``options``, names
+    without the dashes; another transport's option is refused), ``launch`` being the run's
+    scenario arguments (scenario, --set, --seed) for nodes it starts. Capabilities: ``seeds``,
+    it runs a batch of seeds in one process (``--seeds``); ``video``, it writes ``video.mp4``."""
+
+    configure: Callable[..., Any] = lambda launch, **options: None
+    options: tuple[str, ...] = ()
+    seeds: bool = False
+    video: bool = False
+
+
+def domain_id(text: str | None) -> int:
+    """A DDS domain id, 0 ... 232 (ROS 2's range), from ``text``, else from $ROS_DOMAIN_ID,
+    else 0; UsageError for anything else."""
+    text = os.environ.get("ROS_DOMAIN_ID", "0") if text is None else text
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise UsageError(f"the DDS domain must be an integer 0 ... 232, got {text!r}",
+                         key="--domain / ROS_DOMAIN_ID")
+    return value
+
+
+def _ros2_settings(launch: tuple[str, ...], *, domain: str | None = None,
+                   clock: str | None = None, nodes: str | None = None,
+                   mcap: bool = False) -> Ros2Settings:
+    return Ros2Settings(domain=domain_id(domain), clock=clock or "lockstep",
+                        launch=None if nodes == "external" else launch, record=mcap)
 
 
 class Link(Protocol):
@@ -50,7 +89,11 @@ def _ros2(world: World, settings: Ros2Settings):
     return Bus(world, settings)
 
 
-TRANSPORTS: Registry[Spec] = Registry("transport", "lcs_testbed.transports")
+TRANSPORTS: Registry[TransportSpec] = Registry("transport", "lcs_testbed.transports",
+                                               TransportSpec)
 """The transports, by the name ``testbed run --transport`` takes."""
-TRANSPORTS.register(Spec("inprocess", InProcessSettings, InProcess))
-TRANSPORTS.register(Spec("ros2", Ros2Settings, _ros2))
+TRANSPORTS.register(TransportSpec("inprocess", InProcessSettings, InProcess,
+                                  configure=lambda launch: InProcessSettings(), seeds=True,
+                                  video=True))
+TRANSPORTS.register(TransportSpec("ros2", Ros2Settings, _ros2, configure=_ros2_settings,
+                                  options=("clock", "domain", "nodes", "mcap")))
