@@ -4,7 +4,8 @@
 The bag holds every message of a run over the bus as it crossed the wire (``/clock``, each
 robot's ``pose``, ``flow`` and ``command``, each team's ``team_input``), and what only the world
 knows, for a viewer and for scoring: each robot's true pose (``/robot_<i>/truth``), each team's
-estimate and the true boundary as ``visualization_msgs/msg/Marker``, and the run's faults.
+estimate and the true boundary as ``visualization_msgs/msg/Marker``, the cameras' frames where
+the run's localizer renders them (``sensor_msgs/msg/CompressedImage``), and the run's faults.
 Messages are CDR-encoded with their ROS 2 schemas (``testbed.transport.msgdefs``), logged at the
 simulated time, so that Foxglove and ``ros2 bag`` open it.
 
@@ -16,6 +17,7 @@ inputs' ``lost``; and scores them as a run is scored (``testbed.run.rundir.summa
 
 from __future__ import annotations
 
+import re
 from collections import defaultdict
 from dataclasses import asdict
 from pathlib import Path
@@ -27,6 +29,8 @@ from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer
 
 from robots.team import Mode
+from testbed.cameras import camera_setup
+from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.errors import UsageError
 from testbed.run.recorder import atomic_directory, write_json, write_series
 from testbed.run.robot_loss import Disabled
@@ -86,10 +90,38 @@ def _world_messages(world: World, series: dict, faults: list[Fault]):
             yield tr, "/truth/boundary", "visualization_msgs/msg/Marker", \
                 _marker(tr, "boundary", piece, _LINE_STRIP, points=line, color=(0.2, 0.6, 1.0),
                         scale=0.01)
+    yield from _camera_frames(world, series)
     for f in faults:
         yield f.t, "/faults", "lcs_testbed_msgs/msg/Fault", \
             {"header": _header(f.t), "t": float(f.t), "robot": f.robot, "kind": f.kind,
              "detail": f.detail}
+
+
+def _camera_frames(world: World, series: dict):
+    """Each camera's frame of each period (JPEG, ``/cameras/<name>/image/compressed``) where the
+    run's localizer renders frames: drawn again from the true poses by the scenario's own
+    renderer, as ``--video`` draws them (docs/cameras.md "Frames and video")."""
+    scn = world.scenario
+    make = LOCALIZERS.get(scn.localizer.mode).renderer
+    if make is None:
+        return
+    import cv2
+
+    setup = camera_setup(scn.cameras)
+    renderer = make(setup, series["true_xy"].shape[1], np.random.default_rng(scn.seed))
+    names = [re.sub(r"[^A-Za-z0-9_]", "_", camera.name) for camera in setup.cameras]
+    try:
+        for k, t in enumerate(series["t"]):
+            poses = np.column_stack([series["true_xy"][k], series["true_heading"][k]])
+            for index, name in enumerate(names):
+                frame = renderer.render(index, poses)
+                _, jpeg = cv2.imencode(".jpg", frame if frame.ndim == 2 else frame[..., ::-1])
+                yield t, f"/cameras/{name}/image/compressed", \
+                    "sensor_msgs/msg/CompressedImage", \
+                    {"header": asdict(Header(ros_time(t), name)), "format": "jpeg",
+                     "data": jpeg.tobytes()}
+    finally:
+        renderer.close()
 
 
 def write_bag(path: Path, world: World, record: RunRecord, log) -> None:

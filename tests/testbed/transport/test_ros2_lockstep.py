@@ -185,3 +185,34 @@ def test_the_realtime_clock_records_latency_jitter_and_a_missed_deadline():
     assert np.isfinite(latency[:, :2]).all() and np.isfinite(latency[-5:, 2]).all()
     assert (latency[np.isfinite(latency)] < 0.1).all()
     assert series["period_jitter"].shape == (30,) and (series["period_jitter"] >= 0).all()
+
+
+def test_the_bag_of_a_camera_run_holds_each_cameras_frames(tmp_path):
+    """Where the localizer renders frames, the bag holds each camera's, every period, as
+    ``sensor_msgs/msg/CompressedImage``: JPEG images of the camera's resolution."""
+    import cv2
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = tmp_path / "run.mcap"
+    record, _, _, _ = _over_bus("arena-star-planar", ["duration=0.3"], bag=bag)
+    frames = {}
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, _, msg in reader.iter_decoded_messages():
+            if schema.name == "sensor_msgs/msg/CompressedImage":
+                assert msg.format == "jpeg"
+                image = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_COLOR)
+                frames.setdefault(channel.topic, []).append(image.shape)
+    assert sorted(frames) == [f"/cameras/cam{i}/image/compressed" for i in range(4)]
+    assert all(shapes == [(480, 640, 3)] * len(record.series["t"]) for shapes in frames.values())
+
+
+def test_a_world_whose_nodes_never_come_says_which_and_how_to_start_them():
+    from testbed.errors import UsageError
+
+    with build_world(load_scenario("star", ["duration=1"])) as world:
+        with pytest.raises(UsageError, match=r"robot\(s\) \[0, 1, 2\] within 0.5 s.*testbed "
+                                             r"node ROBOT_ID SCENARIO"):
+            with Bus(world, Ros2Settings(domain=_domain(), startup_timeout=0.5)):
+                pass
