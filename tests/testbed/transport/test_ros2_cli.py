@@ -49,7 +49,15 @@ def test_ros2_options_need_the_ros2_transport(tmp_path, capsys):
     code, err = cli(["run", "star", "--mcap", "--out", tmp_path / "r"], capsys)
     assert code == 2
     one_line(err, "--mcap", "--transport ros2")
-    assert not (tmp_path / "r").exists()
+    code, err = cli(["run", "star", "--transport", "ros2", "--seeds", "0:2", "--out",
+                     tmp_path / "r"], capsys)
+    assert code == 2
+    one_line(err, "one seed", "--seeds")
+    code, err = cli(["run", "star", "--transport", "ros2", "--set", "radio.drop=0.5",
+                     "--domain", _domain(), "--out", tmp_path / "r"], capsys)
+    assert code == 2
+    one_line(err, "perfect radio", "in process")
+    assert not (tmp_path / "r").exists() and not _nodes_of(_domain())
 
 
 def test_score_refuses_a_file_that_is_not_a_bag(tmp_path, capsys):
