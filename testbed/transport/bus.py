@@ -119,7 +119,8 @@ class Bus:
         self.world, self.settings = world, settings
         self.k = 0
         self.stats = TransportStats()
-        self._pending_losses: list[tuple[int, str]] = []
+        self._pending_losses: list[int] = []
+        """The robots found lost in the period under way."""
         self._tmp: tempfile.TemporaryDirectory | None = None
         self._dp = participant(settings.domain)
         self._clock = writer(self._dp, topic("clock"), Clock)
@@ -235,7 +236,7 @@ class Bus:
     def _take_losses(self, t: float) -> None:
         """The robots found lost in the last period are lost from ``t`` on (module docstring)."""
         world = self.world
-        for robot, _ in self._pending_losses:
+        for robot in self._pending_losses:
             node = self.nodes[robot]
             team = world.strategies[node.team]
             if not isinstance(team, Disabled):
@@ -345,7 +346,7 @@ class Bus:
 
     def _lose(self, node: _Node, why: str) -> None:
         node.alive = False
-        self._pending_losses.append((node.robot, why))
+        self._pending_losses.append(node.robot)
         self.world.simulator.faults.append(Fault(self.world.simulator.t, node.robot,
                                                  "node_lost", why))
 

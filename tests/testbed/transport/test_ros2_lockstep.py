@@ -99,17 +99,22 @@ def test_a_lockstep_run_over_the_bus_is_the_in_process_run_bit_for_bit(name, ove
     assert summary["transport"]["nodes_lost"] == []
 
 
-def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one():
+def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one(tmp_path):
     """Robot 0's node is killed with SIGKILL at period 10: the world records ``node_lost``, its
     team re-forms from the next period on, and the run is, array for array, the in-process run
-    that disables robot 0 at that time."""
+    that disables robot 0 at that time. Its bag (run.mcap: ROS 2 schemas read with the mcap
+    library, one message per period and robot) scores as the run: ``score_bag`` gives its
+    straddle fraction and C error, the loss included."""
+    from mcap.reader import make_reader
+
     overrides = ["duration=3", "strategy.robots=5"]
+    bag = tmp_path / "run.mcap"
 
     def kill(bus, k):
         if k == 10:
             os.kill(bus.nodes[0].process.pid, signal.SIGKILL)
 
-    bus, series, summary, disabled_at = _over_bus("star", overrides, kill)
+    bus, series, summary, disabled_at = _over_bus("star", overrides, kill, bag=bag)
     lost = [f for f in bus.faults if f.kind == "node_lost"]
     assert [f.robot for f in lost] == [0]
     assert "exited" in lost[0].detail
@@ -125,33 +130,18 @@ def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one():
                                                            == 0).all()
     assert np.isnan(series["command_latency"][after, 0]).all()
 
-
-def test_the_bag_of_a_run_that_lost_a_node_scores_as_the_run(tmp_path):
-    """run.mcap: ROS 2 schemas (read with the mcap library), one message per period and robot,
-    and ``score_bag`` gives the run's straddle fraction and C error, loss of robot 1 included."""
-    from mcap.reader import make_reader
-
-    overrides = ["duration=3", "strategy.robots=5"]
-    bag = tmp_path / "run.mcap"
-
-    def kill(bus, k):
-        if k == 12:
-            os.kill(bus.nodes[1].process.pid, signal.SIGKILL)
-
-    record, _, summary, _ = _over_bus("star", overrides, kill, bag=bag)
     with open(bag, "rb") as fh:
-        reader = make_reader(fh)
-        found = reader.get_summary()
-        types = {c.topic: found.schemas[c.schema_id].name for c in found.channels.values()}
-        counts = {found.channels[c].topic: n for c, n in found.statistics.channel_message_counts
-                  .items()}
-        assert all(found.schemas[c.schema_id].encoding == "ros2msg" and
-                   c.message_encoding == "cdr" for c in found.channels.values())
+        found = make_reader(fh).get_summary()
+    types = {c.topic: found.schemas[c.schema_id].name for c in found.channels.values()}
+    counts = {found.channels[c].topic: n
+              for c, n in found.statistics.channel_message_counts.items()}
+    assert all(found.schemas[c.schema_id].encoding == "ros2msg" and c.message_encoding == "cdr"
+               for c in found.channels.values())
     assert {topic: types.get(topic) for topic in ROS2_TYPES} == ROS2_TYPES
-    periods = len(record.series["t"])
+    periods = len(bus.series["t"])
     assert counts["/clock"] == counts["/team_0/team_input"] == counts["/robot_0/truth"] \
         == periods
-    assert counts["/robot_1/command"] < periods == counts["/robot_0/command"]
+    assert counts["/robot_0/command"] < periods == counts["/robot_1/command"]
     scored = score_bag(bag, load_scenario("star", overrides), tmp_path / "scored")
     for key in ("straddle_fraction", "c_error_mean", "c_error_p95", "first_straddle_loss_t"):
         assert scored["metrics"][key] == summary["metrics"][key], key
