@@ -3,9 +3,11 @@ robot knows each period, told which teammates are lost (docs/hardware.md "One no
 
 With a perfect radio every robot knows the same samples, so every copy computes the same team
 commands as the one central strategy of an in-process run, bit for bit, and the robot obeys its
-own row. A teammate lost (its node died, or it was disabled) is told to the copy once, in the
-order the losses happened, before the copy's step (``StraddleChain.lose``; docs/trackers.md "A
-chain that loses a robot").
+own row. Behind an imperfect radio the copy is the robot's ``DecentralizedTeam`` stepped on what
+this robot heard (its ``step`` gives every row the robot's own view), whose row of the robot is
+the row the in-process copy of that robot computes. A teammate lost (its node died, or it was
+disabled) is told to the copy once, in the order the losses happened, before the copy's step
+(``StraddleChain.lose``; docs/trackers.md "A chain that loses a robot").
 """
 
 from __future__ import annotations

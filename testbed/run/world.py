@@ -33,7 +33,7 @@ from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 from testbed.sim.base import Simulator
 
-__all__ = ["World", "build_world", "initial_poses", "scenario_truth"]
+__all__ = ["World", "build_world", "initial_poses", "onboard_team", "scenario_truth"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -153,20 +153,27 @@ def _teams(scn: Scenario, rng: np.random.Generator
            ) -> tuple[list[TeamStrategy], list[RadioChannel | None]]:
     """Each team's onboard software, built once, and its radio channel. Behind an imperfect
     radio every robot runs its own copy on what it heard (``DecentralizedTeam``)."""
+    n_teams = STARTS.get(scn.start.kind).teams(scn.start, scn.strategy.team.robots)
+    teams = [onboard_team(scn) for _ in range(n_teams)]
+    if scn.radio.perfect:
+        return _disabled(scn, teams), [None] * n_teams
+    if getattr(scn.start, "disable", None):
+        raise StartError("disabling a robot needs the perfect radio (the default [radio])",
+                         key="start.disable")
+    return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
+
+
+def onboard_team(scn: Scenario) -> TeamStrategy:
+    """One team's onboard software as ``scn`` says it, fresh: its strategy, and behind an
+    imperfect radio one copy of it per robot (``DecentralizedTeam``)."""
     strategy = scn.strategy
 
     def team() -> TeamStrategy:
         return make_team(strategy.name, strategy.team, strategy.tracker)
 
-    n_teams = STARTS.get(scn.start.kind).teams(scn.start, strategy.team.robots)
     if scn.radio.perfect:
-        return _disabled(scn, [team() for _ in range(n_teams)]), [None] * n_teams
-    if getattr(scn.start, "disable", None):
-        raise StartError("disabling a robot needs the perfect radio (the default [radio])",
-                         key="start.disable")
-    handling = StaleHandling(scn.radio.coping, scn.radio.hold_after)
-    teams = [DecentralizedTeam(team, handling) for _ in range(n_teams)]
-    return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
+        return team()
+    return DecentralizedTeam(team, StaleHandling(scn.radio.coping, scn.radio.hold_after))
 
 
 def _disabled(scn: Scenario, teams: list[TeamStrategy]) -> list[TeamStrategy]:

@@ -1,5 +1,7 @@
 """The world's side of the bus: each period's ``TeamInput`` out to every robot's node, its
-``RobotCommand`` back, on DDS (docs/hardware.md).
+``RobotCommand`` back, on DDS (docs/hardware.md). The world is the radio: behind the perfect radio
+a team's robots all get the team's samples on one team topic; behind an imperfect one each robot
+gets on its own topic what the radio model delivered to it (``testbed.sensors.radio``).
 
 Two clocks. ``lockstep``: the world publishes the period on ``/clock`` and to every node and
 waits for every live node's command before it steps (PX4's software in the loop), so the run
@@ -16,6 +18,8 @@ A node that exits, or sends no command for ``node_timeout`` wall seconds, is a r
 it (``testbed.run.robot_loss``: the world's team becomes ``Disabled`` from that time, which is
 also how the run is scored) and the robot drifts, as a robot of ``start.disable`` does. Its row
 of the team's commands comes, until then, from a teammate's copy, which computes the same.
+Behind an imperfect radio the team has no loss logic (``start.disable`` needs the perfect radio
+too): the robot drifts from the next period on and its teammates are not told.
 """
 
 from __future__ import annotations
@@ -84,6 +88,8 @@ class _Node:
     robot: int
     team: int
     row: int
+    inputs: object
+    """Behind a radio, the writer of its own team input (what the radio delivered to it)."""
     commands: object
     pose: object
     flow: object
@@ -113,9 +119,6 @@ class Bus:
     starts the nodes it launches and waits for all it expects; leaving stops them all."""
 
     def __init__(self, world: World, settings: Ros2Settings) -> None:
-        if any(radio is not None for radio in world.radios):
-            raise UsageError("the ros2 transport runs teams with the perfect radio only (the "
-                             "default [radio]); a lossy radio runs in process", key="transport")
         self.world, self.settings = world, settings
         self.k = 0
         self.stats = TransportStats()
@@ -125,13 +128,19 @@ class Bus:
         self._dp = participant(settings.domain)
         self._clock = writer(self._dp, topic("clock"), Clock)
         self._waitset = WaitSet(self._dp)
-        self._inputs = [writer(self._dp, team_topic(team), TeamInput)
-                        for team in range(len(world.teams))]
+        self._inputs = [writer(self._dp, team_topic(team), TeamInput) if radio is None else None
+                        for team, radio in enumerate(world.radios)]
+        """Each team's input writer behind the perfect radio; None behind a radio (each node has
+        its own)."""
+        self._drifting: dict[int, float] = {}
+        """Behind a radio, where the team has no loss logic: each robot lost, from when."""
         self.nodes: list[_Node] = []
         for team, part in enumerate(world.teams):
             for row in range(part.stop - part.start):
                 i = part.start + row
                 node = _Node(i, team, row,
+                             None if world.radios[team] is None else
+                             writer(self._dp, robot_topic(i, "team_input"), TeamInput),
                              reader(self._dp, robot_topic(i, "command"), RobotCommand),
                              writer(self._dp, robot_topic(i, "pose"), PoseStamped),
                              writer(self._dp, robot_topic(i, "flow"), Vector3Stamped))
@@ -175,8 +184,8 @@ class Bus:
         deadline = time.monotonic() + self.settings.startup_timeout
         while True:
             missing = [n.robot for n in self.nodes if not n.commands.get_matched_publications()
-                       or len(self._inputs[n.team].get_matched_subscriptions())
-                       < n.row + 1]
+                       or len(self._input_writer(n).get_matched_subscriptions())
+                       < (1 if n.inputs is not None else n.row + 1)]
             if not missing:
                 return
             for node in self.nodes:
@@ -190,6 +199,9 @@ class Bus:
                                  f"--domain {self.settings.domain})")
             time.sleep(POLL)
 
+    def _input_writer(self, node: _Node):
+        return node.inputs if node.inputs is not None else self._inputs[node.team]
+
     @staticmethod
     def _last_words(node: _Node) -> str:
         code = node.process.poll() if node.process is not None else None
@@ -200,7 +212,7 @@ class Bus:
     def close(self) -> None:
         """Tell every node the run has ended, then stop the processes the world started: they
         exit, or are terminated and at last killed; closing twice is harmless."""
-        for inputs in self._inputs:
+        for inputs in {id(w): w for w in map(self._input_writer, self.nodes)}.values():
             inputs.write(TeamInput(stop=True))
         started = [n.process for n in self.nodes if n.process is not None]
         deadline = time.monotonic() + STOP_GRACE
@@ -238,6 +250,9 @@ class Bus:
         world = self.world
         for robot in self._pending_losses:
             node = self.nodes[robot]
+            if world.radios[node.team] is not None:
+                self._drifting.setdefault(robot, t)
+                continue
             team = world.strategies[node.team]
             if not isinstance(team, Disabled):
                 team = world.strategies[node.team] = Disabled(team, {})
@@ -265,20 +280,25 @@ class Bus:
         stamp = ros_time(t)
         self._clock.write(Clock(stamp))
         self._logged(t, "/clock", "rosgraph_msgs/msg/Clock", Clock(stamp))
-        teams = self.world.teams
-        inputs = []
-        for team, part in enumerate(teams):
-            xy, uv = reading.pose[part, :2], sensing.flow[part]
-            inputs.append(TeamInput(Header(stamp, FRAME), k, t,
-                                    list(range(part.stop - part.start)),
-                                    reading.stamp[part].tolist(), xy[:, 0].tolist(),
-                                    xy[:, 1].tolist(), uv[:, 0].tolist(), uv[:, 1].tolist(),
-                                    self._lost(team, t)))
         self._publish_standard(sensing, stamp)
         published = time.monotonic()
-        for team, (writer_, msg) in enumerate(zip(self._inputs, inputs, strict=True)):
-            writer_.write(msg)
-            self._logged(t, f"/team_{team}/team_input", "lcs_testbed_msgs/msg/TeamInput", msg)
+        for team, part in enumerate(self.world.teams):
+            heard = sensing.heard[team]
+            if heard is None:  # the perfect radio: every robot holds the team's own samples
+                views = [(reading.pose[part, :2], sensing.flow[part], reading.stamp[part])]
+                writers = [(self._inputs[team], f"/team_{team}/team_input")]
+            else:  # what the radio delivered to each robot, [receiver, sender]
+                views = [(heard[0][row], heard[1][row], heard[2][row])
+                         for row in range(part.stop - part.start)]
+                writers = [(self.nodes[i].inputs, f"/robot_{i}/team_input")
+                           for i in range(part.start, part.stop)]
+            lost = self._lost(team, t)
+            for (xy, uv, st), (writer_, name) in zip(views, writers, strict=True):
+                msg = TeamInput(Header(stamp, FRAME), k, t, list(range(len(st))), st.tolist(),
+                                xy[:, 0].tolist(), xy[:, 1].tolist(), uv[:, 0].tolist(),
+                                uv[:, 1].tolist(), lost)
+                writer_.write(msg)
+                self._logged(t, name, "lcs_testbed_msgs/msg/TeamInput", msg)
         return published
 
     def _logged(self, t: float, name: str, kind: str, msg: object) -> None:
@@ -382,15 +402,17 @@ class Bus:
                 if own is not None:
                     speed[i], heading[i] = own.speed, own.heading
                     mode[i], saturated[i] = own.mode, own.saturated
-                elif heard:  # a teammate's copy computed this robot's row as well
+                elif heard and world.radios[team] is None:  # a teammate's copy computed it too
                     speed[i], heading[i] = heard[0].team_speed[row], heard[0].team_heading[row]
                     mode[i], saturated[i] = heard[0].team_mode[row], heard[0].team_saturated[row]
             source = got.get(part.start + world.strategies[team].estimator) or \
                 (heard[0] if heard else None)
             if source is not None:
                 estimate[team] = source.estimate.x, source.estimate.y
-            for row in self._lost(team, t):
-                i = part.start + row
+            dead = [part.start + row for row in self._lost(team, t)]
+            dead += [i for i, at in self._drifting.items() if part.start <= i < part.stop
+                     and t >= at]
+            for i in dead:
                 speed[i], mode[i], saturated[i] = 0.0, Mode.HOLD, False
         return speed, heading, mode, saturated, estimate
 

@@ -20,7 +20,7 @@ from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
 
 __all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
-           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "pose_of",
+           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "input_topic", "pose_of",
            "robot_topic", "ros_time", "team_topic", "topic"]
 
 FRAME = "arena"
@@ -157,3 +157,10 @@ def pose_of(pose) -> Pose:
     yaw = float(pose[2])
     return Pose(Point(float(pose[0]), float(pose[1]), 0.0),
                 Quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
+
+
+def input_topic(perfect_radio: bool, robot: int, team: int) -> str:
+    """The DDS topic of robot ``robot``'s team input: its team's ``/team_<team>/team_input``
+    behind the perfect radio (every robot of the team holds the same samples), else its own
+    ``/robot_<robot>/team_input``."""
+    return team_topic(team) if perfect_radio else robot_topic(robot, "team_input")

@@ -2,8 +2,10 @@
 "One node per robot").
 
 The node is the wire around ``robots.team.onboard.OnboardRobot``: it subscribes to its team's
-``/team_<k>/team_input`` (``TeamInput``), steps its copy of the team strategy on it and
-publishes ``/robot_<i>/command`` (``RobotCommand``), until the world says the run has ended.
+``/team_<k>/team_input`` (``TeamInput``; behind an imperfect radio its own
+``/robot_<i>/team_input``, what the radio delivered to it), steps its copy of the team strategy
+on it and publishes ``/robot_<i>/command`` (``RobotCommand``), until the world says the run has
+ended.
 It knows the world only through those topics; the scenario tells it which team strategy it
 runs (the settings a robot is flashed with). Robot ids count over all teams, team after team.
 """
@@ -18,8 +20,8 @@ from cyclonedds.util import duration
 
 from robots.team import TeamCommand, TeamObservation
 from robots.team.onboard import OnboardRobot
-from robots.trackers import make_team
 from testbed.errors import UsageError
+from testbed.run.world import onboard_team
 from testbed.settings.scenario import Scenario
 from testbed.settings.starts import STARTS
 from testbed.transport.dds import HISTORY, participant, reader, writer
@@ -29,9 +31,9 @@ from testbed.transport.messages import (
     Point,
     RobotCommand,
     TeamInput,
+    input_topic,
     robot_topic,
     ros_time,
-    team_topic,
 )
 from testbed.transport.settings import IDLE_TIMEOUT
 
@@ -40,13 +42,12 @@ __all__ = ["onboard_robot", "observation", "command_message", "serve"]
 def onboard_robot(scn: Scenario, robot: int) -> OnboardRobot:
     """Robot ``robot`` (over all teams) of ``scn`` with a fresh copy of its team's strategy;
     UsageError for a robot the scenario does not have."""
-    strategy = scn.strategy
-    n = strategy.team.robots
+    n = scn.strategy.team.robots
     total = n * STARTS.get(scn.start.kind).teams(scn.start, n)
     if not 0 <= robot < total:
         raise UsageError(f"robot {robot} is not one of the scenario's {total} robots "
                          f"(0 ... {total - 1})", key="ROBOT_ID")
-    return OnboardRobot(make_team(strategy.name, strategy.team, strategy.tracker), robot % n)
+    return OnboardRobot(onboard_team(scn), robot % n)
 
 
 def observation(msg: TeamInput) -> TeamObservation:
@@ -73,7 +74,8 @@ def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIM
     Before the first period it waits for the world as long as it takes."""
     onboard = onboard_robot(scn, robot)
     dp = participant(domain)
-    inputs = reader(dp, team_topic(robot // onboard.team.size), TeamInput)
+    inputs = reader(dp, input_topic(scn.radio.perfect, robot, robot // onboard.team.size),
+                    TeamInput)
     commands = writer(dp, robot_topic(robot, "command"), RobotCommand)
     waitset = WaitSet(dp)
     waitset.attach(ReadCondition(inputs, SampleState.Any))

@@ -53,11 +53,7 @@ def test_ros2_options_need_the_ros2_transport(tmp_path, capsys):
                      tmp_path / "r"], capsys)
     assert code == 2
     one_line(err, "one seed", "--seeds")
-    code, err = cli(["run", "star", "--transport", "ros2", "--set", "radio.drop=0.5",
-                     "--domain", _domain(), "--out", tmp_path / "r"], capsys)
-    assert code == 2
-    one_line(err, "perfect radio", "in process")
-    assert not (tmp_path / "r").exists() and not _nodes_of(_domain())
+    assert not (tmp_path / "r").exists()
 
 
 def test_score_refuses_a_file_that_is_not_a_bag(tmp_path, capsys):

@@ -86,8 +86,9 @@ def _assert_same_arrays(bus, local):
 
 @pytest.mark.parametrize("name, overrides", [
     ("star", ["duration=4"]),
+    ("star", ["duration=4", "radio.latency=0.3", "radio.drop=0.3", "radio.hold_after=0.5"]),
     ("arena-star", ["duration=2"]),
-], ids=["kinematic", "pybullet"])
+], ids=["kinematic", "kinematic-lossy-radio", "pybullet"])
 def test_a_lockstep_run_over_the_bus_is_the_in_process_run_bit_for_bit(name, overrides):
     local = _in_process(name, overrides)
     bus, series, summary, _ = _over_bus(name, overrides)
@@ -97,6 +98,8 @@ def test_a_lockstep_run_over_the_bus_is_the_in_process_run_bit_for_bit(name, ove
     assert np.isfinite(latency).all() and (latency > 0).all()
     assert summary["transport"]["clock"] == "lockstep"
     assert summary["transport"]["nodes_lost"] == []
+    if "radio.drop=0.3" in overrides:  # each robot stepped on what the radio delivered to it
+        assert (bus.series["mode"] == 3).any()
 
 
 def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one(tmp_path):
@@ -147,6 +150,26 @@ def test_a_node_killed_mid_run_is_a_robot_lost_as_start_disable_loses_one(tmp_pa
         assert scored["metrics"][key] == summary["metrics"][key], key
     assert [f["kind"] for f in scored["faults"]] == [f["kind"] for f in summary["faults"]]
     assert (tmp_path / "scored" / "summary.json").exists()
+
+
+def test_behind_a_lossy_radio_a_killed_node_drifts_and_the_run_goes_on():
+    """Behind an imperfect radio the team has no loss logic: robot 2's node killed at period 5
+    is a ``node_lost`` fault, the robot drifts (zero speed, hold) from the next period on, no
+    robot is disabled, and the run goes to its end."""
+    overrides = ["duration=2", "radio.latency=0.2", "radio.drop=0.2"]
+
+    def kill(bus, k):
+        if k == 5:
+            os.kill(bus.nodes[2].process.pid, signal.SIGKILL)
+
+    bus, _, summary, disabled_at = _over_bus("star", overrides, kill)
+    lost = [f for f in bus.faults if f.kind == "node_lost"]
+    assert [f.robot for f in lost] == [2] and summary["transport"]["nodes_lost"] == [2]
+    assert np.isinf(disabled_at).all()
+    assert bus.status == "completed" and len(bus.series["t"]) == 20
+    k = int(np.searchsorted(bus.series["t"], lost[0].t)) + 1
+    assert (bus.series["command"][k:, 2, 0] == 0).all() and (bus.series["mode"][k:, 2] == 3).all()
+    assert (bus.series["command"][k:, :2, 0] > 0).any()
 
 
 def test_the_realtime_clock_records_latency_jitter_and_a_missed_deadline():
