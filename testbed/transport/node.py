@@ -39,6 +39,7 @@ from testbed.transport.settings import IDLE_TIMEOUT
 
 __all__ = ["onboard_robot", "observation", "command_message", "serve"]
 
+
 def onboard_robot(scn: Scenario, robot: int) -> OnboardRobot:
     """Robot ``robot`` (over all teams) of ``scn`` with a fresh copy of its team's strategy;
     UsageError for a robot the scenario does not have."""
