@@ -10,11 +10,8 @@ import time
 
 import numpy as np
 import psutil
-import pytest
 
 from tests.cli_checks import cli, one_line, tree
-
-pytest.importorskip("cyclonedds")
 
 
 def _domain() -> int:

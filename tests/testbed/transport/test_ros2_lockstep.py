@@ -17,8 +17,6 @@ from testbed.transport.bag import score_bag, write_bag
 from testbed.transport.bus import Bus
 from testbed.transport.settings import Ros2Settings
 
-pytest.importorskip("cyclonedds")
-
 ROS2_TYPES = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/robot_0/pose": "geometry_msgs/msg/PoseStamped",
