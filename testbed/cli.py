@@ -16,7 +16,7 @@ import sys
 from testbed.os_signals import Interrupted, interruptible
 
 COMMAND_MODULES = ("check", "run", "groundtruth", "sweep", "compare", "cameras", "calibrate",
-                   "report", "assets")
+                   "report", "assets", "ros2")
 """Modules of ``testbed.commands`` whose ``register`` adds subcommands, in help order."""
 
 

@@ -11,6 +11,7 @@ import logging
 import subprocess
 import time
 from collections.abc import Sequence
+from contextlib import contextmanager, nullcontext
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -139,19 +140,17 @@ def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = F
     ``video.mp4`` (``testbed.figures.video``), ``footage`` the frames the camera localizer
     searched, ``footage.mkv`` and its sidecar ``footage.json`` (``testbed.cameras.footage``)."""
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
-        writer = _footage_writer(world, tmp / "footage.mkv") if footage else None
-        try:
+        with recording_footage(world, tmp / "footage.mkv") if footage else nullcontext():
             record, summary = simulate(world, progress)
-        finally:
-            if writer is not None:
-                writer.close()
         write_run(tmp, world, record, summary, progress=progress, figures=figures, video=video)
     return summary
 
 
-def _footage_writer(world: World, path: Path):
-    """A ``FootageWriter`` fed by ``world``'s camera localizer with the newest frame of each
-    control period; a UsageError if the localizer renders no frames."""
+@contextmanager
+def recording_footage(world: World, path: Path):
+    """``path`` and its sidecar written by a ``FootageWriter`` fed by ``world``'s camera
+    localizer with the newest frame of each control period, while the block runs; a UsageError
+    if the localizer renders no frames."""
     from testbed.cameras.footage import FootageWriter
     from testbed.cameras.localizer import CameraLocalizer, RenderedSource
 
@@ -163,7 +162,10 @@ def _footage_writer(world: World, path: Path):
     writer = FootageWriter(path, localizer.setup.cameras, localizer.setup.marker,
                            world.initial_poses, 1.0 / world.scenario.control_period)
     localizer.footage = writer.add
-    return writer
+    try:
+        yield writer
+    finally:
+        writer.close()
 
 
 def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
