@@ -19,10 +19,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
-from testbed.cameras.detect import MarkerDetector, Sightings, fuse, recover
+from testbed.cameras.detect import MarkerDetector, Sightings, find_markers, locate
 from testbed.cameras.layout import CameraSetup
 from testbed.cameras.markers import marker_corners
 from testbed.cameras.render import Renderer
@@ -50,7 +51,7 @@ class FrameSource(ABC):
 
 
 class AnalyticSource(FrameSource):
-    """No image: the marker corners projected through the camera model, N(0, pixel_noise^2)
+    """No image: the marker corners projected through the true cameras, N(0, pixel_noise^2)
     (``[cameras]``) added to each coordinate; a marker counts as seen when its corners are in
     the image."""
 
@@ -61,7 +62,7 @@ class AnalyticSource(FrameSource):
         world = marker_corners(poses, self.setup.marker)
         noise, parts = self.setup.settings.pixel_noise, []
         for k in cameras:
-            camera = self.setup.cameras[k]
+            camera = self.setup.true_cameras[k]
             px, front = camera.project(world)
             if noise > 0:
                 px = px + noise * self.rng.standard_normal(px.shape)
@@ -87,15 +88,12 @@ class RenderedSource(FrameSource):
                                    np.full(int(np.sum(wanted)), self.setup.marker.height)])
         parts, self.frames = [], {}
         for k in cameras:
-            camera = self.setup.cameras[k]
-            if not np.any(camera.sees(centres)):
+            if not np.any(self.setup.true_cameras[k].sees(centres)):
                 continue
             image = self.renderer.render(k, poses)
             self.frames[k] = image
-            found = self.detector.detect(image, k)
-            missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
-            parts += [found, self.detector.detect_near(image, k, camera, missed, prior,
-                                                       self.setup.marker)]
+            parts.append(find_markers(self.detector, image, k, self.setup.cameras[k], wanted,
+                                      prior, self.setup.marker))
         return Sightings.concat(parts)
 
     def close(self) -> None:
@@ -104,7 +102,10 @@ class RenderedSource(FrameSource):
 
 class CameraLocalizer(Localizer):
     """Poses of ``n_robots`` robots from a camera network, with the timing of ``settings``
-    (see the module docstring)."""
+    (see the module docstring). ``footage``, when set, receives the capture time and the
+    frames by camera of the newest frame each call brought (``testbed.cameras.footage``)."""
+
+    footage: Callable[[float, dict[int, np.ndarray]], None] | None = None
 
     def __init__(self, source: FrameSource, n_robots: int, settings: CameraLocalizerSettings,
                  rng: np.random.Generator):
@@ -150,6 +151,8 @@ class CameraLocalizer(Localizer):
             cameras = [c for c in range(len(self.setup.cameras)) if not dropped[c]]
             found, fused, views = self._sight(self._poses_at(self._frame_time(k)), cameras,
                                               ~fresh)
+            if self.footage is not None and k == arrived[-1]:
+                self.footage(self._frame_time(k), getattr(self.source, "frames", {}))
             new = found & ~fresh
             self.fix[new], self.views[new] = fused[new], views[new]
             self.stamp[new] = self._frame_time(k)
@@ -167,13 +170,7 @@ class CameraLocalizer(Localizer):
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Robots seen (N,), their fused poses (N, 3) and views (N,) in one frame."""
         seen = self.source.sightings(poses, cameras, self.fix, wanted)
-        estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
-        for k in np.unique(seen.camera):
-            rows = seen.camera == k
-            estimates[rows], weights[rows] = recover(self.setup.cameras[k], seen.corners[rows],
-                                                     self.setup.marker.height)
-        fused, views = fuse(self.n, seen.ids, estimates, weights)
-        return views > 0, fused, views
+        return locate(seen, self.setup.cameras, self.setup.marker.height, self.n)
 
     def close(self) -> None:
         self.source.close()

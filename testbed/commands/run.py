@@ -8,6 +8,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from testbed.commands import FORCE_HELP, add_format_option, out_path
+from testbed.commands.ros2 import DOMAIN_HELP
 from testbed.errors import UsageError
 from testbed.report import write_report
 from testbed.run.recorder import unique_directory
@@ -58,8 +59,9 @@ def _run_seeds(args) -> int:
     """``--seeds``: one process, the batch engine, one directory (``testbed.run.batch``)."""
     from testbed.run.batch import execute_batch
 
-    if args.seed is not None or args.video:
-        raise UsageError("--seeds runs a batch: it takes neither --seed nor --video")
+    if args.seed is not None or args.video or args.footage:
+        raise UsageError("--seeds runs a batch: it takes neither --seed nor --video nor "
+                         "--footage")
     scns = [load_scenario(args.scenario, args.set or [], seed)
             for seed in parse_seeds(args.seeds)]
     named = args.seeds.replace(":", "-").replace(",", "_").replace(" ", "")
@@ -75,18 +77,62 @@ def _run_seeds(args) -> int:
     return 0
 
 
+TRANSPORT_OPTIONS = ("clock", "domain", "nodes", "mcap")
+"""The ``testbed run`` options that only some transports take (``TransportSpec.options``)."""
+
+
+def _transport(args):
+    """The ``--transport`` spec of a run and its settings; UsageError for an option its
+    transport does not take (``testbed.transport.transports``)."""
+    from testbed.transport.transports import TRANSPORTS
+
+    spec = TRANSPORTS.get(args.transport)
+    given = {o: getattr(args, o) for o in TRANSPORT_OPTIONS if getattr(args, o) not in
+             (None, False)}
+    refused = [o for o in given if o not in spec.options]
+    if refused:
+        takers = " or ".join(s.name for s in TRANSPORTS.specs() if refused[0] in s.options)
+        raise UsageError(f"{', '.join('--' + o for o in refused)} need --transport {takers}")
+    if (args.seeds is not None and not spec.seeds) or (args.video and not spec.video):
+        raise UsageError(f"--transport {spec.name} runs one seed: it takes "
+                         f"{'neither --seeds nor --video' if not spec.video else 'no --seeds'}")
+    launch = (args.scenario, *(f"--set={s}" for s in args.set or []),
+              *(() if args.seed is None else (f"--seed={args.seed}",)))
+    return spec, spec.configure(launch, **given)
+
+
 def _run(args) -> int:
+    spec, settings = _transport(args)
     if args.seeds is not None:
         return _run_seeds(args)
+    from testbed.transport.execute import execute_over
+
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     with _out(args, scn) as out:
-        summary = execute(scn, out, progress=not args.quiet, force=args.force, video=args.video)
+        summary = execute_over(scn, out, spec.name, settings, progress=not args.quiet,
+                               force=args.force, video=args.video, footage=args.footage,
+                               mcap=args.mcap)
     _report(out, summary)
+    if "transport" in summary:
+        _report_transport(summary["transport"])
+    if args.mcap:
+        print(f"  bag:     {out / 'run.mcap'}")
     if args.video:
         print(f"  video:   {out / 'video.mp4'}")
+    if args.footage:
+        print(f"  footage: {out / 'footage.mkv'} (time stamps in footage.json)")
     if not args.no_report:
         print(f"  report:  {write_report(out)}")
     return 0
+
+
+def _report_transport(found: dict) -> None:
+    ms = {k: "-" if found[k] is None else f"{1e3 * found[k]:.2f}"
+          for k in ("latency_p50", "latency_p99", "jitter_p99")}
+    print(f"  ros2 ({found['clock']}, domain {found['domain']}): command latency p50 "
+          f"{ms['latency_p50']} ms, p99 {ms['latency_p99']} ms; jitter p99 {ms['jitter_p99']} "
+          f"ms; {found['deadline_misses']} deadline(s) missed; nodes lost "
+          f"{found['nodes_lost'] or 'none'}")
 
 
 def _demo(args) -> int:
@@ -126,8 +172,24 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", action="store_true",
                    help="also write video.mp4 (camera mosaic, or a top-down map)")
+    p.add_argument("--footage", action="store_true",
+                   help="also write footage.mkv and footage.json: the frames a rendered "
+                        "localizer mode searched, lossless, with their time stamps "
+                        "(testbed localize reads them)")
     p.add_argument("--no-report", action="store_true",
                    help="do not write report.html (testbed report DIR writes it later)")
+    p.add_argument("--transport", default="inprocess", metavar="NAME",
+                   help="how the world reaches the onboard software: inprocess (default) or "
+                        "ros2, one node process per robot over DDS (docs/hardware.md)")
+    p.add_argument("--clock", choices=("lockstep", "realtime"),
+                   help="ros2: the world waits for every node each period (lockstep, default) "
+                        "or the wall clock drives (realtime)")
+    p.add_argument("--domain", metavar="ID", help=f"ros2: {DOMAIN_HELP}")
+    p.add_argument("--nodes", choices=("spawn", "external"),
+                   help="ros2: start one node per robot (spawn, default) or wait for nodes "
+                        "started by hand with `testbed node` (external)")
+    p.add_argument("--mcap", action="store_true",
+                   help="also write run.mcap, the run as a ROS 2 bag (docs/hardware.md)")
     add_format_option(p)
     p.set_defaults(func=_run)
 

@@ -14,6 +14,7 @@ Layout of a run directory (docs/design.md "The run directory"):
 - ``scenario.toml``  the resolved scenario with its seed and package versions;
 - ``run.npz``        time series, (T, N, ...) arrays keyed as in ``RunRecord``;
 - ``run.csv``        the same, tidy: one row per (time, robot);
+- ``run.nc``         the same as CF NetCDF trajectories (``testbed.run.netcdf_series``);
 - ``summary.json``   status, faults, metrics, timing;
 - figures (PNG) drawn by the caller into the temporary directory.
 """
@@ -43,9 +44,9 @@ from testbed import __version__
 from testbed.errors import OutputError
 from testbed.os_signals import held
 
-__all__ = ["MARKER", "atomic_directory", "atomic_file", "cpu_model", "follow_umask", "machine",
-           "open_directory", "read_marker", "record_command", "unique_directory", "write_csv",
-           "write_json", "write_series", "write_toml"]
+__all__ = ["MARKER", "atomic_directory", "atomic_file", "command_line", "cpu_model",
+           "follow_umask", "machine", "open_directory", "read_marker", "record_command",
+           "unique_directory", "write_csv", "write_json", "write_series", "write_toml"]
 
 MARKER = ".lcs-testbed"
 """The file that marks a directory the testbed wrote: ``--force`` replaces only such a one."""
@@ -77,8 +78,10 @@ def record_command(arguments: Sequence[str]) -> None:
     _COMMAND[:] = [str(a) for a in arguments]
 
 
-def _command() -> str:
-    """``testbed ARGS`` of the command being run, else the command line of this process."""
+def command_line() -> str:
+    """The command this process runs, as a shell would take it: ``testbed ARGS`` as given to
+    the ``testbed`` command (``record_command``), else this process's own ("" when
+    embedded)."""
     if _COMMAND:
         return shlex.join(["testbed", *_COMMAND])
     return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
@@ -105,7 +108,7 @@ def _mark(directory: Path, **writing) -> None:
     ``writing`` (``pid``, ``host``) while it is being written."""
     (directory / MARKER).write_text(tomli_w.dumps({
         "written_by": f"lcs-testbed {__version__}",
-        "command": _command(),
+        "command": command_line(),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "python": f"{platform.python_implementation()} {platform.python_version()}",
         "machine": machine(),

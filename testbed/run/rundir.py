@@ -7,17 +7,28 @@ and videos drawn from the directory later reuse it.
 
 from __future__ import annotations
 
+import logging
 import subprocess
 import time
 from collections.abc import Sequence
+from contextlib import contextmanager, nullcontext
+from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from testbed.errors import placed
+from testbed.errors import UsageError, placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.truth import TruthRecord
-from testbed.run.recorder import atomic_directory, write_csv, write_json, write_series, write_toml
+from testbed.run.netcdf_series import write_netcdf
+from testbed.run.recorder import (
+    atomic_directory,
+    command_line,
+    write_csv,
+    write_json,
+    write_series,
+    write_toml,
+)
 from testbed.run.robot_loss import scored_triples
 from testbed.run.runner import RunRecord, control_periods, run_world
 from testbed.run.world import World, build_world
@@ -28,7 +39,9 @@ from testbed.sensors.radio import radio_metrics
 from testbed.settings.scenario import PACKAGES, Scenario, build_flow, resolved_table
 
 __all__ = ["execute", "simulate", "summarize", "write_run", "write_run_video", "default_out",
-           "provenance"]
+           "netcdf_attributes", "provenance"]
+
+log = logging.getLogger(__name__)
 
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""
@@ -107,6 +120,11 @@ def summarize(world: World, record: RunRecord) -> dict:
         "wall_seconds": record.wall_seconds,
         "realtime_factor": simulated / record.wall_seconds if record.wall_seconds else None,
     }
+    if scn.cameras is not None:
+        # what the camera localizer knew of its cameras (docs/cameras.md "Calibration")
+        summary["camera_parameters"] = ("nominal (no calibration)"
+                                        if scn.cameras.calibration is None
+                                        else f"calibration {scn.cameras.calibration}")
     return {"verdict": verdict(summary), **summary}
 
 
@@ -117,23 +135,49 @@ def simulate(world: World, progress: bool = False) -> tuple[RunRecord, dict]:
 
 
 def execute(scn: Scenario, out: Path, *, progress: bool = False, force: bool = False,
-            figures: bool = True, video: bool = False) -> dict:
+            figures: bool = True, video: bool = False, footage: bool = False) -> dict:
     """Run ``scn`` and write ``out`` atomically; returns the summary. ``video`` adds
-    ``video.mp4`` (``testbed.figures.video``)."""
+    ``video.mp4`` (``testbed.figures.video``), ``footage`` the frames the camera localizer
+    searched, ``footage.mkv`` and its sidecar ``footage.json`` (``testbed.cameras.footage``)."""
     with build_world(scn) as world, atomic_directory(out, force=force) as tmp:
-        record, summary = simulate(world, progress)
+        with recording_footage(world, tmp / "footage.mkv") if footage else nullcontext():
+            record, summary = simulate(world, progress)
         write_run(tmp, world, record, summary, progress=progress, figures=figures, video=video)
     return summary
+
+
+@contextmanager
+def recording_footage(world: World, path: Path):
+    """``path`` and its sidecar written by a ``FootageWriter`` fed by ``world``'s camera
+    localizer with the newest frame of each control period, while the block runs; a UsageError
+    if the localizer renders no frames."""
+    from testbed.cameras.footage import FootageWriter
+    from testbed.cameras.localizer import CameraLocalizer, RenderedSource
+
+    localizer = world.localizer
+    if not (isinstance(localizer, CameraLocalizer)
+            and isinstance(localizer.source, RenderedSource)):
+        raise UsageError(f"--footage records the frames of a rendered localizer mode; "
+                         f"localizer.mode is {world.scenario.localizer.mode!r}")
+    writer = FootageWriter(path, localizer.setup.cameras, localizer.setup.marker,
+                           world.initial_poses, 1.0 / world.scenario.control_period)
+    localizer.footage = writer.add
+    try:
+        yield writer
+    finally:
+        writer.close()
 
 
 def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
               progress: bool = False, figures: bool = True, video: bool = False) -> None:
     """The files of a run directory, into ``tmp`` (the caller's ``atomic_directory``)."""
     scn = world.scenario
-    write_toml(tmp / "scenario.toml", resolved_table(scn, provenance()))
+    write_toml(tmp / "scenario.toml", resolved_table(scn, found := provenance()))
     write_series(tmp / "run.npz", record.series)
     units = flow_settings_units(scn.flow)
     write_csv(tmp / "run.csv", record.series, world.teams, world.roles, *units)
+    write_netcdf(tmp / "run.nc", record.series, world.roles, world.teams, units,
+                 netcdf_attributes(scn, summary, found))
     write_json(tmp / "summary.json", summary)
     truth = world.truth.record()
     truth.save(tmp / "truth.npz")
@@ -144,6 +188,30 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     if video and len(record.series["t"]):
         write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
                         progress=progress)
+    log.debug("%s seed %d: %d samples written to %s (%s)", scn.name, scn.seed,
+              len(record.series["t"]), tmp, ", ".join(sorted(p.name for p in tmp.iterdir())))
+
+
+def netcdf_attributes(scn: Scenario, summary: dict, found: dict) -> dict:
+    """The global attributes of a run's ``run.nc`` (``testbed.run.netcdf_series``): what ran,
+    with which seed and testbed, and how it ended."""
+    return {
+        "title": f"{scn.name} ({scn.strategy.name}, seed {scn.seed}): robot trajectories",
+        "source": f"lcs-testbed {found.get('lcs-testbed')}, backend {scn.backend}",
+        "history": f"{datetime.now(UTC).isoformat(timespec='seconds')} {command_line()}",
+        "references": "M. A. Hsieh, E. Forgoston, T. W. Mather and I. B. Schwartz, Robotic "
+                      "Manifold Tracking of Coherent Structures in Flows, ICRA 2012",
+        "scenario": scn.name,
+        "seed": scn.seed,
+        "backend": scn.backend,
+        "strategy": scn.strategy.name,
+        "control_period": scn.control_period,
+        "d_min": scn.strategy.team.d_min,
+        "status": summary["status"],
+        "held": int(bool(summary["verdict"]["held"])),
+        "testbed_version": found.get("lcs-testbed"),
+        "git_commit": found.get("git_commit"),
+    }
 
 
 def write_run_video(path: Path, scn: Scenario, series: dict, roles: Sequence[str],
