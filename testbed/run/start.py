@@ -38,7 +38,7 @@ from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 
 __all__ = ["FAR", "StartMove", "chain_anchor", "chain_arcs", "chain_positions",
-           "check_start", "height_anchor", "start_moves"]
+           "check_start", "height_anchor", "start_moves", "straddle_problem"]
 
 FAR = 5.0
 """How far (in d_min) a start point may lie from the centre its chain is placed on. The shipped
@@ -112,6 +112,32 @@ def chain_positions(truth: Truth, point: np.ndarray, robots: int, spacing: float
         c, normal = truth.anchor(p)
         xy[i] = c if i % 2 else c + straddler_side(i) * d_min * normal
     return xy
+
+
+def straddle_problem(truth: Truth, xy: np.ndarray, triples: np.ndarray,
+                     d_max: float) -> str | None:
+    """Why the start positions ``xy`` (N, 2) are not a straddle, or None. Each triple (left,
+    tracker, right) of ``triples`` (K, 3) is one when its two straddlers lie on opposite sides
+    of the true boundary, each on its side also along the truth's normal at its tracker (the
+    side the triple's ``J_hat`` normal sees it on), and within ``d_max`` of the tracker: the
+    paper's Assumption 1 for every triple of a chain (docs/trackers.md "The held-out
+    protocol")."""
+    xy = np.asarray(xy, dtype=float)
+    side = np.asarray(truth.side(np.zeros(len(xy)), xy)).astype(int)
+    for left, centre, right in np.asarray(triples, dtype=int):
+        _, normal = truth.anchor(xy[centre])
+        for end in (left, right):
+            gap = xy[end] - xy[centre]
+            along = float(gap @ normal)
+            name = f"straddler {end} of tracker {centre}"
+            if np.hypot(*gap) > d_max:
+                return f"{name} is {np.hypot(*gap):.3g} from it, beyond d_max = {d_max:g}"
+            if np.sign(along) != side[end]:
+                return (f"{name} is on side {side[end]:+d} of the boundary but {along:+.3g} "
+                        f"along the tracker's normal")
+        if side[left] * side[right] >= 0:
+            return f"straddlers {left} and {right} of tracker {centre} are not on opposite sides"
+    return None
 
 
 def _box(box: Box) -> str:

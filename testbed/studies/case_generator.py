@@ -34,11 +34,13 @@ from robots.drive.msrv1 import MSRV1
 from testbed.flows.boundary import StarFlow, StarParams
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file
-from testbed.settings.scenario import toml_literal
+from testbed.run.start import straddle_problem
+from testbed.run.world import build_world
+from testbed.settings.scenario import load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
 
 __all__ = ["Case", "Suite", "SPLITS", "SUITE_DIR", "generate", "suite_text", "load_suite",
-           "cache_dir", "cellular_grid", "star_fits", "STRATEGY_KEYS_ALLOWED"]
+           "cache_dir", "cellular_grid", "star_fits", "start_problem", "STRATEGY_KEYS_ALLOWED"]
 
 @dataclass(frozen=True)
 class Case:
@@ -114,6 +116,22 @@ def star_fits(radius: float, amplitude: float, lobes: int, reach: float) -> bool
     return True
 
 
+_SHRINK = 0.9
+"""Factor by which a chain's spacing shrinks until its start is a straddle (``start_problem``)."""
+
+
+def start_problem(scenario: str, overrides: list[str]) -> str | None:
+    """Why the start of the shipped ``scenario`` with ``overrides`` is not a straddle (every
+    triple's straddlers on their sides of the boundary and of its tracker's normal, within
+    d_max: ``testbed.run.start.straddle_problem``), or None. On a sharply lobed star the normal
+    turns between a chain's trackers, and a shared straddler placed across from their arc
+    midpoint can end beyond d_max or on the wrong side of a tracker's normal."""
+    scn = load_scenario(scenario, [*overrides, "duration=0.1"])
+    with build_world(scn) as world:
+        return straddle_problem(world.truth, world.initial_poses[:, :2], world.triples,
+                                scn.strategy.team.d_max)
+
+
 def _reach() -> float:
     return D_MAX + MSRV1().circumscribed_radius
 
@@ -152,7 +170,10 @@ def _star(rng: np.random.Generator, k: int, backend: str) -> Case:
             StarFlow(StarParams(radius=radius, amplitude=amplitude, lobes=lobes))
             .analytic_boundary().polyline(2001), axis=0).T)))
         spacing = _round(min(1.0, 0.6 * perimeter / ((robots - 1) // 2)), 3)
-        overrides += [_set("strategy.robots", robots), _set("start.spacing", spacing)]
+        overrides += [_set("strategy.robots", robots)]
+        while start_problem("star", [*overrides, _set("start.spacing", spacing)]):
+            spacing = _round(_SHRINK * spacing, 3)
+        overrides.append(_set("start.spacing", spacing))
         label += f"-N{robots}"
     return _on_backend(rng, simulator, "star", label, overrides)
 

@@ -9,6 +9,8 @@ import math
 import numpy as np
 import pytest
 
+from testbed.run.start import straddle_problem
+from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario, resolved_table
 from testbed.studies.case_generator import (
     SPLITS,
@@ -18,9 +20,10 @@ from testbed.studies.case_generator import (
     generate,
     load_suite,
     star_fits,
+    start_problem,
     suite_text,
 )
-from testbed.studies.compare import SUITES, compare_spec, find_suite, not_applicable
+from testbed.studies.compare import SUITE_NAMES, SUITES, compare_spec, find_suite, not_applicable
 from testbed.studies.intervals import half_width
 
 
@@ -114,8 +117,6 @@ def test_the_confidence_interval_is_the_student_t_one():
 
 
 def test_every_gyre_case_starts_on_its_manifold_at_its_height():
-    from testbed.run.world import build_world
-
     for split in SPLITS:
         for case in load_suite(split).cases:
             if case.scenario != "double-gyre":
@@ -125,3 +126,21 @@ def test_every_gyre_case_starts_on_its_manifold_at_its_height():
                 c = world.initial_poses[1, :2]
                 assert c[1] == pytest.approx(scn.start.points[0][1], abs=1e-9)
                 assert world.truth.distance(np.zeros(1), c[None])[0] < 1e-6
+
+
+@pytest.mark.parametrize("name", list(SUITE_NAMES))
+def test_every_case_of_every_suite_starts_as_a_straddle(name):
+    for case in find_suite(name).cases:
+        scn = load_scenario(case.scenario, [*case.overrides, "duration=0.1"])
+        with build_world(scn) as world:
+            xy = world.initial_poses[:, :2]
+            assert straddle_problem(world.truth, xy, world.triples,
+                                    scn.strategy.team.d_max) is None, case.label
+
+
+def test_a_chain_whose_shared_straddler_is_across_the_wrong_normal_is_not_a_straddle():
+    # heldout star0 at its old spacing (1.0 m): the five sharp lobes turn the normal between
+    # the trackers, and a shared straddler ends beyond d_max or across its tracker's normal
+    old = [o for o in load_suite("heldout").cases[0].overrides if "spacing" not in o]
+    assert "beyond d_max" in start_problem("star", [*old, "start.spacing=1.0"])
+    assert start_problem("star", [*old, "start.spacing=0.729"]) is None
