@@ -13,8 +13,9 @@ its flow's domain, transform included, lies on the arena floor ``testbed.flows.s
 and it has no environmental noise (the arena's robots emulate the flow and have none). The
 others are decided before any run and marked "not applicable" in the tables.
 
-A case "holds" when every seed kept the straddle the whole time it ran, and is "accurate" when in
-addition the mean C error, averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
+A case "holds" when every seed kept the straddle over its whole duration (a run that ended early
+counts the time it did not run as not held), and is "accurate" when in addition the mean C error,
+averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
 """
 
 from __future__ import annotations
@@ -195,7 +196,7 @@ class Row:
 
     @property
     def holds(self) -> bool:
-        """Every seed ran and kept the straddle the whole time it ran."""
+        """Every seed ran its whole duration and kept the straddle all of it."""
         return self.failed == 0 and self.straddle_min == 1.0
 
     @property
@@ -246,9 +247,18 @@ def step_cost(run: Path, repeats: int = 3) -> float:
     return cost
 
 
+def _ran(row: Mapping[str, str]) -> float:
+    """The share of its duration a run simulated, 1 unless it ended early (``_EARLY``)."""
+    ran = _number(row, "simulated_seconds") / _number(row, "scheduled_seconds")
+    return ran if ran < _EARLY else 1.0
+
+
 def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
     """Rows per (tracker, case) of a comparison's results table, in the order they first
-    appear; a run counts as failed when its status is ``error`` or it has no metrics."""
+    appear; a run counts as failed when its status is ``error`` or it has no metrics. A run
+    that ended early counts the time it did not run as not held: its straddle fraction is the
+    share of the whole duration it held (its run's fraction times ``_ran``), so it never holds;
+    its C error is over the time it ran (docs/trackers.md "Scores")."""
     groups: dict[tuple[str, str], list[Mapping[str, str]]] = {}
     for row in rows:
         groups.setdefault((row["strategy.name"], row["block"]), []).append(row)
@@ -258,13 +268,11 @@ def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
         row = Row(tracker, case, len(group), len(group) - len(done),
                   [r["error"] or "no metrics" for r in group if r not in done])
         if done:
-            ends = [(_number(r, "simulated_seconds"), _number(r, "scheduled_seconds"))
-                    for r in done]
-            early = [s for s, total in ends if s < _EARLY * total]
+            early = [_number(r, "simulated_seconds") for r in done if _ran(r) < 1.0]
             losses = [_number(r, "first_straddle_loss_t") for r in done
                       if _number(r, "first_straddle_loss_t") is not None]
             row.ended_early, row.earliest_end = len(early), min(early) if early else None
-            straddle = [_number(r, "straddle_fraction") for r in done]
+            straddle = [_number(r, "straddle_fraction") * _ran(r) for r in done]
             row.straddle_mean, row.straddle_min = float(np.mean(straddle)), float(min(straddle))
             row.straddle_ci = half_width(straddle)
             row.error_dmin_ci = half_width([_number(r, "c_error_mean_dmin") for r in done])
@@ -375,8 +383,9 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
              f"{seeds} seed(s) per case. Cell: minimum straddle fraction over the seeds / mean "
              f"C error in d_min; **bold** where every seed kept the straddle and the error is "
              f"at most {GOAL_ERROR} d_min; ! where a run failed or ended "
-             "early" + ("; n/a where the case does not apply to the backend"
-                        if any(r.not_applicable for r in rows) else "") + ".", "",
+             "early (the time it did not run counts as not held)"
+             + ("; n/a where the case does not apply to the backend"
+                if any(r.not_applicable for r in rows) else "") + ".", "",
              *_grid(rows, _minimum_cell)]
     totals = []
     for s in strategies:

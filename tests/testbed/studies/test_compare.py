@@ -72,7 +72,8 @@ def test_aggregate_takes_means_minima_and_the_earliest_loss_over_seeds():
     ]
     a, b = aggregate(rows)
     assert (a.strategy, a.case, a.runs, a.failed) == ("a", "x", 3, 0)
-    assert math.isclose(a.straddle_mean, 0.9) and a.straddle_min == 0.8
+    # seed 2 ran 20 of its 30 s: its 90% of the time it ran is 60% of its duration
+    assert math.isclose(a.straddle_mean, (1.0 + 0.8 + 0.6) / 3) and a.straddle_min == 0.6
     assert math.isclose(a.error_mean_dmin, 0.1) and math.isclose(a.error_mean, 0.03)
     assert math.isclose(a.error_p95_dmin, 0.2)
     assert a.first_loss == 7.5 and a.lost_runs == 2
@@ -80,6 +81,17 @@ def test_aggregate_takes_means_minima_and_the_earliest_loss_over_seeds():
     assert not a.holds and not a.accurate
     assert (b.runs, b.failed, b.errors) == (2, 1, ["ValueError: boom"])
     assert b.straddle_min == 1.0 and not b.holds, "a failed run never holds"
+
+
+def test_a_run_that_ends_early_counts_the_time_it_did_not_run_as_not_held(tmp_path):
+    rows = [_row("a", "x", 0, 1.0, 0.05), _row("a", "x", 1, 1.0, 0.05, simulated=24.0),
+            _row("b", "x", 0, 1.0, 0.05), _row("b", "x", 1, 1.0, 0.05, simulated=29.8)]
+    a, b = aggregate(rows)
+    assert a.straddle_min == 0.8 and a.ended_early == 1 and not a.holds and not a.accurate
+    assert b.straddle_min == 1.0 and b.ended_early == 0 and b.accurate, "99% or more is a full run"
+    text = write_tables([a, b], tmp_path, "T", seeds=2)
+    assert "| x | 80.0% / 0.05 ! | **100.0% / 0.05** |" in text
+    assert "the time it did not run counts as not held" in text
 
 
 def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
