@@ -102,6 +102,9 @@ def _reproduce(args) -> int:
     from testbed.studies.reproduce import reproduce
 
     seeds = {"seeds": parse_seeds(args.seeds)} if args.seeds else {}
+    if args.heldout_seeds is not None:
+        seeds["heldout_seeds"] = () if args.heldout_seeds == "none" else \
+            parse_seeds(args.heldout_seeds, "--heldout-seeds")
     out = reproduce(Path(args.out), progress=not args.quiet, force=args.force, **seeds)
     print(f"figures and report.md in {out}")
     print((out / "report.md").read_text())
@@ -136,6 +139,9 @@ def register(sub) -> None:
     p.add_argument("--seeds", metavar="SEEDS",
                    help=f"seeds of each row of report.md's table, {SEEDS_HELP} (default: "
                         "seeds 0-9); the figures are seed 0 as shipped")
+    p.add_argument("--heldout-seeds", metavar="SEEDS",
+                   help=f"seeds of report.md's held-out table, {SEEDS_HELP} (default: seeds "
+                        "0-4), or none")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_format_option(p)

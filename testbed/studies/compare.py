@@ -51,7 +51,7 @@ from testbed.studies.sweep_spec import SweepPoint, SweepSpec, checked, point_id
 
 __all__ = ["Case", "Suite", "SUITES", "SUITE_NAMES", "find_suite", "Row", "GOAL_ERROR",
            "NOISE_SIGMA", "arena_misfit", "not_applicable", "compare_spec", "aggregate",
-           "write_tables", "plot_grid", "compare"]
+           "write_tables", "means_grid", "plot_grid", "compare"]
 
 GOAL_ERROR = 0.1
 """The mean C error to reach, in d_min (docs/trackers.md "The comparison")."""
@@ -366,6 +366,24 @@ def _means_cell(r: Row) -> str:
             f"{interval_cell(r.error_mean_dmin, r.error_dmin_ci, '.2g')}")
 
 
+def _counts(rows: Sequence[Row]) -> str:
+    """The grid's last row: per strategy, the cases held and accurate of those that apply."""
+    strategies = list(dict.fromkeys(r.strategy for r in rows))
+    totals = []
+    for s in strategies:
+        mine = [r for r in rows if r.strategy == s and not r.not_applicable]
+        skipped = sum(r.strategy == s for r in rows) - len(mine)
+        totals.append(f"{sum(r.holds for r in mine)} hold, {sum(r.accurate for r in mine)} "
+                      f"accurate of {len(mine)}" + (f" ({skipped} n/a)" if skipped else ""))
+    return "| **cases** | " + " | ".join(totals) + " |"
+
+
+def means_grid(rows: Sequence[Row]) -> list[str]:
+    """The markdown grid of the means over the seeds with their intervals (``_means_cell``),
+    a line per case and a column per strategy, and the counts of cases held and accurate."""
+    return [*_grid(rows, _means_cell), _counts(rows)]
+
+
 def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
     """Write ``table.csv`` and ``table.md`` into the directory ``out``, each replacing the old
     one whole; return the markdown."""
@@ -387,17 +405,11 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int) -> str:
              + ("; n/a where the case does not apply to the backend"
                 if any(r.not_applicable for r in rows) else "") + ".", "",
              *_grid(rows, _minimum_cell)]
-    totals = []
-    for s in strategies:
-        mine = [r for r in rows if r.strategy == s and not r.not_applicable]
-        skipped = sum(r.strategy == s for r in rows) - len(mine)
-        totals.append(f"{sum(r.holds for r in mine)} hold, {sum(r.accurate for r in mine)} "
-                      f"accurate of {len(mine)}" + (f" ({skipped} n/a)" if skipped else ""))
     costs = []
     for s in strategies:
         mine = [r.step_us for r in rows if r.strategy == s and math.isfinite(r.step_us)]
         costs.append(f"{np.mean(mine):.0f}" if mine else "n/a")
-    lines += ["| **cases** | " + " | ".join(totals) + " |",
+    lines += [_counts(rows),
               "| **us per step** | " + " | ".join(costs) + " |", "",
               f"Means over the seeds, straddle / C error in d_min, ± the half-width of their "
               f"{100 * CONFIDENCE:.0f}% t-interval where it shows at the printed digits:", "",

@@ -11,6 +11,10 @@ The figures are single-seed illustrations: seed 0 as shipped. The table's rows a
 (``START_JITTER``), so that a case whose numbers round-off can move (one that has left its
 boundary) is reported as a mean with its interval, which any machine reproduces, instead of one
 machine's run (docs/paper-readings.md "The reproduction over seeds").
+
+``report.md`` ends with the held-out table (``heldout_section``): the comparison of
+``HELDOUT_TRACKERS`` on the held-out split over ``HELDOUT_SEEDS`` seeds, each mean with its
+interval over the seeds (docs/trackers.md "The held-out protocol").
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robots.trackers import resolve
 from testbed.figures.plots import plot_gyre_panels, plot_phase_portrait
 from testbed.figures.style import flow_settings_units
 from testbed.groundtruth.ftle import Grid, ftle_series
@@ -32,10 +37,12 @@ from testbed.run.rundir import summarize, write_run
 from testbed.run.world import build_flow
 from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario, override_list
-from testbed.studies.intervals import mean_cell
+from testbed.studies.compare import GOAL_ERROR, Row, compare, find_suite, means_grid
+from testbed.studies.intervals import CONFIDENCE, mean_cell
 
 __all__ = ["reproduce", "PAPER_SCENARIOS", "FIG5_TIMES", "Reading", "READINGS", "ReadingRuns",
-           "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "report"]
+           "TABLE_SEEDS", "START_JITTER", "start_jitter", "run_readings", "report",
+           "HELDOUT_TRACKERS", "HELDOUT_SEEDS", "heldout_section"]
 
 PAPER_SCENARIOS = ("sine", "star", "star-strong", "saddle", "saddle-unstable",
                    "double-gyre-static", "double-gyre")
@@ -239,9 +246,38 @@ def report(rows: Sequence[ReadingRuns]) -> str:
     return "\n".join(lines)
 
 
+HELDOUT_TRACKERS = ("recommended", "paper", "hybrid", "psi-kalman")
+"""The trackers of the held-out table (README "On held-out cases")."""
+
+HELDOUT_SEEDS = 5
+"""Seeds of the held-out table (docs/trackers.md "Scores": at least 5)."""
+
+
+def heldout_section(rows: Sequence[Row], seeds: Sequence[int]) -> str:
+    """``report.md``'s held-out section: the means over ``seeds`` of every tracker of the
+    held-out comparison ``rows``, each with its interval, and the cases held and accurate."""
+    lines = [
+        "## On held-out cases",
+        "",
+        f"`testbed compare --suite heldout --strategies {','.join(HELDOUT_TRACKERS)} --seeds "
+        f"{min(seeds)}:{max(seeds) + 1}` (`recommended` is `{resolve('recommended')}`), in "
+        "`heldout/`: the means over the seeds, straddle / C error in d_min, each with the "
+        f"half-width of its {100 * CONFIDENCE:.0f}% t-interval where it shows at the printed "
+        "digits; a run that ended early counts the time it did not run as not held; the last "
+        "row counts the cases held (every seed kept the straddle its whole duration) and "
+        f"accurate (also a mean C error of at most {GOAL_ERROR} d_min).",
+        "",
+        *means_grid(rows),
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def reproduce(out: Path, progress: bool = True, force: bool = False,
-              seeds: Sequence[int] = range(TABLE_SEEDS)) -> Path:
-    """Run the paper scenarios in both readings over ``seeds`` and write the figures and
+              seeds: Sequence[int] = range(TABLE_SEEDS),
+              heldout_seeds: Sequence[int] = range(HELDOUT_SEEDS)) -> Path:
+    """Run the paper scenarios in both readings over ``seeds`` and the held-out comparison
+    over ``heldout_seeds`` (none: no held-out section), and write the figures and
     ``report.md`` into ``out``."""
     with atomic_directory(out, force=force) as tmp:
         table = run_readings(tmp, progress=progress, seeds=seeds)
@@ -252,5 +288,10 @@ def reproduce(out: Path, progress: bool = True, force: bool = False,
         _phase_portrait(tmp / "fig4-phase-portrait.png")
         _fig5(tmp / "fig5-double-gyre.png", tmp / "double-gyre",
               dict(rows)["double-gyre"]["team"]["roles"])
-        (tmp / "report.md").write_text(report(table))
+        text = report(table)
+        if heldout_seeds:
+            held, _ = compare(HELDOUT_TRACKERS, find_suite("heldout"), heldout_seeds,
+                              tmp / "heldout", figures=False)
+            text += "\n" + heldout_section(held, heldout_seeds)
+        (tmp / "report.md").write_text(text)
     return out

@@ -11,10 +11,13 @@ import pytest
 from testbed.run.world import build_world
 from testbed.scoring.verdict import outcome
 from testbed.settings.scenario import load_scenario
+from testbed.studies.compare import Row
 from testbed.studies.intervals import mean_cell
 from testbed.studies.reproduce import (
+    HELDOUT_TRACKERS,
     READINGS,
     START_JITTER,
+    heldout_section,
     report,
     run_readings,
     start_jitter,
@@ -96,3 +99,15 @@ def test_the_table_runs_start_a_jitter_away_and_the_illustration_as_shipped(tmp_
 ])
 def test_a_mean_shows_its_interval_where_it_shows_at_the_printed_digits(values, spec, cell):
     assert mean_cell(values, spec) == cell
+
+
+def test_the_report_shows_the_held_out_table_with_its_intervals_over_the_seeds():
+    rows = [Row("psi-odometry", "star1", 5, 0, straddle_mean=1.0, straddle_min=1.0,
+                error_mean_dmin=0.05, straddle_ci=0.0, error_dmin_ci=0.021),
+            Row("psi-odometry", "saddle0", 5, 0, straddle_mean=0.6, straddle_min=0.4,
+                error_mean_dmin=1.2, straddle_ci=0.089, error_dmin_ci=0.66)]
+    text = heldout_section(rows, range(5))
+    assert f"--strategies {','.join(HELDOUT_TRACKERS)} --seeds 0:5" in text
+    assert "| star1 | 100.0% / 0.05 ± 0.021 |" in text
+    assert "| saddle0 | 60.0% ± 8.9% / 1.2 ± 0.66 |" in text
+    assert "| **cases** | 1 hold, 1 accurate of 2 |" in text
