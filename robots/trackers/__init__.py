@@ -22,6 +22,7 @@ from robots.team.settings import TeamSettings
 from robots.team.tracker import TrackerSpec
 from robots.trackers import (
     affine,
+    combined,
     drifter,
     hybrid,
     local_pim,
@@ -51,6 +52,7 @@ TRACKERS: dict[str, TrackerSpec] = {
     "hybrid": hybrid.SPEC,
     "psi-odometry": psi_odometry.SPEC,
     "psi-kalman": psi_kalman.SPEC,
+    "combined": combined.SPEC,
 }
 """The built-in trackers, by the name a scenario's ``strategy.name`` uses."""
 
