@@ -13,6 +13,9 @@ from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import numpy as np
+
+from robots.team.search import SearchingTeam
 from testbed.errors import placed
 from testbed.figures.plots import plot_trajectories
 from testbed.figures.style import flow_settings_units
@@ -74,6 +77,16 @@ def default_out(scn: Scenario) -> Path:
     return Path("runs") / f"{scn.name}-seed{scn.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
+def search_outcome(world: World) -> dict | None:
+    """For a search start (``start.kind = "search"``, ``robots.team.search``): when the team
+    handed over to its tracker (``found_at``, None if it never did) and whether it gave up;
+    None for a team that started on the structure."""
+    team = world.strategies[0]
+    if not isinstance(team, SearchingTeam):
+        return None
+    return {"found_at": team.found_at, "gave_up": team.gave_up}
+
+
 def summarize(world: World, record: RunRecord) -> dict:
     """``summary.json``: first the verdict (``testbed.scoring.verdict.verdict``), then the
     status, the metrics of the valid samples with their ``valid_fraction``
@@ -86,6 +99,10 @@ def summarize(world: World, record: RunRecord) -> dict:
     triples = scored_triples(world.strategies, world.teams, record.series["t"])
     record.series.update(error_series(record.series, world.truth, triples, world.teams))
     valid = valid_samples(record.series, world.flow.domain, world.disabled_at)
+    search = search_outcome(world)
+    if search is not None:  # scored from the hand-over on, as any run
+        found = search["found_at"]
+        valid &= record.series["t"] >= (np.inf if found is None else found)
     series = {key: value[valid] for key, value in record.series.items()}
     metrics = compute_metrics(series, world.truth, d_min, triples[valid],
                               planned=control_periods(scn))
@@ -100,6 +117,7 @@ def summarize(world: World, record: RunRecord) -> dict:
         "strategy": scn.strategy.name,
         "team": {"size": world.strategies[0].size, "roles": list(world.roles)},
         "start": [move.as_dict(d_min) for move in world.start_moves],
+        **({"search": search} if search is not None else {}),
         "status": record.status,
         "faults": [f.as_dict() for f in record.faults],
         "metrics": metrics,

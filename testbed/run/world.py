@@ -17,6 +17,7 @@ import numpy as np
 
 from robots.team import TeamStrategy
 from robots.team.decentralized import DecentralizedTeam, StaleHandling
+from robots.team.search import SearchingTeam
 from robots.trackers import make_team
 from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.errors import StartError, placed
@@ -153,8 +154,17 @@ def _teams(scn: Scenario, rng: np.random.Generator
     radio every robot runs its own copy on what it heard (``DecentralizedTeam``)."""
     strategy = scn.strategy
 
-    def team() -> TeamStrategy:
+    def chain() -> TeamStrategy:
         return make_team(strategy.name, strategy.team, strategy.tracker)
+
+    def team() -> TeamStrategy:
+        if not STARTS.get(scn.start.kind).searches:
+            return chain()
+        if strategy.team.robots != 3:
+            raise StartError(f"a search start needs strategy.robots = 3 (got "
+                             f"{strategy.team.robots})", key="start.kind")
+        give_up = scn.start.give_up if scn.start.give_up is not None else scn.duration
+        return SearchingTeam(chain, give_up)
 
     n_teams = STARTS.get(scn.start.kind).teams(scn.start, strategy.team.robots)
     if scn.radio.perfect:

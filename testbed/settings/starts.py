@@ -12,7 +12,7 @@ import numpy as np
 
 from testbed.registry import Registry, Spec
 
-__all__ = ["STARTS", "Assumption1Start", "ExplicitStart", "StartSpec"]
+__all__ = ["STARTS", "Assumption1Start", "ExplicitStart", "SearchStart", "StartSpec"]
 
 Point = tuple[float, float]
 PlaceChain = Callable[[Point, float], np.ndarray]
@@ -47,18 +47,44 @@ class ExplicitStart:
 
 
 @dataclass(frozen=True)
+class SearchStart:
+    """``kind = "search"``: a team of three starts on a line through ``at`` along x, ``spread``
+    apart, knowing nothing of the structure, and finds a boundary with its probes and its own
+    motion (``robots.team.search``); it hands over to its tracker once it has formed a
+    straddle, and gives up after ``give_up`` time units (default: the run's duration).
+    ``points``: where the truth is traced from, as for ``assumption1`` (the team is not told)."""
+
+    kind: str = "search"
+    at: tuple[float, float] = (0.0, 0.0)
+    spread: float = field(default=0.3, metadata={"gt": 0})
+    give_up: float | None = None
+    points: tuple[tuple[float, float], ...] = ()
+
+    def violations(self) -> list[tuple[str, str]]:
+        return [] if self.points else [("points", "needs one [x, y] to trace the truth from")]
+
+
+def _search_line(settings: SearchStart, place: PlaceChain) -> np.ndarray:
+    x, y = settings.at
+    return np.array([[x - settings.spread, y], [x, y], [x + settings.spread, y]], dtype=float)
+
+
+@dataclass(frozen=True)
 class StartSpec(Spec):
     """A start kind: ``build(settings, place)`` gives every robot's (N x teams, 2) start
     position, chains placed by ``place`` (``PlaceChain``); ``key``: the field that names the
     positions or points, for errors; ``teams(settings, robots)``: how many teams of ``robots``
     it starts; ``trace_point(settings)``: where a traced truth starts tracing; ``points
-    (settings)``: the start points moved onto the truth (recorded in ``summary.json``)."""
+    (settings)``: the start points moved onto the truth (recorded in ``summary.json``);
+    ``searches``: whether the team must find the structure first (``SearchStart``)."""
 
     build: Callable[[object, PlaceChain], np.ndarray]
     key: str
     teams: Callable[[object, int], int]
     trace_point: Callable[[object], Point]
     points: Callable[[object], Sequence[Point]]
+    searches: bool = False
+    """The team starts without the structure and searches for it (``robots.team.search``)."""
 
 
 def _chains(settings: Assumption1Start, place: PlaceChain) -> np.ndarray:
@@ -76,3 +102,7 @@ STARTS.register(StartSpec(
     lambda settings, place: np.array(settings.positions, dtype=float), key="positions",
     teams=lambda settings, robots: len(settings.positions) // robots,
     trace_point=lambda settings: settings.positions[1], points=lambda settings: ()))
+STARTS.register(StartSpec(
+    "search", SearchStart, _search_line, key="at", teams=lambda settings, robots: 1,
+    trace_point=lambda settings: settings.points[0], points=lambda settings: (),
+    searches=True))
