@@ -67,7 +67,7 @@ def test_overrides_and_seed_replace_fields():
     ("strategy.robots=4", "key 'strategy.robots' must be odd"),
     ("strategy.noise_memory=3", "key 'strategy.noise_memory' is not a setting of tracker "
                                 "'paper' (it is read by tracker 'drifter', 'hybrid', "
-                                "'psi-kalman'); "),
+                                "'psi-kalman', 'combined'); "),
     ('localizer.mode="truth"', None),
 ])
 def test_a_bad_set_is_refused_at_load_naming_the_argument(setting, message):
