@@ -8,6 +8,8 @@ import numpy as np
 
 from testbed.run.rundir import execute
 from testbed.settings.scenario import load_scenario
+from testbed.studies.case_generator import Case, Suite
+from testbed.studies.search_study import AWAY, random_starts, search_suite
 
 SEARCH = ['start.kind="search"', "start.at=[3.4, 2.0]", "start.points=[[2.4, 3.4]]"]
 
@@ -32,3 +34,14 @@ def test_a_team_that_finds_nothing_says_so(tmp_path):
     assert summary["search"] == {"found_at": None, "gave_up": True}
     assert summary["verdict"]["label"] == "no structure found (gave up)"
     assert not summary["verdict"]["held"] and summary["metrics"]["straddle_fraction"] is None
+
+
+def test_the_study_draws_its_starts_away_from_the_truth_and_repeats_them():
+    case = Case("saddle0", "saddle", ("flow.rate=0.15", "start.points=[[2.4, 1.4]]"))
+    points = random_starts(case, 5, 0)
+    assert points == random_starts(case, 5, 0) and points != random_starts(case, 5, 1)
+    assert all(abs(x - 2.4) >= AWAY * 0.3 for x, _ in points), "the manifold is x = 2.4"
+    suite = search_suite(Suite("s", "one case", (case,)), 2)
+    assert [c.label for c in suite.cases] == ["saddle0@s0", "saddle0@s1"]
+    assert suite.cases[0].overrides[-2:] == ('start.kind="search"',
+                                             f"start.at={list(points[0])}")
