@@ -1,15 +1,25 @@
-"""What every test shares: headless figures, and worlds that are closed after use.
+"""What every test shares: headless figures, worlds that are closed after use, and a SIGINT the
+test processes' children can receive.
 
 MPLBACKEND is set before anything imports matplotlib, so that no test can open a
 window whichever module draws first (``testbed.figures.style`` selects Agg too).
+
+A suite started as a background job of a shell (``make test &``, a CI runner's job without a
+terminal) inherits SIGINT ignored, and so would every command a test starts: the tests that send
+a command SIGINT, as a user's Ctrl-C, would see it ignored (``testbed.os_signals`` keeps an
+ignored signal ignored, as ``nohup`` asks) and the command run on. Python's own handler is put
+back here, so that the commands start with SIGINT at its default, as from a terminal.
 """
 
 import os
+import signal
 import sys
 
 import pytest
 
 os.environ["MPLBACKEND"] = "Agg"
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(autouse=True)
