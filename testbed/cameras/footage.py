@@ -1,16 +1,16 @@
 """Camera footage: what the cameras recorded, with its time stamps (docs/cameras.md "Footage").
 
 A video holds one mosaic per camera frame: every camera's grey image at full resolution in its
-tile (``cameras[i].tile``, the top-left pixel), black where a camera took no picture; FFV1 in
-Matroska, lossless, so that the pixels are the ones the cameras gave. Its sidecar, the video's
-name with ``.json``, holds the time stamps: ``format``, ``cameras`` (``name``, ``width``,
-``height``, ``tile``), ``robots`` (marker ids 0..robots - 1), ``marker`` (``marker_size``,
-``plate_size``, ``height``, m), optionally ``start`` (the robots' start poses, placed by hand,
-where a marker missed in the first frame is looked for) and ``frames``, each ``{"t": s,
-"cameras": [names that took a picture]}``. A folder of images holds the same ``footage.json``
-with ``"images": {name: file}`` in place of ``"cameras"`` in each frame, the files relative to
-the folder. A video without its sidecar has no time stamps: a
-``FootageError``.
+tile (``cameras[i].tile``, the top-left pixel), black where a camera took no picture; ``CODEC`` in
+Matroska, lossless, so that the pixels are the ones the cameras gave (any video ffmpeg decodes is
+read, such as the FFV1 footage of earlier versions). Its sidecar, the video's name with
+``.json``, holds the time stamps: ``format``, ``cameras`` (``name``, ``width``, ``height``,
+``tile``), ``robots`` (marker ids 0..robots - 1), ``marker`` (``marker_size``, ``plate_size``,
+``height``, m), optionally ``start`` (the robots' start poses, placed by hand, where a marker
+missed in the first frame is looked for) and ``frames``, each ``{"t": s, "cameras": [names that
+took a picture]}``. A folder of images holds the same ``footage.json`` with ``"images": {name:
+file}`` in place of ``"cameras"`` in each frame, the files relative to the folder. A video
+without its sidecar has no time stamps: a ``FootageError``.
 """
 
 from __future__ import annotations
@@ -33,6 +33,9 @@ __all__ = ["FORMAT", "FootageWriter", "Footage", "FootageError", "read_footage",
 
 FORMAT = "lcs-testbed footage 1"
 FOLDER_SIDECAR = "footage.json"
+CODEC = "magicyuv"
+"""MagicYUV: lossless and cheap to decode, 1.2 ms of CPU a noisy 1280 x 960 grey mosaic against
+FFV1's 8 ms, for 1.9 times the bytes (docs/cameras.md "Footage")."""
 
 
 class FootageError(InputError):
@@ -64,7 +67,7 @@ class FootageWriter:
     def add(self, t: float, frames: dict[int, np.ndarray]) -> None:
         if self._writer is None:
             self._writer = imageio_ffmpeg.write_frames(
-                str(self.video), self.size, fps=self.fps, codec="ffv1", pix_fmt_in="gray",
+                str(self.video), self.size, fps=self.fps, codec=CODEC, pix_fmt_in="gray",
                 pix_fmt_out="gray", macro_block_size=1, quality=None, ffmpeg_log_level="error")
             self._writer.send(None)
         sheet = np.zeros(self.size[::-1], dtype=np.uint8)
@@ -113,11 +116,8 @@ class Footage:
                 yield frame["t"], images
             return
         tiles = [c["tile"] for c in self._meta["cameras"]]
-        reader = imageio_ffmpeg.read_frames(str(self.source), pix_fmt="gray", bpp=1)
-        w, h = next(reader)["size"]
         count = 0
-        for frame, raw in zip(self._meta["frames"], reader, strict=False):
-            sheet = np.frombuffer(raw, dtype=np.uint8).reshape(h, w)
+        for frame, sheet in zip(self._meta["frames"], _sheets(self.source), strict=False):
             images = {}
             for name in frame["cameras"]:
                 k = index[name]
@@ -128,6 +128,37 @@ class Footage:
         if count < len(self._meta["frames"]):
             raise FootageError(f"{self.source}: {count} frames, but its sidecar stamps "
                                f"{len(self._meta['frames'])}")
+
+
+GREY = "Y800"
+"""The four-character code of 8-bit grey frames (``cv2.CAP_PROP_CODEC_PIXEL_FORMAT``)."""
+
+
+def _sheets(video: Path) -> Iterator[np.ndarray]:
+    """The grey mosaics of ``video``: a video stored grey decoded here by OpenCV, frames as they
+    are (1.8 ms of CPU a 1280 x 960 MagicYUV mosaic against 2.5 through a pipe from ffmpeg), any
+    other converted to grey by ffmpeg (``imageio_ffmpeg``)."""
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)  # "BGR conversion off"
+    try:
+        capture = cv2.VideoCapture(str(video), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0])
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+    code = int(capture.get(cv2.CAP_PROP_CODEC_PIXEL_FORMAT)) if capture.isOpened() else 0
+    if code.to_bytes(4, "little") == GREY.encode():
+        try:
+            while True:
+                ok, sheet = capture.read()
+                if not ok:
+                    return
+                yield sheet
+        finally:
+            capture.release()
+    capture.release()
+    reader = imageio_ffmpeg.read_frames(str(video), pix_fmt="gray", bpp=1)
+    w, h = next(reader)["size"]
+    for raw in reader:
+        yield np.frombuffer(raw, dtype=np.uint8).reshape(h, w)
 
 
 def read_footage(path: str | Path) -> Footage:

@@ -6,6 +6,7 @@ study")."""
 from __future__ import annotations
 
 import csv
+import os
 import time
 from pathlib import Path
 
@@ -84,6 +85,12 @@ def _calibrate(args) -> int:
     return 0
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (the ffmpeg that decodes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 CSV_HEADER = ("t_s", "robot", "x_m", "y_m", "heading_rad", "fresh", "views")
 
 
@@ -93,6 +100,7 @@ def _localize(args) -> int:
     from testbed.cameras.model import CameraError
     from testbed.cameras.replay import localize_footage
 
+    start, cpu_start = time.perf_counter(), _cpu_seconds()
     footage = read_footage(args.frames)
     try:
         cameras = read_calibration(args.calibration)
@@ -110,10 +118,8 @@ def _localize(args) -> int:
                          f"but the footage has {filmed}")
     ordered = tuple(have[name] for name in footage.names)
     out = Path(args.out)
-    start = time.perf_counter()
     with atomic_directory(out, force=args.force) as tmp:
         result = localize_footage(footage, ordered, progress=not args.quiet)
-        seconds = time.perf_counter() - start
         np.savez_compressed(tmp / "poses.npz", t=result.t, xy=result.pose[..., :2],
                             heading=result.pose[..., 2], fresh=result.fresh, views=result.views)
         with open(tmp / "poses.csv", "w", newline="") as fh:
@@ -126,14 +132,17 @@ def _localize(args) -> int:
                                          int(result.fresh[k, i]), int(result.views[k, i])])
         span = float(result.t[-1] - result.t[0]) + (float(np.median(np.diff(result.t)))
                                                     if len(result.t) > 1 else 0.0)
+        seconds, cpu_seconds = time.perf_counter() - start, _cpu_seconds() - cpu_start
         summary = {"footage": str(args.frames), "calibration": str(args.calibration),
                    "frames": len(result.t), "robots": footage.robots,
                    "fresh_fraction": float(result.fresh.mean()), "footage_seconds": span,
-                   "wall_seconds": seconds, "realtime_factor": span / seconds}
+                   "wall_seconds": seconds, "realtime_factor": span / seconds,
+                   "cpu_seconds": cpu_seconds, "cpu_realtime_factor": span / cpu_seconds}
         write_json(tmp / "summary.json", summary)
     print(f"poses {out / 'poses.csv'} and poses.npz: {len(result.t)} frames, "
           f"{footage.robots} robots, {100 * summary['fresh_fraction']:.1f}% seen, "
-          f"{summary['realtime_factor']:.1f}x real time")
+          f"{summary['realtime_factor']:.1f}x real time ({summary['cpu_realtime_factor']:.1f}x "
+          "per CPU second)")
     return 0
 
 

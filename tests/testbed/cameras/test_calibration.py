@@ -4,8 +4,11 @@
 import csv
 import json
 import math
+import shutil
+import subprocess
 
 import cv2
+import imageio_ffmpeg
 import numpy as np
 import pytest
 
@@ -142,6 +145,20 @@ def test_localize_on_a_runs_own_footage_reproduces_its_measured_poses(lab, tmp_p
                      "--quiet"], capsys)  # the run directory names its video
     assert code == 0, err
     np.testing.assert_array_equal(np.load(tmp_path / "dir" / "poses.npz")["xy"], poses["xy"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["cpu_seconds"] > 0 and summary["wall_seconds"] > 0
+    assert summary["realtime_factor"] == summary["footage_seconds"] / summary["wall_seconds"]
+    # footage in FFV1, the codec of earlier versions, is read as well
+    ffv1 = tmp_path / "ffv1"
+    ffv1.mkdir()
+    shutil.copy(run / "footage.json", ffv1 / "footage.json")
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(run / "footage.mkv"),
+                    "-c:v", "ffv1", "-pix_fmt", "gray", str(ffv1 / "footage.mkv")], check=True)
+    code, err = cli(["localize", ffv1, "--calibration", path, "--out", tmp_path / "from-ffv1",
+                     "--quiet"], capsys)
+    assert code == 0, err
+    np.testing.assert_array_equal(np.load(tmp_path / "from-ffv1" / "poses.npz")["xy"],
+                                  poses["xy"])
     header = (out / "poses.csv").read_text().splitlines()[0]
     assert header == "t_s,robot,x_m,y_m,heading_rad,fresh,views"
     # the same footage as a folder of images with footage.json
