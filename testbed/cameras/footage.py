@@ -135,9 +135,10 @@ GREY = "Y800"
 
 
 def _sheets(video: Path) -> Iterator[np.ndarray]:
-    """The grey mosaics of ``video``: a video stored grey decoded here by OpenCV, frames as they
-    are (1.8 ms of CPU a 1280 x 960 MagicYUV mosaic against 2.5 through a pipe from ffmpeg), any
-    other converted to grey by ffmpeg (``imageio_ffmpeg``)."""
+    """The grey mosaics of ``video``: a video stored grey decoded here by OpenCV, its frames as
+    they are (no pipe: localizing the 1200 mosaics of benchmarks/localize_footage.py took 6-7 s
+    of CPU against 7.6 s through a pipe from ffmpeg), any other converted to grey by ffmpeg
+    (``imageio_ffmpeg``)."""
     level = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)  # "BGR conversion off"
     try:
@@ -145,7 +146,7 @@ def _sheets(video: Path) -> Iterator[np.ndarray]:
     finally:
         cv2.utils.logging.setLogLevel(level)
     code = int(capture.get(cv2.CAP_PROP_CODEC_PIXEL_FORMAT)) if capture.isOpened() else 0
-    if code.to_bytes(4, "little") == GREY.encode():
+    if code == int.from_bytes(GREY.encode(), "little"):
         try:
             while True:
                 ok, sheet = capture.read()

@@ -159,6 +159,19 @@ def test_localize_on_a_runs_own_footage_reproduces_its_measured_poses(lab, tmp_p
     assert code == 0, err
     np.testing.assert_array_equal(np.load(tmp_path / "from-ffv1" / "poses.npz")["xy"],
                                   poses["xy"])
+    # a colour video (as a real camera's) is read converted to grey by ffmpeg: the same frames
+    # within the rounding of grey -> YUV -> grey
+    colour = tmp_path / "colour"
+    colour.mkdir()
+    shutil.copy(run / "footage.json", colour / "footage.json")
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(run / "footage.mkv"),
+                    "-c:v", "ffv1", "-pix_fmt", "yuv444p", str(colour / "footage.mkv")], check=True)
+    grey, from_colour = read_footage(run), read_footage(colour)
+    for (t, a), (t_colour, b) in zip(grey.frames(), from_colour.frames(), strict=True):
+        assert t == t_colour and a.keys() == b.keys()
+        for k in a:
+            assert a[k].shape == b[k].shape
+            assert np.abs(a[k].astype(int) - b[k]).max() <= 2
     header = (out / "poses.csv").read_text().splitlines()[0]
     assert header == "t_s,robot,x_m,y_m,heading_rad,fresh,views"
     # the same footage as a folder of images with footage.json
