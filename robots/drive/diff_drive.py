@@ -63,7 +63,16 @@ def _columns(*cols) -> np.ndarray:
 
 def _peak(pairs: np.ndarray) -> np.ndarray:
     """max(|a|, |b|) of pairs (..., 2), shape (...)."""
-    return np.maximum(np.abs(pairs[..., 0]), np.abs(pairs[..., 1]))
+    return np.maximum.reduce(np.abs(pairs), axis=-1)
+
+
+_SIGNS = np.array([-1.0, 1.0])
+"""(left, right): x - y is x + (-1) y exactly, so one broadcast gives both wheels."""
+
+
+def _scale_down(pairs: np.ndarray, peak: np.ndarray, limit: float) -> np.ndarray:
+    """Pairs (..., 2) scaled by one factor each so that their ``peak`` is at most ``limit``."""
+    return pairs * np.minimum(1.0, limit / np.maximum(peak, 1e-300))[..., None]
 
 
 def ground_velocity(speed, heading, current) -> np.ndarray:
@@ -89,7 +98,7 @@ def wheels_from_unicycle(v, omega, wheel_radius: float, track: float) -> np.ndar
     """(omega_L, omega_R) = ((v - omega L/2) / r, (v + omega L/2) / r), shape (..., 2)."""
     v, omega = np.asarray(v, dtype=float), np.asarray(omega, dtype=float)
     half = 0.5 * track * omega
-    return _columns((v - half) / wheel_radius, (v + half) / wheel_radius)
+    return (v[..., None] + half[..., None] * _SIGNS) / wheel_radius
 
 
 def unicycle_from_wheels(
@@ -108,8 +117,7 @@ def saturate_wheels(wheels, max_speed: float) -> np.ndarray:
     of the path; clipping each wheel would bend it.
     """
     wheels = np.asarray(wheels, dtype=float)
-    peak = _peak(wheels)[..., None]
-    return wheels * np.minimum(1.0, max_speed / np.maximum(peak, 1e-300))
+    return _scale_down(wheels, _peak(wheels), max_speed)
 
 
 def limit_wheel_accel(target, current, max_accel: float, dt: float) -> np.ndarray:
@@ -121,8 +129,7 @@ def limit_wheel_accel(target, current, max_accel: float, dt: float) -> np.ndarra
     """
     target, current = np.asarray(target, dtype=float), np.asarray(current, dtype=float)
     delta = target - current
-    peak = _peak(delta)[..., None]
-    return current + delta * np.minimum(1.0, max_accel * dt / np.maximum(peak, 1e-300))
+    return current + _scale_down(delta, _peak(delta), max_accel * dt)
 
 
 def integrate_unicycle(pose, v, omega, dt: float) -> np.ndarray:
@@ -193,6 +200,7 @@ class DiffDrive:
         self.target = np.zeros((self.n, 2))
         self.turn_rate = np.zeros(self.n)
         self._target_t: float | None = None
+        self._steady, self._direction = np.zeros(self.n, dtype=bool), np.zeros(self.n)
         self.localize(poses)
 
     def localize(self, poses: np.ndarray) -> None:
@@ -210,17 +218,20 @@ class DiffDrive:
 
     def set_ground_velocity(self, t: float, w: np.ndarray) -> None:
         """The ground velocity (n, 2) to hold from time ``t`` on (eq. kinematics)."""
-        w = np.asarray(w, dtype=float)
+        w = np.array(w, dtype=float)
         if w.shape != (self.n, 2):
             raise ValueError(f"w of shape {w.shape}: expected ({self.n}, 2)")
-        self.turn_rate = np.zeros(self.n)
+        # the target's speed and direction, kept for the next target's turn rate
+        steady = np.hypot(*w.T) >= self.gains.feedforward_min_speed
+        direction = np.arctan2(w[:, 1], w[:, 0])
         if self.gains.turn_feedforward and self._target_t is not None and t > self._target_t:
-            floor = self.gains.feedforward_min_speed
-            steady = (np.hypot(*w.T) >= floor) & (np.hypot(*self.target.T) >= floor)
-            turned = np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(self.target[:, 1], self.target[:, 0])
+            turned = direction - self._direction
             rate = ((turned + np.pi) % (2 * np.pi) - np.pi) / (t - self._target_t)
-            self.turn_rate = np.where(steady, rate, 0.0)
-        self.target, self._target_t = w.copy(), float(t)
+            self.turn_rate = np.where(steady & self._steady, rate, 0.0)
+        else:
+            self.turn_rate = np.zeros(self.n)
+        self.target, self._target_t = w, float(t)
+        self._steady, self._direction = steady, direction
 
     def update(self, dt: float) -> np.ndarray:
         """Wheel speeds (n, 2) to hold for ``dt`` that move the robots at the target w.
@@ -236,8 +247,10 @@ class DiffDrive:
     def update_wheels(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Saturate and ramp wheel-speed targets (n, 2); dead-reckon; return the command."""
         limit = self.robot.max_wheel_speed
-        self.saturated = _peak(target) > limit * (1 + 1e-12)
-        target = saturate_wheels(target, limit)
+        target = np.asarray(target, dtype=float)
+        peak = _peak(target)
+        self.saturated = peak > limit * (1 + 1e-12)
+        target = _scale_down(target, peak, limit)
         self.wheels = limit_wheel_accel(target, self.wheels, self.robot.max_wheel_accel, dt)
         v, omega = unicycle_from_wheels(self.wheels, self.robot.wheel_radius, self.robot.track)
         self.odometry = integrate_unicycle(self.odometry, v, omega, dt)

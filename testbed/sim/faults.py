@@ -120,15 +120,19 @@ class Grounding:
 
     def __init__(self, n: int) -> None:
         self.stopped = np.zeros(n, dtype=bool)
+        self.any_stopped = False
+        """Whether any robot is aground: the backends skip holding nobody."""
 
     def reset(self) -> None:
         self.stopped[:] = False
+        self.any_stopped = False
 
     def observe(self, t: float, no_value: np.ndarray, xy: np.ndarray) -> list[Fault]:
         """Faults for the robots not yet aground where ``no_value`` (n,) holds at time ``t``,
         stopped at ``xy`` (n, 2) from now on."""
         onset = np.flatnonzero(np.asarray(no_value, dtype=bool) & ~self.stopped)
         self.stopped[onset] = True
+        self.any_stopped = self.any_stopped or onset.size > 0
         return [Fault(t, int(i), AGROUND, f"reached a no-go cell (the flow has no value there); "
                                           f"stopped at ({xy[i, 0]:.3g}, {xy[i, 1]:.3g})")
                 for i in onset]

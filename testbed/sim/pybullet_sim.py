@@ -236,10 +236,10 @@ class PyBulletSimulator(Simulator):
             # the flow's compiled kernel where it has one: the same numbers, far fewer calls
             current = self._current(t, np.ascontiguousarray(believed[:, :2]))
             # a robot whose current has no value (a no-go cell) runs aground: it stops
-            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1),
-                                                   believed)
+            self._ground_where_no_value(t, current, believed)
             ground = through_water + current
-            ground[self._grounding.stopped] = 0.0
+            if self._grounding.any_stopped:
+                ground[self._grounding.stopped] = 0.0
             self.drive.set_ground_velocity(t, ground)
             return self.drive.update(dt)
 
@@ -288,7 +288,7 @@ class PyBulletSimulator(Simulator):
         pairs = self._near_pairs(start)
         for _ in range(self._updates):
             wheels = command(self._drive_dt)
-            rim += self.robot.wheel_radius * np.maximum(np.abs(wheels[:, 0]), np.abs(wheels[:, 1]))
+            rim += self.robot.wheel_radius * np.maximum.reduce(np.abs(wheels), axis=1)
             self._apply(wheels)
             for _ in range(self._substeps):
                 p.stepSimulation(physicsClientId=cid)
@@ -323,8 +323,8 @@ class PyBulletSimulator(Simulator):
         reach = 2 * self.robot.circumscribed_radius + 2 * self.robot.top_speed * self.control_period
         xy = start[:, :2]
         d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
-        i, j = np.nonzero(np.triu(d < reach, k=1))
-        return list(zip(i.tolist(), j.tolist(), strict=True))
+        i, j = np.nonzero(d < reach)
+        return [(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True) if a < b]
 
     def _read_states(self) -> None:
         cid = self.client
@@ -336,6 +336,12 @@ class PyBulletSimulator(Simulator):
             left, right = p.getJointStates(body, self._wheel_joints, physicsClientId=cid)
             self._wheel_speed[i] = left[1], right[1]
             self._motor_torque[i] = left[3], right[3]
+
+    def _ground_where_no_value(self, t: float, current: np.ndarray, xy: np.ndarray) -> None:
+        """Run aground the robots at ``xy`` whose ``current`` (N, 2) has no value; a finite sum
+        says at once that every value is finite, and that nobody runs aground."""
+        if not math.isfinite(current.sum()):
+            self.faults += self._grounding.observe(t, ~np.isfinite(current).all(axis=-1), xy)
 
     def _record_faults(self, start: np.ndarray, rim: np.ndarray, walls: np.ndarray,
                        touching: list[set]) -> None:
@@ -350,8 +356,7 @@ class PyBulletSimulator(Simulator):
             return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"
 
         ep = self._episodes
-        no_value = ~np.isfinite(self._current(t, np.ascontiguousarray(end[:, :2]))).all(axis=-1)
-        self.faults += self._grounding.observe(t, no_value, end)
+        self._ground_where_no_value(t, self._current(t, np.ascontiguousarray(end[:, :2])), end)
         self.faults += ep.observe(t, "wall_contact", walls, at)
         self.faults += ep.observe(
             t, "robot_contact", [bool(s) for s in touching],
