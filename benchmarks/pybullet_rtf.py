@@ -21,12 +21,13 @@ Figures per configuration:
 
 Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
 recorder) on ``arena-star``, each figure beside its goal (docs/performance.md "The benchmarks") and
-the anchor measured in the same run: bare ``stepSimulation`` of the same world (the robots
-standing at their start, motors holding still), and the same with the robots driving, the most
-a loop of driving robots can reach (a goal above it says so). Goals:
-3 robots 50x with the truth localizer, 40x with the analytic camera localizer, 25x with planar
-frames; 9 robots 25x and 30 robots 8x (truth localizer). The load average is printed first:
-the machine is shared.
+the anchor measured in the same run: bare ``stepSimulation`` of the same world with the robots
+driving (wheels held at 8 and 9 rad/s), the most a loop of driving robots can reach, and the same
+with the robots standing at their start, motors holding still. The goals (issue 26) are
+shares of that driving anchor, so that a loaded machine slows goal and figure alike: 0.85 with
+the truth localizer for 3, 9 and 30 robots, 0.75 with the analytic camera localizer; planar
+frames 25x real time with 3 robots. Each share is given by the wall clock and by this process's
+CPU time. The load average is printed first: the machine is shared.
 """
 
 from __future__ import annotations
@@ -133,11 +134,11 @@ def measure_run(name: str, teams: int, seconds: float = 30.0) -> tuple[float, fl
     return seconds / record.wall_seconds, seconds / cpu, record.status
 
 
-def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, float]:
+def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, float, float]:
     """Real-time factors of bare ``stepSimulation`` in the ``arena-star`` world of ``teams``
-    teams of 3: the robots standing (the anchor), by the wall clock and by CPU time; then, by
-    the wall clock, driving with their wheels held at 8 and 9 rad/s (a curve), which costs
-    PyBullet more (the contacts roll): the most a loop of driving robots can reach."""
+    teams of 3, by the wall clock and by CPU time: the robots standing, then driving with their
+    wheels held at 8 and 9 rad/s (a curve), which costs PyBullet more (the contacts roll): the
+    most a loop of driving robots can reach (the anchor of the goals)."""
     with build_world(_scenario("arena-star", teams, seconds)) as world:
         sim = world.simulator
         sim.reset(world.initial_poses, 0.0)
@@ -150,19 +151,20 @@ def physics_alone(teams: int, seconds: float = 10.0) -> tuple[float, float, floa
             return (seconds / (time.perf_counter() - started),
                     seconds / (time.process_time() - cpu))
 
-        standing, cpu_standing = stepped()
+        standing = stepped()
         sim._apply(np.tile([8.0, 9.0], (sim.n_robots, 1)))
         for _ in range(int(sim.settings.physics_rate)):  # up to speed
             p.stepSimulation(physicsClientId=sim.client)
-        return standing, cpu_standing, stepped()[0]
+        return stepped() + standing
 
 
-WHOLE_LOOP = (("arena-star", 1, "truth localizer", 50.0),
-              ("arena-star-analytic", 1, "analytic cameras", 40.0),
-              ("arena-star-planar", 1, "planar frames", 25.0),
-              ("arena-star", 3, "truth localizer", 25.0),
-              ("arena-star", 10, "truth localizer", 8.0))
-"""(scenario, teams of 3, localizer, goal in x real time) of each whole-loop figure."""
+WHOLE_LOOP = (("arena-star", 1, "truth localizer", 0.85, None),
+              ("arena-star-analytic", 1, "analytic cameras", 0.75, None),
+              ("arena-star-planar", 1, "planar frames", None, 25.0),
+              ("arena-star", 3, "truth localizer", 0.85, None),
+              ("arena-star", 10, "truth localizer", 0.85, None))
+"""(scenario, teams of 3, localizer, goal as a share of the driving anchor, goal in x real
+time) of each whole-loop figure."""
 
 
 def main() -> None:
@@ -178,18 +180,22 @@ def main() -> None:
         print(f"{f.n_robots:>6} {f.solver_iterations:>5} {f.drive_rate:>8.0f} {f.rtf:>6.1f}x "
               f"{f.physics_rtf:>10.1f}x {f.unicycle_error_pct:>14.3f} {f.faults:>6}")
     print("whole loop (runner: localizer, strategy, drive, physics, recorder), 30 s, best of 2;"
-          " anchor = bare physics of the same world, this run; x real time by the wall clock "
-          "(by this process's CPU time):")
+          " anchor = bare physics of the same world, robots driving, this run; x real time and "
+          "share of the anchor by the wall clock (by this process's CPU time):")
     anchors = {teams: max(physics_alone(teams) for _ in range(2))
-               for teams in sorted({t for _, t, _, _ in WHOLE_LOOP})}
-    for name, teams, localizer, goal in WHOLE_LOOP:
+               for teams in sorted({t for _, t, _, _, _ in WHOLE_LOOP})}
+    for name, teams, localizer, share_goal, rtf_goal in WHOLE_LOOP:
         rtf, cpu_rtf, status = max(measure_run(name, teams) for _ in range(2))
-        wall_anchor, cpu_anchor, driving = anchors[teams]
-        verdict = "met" if rtf >= goal else \
-            "not met" if driving > goal else "not met: above the physics of driving robots"
-        print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x ({cpu_rtf:5.1f}x), goal "
-              f"{goal:g}x ({verdict}), physics alone {wall_anchor:.1f}x ({cpu_anchor:.1f}x), "
-              f"driving {driving:.1f}x ({status})")
+        driving, cpu_driving, standing, cpu_standing = anchors[teams]
+        share, cpu_share = rtf / driving, cpu_rtf / cpu_driving
+        if share_goal is not None:
+            goal = f"goal {share_goal:g} ({'met' if share >= share_goal else 'not met'})"
+        else:
+            goal = f"goal {rtf_goal:g}x ({'met' if rtf >= rtf_goal else 'not met'})"
+        print(f"  {3 * teams:>2} robots, {localizer:16s} {rtf:6.1f}x ({cpu_rtf:5.1f}x), "
+              f"{share:.2f} ({cpu_share:.2f}) of driving physics {driving:.1f}x "
+              f"({cpu_driving:.1f}x), {goal}; standing {standing:.1f}x ({cpu_standing:.1f}x), "
+              f"{status}")
 
 
 if __name__ == "__main__":
