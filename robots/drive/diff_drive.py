@@ -71,7 +71,10 @@ _SIGNS = np.array([-1.0, 1.0])
 
 
 def _scale_down(pairs: np.ndarray, peak: np.ndarray, limit: float) -> np.ndarray:
-    """Pairs (..., 2) scaled by one factor each so that their ``peak`` is at most ``limit``."""
+    """Pairs (..., 2) scaled by one factor each so that their ``peak`` is at most ``limit``;
+    ``pairs`` themselves where no peak is above it (every factor is then 1.0 exactly)."""
+    if peak.max(initial=0.0) <= limit:
+        return pairs
     return pairs * np.minimum(1.0, limit / np.maximum(peak, 1e-300))[..., None]
 
 
@@ -116,7 +119,7 @@ def saturate_wheels(wheels, max_speed: float) -> np.ndarray:
     Scaling both wheels alike keeps the ratio omega / v, i.e. the curvature
     of the path; clipping each wheel would bend it.
     """
-    wheels = np.asarray(wheels, dtype=float)
+    wheels = np.array(wheels, dtype=float)
     return _scale_down(wheels, _peak(wheels), max_speed)
 
 
