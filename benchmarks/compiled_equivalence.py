@@ -28,53 +28,7 @@ import os
 import numba
 import numpy as np
 
-DBL_MIN = 2.2250738585072014e-308
-
-
-@numba.njit
-def _split(x):
-    t = x * 134217729.0  # 2**27 + 1, Veltkamp's constant
-    hi = t - (t - x)
-    return hi, x - hi
-
-
-@numba.njit
-def _product(x, y):
-    """x y as hi + lo, exactly (Dekker; what CPython gets from fma)."""
-    z = x * y
-    xh, xl = _split(x)
-    yh, yl = _split(y)
-    return z, ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
-
-
-@numba.njit
-def cpython_hypot(a, b):
-    """CPython 3.11's ``math.hypot(a, b)`` (``vector_norm`` in Modules/mathmodule.c)."""
-    a, b = abs(a), abs(b)
-    if math.isinf(a) or math.isinf(b):
-        return math.inf
-    if math.isnan(a) or math.isnan(b):
-        return math.nan
-    largest = max(a, b)
-    if largest == 0.0:
-        return 0.0
-    exponent = math.frexp(largest)[1]
-    if exponent < -1023:  # subnormal: scale up first
-        return DBL_MIN * cpython_hypot(a / DBL_MIN, b / DBL_MIN)
-    scale = math.ldexp(1.0, -exponent)
-    total, low1, low2 = 1.0, 0.0, 0.0
-    for x in (a * scale, b * scale):
-        hi, lo = _product(x, x)
-        s = total + hi
-        low2 += (total - s) + hi
-        total, low1 = s, low1 + lo
-    h = math.sqrt(total - 1.0 + (low1 + low2))
-    hi, lo = _product(-h, h)
-    s = total + hi
-    low2 += (total - s) + hi
-    total, low1 = s, low1 + lo
-    h += (total - 1.0 + (low1 + low2)) / (2.0 * h)
-    return h / scale
+from testbed.flows.exact_math import cpython_hypot, pairwise_sum
 
 
 @numba.njit
@@ -123,32 +77,10 @@ def _numba_sums(w):
 
 
 @numba.njit
-def _pairwise(a):
-    """numpy's pairwise sum of a contiguous row of up to 128 terms (its block size)."""
-    n = a.size
-    if n < 8:
-        total = 0.0
-        for x in a:
-            total += x
-        return total
-    r = a[:8].copy()
-    i = 8
-    while i + 8 <= n:
-        for k in range(8):
-            r[k] += a[i + k]
-        i += 8
-    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-    while i < n:
-        total += a[i]
-        i += 1
-    return total
-
-
-@numba.njit
 def _numpy_order_sums(w):
     out = np.empty(w.shape[0])
     for i in range(w.shape[0]):
-        out[i] = _pairwise(w[i])
+        out[i] = pairwise_sum(w[i])
     return out
 
 

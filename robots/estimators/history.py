@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SampleHistory"]
+__all__ = ["PERIOD_SLACK", "SampleHistory"]
 
-_PERIOD_SLACK = 1e-9
+PERIOD_SLACK = 1e-9
 """Relative slack on Delta T, so that stamps a float rounding short of a
 multiple of the control period still count as one period apart."""
 
@@ -36,7 +36,7 @@ class SampleHistory:
             raise ValueError(f"history period must be > 0 (got {period})")
         self.robots = robots
         self.depth = depth
-        self._min_gap = period * (1.0 - _PERIOD_SLACK)
+        self._min_gap = period * (1.0 - PERIOD_SLACK)
         self.position = np.full((depth, robots, 2), np.inf)
         self.flow = np.zeros((depth, robots, 2))
         self.stamp = np.full((depth, robots), -np.inf)

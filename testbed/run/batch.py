@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from testbed.figures.quantities import common_units, csv_heading
 from testbed.figures.style import Units, flow_settings_units
+from testbed.run.compiled_batch import compiled_key, not_compiled_because, run_compiled
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import summarize, write_run
 from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
@@ -42,10 +43,10 @@ from testbed.sim.kinematic import advance_together, batch_key
 __all__ = ["RESULTS_COLUMNS", "batched_runs", "execute_batch", "run_batch"]
 
 RESULTS_COLUMNS = ("run", "scenario", "seed", "verdict", "held", "status", "faults",
-                   "simulated_seconds", "wall_seconds")
+                   "simulated_seconds", "wall_seconds", "engine")
 """The first columns of a batch's ``results.csv``, the verdict (``summary.json``'s,
-``testbed.scoring.verdict``: its label and whether the run held) before the status; every
-scalar metric of ``summary.json`` follows, in its order."""
+``testbed.scoring.verdict``: its label and whether the run held) before the status, and what
+ran it (``RunRecord.engine``); every scalar metric of ``summary.json`` follows, in its order."""
 
 
 def run_batch(worlds: Sequence[World], progress: bool = False) -> list[RunRecord]:
@@ -61,13 +62,39 @@ def run_batch(worlds: Sequence[World], progress: bool = False) -> list[RunRecord
               disable=not progress) as bar:
         for key, members in groups.items():
             if key[0] == "alone" or len(members) == 1:
-                records[members[0]] = run_world(worlds[members[0]])
+                record = records[members[0]] = run_world(worlds[members[0]])
+                record.engine = "stepper: " + (not_compiled_because(worlds[members[0]])
+                                               or "a batch of one")
             else:
-                for i, record in zip(members, _lockstep([worlds[i] for i in members]),
-                                     strict=True):
+                for i, record in _lockstep_or_compiled(worlds, members):
                     records[i] = record
             bar.update(len(members))
     return records
+
+
+def _lockstep_or_compiled(worlds: Sequence[World], members: list[int]
+                          ) -> list[tuple[int, RunRecord]]:
+    """The runs ``members`` of one batch key: those in the compiled case on the compiled
+    engine, by ``compiled_key``; the others, and those it gives back, in lockstep."""
+    done: list[tuple[int, RunRecord]] = []
+    why = {i: not_compiled_because(worlds[i]) for i in members}
+    compiled: dict[tuple, list[int]] = {}
+    for i in members:
+        if why[i] is None:
+            compiled.setdefault(compiled_key(worlds[i]), []).append(i)
+    for group in compiled.values():
+        records, reasons = run_compiled([worlds[i] for i in group])
+        for i, record, reason in zip(group, records, reasons, strict=True):
+            if record is None:
+                why[i] = reason
+            else:
+                done.append((i, record))
+    rest = [i for i in members if why[i] is not None]
+    if rest:
+        for i, record in zip(rest, _lockstep([worlds[i] for i in rest]), strict=True):
+            record.engine = why[i] if why[i].startswith("stepper") else "stepper: " + why[i]
+            done.append((i, record))
+    return done
 
 
 def _lockstep(worlds: list[World]) -> list[RunRecord]:
@@ -116,18 +143,21 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
     if len(set(dirs)) != len(dirs):
         raise ValueError(f"two runs of the batch would share a directory: {dirs}")
     summaries: list[dict | None] = [None] * len(scenarios)
+    engines: dict[str, str] = {}
     with atomic_directory(out, force=force) as tmp:
         for chunk, worlds, records in batched_runs(scenarios, progress):
             for i, world, record in zip(chunk, worlds, records, strict=True):
                 summaries[i] = summarize(world, record)
+                engines[dirs[i]] = record.engine
                 (tmp / dirs[i]).mkdir()
                 write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
-        _write_results(tmp / "results.csv", dirs, summaries,
+        _write_results(tmp / "results.csv", dirs, summaries, engines,
                        common_units(flow_settings_units(scn.flow) for scn in scenarios))
     return summaries
 
 
-def _write_results(path: Path, dirs: list[str], summaries: list[dict], units: Units) -> None:
+def _write_results(path: Path, dirs: list[str], summaries: list[dict],
+                   engines: dict[str, str], units: Units) -> None:
     metrics = [key for key, value in summaries[0]["metrics"].items()
                if value is None or isinstance(value, int | float | str)]
     with path.open("w", newline="") as f:
@@ -136,7 +166,7 @@ def _write_results(path: Path, dirs: list[str], summaries: list[dict], units: Un
         for name, s in zip(dirs, summaries, strict=True):
             cells = [name, s["scenario"], s["seed"], s["verdict"]["label"], s["verdict"]["held"],
                      s["status"], len(s["faults"]),
-                     s["simulated_seconds"], s["wall_seconds"],
+                     s["simulated_seconds"], s["wall_seconds"], engines[name],
                      *(s["metrics"].get(key) for key in metrics)]
             table.writerow(["" if c is None else repr(c) if isinstance(c, float) else c
                             for c in cells])

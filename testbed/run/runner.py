@@ -63,6 +63,10 @@ class RunRecord:
     faults: list[Fault]
     status: str
     wall_seconds: float
+    engine: str = "stepper"
+    """What ran it: "stepper" (``Stepper``, alone or in lockstep), "compiled"
+    (``testbed.run.compiled_batch``), or the stepper with the reason the compiled engine did
+    not take or keep the run."""
 
 
 @dataclass(frozen=True)
