@@ -133,6 +133,10 @@ def _kernels(kernel):
         normal = np.empty((n_trackers, 2))
         move = np.empty((n_trackers, 2))
         target = np.empty((n, 2))
+        seg_flow = np.empty((m, 2))
+        score = np.empty(m)
+        uc = np.empty(2)
+        mxy = np.empty((n, 2))
         for b in range(n_runs):
             if status[b] != 0:
                 continue
@@ -141,7 +145,7 @@ def _kernels(kernel):
             arrive_tol, tau, margin = settings[b, 4], settings[b, 5], settings[b, 6]
             min_gap, lookahead = settings[b, 7], settings[b, 8]
             tb = t[b]
-            mxy = xy[b].copy()  # TruthLocalizer.observe: the true pose, plus its noise
+            mxy[:] = xy[b]  # TruthLocalizer.observe: the true pose, plus its noise
             if seen_on[b]:
                 for i in range(n):
                     mxy[i, 0] += seen[b, k, i, 0]
@@ -217,15 +221,14 @@ def _kernels(kernel):
                     else:
                         for s in range(s_count):
                             d2[q, s] = 1.0 / d2[q, s]
-                seg_flow = d2 @ sf
+                np.dot(d2, sf, seg_flow)  # numpy's BLAS product, as numba calls it
                 for q in range(m):
                     total = pairwise_sum(d2[q])
                     seg_flow[q, 0] /= total
                     seg_flow[q, 1] /= total
                 # select_q_b (P6)
-                uc = np.empty(2)
                 uc[0], uc[1] = uc0, uc1
-                score = np.dot(seg_flow, uc)
+                np.dot(seg_flow, uc, score)
                 if rule == 0:  # _cosine
                     for q in range(m):
                         score[q] /= max(np.hypot(seg_flow[q, 0], seg_flow[q, 1]), _TINY)
