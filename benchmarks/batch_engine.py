@@ -4,10 +4,10 @@ A batch of B seeds of the 120 s star (3 robots, 1200 control periods each) runs 
 which takes it to the compiled batch period (``testbed.run.compiled_batch``); the figure is
 robot control steps per second (B x 3 x 1200 / wall), beside the same B runs one after another
 (``run_world``), the same B runs in lockstep on the stepper (the engine before the compiled
-period, ``batch._lockstep``), the goal (half the arithmetic limit, issue 26) and the arithmetic
-limit: the flow evaluations of one robot control step (4 per RK4 substep, 1 for the probe)
-times the cost of one evaluation of the compiled kernel. Where the compiled batch's time goes
-is printed too: the ``decide`` kernel (samples, trackers, straddlers, filter), numpy's
+period, ``batch._lockstep``), the goal (half the arithmetic limit, docs/performance.md) and
+the arithmetic limit: the flow evaluations of one robot control step (4 per RK4 substep, 1 for
+the probe) times the cost of one evaluation of the compiled kernel. Where the compiled batch's
+time goes is printed too: the ``decide`` kernel (samples, trackers, straddlers, filter), numpy's
 saturation and through-water velocity, the ``advance`` kernel (integration, domain check,
 sensing) and the rest (setup, the records). Memory: the recorded series per run and the
 process's peak resident set so far. On a shared machine the wall-clock figures carry the
@@ -157,7 +157,7 @@ def main() -> None:
           f"{cost * 1e9:.0f} ns = {limit:.3g} robot control steps/s")
     measure(2)  # compile
     print(f"goal: {GOAL_OF_LIMIT:.0%} of the limit, {GOAL_OF_LIMIT * limit:.3g} robot control "
-          "steps/s, at batches of 32 and more (issue 26)")
+          "steps/s, at batches of 32 and more")
     print("steps/s: robot control steps per second, wall clock (CPU time); lockstep: the same "
           "runs on the stepper in lockstep; the shares are of the compiled batch's wall time")
     print(f"{'batch':>5} {'steps/s':>18} {'alone':>18} {'lockstep':>18} {'speedup':>7} "
