@@ -12,11 +12,17 @@ that ends leaves the batch; the others go on. A run no batch can take (the arena
 a kernel), or that has no partner, runs alone through ``run_world``. Every run draws from its own
 random streams in its own order, so each record is bit for bit the record of the run done alone.
 
-What it buys is bounded: each chain's own bookkeeping (its samples, its straddlers' switching)
-and each run's stepper stay Python per run (``benchmarks/batch_engine.py``); the shared work is
-the physics, the batchable trackers' arrays and, when the runs are built, a traced truth
-(``testbed.groundtruth.truths.build_truth``). Sweeps, comparisons and reproductions run on it
-(``batched_runs``; docs/design.md "Studies: many runs").
+What lockstep buys is bounded: each chain's own bookkeeping (its samples, its straddlers'
+switching) and each run's stepper stay Python per run (``benchmarks/batch_engine.py``); the
+shared work is the physics, the batchable trackers' arrays and, when the runs are built, a
+traced truth (``testbed.groundtruth.truths.build_truth``). So the runs of a batch in the
+compiled case (kinematic, one team, the paper tracker on a chain without losses, a perfect
+radio, the truth localizer without latency or dropout: ``testbed.run.compiled_batch``) skip
+the lockstep: their periods are compiled kernels over the batch axis, each record again bit for
+bit the run's alone. A run outside that case, alone, or one that leaves it mid-way (run again
+here in lockstep) says why in its record's ``engine``, which ``results.csv`` keeps. Sweeps,
+comparisons and reproductions run on the engine (``batched_runs``; docs/design.md "Studies:
+many runs").
 """
 
 from __future__ import annotations
