@@ -138,7 +138,7 @@ def _kernels(kernel):
         uc = np.empty(2)
         mxy = np.empty((n, 2))
         for b in range(n_runs):
-            if status[b] != 0:
+            if status[b] != _RUNNING:
                 continue
             d_min, d_max, gain, top = settings[b, 0], settings[b, 1], settings[b, 2], \
                 settings[b, 3]
@@ -258,7 +258,7 @@ def _kernels(kernel):
                 if speed == 0.0:
                     length = cpython_hypot(ax, ay)
                     if length == 0.0:
-                        status[b] = 3
+                        status[b] = _DEGENERATE
                         break
                     nx, ny = ax / length, ay / length
                 else:
@@ -266,7 +266,7 @@ def _kernels(kernel):
                     if nx * ax + ny * ay < 0.0:
                         nx, ny = -nx, -ny
                 normal[j, 0], normal[j, 1] = nx, ny
-            if status[b] != 0:
+            if status[b] != _RUNNING:
                 continue
             # StraddleChain._finish: targets, go-to, switching
             for i in range(n):
@@ -334,7 +334,7 @@ def _kernels(kernel):
                 measured, measured_on):
         n_runs, n = xy.shape[0], xy.shape[1]
         for b in range(n_runs):
-            if status[b] != 0:
+            if status[b] != _RUNNING:
                 continue
             for i in range(n):
                 r_command[b, k, i, 0], r_command[b, k, i, 1] = speed[b, i], course[b, i]
@@ -355,11 +355,11 @@ def _kernels(kernel):
                 heading[b, i] = course[b, i]
                 if not (box[b, 0] <= xy[b, i, 0] <= box[b, 1]
                         and box[b, 2] <= xy[b, i, 1] <= box[b, 3]):
-                    status[b] = 2
-            if status[b] != 0:
+                    status[b] = _LEFT_DOMAIN
+            if status[b] != _RUNNING:
                 continue
             if k + 1 == periods[b]:
-                status[b] = 1
+                status[b] = _DONE
                 continue
             t[b] = t0[b] + (k + 1) * period[b]  # KinematicSimulator.t, in whole periods
             for i in range(n):  # FlowProbe.measure
