@@ -27,11 +27,12 @@ def test_the_localizer_benchmark_scores_a_short_arena_run():
     assert rtf > 0 and 0.0 <= straddle <= 1.0 and error == 0.0  # the truth localizer is exact
 
 
-def test_the_batch_benchmark_measures_a_lockstep_batch():
+def test_the_batch_benchmark_measures_a_compiled_batch():
     from benchmarks.batch_engine import measure
 
     m = measure(2)
     assert m["steps"] == 2 * 3 * 1200 and m["decide"] > 0 and m["advance"] > 0
+    assert m["engines"] == ["compiled"] and m["lockstep"] > 0
 
 
 def test_the_page_writer_rewrites_its_own_section_and_nothing_else(tmp_path, monkeypatch):
