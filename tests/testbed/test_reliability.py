@@ -23,6 +23,7 @@ import pytest
 
 from robots.drive.msrv1 import MSRV1
 from testbed.cli import main
+from testbed.figures.quantities import read_rows
 from testbed.run import rundir
 from testbed.run.rundir import summarize
 from testbed.run.runner import control_periods, run_world
@@ -221,8 +222,8 @@ set = ["duration=8"]
 
 
 def _table(path):
-    with open(path, newline="") as handle:
-        return {row["point_id"]: row for row in csv.DictReader(handle)}
+    """A results table's rows by point, keyed by its columns' keys (their headings carry units)."""
+    return {row["point_id"]: row for row in read_rows(path)}
 
 
 def _workers():

@@ -39,9 +39,11 @@ def _domain() -> int:
 
 @pytest.fixture(autouse=True)
 def _no_process_left():
-    """Every test starts and stops its own node processes: none is left when it ends."""
+    """Every test starts and stops its own node processes: none it started is left when it
+    ends (a process an earlier test of the session left is not this test's)."""
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
     yield
-    children = psutil.Process().children(recursive=True)
+    children = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
     assert not [p for p in children if p.is_running() and p.status() != psutil.STATUS_ZOMBIE], \
         children
 
