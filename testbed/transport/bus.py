@@ -327,7 +327,8 @@ class Bus:
 
     def _collect(self, k: int, published: float) -> dict[int, RobotCommand]:
         """Every live node's command for period ``k``: lockstep waits up to ``node_timeout``
-        for each, real time until the period ends."""
+        for each, real time until the period ends (a command taken after that is late: its
+        deadline is missed, whenever it was sent)."""
         realtime = self.settings.clock == "realtime" and k > 0
         period = self.world.scenario.control_period
         deadline = (self._schedule + (k + 1) * period) if realtime else \
@@ -338,11 +339,12 @@ class Bus:
         while waiting:
             for robot in sorted(waiting):
                 for msg in self.nodes[robot].commands.take(N=HISTORY):
-                    if msg.period == k:
+                    received = time.monotonic()
+                    if msg.period == k and not (realtime and received > deadline):
                         got[robot] = msg
                         self._logged(self._t, f"/robot_{robot}/command",
                                      "lcs_testbed_msgs/msg/RobotCommand", msg)
-                        latency[robot] = time.monotonic() - published
+                        latency[robot] = received - published
                         waiting.discard(robot)
             for robot in sorted(waiting):
                 node = self.nodes[robot]

@@ -196,7 +196,11 @@ def test_the_realtime_clock_records_latency_jitter_and_a_missed_deadline():
     latency = series["command_latency"]
     assert np.isnan(latency[6:12, 2]).all()
     assert np.isfinite(latency[:, :2]).all() and np.isfinite(latency[-5:, 2]).all()
-    assert (latency[np.isfinite(latency)] < 0.1).all()
+    # a command is taken for its period only before the period's deadline, so after period 0
+    # (the handshake, which waits for every node however long it starts) each latency recorded
+    # is under the control period, however loaded the machine
+    later = latency[1:]
+    assert (later[np.isfinite(later)] < 0.1).all()
     assert series["period_jitter"].shape == (30,) and (series["period_jitter"] >= 0).all()
 
 
