@@ -93,6 +93,8 @@ class _Node:
     commands: object
     pose: object
     flow: object
+    arrived: object = None
+    """The read condition of its commands, in the world's wait set while the node is alive."""
     process: subprocess.Popen | None = None
     log: Path | None = None
     alive: bool = True
@@ -144,7 +146,8 @@ class Bus:
                              reader(self._dp, robot_topic(i, "command"), RobotCommand),
                              writer(self._dp, robot_topic(i, "pose"), PoseStamped),
                              writer(self._dp, robot_topic(i, "flow"), Vector3Stamped))
-                self._waitset.attach(ReadCondition(node.commands, SampleState.Any))
+                node.arrived = ReadCondition(node.commands, SampleState.Any)
+                self._waitset.attach(node.arrived)
                 self.nodes.append(node)
         self._schedule = math.nan
         self._t = math.nan
@@ -335,30 +338,29 @@ class Bus:
             published + self.settings.node_timeout
         got: dict[int, RobotCommand] = {}
         latency = np.full(len(self.nodes), np.nan)
-        waiting = {n.robot for n in self.nodes if n.alive}
+        waiting = [n for n in self.nodes if n.alive]
         while waiting:
-            for robot in sorted(waiting):
-                for msg in self.nodes[robot].commands.take(N=HISTORY):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                for node in waiting:
+                    self._missed(node, realtime)
+                break
+            # a wait that ends without a command is the time to look at the node processes
+            quiet = self._waitset.wait(duration(seconds=min(remaining, POLL))) == 0
+            for node in list(waiting):
+                for msg in node.commands.take(N=HISTORY):
                     received = time.monotonic()
-                    if msg.period == k and not (realtime and received > deadline):
-                        got[robot] = msg
-                        self._logged(self._t, f"/robot_{robot}/command",
+                    if msg.period == k and not (realtime and received > deadline) \
+                            and node in waiting:
+                        got[node.robot] = msg
+                        self._logged(self._t, f"/robot_{node.robot}/command",
                                      "lcs_testbed_msgs/msg/RobotCommand", msg)
-                        latency[robot] = received - published
-                        waiting.discard(robot)
-            for robot in sorted(waiting):
-                node = self.nodes[robot]
+                        latency[node.robot] = received - published
+                        waiting.remove(node)
+            for node in list(waiting) if quiet else ():
                 if node.process is not None and node.process.poll() is not None:
                     self._lose(node, f"its node exited ({self._last_words(node)})")
-                    waiting.discard(robot)
-            remaining = deadline - time.monotonic()
-            if not waiting:
-                break
-            if remaining <= 0:
-                for robot in sorted(waiting):
-                    self._missed(self.nodes[robot], realtime)
-                break
-            self._waitset.wait(duration(seconds=min(remaining, POLL)))
+                    waiting.remove(node)
         self.stats.latency.append(latency)
         if k == 0:  # the wall clock's schedule starts once every node has answered period 0
             self._schedule = time.monotonic() - period
@@ -368,6 +370,7 @@ class Bus:
 
     def _lose(self, node: _Node, why: str) -> None:
         node.alive = False
+        self._waitset.detach(node.arrived)  # a command it sends late must not wake the world
         self._pending_losses.append(node.robot)
         self.world.simulator.faults.append(Fault(self.world.simulator.t, node.robot,
                                                  "node_lost", why))

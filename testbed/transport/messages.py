@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
 
+from testbed.transport.cdr import fast_cdr
+
 __all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
            "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "input_topic", "pose_of",
            "robot_topic", "ros_time", "team_topic", "topic"]
@@ -53,6 +55,7 @@ class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
     frame_id: str = ""
 
 
+@fast_cdr
 @dataclass
 class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
     clock: Time = field(default_factory=Time)
@@ -86,18 +89,21 @@ class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
     orientation: Quaternion = field(default_factory=Quaternion)
 
 
+@fast_cdr
 @dataclass
 class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
     header: Header = field(default_factory=Header)
     pose: Pose = field(default_factory=Pose)
 
 
+@fast_cdr
 @dataclass
 class Vector3Stamped(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3Stamped_"):
     header: Header = field(default_factory=Header)
     vector: Vector3 = field(default_factory=Vector3)
 
 
+@fast_cdr
 @dataclass
 class TeamInput(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::TeamInput_"):
     """What one robot knows at the start of control period ``period`` (time ``t``): the team's
@@ -120,6 +126,7 @@ class TeamInput(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::TeamInput_"):
     stop: bool = False
 
 
+@fast_cdr
 @dataclass
 class RobotCommand(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::RobotCommand_"):
     """Robot ``robot``'s command for ``period``: through-water speed V and heading theta

@@ -64,8 +64,7 @@ def command_message(msg: TeamInput, robot: int, row: int, cmd: TeamCommand,
     return RobotCommand(
         Header(ros_time(msg.t), FRAME), msg.period, robot, float(cmd.speed[row]),
         float(cmd.heading[row]), int(cmd.mode[row]), bool(cmd.saturated[row]),
-        [float(v) for v in cmd.speed], [float(v) for v in cmd.heading],
-        [int(v) for v in cmd.mode], [bool(v) for v in cmd.saturated],
+        cmd.speed.tolist(), cmd.heading.tolist(), cmd.mode.tolist(), cmd.saturated.tolist(),
         Point(float(estimate[0]), float(estimate[1]), 0.0))
 
 
@@ -82,15 +81,12 @@ def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIM
     waitset.attach(ReadCondition(inputs, SampleState.Any))
     started = False
     while True:
-        samples = inputs.take(N=HISTORY)
-        if not samples:
-            wait = duration(seconds=idle_timeout) if started else duration(infinite=True)
-            if waitset.wait(wait) == 0:
-                print(f"testbed node: robot {robot}: no period from the world for "
-                      f"{idle_timeout:g} s; stopping", file=sys.stderr, flush=True)
-                return 1
-            continue
-        for msg in samples:
+        wait = duration(seconds=idle_timeout) if started else duration(infinite=True)
+        if waitset.wait(wait) == 0:
+            print(f"testbed node: robot {robot}: no period from the world for "
+                  f"{idle_timeout:g} s; stopping", file=sys.stderr, flush=True)
+            return 1
+        for msg in inputs.take(N=HISTORY):
             if msg.stop:
                 return 0
             started = True
