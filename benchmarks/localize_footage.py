@@ -6,8 +6,9 @@ then runs ``testbed localize`` on the footage and prints what its ``summary.json
 footage's seconds over the command's wall seconds (reading the footage to writing the poses),
 and over its CPU seconds (its own and ffmpeg's, what one free core would give), beside the
 goal, with the load average, and the largest difference from the poses the run measured.
-``--ffv1`` also localizes the footage transcoded to FFV1 (the codec of earlier versions).
-Run: PYTHONPATH=. python benchmarks/localize_footage.py [--duration S] [--ffv1]
+``--ffv1`` also localizes the footage transcoded to FFV1 (the codec of earlier versions);
+``--repeats N`` localizes it N times (on a shared machine one figure moves with the load).
+Run: PYTHONPATH=. python benchmarks/localize_footage.py [--duration S] [--ffv1] [--repeats N]
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--ffv1", action="store_true", help="also localize it as FFV1")
+    parser.add_argument("--repeats", type=int, default=1, help="localize it this many times")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -65,7 +67,9 @@ def main() -> None:
         print(f"run with footage: {time.perf_counter() - start:.1f} s for {args.duration:g} s")
         measured = np.load(tmp / "run" / "run.npz")["measured_xy"]
         video = tmp / "run" / "footage.mkv"
-        print("localize:", localize(video, tmp / "calibration.json", tmp / "poses", measured))
+        for k in range(args.repeats):
+            print("localize:", localize(video, tmp / "calibration.json", tmp / f"poses-{k}",
+                                        measured))
         if args.ffv1:
             (tmp / "ffv1").mkdir()
             shutil.copy(tmp / "run" / "footage.json", tmp / "ffv1" / "footage.json")

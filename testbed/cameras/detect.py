@@ -37,10 +37,12 @@ def _parameters() -> cv2.aruco.DetectorParameters:
     params.minMarkerPerimeterRate = 0.01
     # markers in the overlap of two views often lie within 3 px (the default) of an edge
     params.minDistanceToBorder = 1
-    # windows of 5 and 15 px bracket a 15-25 px marker; the default 3 passes cost 50% more
+    # one threshold pass, a window of 5 px, where a second of 15 px was: the same errors on
+    # 15-60 px markers in planar and PyBullet frames, 1 marker in 100 fewer in the whole frame
+    # (the magnified search about a missed marker finds them), half the CPU (docs/cameras.md
+    # "Footage")
     params.adaptiveThreshWinSizeMin = 5
-    params.adaptiveThreshWinSizeMax = 15
-    params.adaptiveThreshWinSizeStep = 10
+    params.adaptiveThreshWinSizeMax = 5
     # line fits to the contour: on 15 px markers a quarter of the heading scatter of the
     # sub-pixel corner search (0.4 vs 1.8 deg mean) and a third of its position error
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR

@@ -21,6 +21,21 @@ def out_path(text: str) -> str:
     return text
 
 
+def print_study(out, runs: int) -> int:
+    """What a study command prints when it is done (docs/cameras.md "The calibration study", "The
+    localization study"): its table, where its files are, and its report page, written here;
+    exit code 0."""
+    from pathlib import Path
+
+    from testbed.report import write_report  # the report's libraries only when a study ends
+
+    out = Path(out)
+    print((out / "study.md").read_text())
+    print(f"table {out / 'study.csv'}, plots {out / 'study.png'} ({runs} runs)")
+    print(f"report: {write_report(out)}")
+    return 0
+
+
 def add_format_option(parser) -> None:
     """``--format`` on a command that writes figures."""
     parser.add_argument("--format", default="png", metavar="FORMATS", help=FORMAT_HELP)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from testbed.cameras.localizer_modes import LOCALIZERS
-from testbed.commands import FORCE_HELP, out_path
+from testbed.commands import FORCE_HELP, out_path, print_study
 from testbed.errors import UsageError, placed
 from testbed.run.recorder import atomic_directory, atomic_file
 from testbed.settings.scenario import load_scenario
@@ -101,9 +101,7 @@ def _study(args) -> int:
     out = Path(args.out)
     rows = run_study(out, args.scenario, default_cases(modes), args.duration,
                      progress=not args.quiet, force=args.force)
-    print((out / "study.md").read_text())
-    print(f"table {out / 'study.csv'}, plots {out / 'study.png'} ({len(rows)} runs)")
-    return 0
+    return print_study(out, len(rows))
 
 
 def register(sub) -> None:

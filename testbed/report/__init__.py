@@ -1,6 +1,6 @@
-"""Reports: ``report.html`` beside the results of a run, a sweep, a comparison or a reproduction,
-a page that opens in any browser and links only files beside it, so the folder can be zipped
-and mailed (docs/design.md "Reports").
+"""Reports: ``report.html`` beside the results of a run, a sweep, a comparison, a reproduction
+or a study, a page that opens in any browser and links only files beside it, so the folder can
+be zipped and mailed (docs/design.md "Reports").
 
 A report is replaced only by another report (the page carries the testbed's generator mark);
 any other ``report.html`` is refused. It is written under a temporary name and renamed
@@ -14,13 +14,14 @@ import re
 from html import unescape
 from pathlib import Path
 
-from tqdm import tqdm
-
 from testbed.errors import OutputError, UsageError
 from testbed.report.html import is_report
 from testbed.report.index_page import index_page, run_directories
 from testbed.report.run_page import UP, is_run, run_page
+from testbed.report.study_page import is_study, study_page
+from testbed.run.pool import forked_map
 from testbed.run.recorder import atomic_file
+from testbed.run.rundir import MAP, draw_run_map
 
 __all__ = ["REPORT", "refresh_run_page", "write_report"]
 
@@ -35,24 +36,39 @@ def _write(path: Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def write_report(directory: Path, progress: bool = False) -> Path:
-    """Write ``directory/report.html`` for the run, or for the set of runs (and each run's
-    page), in ``directory``; returns the index page's path."""
+def write_report(directory: Path, progress: bool = False, workers: int = 1,
+                 figures: bool = False) -> Path:
+    """Write ``directory/report.html`` for the run, the study, or the set of runs (and each
+    run's page, on ``workers`` forked processes: ``testbed.run.pool``), in ``directory``;
+    returns the index page's path. ``figures`` first draws each run's map where it has none
+    (``testbed.run.rundir.draw_run_map``: a batch's runs are written without theirs)."""
     directory = Path(directory)
     if not directory.is_dir():
         raise UsageError(f"{directory}: not a directory")
     if is_run(directory):
-        _write(directory / REPORT, run_page(directory))
+        _run_report(directory, None, figures)
+        return directory / REPORT
+    if is_study(directory):
+        _write(directory / REPORT, study_page(directory))
         return directory / REPORT
     runs = run_directories(directory)
     if not runs and not (directory / "results.csv").is_file():
-        raise UsageError(f"{directory}: not a run, sweep or compare directory (no summary.json, "
-                         "run.npz and scenario.toml, no results.csv, no run directories below)")
-    for run in tqdm(runs, desc="report", unit="run", disable=not progress, leave=False):
-        up = os.path.relpath(directory / REPORT, run)
-        _write(run / REPORT, run_page(run, up=Path(up).as_posix()))
+        raise UsageError(f"{directory}: not a run, sweep, compare or study directory (no "
+                         "summary.json, run.npz and scenario.toml, no results.csv, no study.csv "
+                         "and study.md, no run directories below)")
+    ups = [Path(os.path.relpath(directory / REPORT, run)).as_posix() for run in runs]
+    forked_map(lambda k: _run_report(runs[k], ups[k], figures), len(runs), workers,
+               "report" if progress else None)
     _write(directory / REPORT, index_page(directory, runs))
     return directory / REPORT
+
+
+def _run_report(run: Path, up: str | None, figures: bool) -> None:
+    """The page of the run directory ``run`` (``up``: the link to its set's page), after its
+    map if ``figures`` and it has none."""
+    if figures and not (run / MAP).exists():
+        draw_run_map(run)
+    _write(run / REPORT, run_page(run, up=up))
 
 
 def refresh_run_page(run: Path) -> Path | None:

@@ -15,8 +15,9 @@ __all__ = ["markdown_html"]
 
 _CODE = re.compile(r"`([^`]+)`")
 _BOLD = re.compile(r"\*\*(.+?)\*\*")
-_NUMBER = re.compile(r"^\*{0,2}-?\d[\d.e+-]*%?( ± [\d.e+-]+%?)?( \(\d+ of \d+\))?\*{0,2}( !)?$")
-"""A cell that is a number (with its interval, its count): right-aligned."""
+_NUMBER = re.compile(r"^\*{0,2}-?\d[\d.e+-]*%?( ± [\d.e+-]+%?| / -?\d[\d.e+-]*%?)?"
+                     r"( \(\d+ of \d+\))?\*{0,2}( !)?$")
+"""A cell that is a number (with its interval, its count, or a pair: mean / p95): right-aligned."""
 
 
 def _inline(text: str) -> str:

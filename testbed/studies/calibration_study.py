@@ -67,7 +67,7 @@ def _parameter_sets(tmp: Path, setup, views: tuple[int, ...], progress: bool):
 def _table(rows: list[dict]) -> str:
     lines = ["| parameters | views | RMS (px) | focal error (%) | camera position error (mm) | "
              "marker position error mean / p95 (mm) | heading error mean (deg) | "
-             "C error mean / p95 (mm) | straddle |", "|" + "---|" * 9]
+             "C error mean / p95 (mm) | straddle (%) |", "|" + "---|" * 9]
     for r in rows:
         cal = ("- | - | - | -" if not r["views"] else
                f"{r['views']} | {r['reprojection_rms_px']:.3f} | {100 * r['focal_error_rel']:.3f}"
@@ -75,7 +75,7 @@ def _table(rows: list[dict]) -> str:
         lines.append(f"| {r['case']} | {cal} | {1e3 * r['position_error_mean']:.2f} / "
                      f"{1e3 * r['position_error_p95']:.2f} | {r['heading_error_mean_deg']:.2f} | "
                      f"{1e3 * r['c_error_mean']:.2f} / {1e3 * r['c_error_p95']:.2f} | "
-                     f"{100 * r['straddle_fraction']:.1f}% |")
+                     f"{100 * r['straddle_fraction']:.1f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -124,15 +124,15 @@ def run_case(scenario: str, case: StudyCase, duration: float | None = None) -> d
 
 def _table(rows: list[dict]) -> str:
     head = ("| case | position error mean / p95 (mm) | heading error mean / p95 (deg) | "
-            "fresh | C error mean / p95 (mm) | straddle | real time |")
+            "fresh (%) | C error mean / p95 (mm) | straddle (%) | speed (x real time) |")
     lines = [head, "|" + "---|" * 7]
     for r in rows:
         lines.append(
             f"| {r['case']} | {1e3 * r['position_error_mean']:.2f} / "
             f"{1e3 * r['position_error_p95']:.2f} | {r['heading_error_mean_deg']:.2f} / "
-            f"{r['heading_error_p95_deg']:.2f} | {100 * r['fresh_fraction']:.0f}% | "
+            f"{r['heading_error_p95_deg']:.2f} | {100 * r['fresh_fraction']:.0f} | "
             f"{1e3 * r['c_error_mean']:.2f} / {1e3 * r['c_error_p95']:.2f} | "
-            f"{100 * r['straddle_fraction']:.1f}% | {r['realtime_factor']:.1f}x |")
+            f"{100 * r['straddle_fraction']:.1f} | {r['realtime_factor']:.1f} |")
     return "\n".join(lines) + "\n"
 
 

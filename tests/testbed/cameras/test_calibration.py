@@ -6,6 +6,7 @@ import json
 import math
 import shutil
 import subprocess
+from html.parser import HTMLParser
 
 import cv2
 import imageio_ffmpeg
@@ -236,9 +237,59 @@ def test_the_calibration_study_shows_what_each_part_of_the_calibration_is_worth(
     assert float(rows["calibrated, 8 views"]["views"]) == 8
     assert (tmp_path / "study" / "study.png").stat().st_size > 0
     assert (tmp_path / "study" / "calibration-8.json").is_file()
+    page = _Page()
+    page.feed((tmp_path / "study" / "report.html").read_text())
+    assert page.th[:2] == ["parameters", "views"] and "RMS (px)" in page.th
+    assert "marker position error mean / p95 (mm)" in page.th and "straddle (%)" in page.th
+    assert [row[0][0] for row in page.rows] == list(rows), "a row per case, in order"
+    marker = page.th.index("marker position error mean / p95 (mm)")
+    for (case, r), row in zip(rows.items(), page.rows, strict=True):
+        text, kind = row[marker]
+        assert kind == "num", (case, "right-aligned")
+        assert float(text.split(" / ")[0]) == pytest.approx(
+            1e3 * float(r["position_error_mean"]), abs=0.005), case
+    assert page.images == ["study.png"]
+    assert "calibration-study" in page.provenance
     code, err = cli(["calibration-study", "--views", "eight"], capsys)
     assert code == 2
     one_line(err, "--views", "comma-separated")
+
+
+class _Page(HTMLParser):
+    """A report page's table (headings, rows of (text, class) cells), its images' sources and
+    its provenance block's text."""
+
+    def __init__(self):
+        super().__init__()
+        self.th, self.rows, self.images, self.provenance, self._in = [], [], [], "", None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "tr":
+            self._row = []
+        elif tag in ("th", "td"):
+            self._in = tag
+            self._cell = ["", attrs.get("class")]
+        elif tag == "img":
+            self.images.append(attrs["src"])
+        elif tag == "dl" and attrs.get("id") == "provenance":
+            self._in = "dl"
+
+    def handle_endtag(self, tag):
+        if tag == "th":
+            self.th.append(self._cell[0])
+        elif tag == "td":
+            self._row.append(tuple(self._cell))
+        elif tag == "tr" and self._row:
+            self.rows.append(self._row)
+        if tag in ("th", "td", "dl"):
+            self._in = None
+
+    def handle_data(self, data):
+        if self._in in ("th", "td"):
+            self._cell[0] += data
+        elif self._in == "dl":
+            self.provenance += data
 
 
 def test_calibrate_reads_real_images_as_it_renders_them(tmp_path, capsys):

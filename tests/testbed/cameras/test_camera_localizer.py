@@ -161,6 +161,9 @@ def test_cli_frames_video_and_study(tmp_path, capsys):
                  str(tmp_path / "study"), "--quiet"]) == 0
     assert "| truth |" in (tmp_path / "study" / "study.md").read_text()
     assert (tmp_path / "study" / "study.png").stat().st_size > 0
+    page = (tmp_path / "study" / "report.html").read_text()
+    assert "<th>straddle (%)</th>" in page and "<td>truth</td>" in page
+    assert '<img src="study.png"' in page
     assert main(["localization-study", "--modes", "sonar"]) == 2
 
 

@@ -89,7 +89,7 @@ def test_report_refuses_what_is_not_a_result(tmp_path, capsys):
     assert main(["report", str(tmp_path / "missing")]) == 2
     assert "not a directory" in capsys.readouterr().err
     assert main(["report", str(tmp_path)]) == 2
-    assert "not a run, sweep or compare directory" in capsys.readouterr().err
+    assert "not a run, sweep, compare or study directory" in capsys.readouterr().err
     assert not (tmp_path / "report.html").exists()
 
 
