@@ -54,7 +54,8 @@ class KickStep:
 
 class RunningMean:
     """Exponentially weighted mean of a stream over about ``memory`` values (> 1),
-    normalized by the weight so far, so that it is unbiased from the first value on."""
+    normalized by the weight so far, so that it is unbiased from the first value on; a value
+    may carry its own ``weight`` (a period's duration, for a time-weighted mean)."""
 
     def __init__(self, memory: float) -> None:
         if not memory > 1:
@@ -63,9 +64,9 @@ class RunningMean:
         self._sum = 0.0
         self._weight = 0.0
 
-    def add(self, value: float) -> None:
-        self._sum = self._decay * self._sum + value
-        self._weight = self._decay * self._weight + 1.0
+    def add(self, value: float, weight: float = 1.0) -> None:
+        self._sum = self._decay * self._sum + value * weight
+        self._weight = self._decay * self._weight + weight
 
     @property
     def value(self) -> float:

@@ -16,6 +16,14 @@ the boundary as a random walk in the arc length (``bias_walk``). The predict ste
 psi-kalman's (the ``KickMeter``'s kick and flow noise, ``model_noise``); a reading's noise is
 the flow noise over the zero's slope, s_u / lam, with a floor of ``zero_noise`` d_min.
 
+The repulsion rate. With ``repulsion_memory`` > 0 the rate at which C's offset from the
+boundary grows is measured from the straddlers' own separation (``SeparationRate``, a local
+finite-time Lyapunov exponent of the segment L-R over about that many periods) rather than
+taken from one period's slope of the normal flow: E's variance grows at the larger of it and the
+local model's divergence (an error of the odometry grows at the repulsion, whatever its mean
+divergence says), and the zero's regressors and noise divide by its square, not by the period's
+noisy slope squared.
+
 Where C stalls (Pi, here the straddlers' half velocity difference over |u_C|, above
 ``switch_above``; back below 3/4 of it) the psi level E / |u_C| is ill-conditioned: C is then
 pulled to the zero itself, less its estimated offset, along the blended normal, as "hybrid"
@@ -41,6 +49,7 @@ import numpy as np
 from robots.estimators.biased_zero import BiasedZeroFilter
 from robots.estimators.kick_meter import RunningMean
 from robots.estimators.normal_flow import NormalFlowZero, normal_flow_zero
+from robots.estimators.separation_rate import SeparationRate
 from robots.estimators.stream_function import cross
 from robots.team.settings import TeamSettings
 from robots.team.tracker import Tracker, TrackerCommand, TrackerSpec, TripleView
@@ -67,13 +76,19 @@ class CombinedSettings(PsiOdometrySettings):
 
     gate: the largest shear or curvature term of the offset's regression (in d_min) at which
         a reading is taken; > 0.
+    repulsion_memory: periods over which the straddlers' separation rate is averaged
+        (``SeparationRate``); 0 measures none: E's variance grows at the model's divergence and
+        the readings use each period's slope of the normal flow; 0 or > 1.
 
-    ``noise_memory`` and ``model_noise`` are psi-kalman's; ``bias_prior`` (the straddle's
-    half-width), ``bias_walk``, ``gate`` and ``switch_above`` (where the zero's noise s_u / lam
-    equals the psi level's s_u d_min / |u_C|) were set by reasoning, not fitted; ``zero_noise``
-    was chosen on the tuning split among 0.3, 1 and 3 (``python -m testbed.studies.tune
-    combined zero_noise 0.3,1,3 --seeds 1``, which runs no other split): 7, 8 and 9 of its 15
-    cases held, 5, 6 and 5 within 0.1 d_min.
+    ``repulsion_memory`` was chosen on the tuning split among 0, 20 and 100 (``python -m
+    testbed.studies.tune combined repulsion_memory 0,20,100 --seeds 1``): 12, 10 and 9 of its 15
+    cases held, 6, 5 and 5 within 0.1 d_min. ``noise_memory`` and ``model_noise`` are
+    psi-kalman's; ``bias_prior`` (the straddle's half-width), ``bias_walk``, ``gate`` and
+    ``switch_above`` (where the zero's noise s_u / lam equals the psi level's
+    s_u d_min / |u_C|) were set by reasoning, not fitted; ``zero_noise`` was chosen on the
+    tuning split among 0.3, 1 and 3 (``python -m testbed.studies.tune combined zero_noise
+    0.3,1,3 --seeds 1``, which runs no other split): 7, 8 and 9 of its 15 cases held, 5, 6 and 5
+    within 0.1 d_min (the gyres, followed out of the domain, then counted as not held).
     """
 
     noise_memory: float = field(default=50.0, metadata={"ge": 2})
@@ -83,6 +98,13 @@ class CombinedSettings(PsiOdometrySettings):
     zero_noise: float = field(default=3.0, metadata={"gt": 0})
     switch_above: float = field(default=1.0, metadata={"gt": 0})
     gate: float = field(default=1.0, metadata={"gt": 0})
+    repulsion_memory: float = field(default=0.0, metadata={"ge": 0})
+
+    def violations(self) -> list[tuple[str, str]]:
+        """(field, what it must be) for every broken relation between fields; empty when fine."""
+        if 0.0 < self.repulsion_memory <= 1.0:
+            return [("repulsion_memory", "must be 0 (not measured) or > 1 (periods)")]
+        return []
 
 
 class CombinedTracker(PsiOdometryTracker):
@@ -95,6 +117,9 @@ class CombinedTracker(PsiOdometryTracker):
                                                  1.0, 1.0]))
         self.stalled = False
         """True while C is pulled to the zero rather than to the psi level."""
+        memory = settings.repulsion_memory
+        self.repulsion = SeparationRate(memory) if memory else None
+        """The straddlers' separation rate, if measured (``repulsion_memory``)."""
 
     def take_over(self, donors: Mapping[int, Tracker], t: float, x: np.ndarray,
                   u: np.ndarray) -> bool:
@@ -112,6 +137,9 @@ class CombinedTracker(PsiOdometryTracker):
         dt = self.update(view)
         zero = normal_flow_zero(view.position, view.flow, x)
         if dt is not None:
+            if self.repulsion is not None:
+                self.repulsion.add(view.position[0], view.position[2], view.flow[0],
+                                   view.flow[2], view.flow_normal, dt)
             if self.laps != laps or self._carried:
                 self.filter.set_error(self.error)
             else:
@@ -148,13 +176,30 @@ class CombinedTracker(PsiOdometryTracker):
         """The flow samples' noise variance per component, from the model's residuals."""
         return self._noise.value
 
+    @property
+    def growth_rate(self) -> float:
+        """The rate E's error grows at: the model's mean divergence, or the straddlers'
+        separation rate where that is larger (``repulsion_memory``)."""
+        if self.repulsion is None:
+            return self.divergence
+        return max(self.divergence, self.repulsion.rate)
+
+    def _slope2(self, zero: NormalFlowZero) -> float:
+        """lam^2 for the zero's regressors and noise: the separation rate's, once it measures
+        a repulsion, else this period's slope of the normal flow."""
+        if self.repulsion is not None and self.repulsion.rate > 0.0:
+            return self.repulsion.rate ** 2
+        return zero.rate ** 2
+
     def _predict(self, view: TripleView, before: float, dt: float) -> None:
-        """The filter's predict step for this period's odometry (E already grown, ``update``)."""
+        """The filter's predict step for this period's odometry (E already grown, ``update``;
+        its variance grown at ``growth_rate``)."""
         u = view.flow[1]
         speed2 = float(u @ u)
-        grow = 1.0 + self.divergence * dt
+        rate = self.growth_rate
+        grow = 1.0 + rate * dt
         q = self.settings.model_noise * self.team.d_min
-        error_step = speed2 * (self.flow_variance * dt * dt + q * q * abs(self.divergence) * dt)
+        error_step = speed2 * (self.flow_variance * dt * dt + q * q * abs(rate) * dt)
         d_min = self.team.d_min
         arc = math.sqrt(speed2) * dt / d_min
         walk = self.settings.bias_walk ** 2 * arc * np.array([d_min * d_min, 1.0, 1.0])
@@ -172,7 +217,7 @@ class CombinedTracker(PsiOdometryTracker):
         t = u / speed
         shear = float(t @ model.jacobian @ np.array([-t[1], t[0]]))
         curvature = cross(u, model.jacobian @ u) / speed ** 3
-        lam2 = zero.rate ** 2
+        lam2 = self._slope2(zero)
         regressors = np.array([1.0, speed * shear / lam2, curvature * speed * speed / lam2])
         if np.max(abs(regressors[1:])) > self.settings.gate * self.team.d_min:
             return

@@ -24,7 +24,7 @@ _UNITLESS = {"fraction": ("_fraction", "radio.drop", "radio.burst_", "straddle_m
 _DIMENSIONS = {
     "time": ("first_straddle_loss_t", "duration", "radio_age", "radio.latency", "radio.jitter",
              "radio.message_period", "radio.hold_after", "control_period", "simulated_seconds",
-             "scheduled_seconds", "first_loss", "earliest_end"),
+             "scheduled_seconds", "first_loss", "earliest_end", "earliest_out"),
     "length/time": ("arc_speed", "map_rate", "top_speed"),
     "length": ("error", "map_length", "map_span", "d_min", "d_max", "lookahead", "spacing",
                "radio.range"),
@@ -48,6 +48,7 @@ _NAMES = {
     "simulated_seconds": "simulated time", "scheduled_seconds": "scheduled time",
     "wall_seconds": "wall time", "step_us": "per step", "lost_runs": "lost (runs)",
     "ended_early": "ended early", "earliest_end": "earliest end", "strategy.d_min": "d_min",
+    "followed_out": "followed out", "earliest_out": "earliest out",
     "strategy.robots": "robots",
 }
 """The name a person reads for a key whose own is not plain words."""

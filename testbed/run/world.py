@@ -179,7 +179,8 @@ def onboard_team(scn: Scenario) -> TeamStrategy:
             raise StartError(f"a search start needs strategy.robots = 3 (got "
                              f"{strategy.team.robots})", key="start.kind")
         give_up = scn.start.give_up if scn.start.give_up is not None else scn.duration
-        return SearchingTeam(chain, give_up)
+        box = build_flow(scn).domain  # the tank's walls, which the team knows
+        return SearchingTeam(chain, give_up, (box.xmin, box.xmax, box.ymin, box.ymax))
 
     if scn.radio.perfect:
         return team()

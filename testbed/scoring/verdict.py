@@ -59,12 +59,13 @@ def verdict(summary: dict) -> dict:
     t = T", "lost at t = T" or "STATUS at t = T" (the time the run left the domain);
     ``lost_at_t`` the first period without the straddle, else the time a run that diverged
     ended, else None; ``straddle_fraction`` as in the metrics. A search start whose team never
-    formed a straddle (``summary["search"]``) says so: "no structure found"."""
+    formed a straddle (``summary["search"]``) says so: "no structure found (how: why)"."""
     status, metrics = summary["status"], summary["metrics"]
     search = summary.get("search")
     if search is not None and search["found_at"] is None:
         how = "gave up" if search["gave_up"] else f"{status}, searching"
-        return {"held": False, "label": f"no structure found ({how})", "lost_at_t": None,
+        why = f": {search['reason']}" if "reason" in search else ""
+        return {"held": False, "label": f"no structure found ({how}{why})", "lost_at_t": None,
                 "straddle_fraction": None}
     lost, fraction = metrics["first_straddle_loss_t"], metrics["straddle_fraction"]
     left = [f["t"] for f in summary["faults"] if f["kind"] == "left_domain"]

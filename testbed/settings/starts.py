@@ -49,9 +49,10 @@ class ExplicitStart:
 @dataclass(frozen=True)
 class SearchStart:
     """``kind = "search"``: a team of three starts on a line through ``at`` along x, ``spread``
-    apart, knowing nothing of the structure, and finds a boundary with its probes and its own
-    motion (``robots.team.search``); it hands over to its tracker once it has formed a
-    straddle, and gives up after ``give_up`` time units (default: the run's duration).
+    apart, knowing nothing of the structure, and finds a boundary with its probes, its own
+    motion and the walls of the flow's domain (``robots.team.search``); it hands over to its
+    tracker once it has formed a straddle, and gives up after ``give_up`` time units (default:
+    the run's duration).
     ``points``: where the truth is traced from, as for ``assumption1`` (the team is not told)."""
 
     kind: str = "search"

@@ -13,9 +13,12 @@ its flow's domain, transform included, lies on the arena floor ``testbed.flows.s
 and it has no environmental noise (the arena's robots emulate the flow and have none). The
 others are decided before any run and marked "not applicable" in the tables.
 
-A case "holds" when every seed kept the straddle over its whole duration (a run that ended early
-counts the time it did not run as not held), and is "accurate" when in addition the mean C error,
-averaged over the seeds, is at most ``GOAL_ERROR`` d_min.
+A case "holds" when every seed kept the straddle over its whole duration, and is "accurate" when
+in addition the mean C error, averaged over the seeds, is at most ``GOAL_ERROR`` d_min. A run that
+ended early counts the time it did not run as not held, unless it ended because its structure did:
+status ``reached_edge``, the team straddling at its last sample and leaving the domain where the
+truth meets the domain's edge (``testbed.scoring.verdict.exit_status``), is scored over the time
+the structure it followed was in the domain (docs/trackers.md "Scores").
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from testbed.figures.studies import compare_grid
 from testbed.figures.style import Units, figure_paths, plt
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
+from testbed.scoring.verdict import WENT_ON
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
 from testbed.studies.case_generator import SPLITS, Case, Suite, load_suite
@@ -184,6 +188,8 @@ class Row:
     not_applicable: str = ""
     ended_early: int = 0
     earliest_end: float | None = None
+    followed_out: int = 0
+    earliest_out: float | None = None
     straddle_mean: float = math.nan
     straddle_min: float = math.nan
     error_mean: float = math.nan
@@ -199,7 +205,8 @@ class Row:
 
     @property
     def holds(self) -> bool:
-        """Every seed ran its whole duration and kept the straddle all of it."""
+        """Every seed kept the straddle all its duration, or until its structure left the
+        domain (``_ran``)."""
         return self.failed == 0 and self.straddle_min == 1.0
 
     @property
@@ -250,18 +257,37 @@ def step_cost(run: Path, repeats: int = 3) -> float:
     return cost
 
 
+FOLLOWED_OUT = "reached_edge"
+"""The status of a run that followed its structure out of the domain: at its last sample every
+straddle held across the truth and the robots that left did so within ``EDGE_REACH`` d_min of an
+end of the truth on the domain's edge (``testbed.scoring.verdict.exit_status``, against the
+truth); a run that left elsewhere, or no longer straddling, is ``diverged``."""
+
+
+def _followed_out(row: Mapping[str, str]) -> bool:
+    """The run ended early because the structure it straddled left the domain there."""
+    return row["status"] == FOLLOWED_OUT and _number(row, "simulated_seconds") < \
+        _EARLY * _number(row, "scheduled_seconds")
+
+
 def _ran(row: Mapping[str, str]) -> float:
-    """The share of its duration a run simulated, 1 unless it ended early (``_EARLY``)."""
+    """The share of the time to score that a run simulated: 1 for a run that ran (``_EARLY``)
+    to its end or to where its structure left the domain (``_followed_out``: the time the
+    structure was in the domain); else the share of its duration, never 1 for a run that left
+    the domain off its structure (a status not in ``WENT_ON``)."""
+    if _followed_out(row):
+        return 1.0
     ran = _number(row, "simulated_seconds") / _number(row, "scheduled_seconds")
-    return ran if ran < _EARLY else 1.0
+    return ran if ran < _EARLY or row["status"] not in WENT_ON else 1.0
 
 
 def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
     """Rows per (tracker, case) of a comparison's results table, in the order they first
     appear; a run counts as failed when its status is ``error`` or it has no metrics. A run
-    that ended early counts the time it did not run as not held: its straddle fraction is the
-    share of the whole duration it held (its run's fraction times ``_ran``), so it never holds;
-    its C error is over the time it ran (docs/trackers.md "Scores")."""
+    that ended early off its structure counts the time it did not run as not held: its straddle
+    fraction is the share of the whole duration it held (its run's fraction times ``_ran``), so
+    it never holds; one that followed its structure out of the domain (``_followed_out``) is
+    scored over the time it ran. The C error is over the time run (docs/trackers.md "Scores")."""
     groups: dict[tuple[str, str], list[Mapping[str, str]]] = {}
     for row in rows:
         groups.setdefault((row["strategy.name"], row["block"]), []).append(row)
@@ -272,6 +298,8 @@ def aggregate(rows: Sequence[Mapping[str, str]]) -> list[Row]:
                   [r["error"] or "no metrics" for r in group if r not in done])
         if done:
             early = [_number(r, "simulated_seconds") for r in done if _ran(r) < 1.0]
+            out_at = [_number(r, "simulated_seconds") for r in done if _followed_out(r)]
+            row.followed_out, row.earliest_out = len(out_at), min(out_at) if out_at else None
             losses = [_number(r, "first_straddle_loss_t") for r in done
                       if _number(r, "first_straddle_loss_t") is not None]
             row.ended_early, row.earliest_end = len(early), min(early) if early else None
@@ -313,10 +341,13 @@ def _status(row: Row) -> str:
         parts.append(f"{row.failed} failed")
     if row.ended_early:
         parts.append(f"{row.ended_early} ended early (t = {row.earliest_end:.3g})")
+    if row.followed_out:
+        parts.append(f"{row.followed_out} followed the structure out (t = {row.earliest_out:.3g})")
     return ", ".join(parts) or "ok"
 
 
 CSV_COLUMNS = ("strategy", "case", "runs", "failed", "ended_early", "earliest_end",
+               "followed_out", "earliest_out",
                "straddle_mean", "straddle_ci", "straddle_min", "lost_runs", "first_loss",
                "error_mean", "error_p95", "error_mean_dmin", "error_dmin_ci", "error_p95_dmin",
                "arc_speed", "step_us", "holds", "accurate", "status", "errors")
@@ -352,11 +383,11 @@ def _grid(rows: Sequence[Row], cell: Callable[[Row], str]) -> list[str]:
 
 def _minimum_cell(r: Row) -> str:
     """Minimum straddle over the seeds / mean C error in d_min, bold where accurate, ! where a
-    run failed or ended early."""
+    run failed or ended early, ^ where one followed its structure out of the domain."""
     text = "failed" if r.failed == r.runs else \
         f"{_percent(r.straddle_min)} / {_cell(r.error_mean_dmin, 2)}"
     text = f"**{text}**" if r.accurate else text
-    return text + (" !" if r.failed or r.ended_early else "")
+    return text + (" !" if r.failed or r.ended_early else "") + (" ^" if r.followed_out else "")
 
 
 def _means_cell(r: Row) -> str:
@@ -405,7 +436,9 @@ def write_tables(rows: Sequence[Row], out: Path, title: str, seeds: int,
              f"{seeds} seed(s) per case. Cell: minimum straddle fraction over the seeds / mean "
              f"C error in d_min; **bold** where every seed kept the straddle and the error is "
              f"at most {GOAL_ERROR} d_min; ! where a run failed or ended "
-             "early (the time it did not run counts as not held)"
+             "early (the time it did not run counts as not held); ^ where a run followed its "
+             "structure out of the domain (status reached_edge: straddling where the truth "
+             "meets the domain's edge, scored over the time the structure was in the domain)"
              + ("; n/a where the case does not apply to the backend"
                 if any(r.not_applicable for r in rows) else "") + ".", "",
              *_grid(rows, _minimum_cell)]

@@ -265,8 +265,10 @@ def heldout_section(rows: Sequence[Row], seeds: Sequence[int]) -> str:
         f"{min(seeds)}:{max(seeds) + 1}` (`recommended` is `{resolve('recommended')}`), in "
         "`heldout/`: the means over the seeds, straddle / C error in d_min, each with the "
         f"half-width of its {100 * CONFIDENCE:.0f}% t-interval where it shows at the printed "
-        "digits; a run that ended early counts the time it did not run as not held; the last "
-        "row counts the cases held (every seed kept the straddle its whole duration) and "
+        "digits; a run that ended early counts the time it did not run as not held, unless "
+        "it followed its structure out of the domain (status reached_edge: scored over the "
+        "time the structure was in the domain); the last row counts the cases held (every "
+        "seed kept the straddle its whole duration, or until its structure left) and "
         f"accurate (also a mean C error of at most {GOAL_ERROR} d_min).",
         "",
         *means_grid(rows),

@@ -6,11 +6,13 @@ import dataclasses
 import json
 import math
 
+import numpy as np
 import pytest
 
 from testbed.cli import main
 from testbed.errors import UsageError
 from testbed.figures.quantities import read_rows
+from testbed.scoring.verdict import exit_status
 from testbed.settings.scenario import load_scenario
 from testbed.studies.compare import (
     GOAL_ERROR,
@@ -32,10 +34,10 @@ TINY = Suite("tiny", "two short cases", (
 
 
 def _row(tracker, case, seed, straddle=None, error_dmin=None, loss=None, simulated=30.0,
-         error="", d_min=0.3):
+         error="", d_min=0.3, status="completed"):
     """A results-table row as ``results.csv`` holds it (every cell a string)."""
     row = {"point_id": f"{tracker}-{case}-{seed}", "block": case, "strategy.name": tracker,
-           "seed": str(seed), "status": "error" if error else "completed", "error": error,
+           "seed": str(seed), "status": "error" if error else status, "error": error,
            "simulated_seconds": "" if error else str(simulated), "scheduled_seconds": "30.0"}
     if straddle is not None:
         row.update(straddle_fraction=str(straddle), first_straddle_loss_t="" if loss is None
@@ -94,6 +96,53 @@ def test_a_run_that_ends_early_counts_the_time_it_did_not_run_as_not_held(tmp_pa
     assert "the time it did not run counts as not held" in text
 
 
+def test_a_run_that_followed_its_structure_out_is_scored_over_the_time_it_was_in_the_domain(
+        tmp_path):
+    """reached_edge (straddling where the truth meets the wall) holds over the time it ran; a run
+    that left the domain off its structure (diverged) never holds, even at 99.5% of its time."""
+    rows = [_row("a", "x", 0, 1.0, 0.05), _row("a", "x", 1, 1.0, 0.05, simulated=21.0,
+                                               status="reached_edge"),
+            _row("b", "x", 0, 1.0, 0.05), _row("b", "x", 1, 1.0, 0.05, simulated=21.0,
+                                               status="diverged"),
+            _row("c", "x", 0, 1.0, 0.05, simulated=29.85, status="diverged")]
+    a, b, c = aggregate(rows)
+    assert a.holds and a.accurate and a.straddle_min == 1.0
+    assert (a.followed_out, a.earliest_out, a.ended_early) == (1, 21.0, 0)
+    assert not b.holds and b.straddle_min == 0.7 and (b.followed_out, b.ended_early) == (0, 1)
+    assert not c.holds and c.straddle_min == 0.995
+    text = write_tables([a, b, c], tmp_path, "T", seeds=2)
+    assert "| x | **100.0% / 0.05** ^ | 70.0% / 0.05 ! | 99.5% / 0.05 ! |" in text
+    assert "1 followed the structure out (t = 21)" in text
+
+
+def test_the_gyre_team_that_follows_its_separatrix_into_the_wall_holds(tmp_path):
+    """A real run of the steady gyre (its own tracker, "paper"): the team descends the
+    separatrix, straddling, and leaves the domain where it meets the bottom wall at t = 4.0-4.1
+    of 4.5 (status reached_edge): held."""
+    suite = Suite("gyre", "the static gyre run into its wall",
+                  (Case("gyre-out", "double-gyre-static", ("duration=4.5",)),))
+    (row,), text = compare(["paper"], suite, [0], tmp_path / "cmp", workers=1,
+                           figures=False)
+    assert row.followed_out == 1 and 4.0 < row.earliest_out < 4.1
+    assert row.holds and row.straddle_min == 1.0 and row.ended_early == 0
+    assert "followed the structure out" in text
+
+
+def test_a_team_at_the_wall_off_the_separatrix_did_not_follow_it_out(make_world):
+    """exit_status against the gyre's real truth at t = 4: a straddle across the separatrix whose
+    left robot crosses the bottom wall where the separatrix meets it reached its structure's
+    end; the same team 30 units along the wall, both straddlers on one side, diverged."""
+    world = make_world("double-gyre-static", "duration=4.5")
+    truth, box = world.truth, world.flow.domain
+    (end,) = [p for line in truth.polylines(4.0) for p in (line[0], line[-1]) if p[1] < 2.0]
+    at_end = np.array([[end[0] - 1.0, 1.0], [end[0], 1.0], [end[0] + 1.0, 1.0]])
+    left_out = at_end + np.array([[0.0, -1.1], [0.0, 0.0], [0.0, 0.0]])
+    assert exit_status(truth, box, world.triples, 2.0, 4.0, at_end, left_out) == "reached_edge"
+    away = np.array([[30.0, 0.0]])
+    assert exit_status(truth, box, world.triples, 2.0, 4.0, at_end - away,
+                       left_out - away) == "diverged"
+
+
 def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
     rows = [_row("good", "x", 0, 1.0, GOAL_ERROR), _row("close", "x", 0, 1.0, 1.01 * GOAL_ERROR),
             _row("broken", "x", 0, error="RuntimeError: no")]
@@ -105,7 +154,8 @@ def test_tables_mark_the_goal_and_list_the_failures(tmp_path):
            "0 hold, 0 accurate of 1 |" in text
     assert (tmp_path / "table.md").read_text() == text
     assert (tmp_path / "table.csv").read_text().startswith(
-        "strategy,case,runs,failed,ended_early,earliest_end [s],straddle_mean [fraction],")
+        "strategy,case,runs,failed,ended_early,earliest_end [s],followed_out,earliest_out [s],"
+        "straddle_mean [fraction],")
     table = read_rows(tmp_path / "table.csv")
     assert [r["strategy"] for r in table] == ["good", "close", "broken"]
     assert [r["accurate"] for r in table] == ["True", "False", "False"]
