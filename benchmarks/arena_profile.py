@@ -2,7 +2,9 @@
 profiler: the run, PyBullet's ``stepSimulation`` inside it (the robots driving, so dearer than
 bare physics of robots standing still), the rest of the simulator's ``step`` (drive, motors,
 contacts, fault checks) and the rest of the loop (localizer, strategy, recorder); bare physics
-of the same world with the robots standing and driving (the loop's ceiling). Then cProfile
+of the same world with the robots standing and driving (the loop's ceiling), and bare physics of
+the run's own wheel commands replayed (the same motion, without the Python between the physics
+steps: what ``stepSimulation`` costs in the loop beyond it is the loop's doing). Then cProfile
 of ``run_world`` after a warm-up run: the functions with the most own time and each part's share
 (PyBullet's physics and its other calls, the onboard drive, the arena backend and its fault
 checks, the team and its strategy, the runner, sensors) of the profiled loop. docs/performance.md
@@ -40,15 +42,16 @@ PHYSICS = "stepSimulation"
 ROOT = str(Path(__file__).resolve().parents[1]) + os.sep
 
 
-def one_run(name: str) -> float:
-    """A 30 s run of scenario ``name``; its loop's wall-clock seconds."""
-    with build_world(load_scenario(name, ["duration=30"], seed=0)) as world:
-        return run_world(world).wall_seconds
+def one_run(name: str, seconds: float = 30.0) -> tuple[float, np.ndarray]:
+    """A run of scenario ``name``; its loop's wall-clock seconds and the robots' end poses."""
+    with build_world(load_scenario(name, [f"duration={seconds}"], seed=0)) as world:
+        return run_world(world).wall_seconds, world.simulator.poses()
 
 
-def split(name: str) -> dict[str, float]:
-    """Wall-clock seconds of a run, of ``stepSimulation`` and of ``PyBulletSimulator.step``."""
-    spent = {"physics": 0.0, "step": 0.0}
+def split(name: str, seconds: float = 30.0) -> tuple[dict, list]:
+    """Wall-clock seconds of a run, of ``stepSimulation`` and of ``PyBulletSimulator.step``, and
+    its robots' end poses (``end``); the wheel commands the run gave its motors, in order."""
+    spent, commands = {"physics": 0.0, "step": 0.0}, []
 
     def timed(f, key):
         def call(*args, **kwargs):
@@ -59,14 +62,39 @@ def split(name: str) -> dict[str, float]:
                 spent[key] += time.perf_counter() - started
         return call
 
-    physics, step = p.stepSimulation, PyBulletSimulator.step
+    def kept(self, wheels):
+        commands.append(np.array(wheels, dtype=float))
+        return apply(self, wheels)
+
+    physics, step, apply = p.stepSimulation, PyBulletSimulator.step, PyBulletSimulator._apply
     p.stepSimulation = timed(physics, "physics")
     PyBulletSimulator.step = timed(step, "step")
+    PyBulletSimulator._apply = kept
     try:
-        spent["run"] = one_run(name)
+        spent["run"], spent["end"] = one_run(name, seconds)
     finally:
-        p.stepSimulation, PyBulletSimulator.step = physics, step
-    return spent
+        p.stepSimulation, PyBulletSimulator.step, PyBulletSimulator._apply = physics, step, apply
+    return spent, commands
+
+
+def replayed_physics(name: str, commands: list, seconds: float = 30.0
+                     ) -> tuple[float, np.ndarray]:
+    """Wall-clock seconds of bare ``stepSimulation`` driving a fresh world of ``name`` with a
+    run's own wheel commands (the first is the build's standstill), and the robots' end poses
+    (those the run left them at if the replay is faithful): the loop's motion without the
+    Python between the physics steps."""
+    with build_world(load_scenario(name, [f"duration={seconds}"], seed=0)) as world:
+        sim = world.simulator
+        sim.reset(world.initial_poses, 0.0)
+        spent = 0.0
+        for wheels in commands[1:]:
+            sim._apply(wheels)
+            started = time.perf_counter()
+            for _ in range(sim._substeps):
+                p.stepSimulation(physicsClientId=sim.client)
+            spent += time.perf_counter() - started
+        sim._read_states()
+        return spent, sim.poses()
 
 
 def part_of(path: str, name: str) -> str:
@@ -103,7 +131,7 @@ def main() -> None:
     name = sys.argv[1] if len(sys.argv) > 1 else "arena-star"
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared); {name}, 30 s")
     one_run(name)
-    spent = split(name)
+    spent, commands = split(name)
     run, physics, step = spent["run"], spent["physics"], spent["step"]
     print(f"wall clock: run {run * 1e3:.0f} ms ({30 / run:.1f}x real time); stepSimulation "
           f"{physics * 1e3:.0f} ms ({30 / physics:.1f}x), the rest of the simulator's step "
@@ -111,6 +139,10 @@ def main() -> None:
     standing, driving = bare_physics(name)
     print(f"bare stepSimulation, same world: robots standing {standing:.1f}x, driving (wheels "
           f"held at 8, 9 rad/s) {driving:.1f}x")
+    replay, poses = replayed_physics(name, commands)
+    same = "the same" if np.array_equal(poses, spent["end"]) else "NOT the same"
+    print(f"bare stepSimulation of the run's own wheel commands replayed: {30 / replay:.1f}x "
+          f"(end poses {same} as the run's): the loop's motion without the Python between")
     profile = cProfile.Profile()
     profile.runcall(one_run, name)
     stats = pstats.Stats(profile)

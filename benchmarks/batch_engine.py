@@ -70,7 +70,7 @@ class Timers:
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(("decide", "saturate", "advance"), 0.0)
-        self._kernels, self._saturate = compiled_batch._kernels, compiled_batch.saturate
+        self._kernels, self._saturate = compiled_batch.kernels, compiled_batch.saturate
 
     def _timed(self, key: str, original):
         def timed(*args):
@@ -87,12 +87,12 @@ class Timers:
             decide, advance = self._kernels(kernel)
             return self._timed("decide", decide), self._timed("advance", advance)
 
-        compiled_batch._kernels = kernels
+        compiled_batch.kernels = kernels
         compiled_batch.saturate = self._timed("saturate", self._saturate)
         return self
 
     def __exit__(self, *exc) -> None:
-        compiled_batch._kernels, compiled_batch.saturate = self._kernels, self._saturate
+        compiled_batch.kernels, compiled_batch.saturate = self._kernels, self._saturate
 
 
 def _timed_run(run, scns) -> tuple[float, float, list]:

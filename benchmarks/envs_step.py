@@ -4,6 +4,10 @@ run's own loop: one 120 s episode of ``lcs_testbed/Team-v0`` driven by the paper
 stepper; the difference is the env's observations, clipping and rewards (the truth's distance
 and side each period). Medians of 3 after a warm-up.
 
+Then the vector env (``gym.make_vec``, ``testbed.envs.vector``): ``VECTOR`` sub-envs of `star`
+stepped ``VECTOR_STEPS`` periods with random actions on its compiled world side, against
+Gymnasium's ``SyncVectorEnv`` of as many team envs (the stepper), CPU time per sub-env period.
+
     .venv/bin/python benchmarks/envs_step.py
 """
 
@@ -15,10 +19,16 @@ import statistics
 import time
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
+
+from testbed.envs.team import TeamEnv
+from testbed.envs.vector import TeamVectorEnv
 from testbed.run.runner import control_periods, run_world
 from testbed.run.world import build_world
 from testbed.settings.scenario import load_scenario
 
+VECTOR, VECTOR_STEPS = 32, 100
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_through_env.py"
 
 
@@ -40,6 +50,17 @@ def _env(example) -> float:
     return time.perf_counter() - started
 
 
+def _vector(env) -> float:
+    """CPU seconds per sub-env period of ``VECTOR_STEPS`` random steps of ``env``."""
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(VECTOR_STEPS)]
+    started = time.process_time()
+    for action in actions:
+        env.step(action)
+    return (time.process_time() - started) / (VECTOR_STEPS * env.num_envs)
+
+
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     example = _example()
@@ -50,6 +71,13 @@ def main() -> None:
     print(f"star, {periods} periods: run_world {run * 1e3:.0f} ms ({run / periods * 1e6:.0f} us "
           f"per period); through the env {env * 1e3:.0f} ms ({env / periods * 1e6:.0f} us per "
           f"period, world building included), {env / run:.1f}x the run")
+    vector = TeamVectorEnv(VECTOR, "star", end_on=())
+    sync = gym.vector.SyncVectorEnv([lambda: TeamEnv("star", end_on=())] * VECTOR)
+    _vector(vector)  # compile
+    compiled, stepper = (min(_vector(e) for _ in range(3)) for e in (vector, sync))
+    print(f"vector env, {VECTOR} star sub-envs, random actions, CPU per sub-env period: "
+          f"{compiled * 1e6:.0f} us compiled ({np.reciprocal(compiled):.3g} periods/s), "
+          f"{stepper * 1e6:.0f} us as SyncVectorEnv of team envs ({stepper / compiled:.1f}x)")
 
 
 if __name__ == "__main__":

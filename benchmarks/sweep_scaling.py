@@ -1,10 +1,11 @@
 """Dask sweep scaling: runs per second on 1 and 2 workers, and the overhead per run.
 
 Runs the shipped ``scaling`` sweep (identical short star runs behind a lossy,
-delayed radio) three ways: a plain loop of ``run_point`` in this process, and
-``run_sweep`` on an embedded LocalCluster of 1 and of 2 worker processes. The
-cluster start-up and each worker's first run (imports, numba caches) are
-timed apart; the sweep timings include the client, the scheduler, the
+delayed radio: its batches on the stepper in lockstep), then the shipped ``compiled`` sweep
+(the 120 s star with noise, on the compiled batch period), each three ways: a plain
+loop of ``run_point`` in this process, and ``run_sweep`` on an embedded LocalCluster
+of 1 and of 2 worker processes. The cluster start-up and each worker's first run
+(imports, numba caches) are timed apart; the sweep timings include the client, the scheduler, the
 transfer of every row and its fsynced append to the table. Each timing is
 the best of ``REPEATS`` (the machine's two cores are shared, so the median
 is printed too). Prints runs per second, the scaling efficiency
@@ -66,10 +67,15 @@ def on_cluster(spec, workers: int, out: Path) -> tuple[float, float, list[float]
 
 
 def main() -> None:
-    spec = load_spec("scaling")
+    for name in ("scaling", "compiled"):
+        measure(load_spec(name))
+
+
+def measure(spec) -> None:
     n = len(spec.points)
-    print(f"scaling sweep: {n} runs ({spec.points[0].scenario}, "
-          f"{' '.join(spec.points[0].overrides[:2])}, drop 0 ... 0.5); best of {REPEATS}, "
+    print(f"{spec.name} sweep: {n} runs ({spec.points[0].scenario}, "
+          f"{' '.join(spec.points[0].overrides[:2])}, {spec.parameters[0]} swept); best of "
+          f"{REPEATS}, "
           f"load average {os.getloadavg()[0]:.2f} at start")
     loops = plain_loop(spec.points)
     loop = min(loops)

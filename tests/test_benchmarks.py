@@ -8,6 +8,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SCRIPTS = sorted(p.stem for p in (Path(__file__).parents[1] / "benchmarks").glob("*.py")
@@ -25,6 +26,17 @@ def test_the_localizer_benchmark_scores_a_short_arena_run():
 
     rtf, straddle, error = realtime_factor("truth", 0.5, 1)
     assert rtf > 0 and 0.0 <= straddle <= 1.0 and error == 0.0  # the truth localizer is exact
+
+
+def test_the_arena_profile_replays_a_runs_own_motion_bit_for_bit():
+    from benchmarks.arena_profile import replayed_physics, split
+
+    spent, commands = split("arena-star", 1.0)
+    assert len(commands) == 1 + 10 * 6  # the build's standstill, then 6 drive updates a period
+    assert 0 < spent["physics"] < spent["step"] < spent["run"]
+    seconds, end = replayed_physics("arena-star", commands, 1.0)
+    assert seconds > 0
+    np.testing.assert_array_equal(end, spent["end"])
 
 
 def test_the_batch_benchmark_measures_a_compiled_batch():

@@ -28,12 +28,18 @@ the tracker's drift fell to 0.014 m). l = 3 cm keeps the transients small
 while the discrete loop stays stable (|w| dt / l < 1 at 0.3 m/s even when
 steering by a 0.1 s-old fix).
 
-Arrays: poses (..., 3) as (x, y, theta), velocities (..., 2), wheel speeds
-(..., 2) as (omega_L, omega_R) in rad/s, positive forward.
+Numbers: ``ground_velocity`` and ``DiffDrive`` take the team's arrays, poses (n, 3) as
+(x, y, theta), velocities (n, 2), wheel speeds (n, 2) as (omega_L, omega_R) in rad/s, positive
+forward; the steps between them are one robot's, in Python floats: the drive runs six times a
+control period on a handful of robots, where numpy's fixed cost per call outweighs the
+arithmetic on arrays of three (docs/performance.md "The arena loop, first round"). ``math``'s sin
+and cos give numpy's values bit for bit; the direction of w and its speed come from numpy's
+arctan2 and hypot on the team's arrays, as before.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,30 +58,8 @@ __all__ = [
     "integrate_unicycle",
 ]
 
-
-def _columns(*cols) -> np.ndarray:
-    """Stack equal-shaped arrays (...) into (..., k); cheaper than np.stack on tiny arrays."""
-    out = np.empty(np.broadcast(*cols).shape + (len(cols),))
-    for k, col in enumerate(cols):
-        out[..., k] = col
-    return out
-
-
-def _peak(pairs: np.ndarray) -> np.ndarray:
-    """max(|a|, |b|) of pairs (..., 2), shape (...)."""
-    return np.maximum.reduce(np.abs(pairs), axis=-1)
-
-
-_SIGNS = np.array([-1.0, 1.0])
-"""(left, right): x - y is x + (-1) y exactly, so one broadcast gives both wheels."""
-
-
-def _scale_down(pairs: np.ndarray, peak: np.ndarray, limit: float) -> np.ndarray:
-    """Pairs (..., 2) scaled by one factor each so that their ``peak`` is at most ``limit``;
-    ``pairs`` themselves where no peak is above it (every factor is then 1.0 exactly)."""
-    if peak.max(initial=0.0) <= limit:
-        return pairs
-    return pairs * np.minimum(1.0, limit / np.maximum(peak, 1e-300))[..., None]
+Pair = tuple[float, float]
+Pose = tuple[float, float, float]
 
 
 def ground_velocity(speed, heading, current) -> np.ndarray:
@@ -85,71 +69,65 @@ def ground_velocity(speed, heading, current) -> np.ndarray:
     (...); ``current`` u (..., 2) the virtual current at the localized position.
     """
     speed, heading = np.asarray(speed, dtype=float), np.asarray(heading, dtype=float)
-    return _columns(speed * np.cos(heading), speed * np.sin(heading)) + current
+    out = np.empty(np.broadcast(speed, heading).shape + (2,))
+    out[..., 0], out[..., 1] = speed * np.cos(heading), speed * np.sin(heading)
+    return out + current
 
 
-def unicycle_from_velocity(w, theta, projection_distance: float) -> tuple[np.ndarray, np.ndarray]:
-    """NID heading controller: (v, omega) that move the point l ahead at ``w`` (..., 2)."""
-    w = np.asarray(w, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    v = w[..., 0] * c + w[..., 1] * s
-    omega = (w[..., 1] * c - w[..., 0] * s) / projection_distance
-    return v, omega
+def unicycle_from_velocity(w: Pair, theta: float, projection_distance: float) -> Pair:
+    """NID heading controller: (v, omega) that move the point l ahead at ``w`` (wx, wy)."""
+    wx, wy = w
+    c, s = math.cos(theta), math.sin(theta)
+    return wx * c + wy * s, (wy * c - wx * s) / projection_distance
 
 
-def wheels_from_unicycle(v, omega, wheel_radius: float, track: float) -> np.ndarray:
-    """(omega_L, omega_R) = ((v - omega L/2) / r, (v + omega L/2) / r), shape (..., 2)."""
-    v, omega = np.asarray(v, dtype=float), np.asarray(omega, dtype=float)
+def wheels_from_unicycle(v: float, omega: float, wheel_radius: float, track: float) -> Pair:
+    """(omega_L, omega_R) = ((v - omega L/2) / r, (v + omega L/2) / r)."""
     half = 0.5 * track * omega
-    return (v[..., None] + half[..., None] * _SIGNS) / wheel_radius
+    return (v - half) / wheel_radius, (v + half) / wheel_radius
 
 
-def unicycle_from_wheels(
-    wheels, wheel_radius: float, track: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The inverse of ``wheels_from_unicycle``: (v, omega) of wheel speeds (..., 2)."""
-    wheels = np.asarray(wheels, dtype=float)
-    left, right = wheels[..., 0], wheels[..., 1]
+def unicycle_from_wheels(left: float, right: float, wheel_radius: float, track: float) -> Pair:
+    """The inverse of ``wheels_from_unicycle``: (v, omega) of wheel speeds (omega_L, omega_R)."""
     return 0.5 * wheel_radius * (left + right), wheel_radius * (right - left) / track
 
 
-def saturate_wheels(wheels, max_speed: float) -> np.ndarray:
-    """Scale each wheel pair (..., 2) by one factor so that neither exceeds ``max_speed``.
+def saturate_wheels(left: float, right: float, max_speed: float) -> Pair:
+    """Scale a wheel pair by one factor so that neither exceeds ``max_speed``; a pair within it
+    as it is.
 
     Scaling both wheels alike keeps the ratio omega / v, i.e. the curvature
     of the path; clipping each wheel would bend it.
     """
-    wheels = np.array(wheels, dtype=float)
-    return _scale_down(wheels, _peak(wheels), max_speed)
+    if -max_speed <= left <= max_speed and -max_speed <= right <= max_speed:
+        return left, right  # the common case, without a call
+    factor = max_speed / max(abs(left), abs(right))
+    return left * factor, right * factor
 
 
-def limit_wheel_accel(target, current, max_accel: float, dt: float) -> np.ndarray:
-    """Move wheel speeds (..., 2) from ``current`` toward ``target`` by at most max_accel dt.
+def limit_wheel_accel(target: Pair, current: Pair, max_accel: float, dt: float) -> Pair:
+    """Move a wheel pair from ``current`` toward ``target`` by at most max_accel dt.
 
     The step is scaled as a pair, so that the wheels move along the straight
     line between the two commands (from rest, every intermediate command has
     the target's curvature).
     """
-    target, current = np.asarray(target, dtype=float), np.asarray(current, dtype=float)
-    delta = target - current
-    return current + _scale_down(delta, _peak(delta), max_accel * dt)
+    (left, right), (now_left, now_right) = target, current
+    step_left, step_right = saturate_wheels(left - now_left, right - now_right, max_accel * dt)
+    return now_left + step_left, now_right + step_right
 
 
-def integrate_unicycle(pose, v, omega, dt: float) -> np.ndarray:
-    """Exact unicycle motion over ``dt`` with (v, omega) held: pose (..., 3) -> (..., 3).
+def integrate_unicycle(pose: Pose, v: float, omega: float, dt: float) -> Pose:
+    """Exact unicycle motion over ``dt`` with (v, omega) held: pose (x, y, theta) -> the next.
 
     The chord of the arc has length v dt sinc(omega dt / 2) and the
     direction of the mid-arc heading.
     """
-    pose = np.asarray(pose, dtype=float)
-    v, omega = np.asarray(v, dtype=float), np.asarray(omega, dtype=float)
+    x, y, theta = pose
     half = 0.5 * omega * dt
-    mid = pose[..., 2] + half
-    sinc = np.divide(np.sin(half), half, out=np.ones(np.shape(half)), where=half != 0)
-    chord = v * dt * sinc
-    x = pose[..., 0] + chord * np.cos(mid)
-    y = pose[..., 1] + chord * np.sin(mid)
-    return _columns(x, y, pose[..., 2] + 2 * half)
+    mid = theta + half
+    chord = v * dt * (math.sin(half) / half if half != 0 else 1.0)
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + 2 * half
 
 
 @dataclass(frozen=True)
@@ -178,8 +156,8 @@ class DiffDrive:
     """The stateful drive of ``n`` robots, one independent row per robot.
 
     Row i is robot i's onboard drive and reads and writes only row i; the
-    rows are stacked so that an update of the whole team costs the numpy
-    calls of one robot. State: the ground-velocity target and the
+    rows are stacked as the team's arrays and stepped one robot at a time in
+    floats (module docstring). State: the ground-velocity target and the
     rate at which its direction turns, the wheel speeds last commanded
     (acceleration limiting starts from them), and the odometry, the pose
     dead-reckoned from those commands since the last localizer fix.
@@ -203,7 +181,7 @@ class DiffDrive:
         self.target = np.zeros((self.n, 2))
         self.turn_rate = np.zeros(self.n)
         self._target_t: float | None = None
-        self._steady, self._direction = np.zeros(self.n, dtype=bool), np.zeros(self.n)
+        self._steady, self._direction = [False] * self.n, [0.0] * self.n
         self.localize(poses)
 
     def localize(self, poses: np.ndarray) -> None:
@@ -225,12 +203,14 @@ class DiffDrive:
         if w.shape != (self.n, 2):
             raise ValueError(f"w of shape {w.shape}: expected ({self.n}, 2)")
         # the target's speed and direction, kept for the next target's turn rate
-        steady = np.hypot(*w.T) >= self.gains.feedforward_min_speed
-        direction = np.arctan2(w[:, 1], w[:, 0])
+        steady = (np.hypot(w[:, 0], w[:, 1]) >= self.gains.feedforward_min_speed).tolist()
+        direction = np.arctan2(w[:, 1], w[:, 0]).tolist()
         if self.gains.turn_feedforward and self._target_t is not None and t > self._target_t:
-            turned = direction - self._direction
-            rate = ((turned + np.pi) % (2 * np.pi) - np.pi) / (t - self._target_t)
-            self.turn_rate = np.where(steady & self._steady, rate, 0.0)
+            dt = t - self._target_t
+            self.turn_rate = np.array([
+                ((now - before + math.pi) % (2 * math.pi) - math.pi) / dt if ok and was else 0.0
+                for now, before, ok, was in zip(direction, self._direction, steady, self._steady,
+                                                strict=True)])
         else:
             self.turn_rate = np.zeros(self.n)
         self.target, self._target_t = w, float(t)
@@ -241,20 +221,33 @@ class DiffDrive:
 
         ``saturated`` (n,) tells which robots asked for more than the wheels give.
         """
-        v, omega = unicycle_from_velocity(self.target, self.heading,
-                                          self.gains.projection_distance)
-        omega = omega + self.turn_rate
-        return self.update_wheels(wheels_from_unicycle(v, omega, self.robot.wheel_radius,
-                                                       self.robot.track), dt)
+        l, r, track = self.gains.projection_distance, self.robot.wheel_radius, self.robot.track
+        targets = []
+        for w, theta, rate in zip(self.target.tolist(), self.heading.tolist(),
+                                  self.turn_rate.tolist(), strict=True):
+            v, omega = unicycle_from_velocity(w, theta, l)
+            targets.append(wheels_from_unicycle(v, omega + rate, r, track))
+        return self._drive(targets, dt)
 
     def update_wheels(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Saturate and ramp wheel-speed targets (n, 2); dead-reckon; return the command."""
-        limit = self.robot.max_wheel_speed
-        target = np.asarray(target, dtype=float)
-        peak = _peak(target)
-        self.saturated = peak > limit * (1 + 1e-12)
-        target = _scale_down(target, peak, limit)
-        self.wheels = limit_wheel_accel(target, self.wheels, self.robot.max_wheel_accel, dt)
-        v, omega = unicycle_from_wheels(self.wheels, self.robot.wheel_radius, self.robot.track)
-        self.odometry = integrate_unicycle(self.odometry, v, omega, dt)
+        return self._drive(np.asarray(target, dtype=float).tolist(), dt)
+
+    def _drive(self, targets: list, dt: float) -> np.ndarray:
+        """``update_wheels`` on the targets as one pair of floats per robot."""
+        robot = self.robot
+        limit, r, track, accel = (robot.max_wheel_speed, robot.wheel_radius, robot.track,
+                                  robot.max_wheel_accel)
+        above = limit * (1 + 1e-12)
+        wheels, odometry, saturated = [], [], []
+        for (left, right), current, pose in zip(targets, self.wheels.tolist(),
+                                                self.odometry.tolist(), strict=True):
+            # max(|left|, |right|) > above, without a call
+            saturated.append(left > above or -left > above or right > above or -right > above)
+            pair = limit_wheel_accel(saturate_wheels(left, right, limit), current, accel, dt)
+            wheels.append(pair)
+            odometry.append(integrate_unicycle(pose, *unicycle_from_wheels(*pair, r, track), dt))
+        self.saturated = np.array(saturated)
+        self.wheels = np.array(wheels)
+        self.odometry = np.array(odometry)
         return self.wheels

@@ -11,6 +11,7 @@ from testbed.commands import FORCE_HELP, add_format_option, out_path
 from testbed.commands.ros2 import DOMAIN_HELP
 from testbed.errors import UsageError
 from testbed.report import write_report
+from testbed.run.pool import cores
 from testbed.run.recorder import unique_directory
 from testbed.run.rundir import default_out, execute
 from testbed.settings.scenario import load_scenario, shipped_scenarios
@@ -67,13 +68,16 @@ def _run_seeds(args) -> int:
     named = args.seeds.replace(":", "-").replace(",", "_").replace(" ", "")
     base = Path("runs") / f"{scns[0].name}-seeds{named}-{time.strftime('%Y%m%d-%H%M%S')}"
     with nullcontext(Path(args.out)) if args.out else unique_directory(base) as out:
-        summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force)
+        summaries = execute_batch(scns, out, progress=not args.quiet, force=args.force,
+                                  figures=args.figures, workers=cores())
     print(f"batch directory: {out} ({len(summaries)} runs, one per seed)")
     for scn, summary in zip(scns, summaries, strict=True):
         print(f"  seed {scn.seed}: {_outcome(summary)}")
     print(f"  results: {out / 'results.csv'}")
-    if not args.no_report:  # the batch's index page and each seed's page
-        print(f"  report:  {write_report(out)}")
+    if not args.no_report:  # the batch's index page and each seed's page, after the batch
+        print(f"  report:  {write_report(out, progress=not args.quiet, workers=cores())}")
+    if not args.figures:
+        print(f"  figures: each seed's trajectories.png with `testbed report {out} --figures`")
     return 0
 
 
@@ -181,6 +185,9 @@ def register(sub) -> None:
                         "(testbed localize reads them)")
     p.add_argument("--no-report", action="store_true",
                    help="do not write report.html (testbed report DIR writes it later)")
+    p.add_argument("--figures", action="store_true",
+                   help="with --seeds, also draw each seed's trajectories.png (a run alone "
+                        "always has it; testbed report DIR --figures draws them later)")
     p.add_argument("--transport", default="inprocess", metavar="NAME",
                    help="how the world reaches the onboard software: inprocess (default) or "
                         "ros2, one node process per robot over DDS (docs/hardware.md)")

@@ -112,13 +112,18 @@ class Episode:
 
     # --- the episode -------------------------------------------------------------------------
 
-    def reset(self, seed: int) -> dict[str, np.ndarray]:
-        """A fresh world of the scenario at ``seed``; the first period's observation."""
+    def open(self, seed: int) -> World:
+        """A fresh world of the scenario at ``seed``, its episode not started (``reset``
+        starts it on the stepper; the vector env steps the world's side itself)."""
         self.close_world()
         self.world = build_world(replace(self.scenario, seed=int(seed)))
-        self.stepper = Stepper(self.world)
         self.ended = None
         self.clipped = 0
+        return self.world
+
+    def reset(self, seed: int) -> dict[str, np.ndarray]:
+        """A fresh world of the scenario at ``seed``; the first period's observation."""
+        self.stepper = Stepper(self.open(seed))
         self.sensing = self.stepper.reset()
         self._observation = self.observe(self.sensing)
         return self._observation
@@ -143,13 +148,8 @@ class Episode:
         ended: the run senses no further) and the period's ``Outcome``; once it has ended,
         a further step is ``ResetNeeded``."""
         self.require_running()
-        command = np.asarray(command, dtype=float).reshape(self.n, 2)
-        if not np.isfinite(command).all():
-            raise ValueError(f"the action must be finite (V, theta) per robot, got {command}")
-        speed = np.clip(command[:, 0], 0.0, self.top_speed)
-        heading = np.clip(command[:, 1], -np.pi, np.pi)
-        self.sensing = self.stepper.step(speed, heading,
-                                         saturated=command[:, 0] > self.top_speed)
+        speed, heading, saturated = self.held(command)
+        self.sensing = self.stepper.step(speed, heading, saturated=saturated)
         if self.sensing is not None:
             self._observation = self.observe(self.sensing)
         outcome = self._outcome()
@@ -157,10 +157,27 @@ class Episode:
                       "truncated" if outcome.truncated else None)
         return self._observation, outcome
 
+    def held(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(speed, heading, saturated) (N,) each that ``step`` holds for ``command`` (N, 2);
+        ValueError for NaN or inf (``step``)."""
+        command = np.asarray(command, dtype=float).reshape(self.n, 2)
+        if not np.isfinite(command).all():
+            raise ValueError(f"the action must be finite (V, theta) per robot, got {command}")
+        return (np.clip(command[:, 0], 0.0, self.top_speed),
+                np.clip(command[:, 1], -np.pi, np.pi), command[:, 0] > self.top_speed)
+
     def _outcome(self) -> Outcome:
-        stepper, world = self.stepper, self.world
-        t = world.simulator.t
-        xy = world.simulator.poses()[:, :2]
+        stepper = self.stepper
+        return self.score(self.world.simulator.t, self.true_pose(),
+                          [f.as_dict() for f in stepper.new_faults], stepper.done,
+                          stepper.status)
+
+    def score(self, t: float, true_pose: np.ndarray, faults: list[dict], done: bool,
+              status: str) -> Outcome:
+        """The ``Outcome`` of the period that ended at ``t`` with the robots at ``true_pose``
+        (N, 3), its ``faults``, whether the run is ``done`` and its ``status``."""
+        world = self.world
+        xy = true_pose[:, :2]
         left, centre, right = world.triples.T
         truth = world.truth
         times = np.array([t])
@@ -169,14 +186,13 @@ class Episode:
         c_distance = float(np.mean(truth.distance(times, xy[None, centre])))
         c_distance /= self.scenario.strategy.team.d_min
         reward = float(straddle) - c_distance
-        faults = [f.as_dict() for f in stepper.new_faults]
-        left_domain = stepper.done and stepper.status != "completed"
+        left_domain = done and status != "completed"
         terminated = bool(left_domain or ("straddle_loss" in self.end_on and not straddle)
                           or ("faults" in self.end_on and faults))
-        truncated = bool(stepper.done and not terminated)
+        truncated = bool(done and not terminated)
         info = {"t": t, "straddle": straddle, "c_distance": c_distance, "faults": faults,
-                "status": stepper.status if stepper.done else "running",
-                "true_pose": self.true_pose(), "clipped": self.clipped}
+                "status": status if done else "running", "true_pose": true_pose,
+                "clipped": self.clipped}
         return Outcome(reward, straddle, c_distance, terminated, truncated, info)
 
     def observe(self, sensing: Sensing) -> dict[str, np.ndarray]:

@@ -31,6 +31,7 @@ import csv
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack
+from functools import partial
 from pathlib import Path
 
 from tqdm import tqdm
@@ -38,8 +39,9 @@ from tqdm import tqdm
 from testbed.figures.quantities import common_units, csv_heading
 from testbed.figures.style import Units, flow_settings_units
 from testbed.run.compiled_batch import compiled_key, not_compiled_because, run_compiled
+from testbed.run.pool import forked_map
 from testbed.run.recorder import atomic_directory
-from testbed.run.rundir import summarize, write_run
+from testbed.run.rundir import provenance, summarize, write_run
 from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
 from testbed.run.world import World, build_world
 from testbed.settings.scenario import Scenario
@@ -137,12 +139,13 @@ def batched_runs(scenarios: Sequence[Scenario], progress: bool = False
 
 
 def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = False,
-                  force: bool = False, figures: bool = True) -> list[dict]:
+                  force: bool = False, figures: bool = True, workers: int = 1) -> list[dict]:
     """Run ``scenarios`` with ``batched_runs`` and write ``out`` atomically: one run directory
     per scenario (``seedN``, or ``NAME-seedN`` when the scenarios differ in name) and
     ``results.csv``, one row per run (``RESULTS_COLUMNS`` and the metrics, each heading with its
-    unit, ``figures.quantities.csv_heading``); returns the
-    summaries in order."""
+    unit, ``figures.quantities.csv_heading``); returns the summaries in order. Each chunk's run
+    directories are scored and written after its batch has run, on ``workers`` forked
+    processes (``testbed.run.pool``); ``figures`` draws each run's ``trajectories.png``."""
     names = {scn.name for scn in scenarios}
     dirs = [f"seed{scn.seed}" if len(names) == 1 else f"{scn.name}-seed{scn.seed}"
             for scn in scenarios]
@@ -150,16 +153,28 @@ def execute_batch(scenarios: Sequence[Scenario], out: Path, *, progress: bool = 
         raise ValueError(f"two runs of the batch would share a directory: {dirs}")
     summaries: list[dict | None] = [None] * len(scenarios)
     engines: dict[str, str] = {}
+    found = provenance()
     with atomic_directory(out, force=force) as tmp:
         for chunk, worlds, records in batched_runs(scenarios, progress):
-            for i, world, record in zip(chunk, worlds, records, strict=True):
-                summaries[i] = summarize(world, record)
+            write = partial(_write_run, [tmp / dirs[i] for i in chunk], worlds, records,
+                            found, figures)
+            written = forked_map(write, len(chunk), workers, "write" if progress else None)
+            for i, record, summary in zip(chunk, records, written, strict=True):
+                summaries[i] = summary
                 engines[dirs[i]] = record.engine
-                (tmp / dirs[i]).mkdir()
-                write_run(tmp / dirs[i], world, record, summaries[i], figures=figures)
         _write_results(tmp / "results.csv", dirs, summaries, engines,
                        common_units(flow_settings_units(scn.flow) for scn in scenarios))
     return summaries
+
+
+def _write_run(paths: list[Path], worlds: list[World], records: list[RunRecord], found: dict,
+               figures: bool, k: int) -> dict:
+    """Score run ``k`` of a chunk and write its directory ``paths[k]`` (in a forked worker of
+    ``execute_batch``); its summary."""
+    summary = summarize(worlds[k], records[k])
+    paths[k].mkdir()
+    write_run(paths[k], worlds[k], records[k], summary, figures=figures, found=found)
+    return summary
 
 
 def _write_results(path: Path, dirs: list[str], summaries: list[dict],

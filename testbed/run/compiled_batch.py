@@ -57,7 +57,9 @@ from testbed.sensors.localizer import TruthLocalizer
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.kinematic import KinematicSimulator, batch_key
 
-__all__ = ["COMPILED", "COMPILED_LEFT", "compiled_key", "not_compiled_because", "run_compiled"]
+__all__ = ["COMPILED", "COMPILED_LEFT", "DONE", "LEFT_DOMAIN", "RUNNING", "compiled_key",
+           "draw_noise", "kernels", "not_compiled_because", "run_compiled",
+           "world_not_compiled_because"]
 
 COMPILED = "compiled"
 """``RunRecord.engine`` of a run done by this module."""
@@ -70,8 +72,8 @@ _COINCIDENT2 = COINCIDENT * COINCIDENT
 _RULES = {"cosine": 0, "dot": 1}
 _PATHS = {"through_tracker": 0, "straddlers": 1}
 _SWITCHINGS = {"hysteresis": 0, "memoryless": 1}
-_RUNNING, _DONE, _LEFT_DOMAIN, _DEGENERATE = 0, 1, 2, 3
-_WHY = {_LEFT_DOMAIN: "a robot outside the domain or without flow",
+RUNNING, DONE, LEFT_DOMAIN, _DEGENERATE = 0, 1, 2, 3
+_WHY = {LEFT_DOMAIN: "a robot outside the domain or without flow",
         _DEGENERATE: "a degenerate formation"}
 _SETTINGS = ("d_min", "d_max", "gain", "top_speed", "arrive_tol", "filter_tau", "return_margin",
              "min_gap", "lookahead")
@@ -80,19 +82,29 @@ _TRACKER, _ACTIVE, _PASSIVE = int(Mode.TRACKER), int(Mode.ACTIVE), int(Mode.PASS
 
 def not_compiled_because(world: World) -> str | None:
     """Why ``world``'s run is outside the compiled case (module docstring), None when inside."""
-    sim = world.simulator
-    if not isinstance(sim, KinematicSimulator) or batch_key(sim) is None:
-        return "not a kinematic run with a compiled flow kernel"
+    if (why := world_not_compiled_because(world)) is not None:
+        return why
     if len(world.strategies) != 1:
         return "more than one team"
-    if world.radios[0] is not None:
-        return "a radio between the robots"
     team = world.strategies[0]
     if type(team) is not StraddleChain:
         return f"the team is a {type(team).__name__} (robot losses or another strategy)"
     others = {type(t).__name__ for t in team.tracker_for.values() if type(t) is not PaperTracker}
     if others:
         return f"trackers other than the paper tracker ({', '.join(sorted(others))})"
+    return None
+
+
+def world_not_compiled_because(world: World) -> str | None:
+    """Why the world side of ``world`` (simulator, radios, localizer, probe) is outside what
+    ``advance`` and the drawn noise stand for, None when inside: what a run needs besides its
+    team (``not_compiled_because``), and all that the vector environment needs, whose agent
+    is the team (``testbed.envs.vector``)."""
+    sim = world.simulator
+    if not isinstance(sim, KinematicSimulator) or batch_key(sim) is None:
+        return "not a kinematic run with a compiled flow kernel"
+    if any(radio is not None for radio in world.radios):
+        return "a radio between the robots"
     loc = world.localizer
     if type(loc) is not TruthLocalizer or (loc.settings.latency, loc.settings.dropout) != (0, 0):
         return "a localizer other than the truth without latency or dropout"
@@ -112,7 +124,7 @@ def compiled_key(world: World) -> tuple:
 
 
 @functools.cache
-def _kernels(kernel):
+def kernels(kernel):
     """The compiled ``decide`` and ``advance`` of one flow kernel (module docstring), cached on
     disk (``cached_jit``)."""
 
@@ -138,7 +150,7 @@ def _kernels(kernel):
         uc = np.empty(2)
         mxy = np.empty((n, 2))
         for b in range(n_runs):
-            if status[b] != _RUNNING:
+            if status[b] != RUNNING:
                 continue
             d_min, d_max, gain, top = settings[b, 0], settings[b, 1], settings[b, 2], \
                 settings[b, 3]
@@ -266,7 +278,7 @@ def _kernels(kernel):
                     if nx * ax + ny * ay < 0.0:
                         nx, ny = -nx, -ny
                 normal[j, 0], normal[j, 1] = nx, ny
-            if status[b] != _RUNNING:
+            if status[b] != RUNNING:
                 continue
             # StraddleChain._finish: targets, go-to, switching
             for i in range(n):
@@ -334,7 +346,7 @@ def _kernels(kernel):
                 measured, measured_on):
         n_runs, n = xy.shape[0], xy.shape[1]
         for b in range(n_runs):
-            if status[b] != _RUNNING:
+            if status[b] != RUNNING:
                 continue
             for i in range(n):
                 r_command[b, k, i, 0], r_command[b, k, i, 1] = speed[b, i], course[b, i]
@@ -355,11 +367,11 @@ def _kernels(kernel):
                 heading[b, i] = course[b, i]
                 if not (box[b, 0] <= xy[b, i, 0] <= box[b, 1]
                         and box[b, 2] <= xy[b, i, 1] <= box[b, 3]):
-                    status[b] = _LEFT_DOMAIN
-            if status[b] != _RUNNING:
+                    status[b] = LEFT_DOMAIN
+            if status[b] != RUNNING:
                 continue
             if k + 1 == periods[b]:
-                status[b] = _DONE
+                status[b] = DONE
                 continue
             t[b] = t0[b] + (k + 1) * period[b]  # KinematicSimulator.t, in whole periods
             for i in range(n):  # FlowProbe.measure
@@ -398,14 +410,16 @@ def _settings_row(world: World) -> list[float]:
             next(iter(team.tracker_for.values())).settings.lookahead]
 
 
-def _noise(worlds: Sequence[World], periods: np.ndarray, n_sub: int) -> dict[str, np.ndarray]:
+def draw_noise(worlds: Sequence[World], periods: np.ndarray, n_sub: int
+               ) -> dict[str, np.ndarray]:
     """Every run's noise for all its periods, drawn ahead from copies of its streams (the
     worlds' own stay as they were): a stream's draws in one call are its draws one period at a
     time. "seen": the localizer's position noise (B, T, N, 2), "measured": the probe's
     (B, T, N, 2), "felt": the environment's increments (B, T, n_sub, N, 2), each with a flag per
-    run ("..._on"); a kind no run has is (B, 1, ...) and unread."""
+    run ("..._on"), and "turned": the localizer's heading noise (B, T, N), which the team does
+    not read; a kind no run has is (B, 1, ...) and unread."""
     n_runs, n, most = len(worlds), len(worlds[0].initial_poses), int(periods.max())
-    drawn: dict[str, list] = {"seen": [], "measured": [], "felt": []}
+    drawn: dict[str, list] = {"seen": [], "turned": [], "measured": [], "felt": []}
     for w, count in zip(worlds, periods.tolist(), strict=True):
         loc, probe, sim = w.localizer.settings, w.probe, w.simulator
         rng = copy.deepcopy(w.localizer.rng)
@@ -413,6 +427,8 @@ def _noise(worlds: Sequence[World], periods: np.ndarray, n_sub: int) -> dict[str
         raw = rng.standard_normal((count, per)) if per else None  # position, then heading
         drawn["seen"].append(None if not loc.position_sigma > 0 else
                              loc.position_sigma * raw[:, :2 * n].reshape(count, n, 2))
+        drawn["turned"].append(None if not loc.heading_sigma > 0 else
+                               loc.heading_sigma * raw[:, per - n:])
         drawn["measured"].append(None if not probe.sigma > 0 else
                                  probe.sigma / np.sqrt(probe.period)
                                  * copy.deepcopy(probe.rng).standard_normal((count, n, 2)))
@@ -420,7 +436,8 @@ def _noise(worlds: Sequence[World], periods: np.ndarray, n_sub: int) -> dict[str
                              sim._noise_scale
                              * copy.deepcopy(sim.rng).standard_normal((count, n_sub, n, 2)))
     out = {}
-    for kind, shape in (("seen", (n, 2)), ("measured", (n, 2)), ("felt", (n_sub, n, 2))):
+    for kind, shape in (("seen", (n, 2)), ("turned", (n,)), ("measured", (n, 2)),
+                        ("felt", (n_sub, n, 2))):
         on = np.array([d is not None for d in drawn[kind]])
         full = np.zeros((n_runs, most if on.any() else 1, *shape))
         for b in np.flatnonzero(on):
@@ -457,14 +474,14 @@ def run_compiled(worlds: Sequence[World]) -> tuple[list[RunRecord | None], list[
     period = np.array([sim.control_period for sim in sims], dtype=float)
     t = t0.copy()
     kernel = sims[0]._compiled.kernel
-    decide, advance = _kernels(kernel)
+    decide, advance = kernels(kernel)
     sampler = kernel_sampler(kernel)
-    noise = _noise(worlds, periods, n_sub=sims[0]._n_sub)
+    noise = draw_noise(worlds, periods, n_sub=sims[0]._n_sub)
     flow = np.array([sampler(params[b], float(t[b]), np.ascontiguousarray(xy[b]))
                      for b in range(n_runs)])
     for b in np.flatnonzero(noise["measured_on"]):  # FlowProbe.measure, the first period
         flow[b] = flow[b] + noise["measured"][b, 0]
-    status = np.where(periods == 0, _DONE, _RUNNING).astype(np.int64)
+    status = np.where(periods == 0, DONE, RUNNING).astype(np.int64)
     hp = np.full((n_runs, depth, n, 2), np.inf)
     hf = np.zeros((n_runs, depth, n, 2))
     hs = np.full((n_runs, depth, n), -np.inf)
@@ -484,7 +501,7 @@ def run_compiled(worlds: Sequence[World]) -> tuple[list[RunRecord | None], list[
     top = settings[:, 3:4]
     h, n_sub = sims[0].settings.rk4_step, sims[0]._n_sub
     for k in range(n_periods):
-        if not (status == _RUNNING).any():
+        if not (status == RUNNING).any():
             break
         decide(k, status, t, xy, noise["seen"], flow, hp, hf, hs, active, fval, fstamp, settings,
                layout["triples"], layout["served"], layout["given"], layout["estimator"],
@@ -504,7 +521,7 @@ def run_compiled(worlds: Sequence[World]) -> tuple[list[RunRecord | None], list[
     records: list[RunRecord | None] = []
     reasons: list[str | None] = []
     for b in range(n_runs):
-        if status[b] != _DONE:
+        if status[b] != DONE:
             records.append(None)
             reasons.append(COMPILED_LEFT.format(t=float(t[b]), why=_WHY[int(status[b])]))
             continue

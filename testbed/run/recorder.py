@@ -22,6 +22,8 @@ Layout of a run directory (docs/design.md "The run directory"):
 from __future__ import annotations
 
 import csv
+import fcntl
+import io
 import itertools
 import json
 import os
@@ -145,15 +147,29 @@ def _record(out: Path) -> None:
     (the nearest folder above it with a marker)."""
     path = Path(os.path.abspath(out))
     parent = next((p for p in path.parents if (p / MARKER).is_file()), None)
-    marker = read_marker(parent) if parent is not None else None
-    if marker is None or not isinstance(marker.get("files"), list):
-        return  # not in a complete testbed directory, or in one filled as it goes (a sweep's)
-    marker["files"] = sorted({*marker["files"], path.relative_to(parent).as_posix()})
-    fd, tmp = tempfile.mkstemp(prefix=f"{MARKER}.", dir=parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(tomli_w.dumps(marker))
-    follow_umask(Path(tmp))
-    os.replace(tmp, parent / MARKER)
+    if parent is None:
+        return
+    with _locked(parent):  # the processes of a pool add their files one at a time
+        marker = read_marker(parent)
+        if marker is None or not isinstance(marker.get("files"), list):
+            return  # not in a complete testbed directory, or in one filled as it goes (a sweep's)
+        marker["files"] = sorted({*marker["files"], path.relative_to(parent).as_posix()})
+        fd, tmp = tempfile.mkstemp(prefix=f"{MARKER}.", dir=parent)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(tomli_w.dumps(marker))
+        follow_umask(Path(tmp))
+        os.replace(tmp, parent / MARKER)
+
+
+@contextmanager
+def _locked(directory: Path) -> Iterator[None]:
+    """An exclusive lock on ``directory`` (``flock``), across processes, while the block runs."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
 
 
 def _gone(marker: dict) -> bool:
@@ -415,21 +431,27 @@ def write_csv(path: Path, series: dict[str, np.ndarray], teams: Sequence[slice],
                *(f"{name} [{speed}]" for name in ("measured_u", "measured_v", "V")),
                "theta [rad]", "mode", "saturated", f"estimate_x [{length}]",
                f"estimate_y [{length}]"]
+    # one %-format a row (csv.writer's cells and line ends, 7x faster): the roles quoted once
+    quoted = [_csv_cell(role) for role in roles]
+    row = "%.6g,%d,%d,%s," + ",".join(["%.9g"] * 8) + ",%d,%d,%.9g,%.9g\r\n"
+    true, measured = series["true_xy"].tolist(), series["measured_xy"].tolist()
+    flow, command = series["measured_uv"].tolist(), series["command"].tolist()
+    mode, saturated = series["mode"].tolist(), series["saturated"].tolist()
+    estimate, times, team_of = estimate.tolist(), t.tolist(), team_of.tolist()
     with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        for k in range(len(t)):
-            for i in range(n):
-                team = int(team_of[i])
-                writer.writerow([
-                    f"{t[k]:.6g}", i, team, roles[i],
-                    *(f"{v:.9g}" for v in series["true_xy"][k, i]),
-                    *(f"{v:.9g}" for v in series["measured_xy"][k, i]),
-                    *(f"{v:.9g}" for v in series["measured_uv"][k, i]),
-                    *(f"{v:.9g}" for v in series["command"][k, i]),
-                    int(series["mode"][k, i]), int(series["saturated"][k, i]),
-                    *(f"{v:.9g}" for v in estimate[k, team]),
-                ])
+        csv.writer(fh).writerow(columns)
+        fh.writelines(
+            row % (times[k], i, team_of[i], quoted[i], *true[k][i], *measured[k][i],
+                   *flow[k][i], *command[k][i], int(mode[k][i]), int(saturated[k][i]),
+                   *estimate[k][team_of[i]])
+            for k in range(len(times)) for i in range(n))
+
+
+def _csv_cell(text: str) -> str:
+    """``text`` as ``csv.writer`` writes it as a cell (quoted where it must be)."""
+    out = io.StringIO()
+    csv.writer(out, lineterminator="").writerow([text])
+    return out.getvalue()
 
 
 def _jsonable(value):

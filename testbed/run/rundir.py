@@ -7,9 +7,11 @@ and videos drawn from the directory later reuse it.
 
 from __future__ import annotations
 
+import json
 import logging
 import subprocess
 import time
+import tomllib
 from collections.abc import Sequence
 from contextlib import contextmanager, nullcontext
 from datetime import UTC, datetime
@@ -26,6 +28,7 @@ from testbed.groundtruth.truth import TruthRecord
 from testbed.run.netcdf_series import write_netcdf
 from testbed.run.recorder import (
     atomic_directory,
+    atomic_file,
     command_line,
     write_csv,
     write_json,
@@ -39,13 +42,21 @@ from testbed.scoring.map_metrics import map_metrics
 from testbed.scoring.metrics import compute_metrics, error_series, valid_samples
 from testbed.scoring.verdict import verdict
 from testbed.sensors.radio import radio_metrics
-from testbed.settings.scenario import PACKAGES, Scenario, build_flow, resolved_table
+from testbed.settings.scenario import (
+    PACKAGES,
+    Scenario,
+    build_flow,
+    parse_scenario,
+    resolved_table,
+)
 
-__all__ = ["execute", "simulate", "summarize", "write_run", "write_run_video", "default_out",
-           "netcdf_attributes", "provenance"]
+__all__ = ["MAP", "default_out", "draw_run_map", "execute", "netcdf_attributes", "provenance",
+           "read_run_scenario", "simulate", "summarize", "write_run", "write_run_video"]
 
 log = logging.getLogger(__name__)
 
+MAP = "trajectories.png"
+"""A run's map (``testbed.figures.plots.plot_trajectories``)."""
 GIT_TIMEOUT = 5.0
 """Seconds a git query may take before the checkout is left unrecorded."""
 
@@ -92,12 +103,14 @@ def default_out(scn: Scenario) -> Path:
 
 def search_outcome(world: World) -> dict | None:
     """For a search start (``start.kind = "search"``, ``robots.team.search``): when the team
-    handed over to its tracker (``found_at``, None if it never did) and whether it gave up;
-    None for a team that started on the structure."""
+    handed over to its tracker (``found_at``, None if it never did), whether it gave up, the
+    candidates it checked and, if it never handed over, why (``SearchingTeam.reason``); None for
+    a team that started on the structure."""
     team = world.strategies[0]
     if not isinstance(team, SearchingTeam):
         return None
-    return {"found_at": team.found_at, "gave_up": team.gave_up}
+    return {"found_at": team.found_at, "gave_up": team.gave_up, "candidates": team.candidates,
+            **({"reason": team.reason} if team.found_at is None else {})}
 
 
 def summarize(world: World, record: RunRecord) -> dict:
@@ -187,10 +200,13 @@ def recording_footage(world: World, path: Path):
 
 
 def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
-              progress: bool = False, figures: bool = True, video: bool = False) -> None:
-    """The files of a run directory, into ``tmp`` (the caller's ``atomic_directory``)."""
+              progress: bool = False, figures: bool = True, video: bool = False,
+              found: dict | None = None) -> None:
+    """The files of a run directory, into ``tmp`` (the caller's ``atomic_directory``);
+    ``found``, the ``provenance`` of a batch's runs, asked once for all of them."""
     scn = world.scenario
-    write_toml(tmp / "scenario.toml", resolved_table(scn, found := provenance()))
+    found = provenance() if found is None else found
+    write_toml(tmp / "scenario.toml", resolved_table(scn, found))
     write_series(tmp / "run.npz", record.series)
     units = flow_settings_units(scn.flow)
     write_csv(tmp / "run.csv", record.series, world.teams, world.roles, *units)
@@ -200,14 +216,38 @@ def write_run(tmp: Path, world: World, record: RunRecord, summary: dict, *,
     truth = world.truth.record()
     truth.save(tmp / "truth.npz")
     if figures:
-        plot_trajectories(tmp / "trajectories.png", record.series, world.truth,
-                          f"{scn.name} ({scn.strategy.name}, seed {scn.seed})", world.roles,
-                          units, scn.strategy.team.d_min, world.flow)
+        _draw_map(tmp / MAP, scn, record.series, world.truth, world.roles, world.flow)
     if video and len(record.series["t"]):
         write_run_video(tmp / "video.mp4", scn, record.series, world.roles, truth,
                         progress=progress)
     log.debug("%s seed %d: %d samples written to %s (%s)", scn.name, scn.seed,
               len(record.series["t"]), tmp, ", ".join(sorted(p.name for p in tmp.iterdir())))
+
+
+def _draw_map(path: Path, scn: Scenario, series: dict, truth, roles: Sequence[str],
+              flow) -> None:
+    plot_trajectories(path, series, truth, f"{scn.name} ({scn.strategy.name}, seed {scn.seed})",
+                      roles, flow_settings_units(scn.flow), scn.strategy.team.d_min, flow)
+
+
+def read_run_scenario(run: Path) -> Scenario:
+    """The resolved scenario of the run directory ``run`` (its ``scenario.toml``)."""
+    path = Path(run) / "scenario.toml"
+    return parse_scenario(tomllib.loads(path.read_text()), str(path))
+
+
+def draw_run_map(run: Path) -> Path:
+    """``MAP`` of the run directory ``run``, drawn from its files (scenario, series, truth and
+    roles) as ``write_run`` draws it from the world: for the runs of a batch written without
+    their maps (``testbed report DIR --figures``)."""
+    run = Path(run)
+    scn = read_run_scenario(run)
+    with np.load(run / "run.npz") as npz:
+        series = {key: npz[key] for key in ("t", "true_xy", "estimate_xy")}
+    roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+    with atomic_file(run / MAP) as tmp:
+        _draw_map(tmp, scn, series, TruthRecord.load(run / "truth.npz"), roles, build_flow(scn))
+    return run / MAP
 
 
 def netcdf_attributes(scn: Scenario, summary: dict, found: dict) -> dict:

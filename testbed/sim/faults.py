@@ -82,10 +82,12 @@ class EpisodeTracker:
 
         ``detail(i)`` describes robot i's fault; it is called for onsets only.
         """
-        condition = np.asarray(condition, dtype=bool)
-        active = self._active.setdefault(kind, np.zeros(self.n, dtype=bool))
-        onset = np.flatnonzero(condition & ~active)
-        active[:] = condition
+        condition = np.array(condition, dtype=bool)  # a copy: it becomes the active set
+        before = self._active.pop(kind, None)  # kept only while some robot is in an episode
+        if not condition.any():  # the common case: no episode now, so no onset
+            return []
+        self._active[kind] = condition
+        onset = np.flatnonzero(condition if before is None else condition & ~before)
         return [Fault(t, int(i), kind, detail(int(i)) if detail else "") for i in onset]
 
 

@@ -42,7 +42,13 @@ from testbed.arena.world import ArenaBodies, ArenaSpec, build_arena
 from testbed.errors import InputError
 from testbed.sensors.probe import kernel_sampler
 from testbed.sim.base import Simulator
-from testbed.sim.faults import EpisodeTracker, FaultLimits, Grounding, StuckDetector
+from testbed.sim.faults import (
+    EpisodeTracker,
+    FaultLimits,
+    Grounding,
+    StuckDetector,
+    all_inside,
+)
 from testbed.sim.settings import ArenaSettings, substeps
 
 __all__ = ["PyBulletSimulator"]
@@ -194,7 +200,7 @@ class PyBulletSimulator(Simulator):
         self._wheel_joints = [names[LEFT_WHEEL_JOINT], names[RIGHT_WHEEL_JOINT]]
         self._forces = [self.robot.motor_torque] * 2
         self._body_index = {body: i for i, body in enumerate(self.bodies)}
-        self._apply(np.zeros((self.n_robots, 2)))
+        self._apply([[0.0, 0.0]] * self.n_robots)
 
     # -- the Simulator contract -----------------------------------------------------
 
@@ -281,25 +287,27 @@ class PyBulletSimulator(Simulator):
     def _period(self, command) -> None:
         if not self.bodies:
             raise ValueError("the arena is empty: call reset(poses, t0) before stepping")
-        n, cid = self.n_robots, self.client
+        n, cid, radius = self.n_robots, self.client, self.robot.wheel_radius
         start = self._poses.copy()
-        rim = np.zeros(n)
+        rim = [0.0] * n  # each robot's commanded rim speed, summed over the drive updates
         walls, touching = np.zeros(n, dtype=bool), [set() for _ in range(n)]
         pairs = self._near_pairs(start)
         for _ in range(self._updates):
-            wheels = command(self._drive_dt)
-            rim += self.robot.wheel_radius * np.maximum.reduce(np.abs(wheels), axis=1)
+            wheels = command(self._drive_dt).tolist()
+            rim = [total + radius * max(abs(left), abs(right))
+                   for total, (left, right) in zip(rim, wheels, strict=True)]
             self._apply(wheels)
             for _ in range(self._substeps):
                 p.stepSimulation(physicsClientId=cid)
             self._poll_contacts(pairs, walls, touching)
         self._steps += 1
         self._read_states()
-        self._record_faults(start, rim / self._updates, walls, touching)
+        self._record_faults(start, np.array(rim) / self._updates, walls, touching)
 
-    def _apply(self, wheels: np.ndarray) -> None:
+    def _apply(self, wheels) -> None:
+        """Each robot's wheel-speed targets, ``wheels`` (N, 2) as an array or nested lists."""
         cid, joints, forces = self.client, self._wheel_joints, self._forces
-        for body, target in zip(self.bodies, wheels.tolist(), strict=True):
+        for body, target in zip(self.bodies, wheels, strict=True):
             p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL,
                                         targetVelocities=target, forces=forces,
                                         physicsClientId=cid)
@@ -322,8 +330,9 @@ class PyBulletSimulator(Simulator):
             return []
         reach = 2 * self.robot.circumscribed_radius + 2 * self.robot.top_speed * self.control_period
         xy = start[:, :2]
-        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1)
-        i, j = np.nonzero(d < reach)
+        square = np.square(xy[:, None, :] - xy[None, :, :])
+        # the distances as np.linalg.norm takes them (sqrt of the sum of squares), in fewer calls
+        i, j = np.nonzero(np.sqrt(square[..., 0] + square[..., 1]) < reach)
         return [(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True) if a < b]
 
     def _read_states(self) -> None:
@@ -347,10 +356,15 @@ class PyBulletSimulator(Simulator):
                        touching: list[set]) -> None:
         t, period, track = self.t, self.control_period, self.robot.track
         end = self._poses
-        turned = np.abs((end[:, 2] - start[:, 2] + np.pi) % (2 * np.pi) - np.pi)
-        moved = (np.linalg.norm(end[:, :2] - start[:, :2], axis=-1) + turned * track / 2) / period
+        change = end - start
+        turned = np.abs((change[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        # the distance as np.linalg.norm takes it (sqrt of the sum of squares), in fewer calls
+        distance = np.sqrt(change[:, 0] * change[:, 0] + change[:, 1] * change[:, 1])
+        moved = (distance + turned * track / 2) / period
         stuck = self._stuck.update(rim, moved, period)
-        outside = ~self.arena.box.contains(end[:, :2])
+        box = self.arena.box
+        outside = np.zeros(self.n_robots, dtype=bool) if all_inside(box, end[:, :2]) else \
+            ~box.contains(end[:, :2])
 
         def at(i: int) -> str:
             return f"at ({end[i, 0]:.3f}, {end[i, 1]:.3f})"

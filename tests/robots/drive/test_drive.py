@@ -26,56 +26,57 @@ def test_wheels_from_unicycle_closed_form():
     np.testing.assert_allclose(wheels_from_unicycle(0.1, 0.0, R, L), [5.0, 5.0])
     # turning in place at 1 rad/s moves each rim at L/2 = 0.045 m/s
     np.testing.assert_allclose(wheels_from_unicycle(0.0, 1.0, R, L), [-2.25, 2.25])
-    v, omega = unicycle_from_wheels([6.0, 12.0], R, L)
+    v, omega = unicycle_from_wheels(6.0, 12.0, R, L)
     assert v == pytest.approx(0.18)
     assert omega == pytest.approx(0.02 * 6 / 0.09)
 
 
 def test_round_trips_are_exact():
     rng = np.random.default_rng(1)
-    wheels = rng.uniform(-15, 15, (50, 2))
-    v, omega = unicycle_from_wheels(wheels, R, L)
-    np.testing.assert_allclose(wheels_from_unicycle(v, omega, R, L), wheels, rtol=0, atol=1e-12)
-    v = rng.uniform(-0.3, 0.3, 50)
-    omega = rng.uniform(-5, 5, 50)
-    v2, omega2 = unicycle_from_wheels(wheels_from_unicycle(v, omega, R, L), R, L)
-    np.testing.assert_allclose(v2, v, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(omega2, omega, rtol=0, atol=1e-13)
+    for left, right in rng.uniform(-15, 15, (50, 2)).tolist():
+        v, omega = unicycle_from_wheels(left, right, R, L)
+        np.testing.assert_allclose(wheels_from_unicycle(v, omega, R, L), [left, right], rtol=0,
+                                   atol=1e-12)
+    for v, omega in zip(rng.uniform(-0.3, 0.3, 50).tolist(), rng.uniform(-5, 5, 50).tolist(),
+                        strict=True):
+        v2, omega2 = unicycle_from_wheels(*wheels_from_unicycle(v, omega, R, L), R, L)
+        assert v2 == pytest.approx(v, rel=0, abs=1e-15)
+        assert omega2 == pytest.approx(omega, rel=0, abs=1e-13)
 
 
 def test_saturation_keeps_curvature_and_bounds_the_wheels():
     wheels = np.array([[30.0, 10.0], [-4.0, 20.0], [3.0, 4.0], [0.0, 0.0]])
-    out = saturate_wheels(wheels, 15.0)
+    out = np.array([saturate_wheels(left, right, 15.0) for left, right in wheels])
     np.testing.assert_allclose(np.max(np.abs(out[:2]), axis=-1), 15.0)
     np.testing.assert_array_equal(out[2:], wheels[2:])
-    v0, w0 = unicycle_from_wheels(wheels[:2], R, L)
-    v1, w1 = unicycle_from_wheels(out[:2], R, L)
+    v0, w0 = unicycle_from_wheels(wheels[:2, 0], wheels[:2, 1], R, L)
+    v1, w1 = unicycle_from_wheels(out[:2, 0], out[:2, 1], R, L)
     np.testing.assert_allclose(w1 / v1, w0 / v0, rtol=1e-14)
     # clipping each wheel instead would have changed the curvature: check it would
     clipped = np.clip(wheels[:2], -15, 15)
-    vc, wc = unicycle_from_wheels(clipped, R, L)
+    vc, wc = unicycle_from_wheels(clipped[:, 0], clipped[:, 1], R, L)
     assert not np.allclose(wc / vc, w0 / v0)
 
 
 def test_acceleration_limit_ramps_at_the_limit_and_then_holds():
-    target = np.array([[10.0, 5.0]])
-    current = np.zeros((1, 2))
+    target = (10.0, 5.0)
+    current = (0.0, 0.0)
     steps = 0
-    while not np.array_equal(current, target):
+    while current != target:
         nxt = limit_wheel_accel(target, current, 50.0, 0.01)
-        assert np.max(np.abs(nxt - current)) <= 0.5 + 1e-12
+        assert max(abs(nxt[0] - current[0]), abs(nxt[1] - current[1])) <= 0.5 + 1e-12
         # from rest every intermediate command has the target's curvature
-        assert nxt[0, 0] == pytest.approx(2 * nxt[0, 1])
+        assert nxt[0] == pytest.approx(2 * nxt[1])
         current, steps = nxt, steps + 1
     assert steps == 20  # 10 rad/s at 50 rad/s^2 takes 0.2 s
-    np.testing.assert_array_equal(limit_wheel_accel(target, target, 50.0, 0.01), target)
+    assert limit_wheel_accel(target, target, 50.0, 0.01) == target
 
 
 def test_integrate_unicycle_is_exact():
-    pose = np.array([1.0, 2.0, 0.3])
+    pose = (1.0, 2.0, 0.3)
     # a full circle of radius v / omega returns to the start
     np.testing.assert_allclose(
-        integrate_unicycle(pose, 0.2, 2 * np.pi, 1.0), pose + [0, 0, 2 * np.pi], atol=1e-15
+        integrate_unicycle(pose, 0.2, 2 * np.pi, 1.0), np.add(pose, [0, 0, 2 * np.pi]), atol=1e-15
     )
     straight = integrate_unicycle(pose, 0.2, 0.0, 2.0)
     np.testing.assert_allclose(straight, [1 + 0.4 * math.cos(0.3), 2 + 0.4 * math.sin(0.3), 0.3])
@@ -99,7 +100,8 @@ def test_nid_moves_the_projection_point_at_w():
     w = rng.normal(0, 0.2, (40, 2))
     theta = rng.uniform(-np.pi, np.pi, 40)
     l = 0.05
-    v, omega = unicycle_from_velocity(w, theta, l)
+    v, omega = np.array([unicycle_from_velocity(row, heading, l)
+                         for row, heading in zip(w.tolist(), theta.tolist(), strict=True)]).T
     h = np.stack([np.cos(theta), np.sin(theta)], -1)
     h_perp = np.stack([-np.sin(theta), np.cos(theta)], -1)
     np.testing.assert_allclose(v[:, None] * h + l * omega[:, None] * h_perp, w, atol=1e-15)
@@ -111,8 +113,8 @@ def test_nid_moves_the_projection_point_at_w():
 def test_nid_heading_error_follows_its_closed_form():
     """e' = -(|w| / l) sin e, so tan(e / 2) = tan(e0 / 2) exp(-|w| t / l)."""
     l, speed, e0, dt = 0.05, 0.1, 2.5, 1e-4
-    w = np.array([speed, 0.0])
-    pose = np.array([0.0, 0.0, -e0])
+    w = (speed, 0.0)
+    pose = (0.0, 0.0, -e0)
     for k in range(1, 10001):
         v, omega = unicycle_from_velocity(w, pose[2], l)
         pose = integrate_unicycle(pose, v, omega, dt)
@@ -131,7 +133,7 @@ def test_diffdrive_converges_to_the_commanded_ground_velocity():
         wheels = drive.update(1 / 60)
     heading_error = np.angle(np.exp(1j * (drive.odometry[:, 2] - np.arctan2(w[:, 1], w[:, 0]))))
     np.testing.assert_allclose(heading_error, 0.0, atol=1e-6)
-    v, omega = unicycle_from_wheels(wheels, robot.wheel_radius, robot.track)
+    v, omega = unicycle_from_wheels(wheels[:, 0], wheels[:, 1], robot.wheel_radius, robot.track)
     np.testing.assert_allclose(v, np.linalg.norm(w, axis=-1), rtol=1e-6)
     np.testing.assert_allclose(omega, 0.0, atol=1e-4)
     assert not drive.saturated.any()
@@ -169,14 +171,37 @@ def test_diffdrive_saturates_keeping_curvature_and_flags_it():
     drive = DiffDrive(robot, n=2)
     drive.reset(np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]))
     w = np.array([[0.5, 0.2], [0.1, 0.0]])  # robot 0 asks for more than the 0.3 m/s top speed
-    v_cmd, om_cmd = unicycle_from_velocity(w, drive.heading, drive.gains.projection_distance)
+    v_cmd, om_cmd = unicycle_from_velocity(w[0], drive.heading[0], drive.gains.projection_distance)
     drive.set_ground_velocity(0.0, w)
     wheels = drive.update(1 / 60)
     np.testing.assert_array_equal(drive.saturated, [True, False])
     assert np.max(np.abs(wheels[0])) == pytest.approx(robot.max_wheel_speed)
-    v, om = unicycle_from_wheels(wheels, robot.wheel_radius, robot.track)
-    assert om[0] / v[0] == pytest.approx(om_cmd[0] / v_cmd[0], rel=1e-12)
+    v, om = unicycle_from_wheels(wheels[:, 0], wheels[:, 1], robot.wheel_radius, robot.track)
+    assert om[0] / v[0] == pytest.approx(om_cmd / v_cmd, rel=1e-12)
     assert v[1] == pytest.approx(0.1) and om[1] == pytest.approx(0.0)
+
+
+def test_each_row_of_the_team_drive_is_its_robot_alone():
+    """The team's drive steps its robots one by one: row i is bit for bit robot i's own drive."""
+    rng = np.random.default_rng(3)
+    poses = rng.uniform(0, 4, (3, 3))
+    team = DiffDrive(MSRV1(), n=3)
+    team.reset(poses)
+    alone = [DiffDrive(MSRV1(), n=1) for _ in range(3)]
+    for drive, pose in zip(alone, poses, strict=True):
+        drive.reset(pose[None])
+    saturated = []
+    for k in range(50):
+        w = rng.normal(0, 0.2, (3, 2))
+        team.set_ground_velocity(0.1 * k, w)
+        wheels = team.update(1 / 60)
+        saturated += team.saturated.tolist()
+        for i, drive in enumerate(alone):
+            drive.set_ground_velocity(0.1 * k, w[i:i + 1])
+            np.testing.assert_array_equal(drive.update(1 / 60), wheels[i:i + 1])
+            np.testing.assert_array_equal(drive.odometry, team.odometry[i:i + 1])
+            assert drive.saturated[0] == team.saturated[i]
+    assert any(saturated) and not all(saturated)  # both branches of the saturation taken
 
 
 def test_diffdrive_odometry_and_fix():
