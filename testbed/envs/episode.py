@@ -9,12 +9,14 @@ Both environments (``testbed.envs.team``, ``testbed.envs.parallel``) are views o
 from __future__ import annotations
 
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import gymnasium
 import numpy as np
 
 from robots.trackers import make_team
+from testbed.envs import rows
+from testbed.envs.rows import Outcome
 from testbed.envs.spaces import observation_bounds
 from testbed.errors import placed
 from testbed.run.runner import Sensing, Stepper
@@ -38,22 +40,6 @@ class ResetNeeded(gymnasium.error.ResetNeeded, RuntimeError):
     """``step`` before ``reset``, or after the episode was terminated or truncated: Gymnasium's
     own error for a step out of order (what its order-enforcing wrapper raises), and a
     RuntimeError (docs/envs.md "Endings")."""
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What one period brought: the ``reward`` (docs/envs.md "Rewards") of its terms
-    ``straddle`` (every triple's straddlers on opposite sides of the truth) and ``c_distance``
-    (the trackers' mean distance to the truth, over d_min), whether the episode is
-    ``terminated`` (a robot left the domain, or what ``end_on`` names happened) or
-    ``truncated`` (the scenario's duration ran out), and the ``info`` both envs return."""
-
-    reward: float
-    straddle: bool
-    c_distance: float
-    terminated: bool
-    truncated: bool
-    info: dict
 
 
 class Episode:
@@ -89,6 +75,8 @@ class Episode:
                              "cameras); the kinematic backend renders 'topdown'")
         self.end_on, self.render_view = frozenset(end_on), render_view
         self.world: World | None = None
+        self.triples: np.ndarray | None = None
+        """(K, 3) the rows (left, tracker, right) of every triple (``World.triples``)."""
         self.stepper: Stepper | None = None
         self.ended: str | None = None
         """How the episode ended (``"terminated"``, ``"truncated"``), None while it runs."""
@@ -117,6 +105,7 @@ class Episode:
         starts it on the stepper; the vector env steps the world's side itself)."""
         self.close_world()
         self.world = build_world(replace(self.scenario, seed=int(seed)))
+        self.triples = self.world.triples
         self.ended = None
         self.clipped = 0
         return self.world
@@ -159,74 +148,42 @@ class Episode:
 
     def held(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(speed, heading, saturated) (N,) each that ``step`` holds for ``command`` (N, 2);
-        ValueError for NaN or inf (``step``)."""
-        command = np.asarray(command, dtype=float).reshape(self.n, 2)
-        if not np.isfinite(command).all():
-            raise ValueError(f"the action must be finite (V, theta) per robot, got {command}")
-        return (np.clip(command[:, 0], 0.0, self.top_speed),
-                np.clip(command[:, 1], -np.pi, np.pi), command[:, 0] > self.top_speed)
+        ValueError for NaN or inf (``step``, ``rows.held``)."""
+        command = np.asarray(command, dtype=float).reshape(1, self.n, 2)
+        return tuple(value[0] for value in rows.held(command, self.top_speed))
 
     def _outcome(self) -> Outcome:
         stepper = self.stepper
-        return self.score(self.world.simulator.t, self.true_pose(),
-                          [f.as_dict() for f in stepper.new_faults], stepper.done,
-                          stepper.status)
+        return self.score(np.array([self.world.simulator.t]), self.true_pose()[None],
+                          [[f.as_dict() for f in stepper.new_faults]], np.array([stepper.done]),
+                          [stepper.status], np.array([self.clipped])).row(0)
 
-    def score(self, t: float, true_pose: np.ndarray, faults: list[dict], done: bool,
-              status: str) -> Outcome:
-        """The ``Outcome`` of the period that ended at ``t`` with the robots at ``true_pose``
-        (N, 3), its ``faults``, whether the run is ``done`` and its ``status``."""
-        world = self.world
-        xy = true_pose[:, :2]
-        left, centre, right = world.triples.T
-        truth = world.truth
-        times = np.array([t])
-        straddle = bool((truth.side(times, xy[None, left]) *
-                         truth.side(times, xy[None, right]) < 0).all())
-        c_distance = float(np.mean(truth.distance(times, xy[None, centre])))
-        c_distance /= self.scenario.strategy.team.d_min
-        reward = float(straddle) - c_distance
-        left_domain = done and status != "completed"
-        terminated = bool(left_domain or ("straddle_loss" in self.end_on and not straddle)
-                          or ("faults" in self.end_on and faults))
-        truncated = bool(done and not terminated)
-        info = {"t": t, "straddle": straddle, "c_distance": c_distance, "faults": faults,
-                "status": status if done else "running", "true_pose": true_pose,
-                "clipped": self.clipped}
-        return Outcome(reward, straddle, c_distance, terminated, truncated, info)
+    def score(self, t: np.ndarray, true_pose: np.ndarray, faults: Sequence[list],
+              done: np.ndarray, status: Sequence[str], clipped: np.ndarray) -> rows.Outcomes:
+        """The ``Outcomes`` (``rows.score``) of R runs of this episode's scenario, at any seeds
+        (its truth and triples do not depend on them), whose period ended at ``t`` (R,) with
+        the robots at ``true_pose`` (R, N, 3), with their new ``faults``, whether each is
+        ``done``, its ``status`` and the values ``clipped`` so far (R,)."""
+        return rows.score(self.world.truth, self.triples, self.scenario.strategy.team.d_min,
+                          self.end_on, t, true_pose, faults, done, status, clipped)
 
     def observe(self, sensing: Sensing) -> dict[str, np.ndarray]:
-        """Every robot's observation (docs/envs.md "Observations"), team after team: ``t``
-        (1,), the localized ``pose`` (N, 3), the measured ``flow`` (N, 2) and ``stamp`` (N,),
-        and what each robot holds of its own team's samples, ``heard_position``,
-        ``heard_flow`` (N, n, 2) and ``heard_stamp`` (N, n), n the team's size: its own on
-        the diagonal, a teammate's as the radio delivered it (zeros, stamp
+        """Every robot's observation (docs/envs.md "Observations", ``rows.observe``), team
+        after team: ``t`` (1,), the localized ``pose`` (N, 3), the measured ``flow`` (N, 2) and
+        ``stamp`` (N,), and what each robot holds of its own team's samples,
+        ``heard_position``, ``heard_flow`` (N, n, 2) and ``heard_stamp`` (N, n), n the team's
+        size: its own on the diagonal, a teammate's as the radio delivered it (zeros, stamp
         ``bounds.not_heard``, until it first arrives), everyone's at once where the radio is
         perfect; clipped into ``space`` (``testbed.envs.spaces``)."""
-        reading, n, m = sensing.reading, self.n, self.team_size
-        position = np.zeros((n, m, 2))
-        flow = np.zeros((n, m, 2))
-        stamp = np.zeros((n, m))
-        for team, heard in zip(self.teams, sensing.heard, strict=True):
-            if heard is None:
-                views = (np.broadcast_to(reading.pose[team, :2], (m, m, 2)),
-                         np.broadcast_to(sensing.flow[team], (m, m, 2)),
-                         np.broadcast_to(reading.stamp[team], (m, m)))
-            else:
-                views = heard
-            for out, view in zip((position, flow, stamp), views, strict=True):
-                out[team] = view
-        unheard = ~np.isfinite(stamp)
-        position[unheard], flow[unheard] = 0.0, 0.0
-        stamp[unheard] = self.bounds.not_heard
-        own = np.array(reading.stamp, dtype=float)
-        own[~np.isfinite(own)] = self.bounds.not_heard
-        obs, clipped = self.bounds.clip(self.space, {
-            "t": np.array([sensing.t]), "pose": np.array(reading.pose, dtype=float),
-            "flow": np.array(sensing.flow, dtype=float), "stamp": own,
-            "heard_position": position, "heard_flow": flow, "heard_stamp": stamp})
-        self.clipped += clipped
-        return obs
+        reading = sensing.reading
+        heard = [None if views is None else tuple(view[None] for view in views)
+                 for views in sensing.heard]
+        obs, clipped = rows.observe(self.bounds, self.space, self.teams, np.array([sensing.t]),
+                                    np.asarray(reading.pose)[None],
+                                    np.asarray(sensing.flow)[None],
+                                    np.asarray(reading.stamp)[None], heard)
+        self.clipped += int(clipped[0])
+        return {key: value[0] for key, value in obs.items()}
 
     # --- frames ------------------------------------------------------------------------------
 

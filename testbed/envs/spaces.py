@@ -16,8 +16,8 @@ Bounds (``ObservationBounds``), in the scenario's units:
   the domain at 17 times over the run (one for a steady flow), plus six standard deviations of
   the probe's noise.
 
-An observation is clipped into these bounds (``clip``), so that it always lies in its space, and
-every value clipped is counted in ``info["clipped"]``. The recorded run of every shipped
+An observation is clipped into these bounds (``clip_rows``), so that it always lies in its space,
+and every value clipped is counted in ``info["clipped"]``. The recorded run of every shipped
 scenario lies inside its bounds but one: the star's flow is singular at its centre (|u| ~ 1/r),
 and ``star-strong``'s team, after it lost the boundary, sits within 0.09 of the centre, where
 11 of its 360 recorded positions see a flow beyond the bound
@@ -86,14 +86,15 @@ class ObservationBounds:
         """The Dict space of observations whose keys have ``shapes``."""
         return spaces.Dict({key: self._box(key, shape) for key, shape in shapes.items()})
 
-    def clip(self, space: spaces.Dict, obs: dict[str, np.ndarray]
-             ) -> tuple[dict[str, np.ndarray], int]:
-        """``obs`` clipped into ``space``, and how many values were clipped."""
+    def clip_rows(self, space: spaces.Dict, obs: dict[str, np.ndarray]
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """``obs``, each key with a leading axis of R rows of ``space``'s shape, clipped into
+        ``space``, and how many values of each row were clipped (R,)."""
         clipped, count = {}, 0
         for key, value in obs.items():
             box = space[key]
             inside = np.clip(value, box.low, box.high)
-            count += int(np.count_nonzero(inside != value))
+            count = count + (inside != value).reshape(len(value), -1).sum(axis=1)
             clipped[key] = inside
         return clipped, count
 

@@ -5,15 +5,17 @@ spaces, seeds, rewards, endings and infos), the whole batch stepped in one call
 
 Where the world side of the scenario is in the compiled batch's case (kinematic with a compiled
 flow kernel, perfect radios, the truth localizer without latency or dropout:
-``testbed.run.compiled_batch.world_not_compiled_because``), a step of every sub-env is the
-compiled ``advance`` over the batch axis (the integration, the domain check and the next
-period's measured flow, ``testbed.run.compiled_batch.kernels``), with each run's noise drawn
-ahead from copies of its own streams (``draw_noise``); the localized poses, observations and
-rewards follow per sub-env, through the team env's own ``Episode.observe`` and
-``Episode.score``. A sub-env whose robot leaves the domain or meets no flow is run again on the
-stepper from its seed with the commands it was given (its status and faults are the run's own).
-Any other scenario steps each sub-env's ``Episode``. Either way every sub-env is bit for bit the
-team env given the same seeds and actions (tests/testbed/envs/test_vector.py).
+``testbed.run.compiled_batch.world_not_compiled_because``), a step is the batch's arrays
+throughout: the commands held (``rows.held``), the compiled ``advance`` over the batch axis, each
+sub-env at its own period (the integration, the domain check and the next period's measured
+flow, ``testbed.run.compiled_batch.kernels``), with each run's noise drawn ahead from copies of
+its own streams (``draw_noise``); then the localized poses, the observations clipped into their
+space (``rows.observe``), the truth's sides and distances of every sub-env in one call each and
+the rewards and endings (``rows.score``), the infos by columns: the team env's own functions,
+which it calls with one row. A sub-env whose robot leaves the domain or meets no flow is run
+again on the stepper from its seed with the commands it was given (its status and faults are
+the run's own). Any other scenario steps each sub-env's ``Episode``. Either way every sub-env is
+bit for bit the team env given the same seeds and actions (tests/testbed/envs/test_vector.py).
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+from gymnasium.vector.utils import batch_space
 
-from testbed.envs.episode import END_ON, Episode, Outcome, ResetNeeded
+from testbed.envs import rows
+from testbed.envs.episode import END_ON, Episode, ResetNeeded
+from testbed.envs.rows import Outcome
 from testbed.envs.spaces import ACTIONS, OBSERVATIONS, ActionScale, check_choice
 from testbed.run.compiled_batch import (
     DONE,
@@ -35,8 +39,7 @@ from testbed.run.compiled_batch import (
     kernels,
     world_not_compiled_because,
 )
-from testbed.run.runner import Sensing, control_periods
-from testbed.sensors.localizer import LocalizerReading
+from testbed.run.runner import control_periods
 from testbed.sensors.probe import kernel_sampler
 from testbed.settings.scenario import Scenario
 
@@ -73,14 +76,15 @@ class TeamVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.periods = control_periods(first.scenario)
-        self._observations = create_empty_array(self.single_observation_space, num_envs)
+        self._obs = {key: np.zeros((num_envs, *box.shape))
+                     for key, box in self.dict_space.spaces.items()}
+        """Every sub-env's Dict observation now, a row each."""
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._seeded = [False] * num_envs
         self._seeds = [0] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self.max_episode_steps = max_episode_steps
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
-        self._obs: list = [None] * num_envs
         self.why_not = world_not_compiled_because(first.open(first.scenario.seed))
         self.compiled = self.why_not is None
         if self.compiled:
@@ -115,26 +119,33 @@ class TeamVectorEnv(VectorEnv):
         infos: dict = {}
         for i, one in enumerate(seeds):
             infos = self._add_info(infos, self._reset_one(i, one), i)
+        if self.compiled:
+            self._sense(np.arange(self.num_envs))
         self._autoreset[:] = False
         return self._batched(), infos
 
     def _reset_one(self, i: int, seed: int | None) -> dict:
+        """Sub-env ``i`` reset (its observation sensed by the caller on the compiled side)."""
         run_seed = self._seeds[i] = self._run_seed(i, seed)
         self._elapsed[i] = 0
         episode = self.episodes[i]
         if self.compiled:
-            self._obs[i] = self._view(self._start(i, episode.open(run_seed)))
+            self._start(i, episode.open(run_seed))
         else:
-            self._obs[i] = self._view(episode.reset(run_seed))
+            self._set_obs(i, episode.reset(run_seed))
         return {"seed": run_seed, "roles": episode.roles, "true_pose": self._true_pose(i)}
 
-    def _view(self, obs: dict[str, np.ndarray]):
-        return spaces.flatten(self.dict_space, obs) if self._flat else obs
+    def _set_obs(self, i: int, obs: dict[str, np.ndarray]) -> None:
+        for key, value in obs.items():
+            self._obs[key][i] = value
 
     def _batched(self):
-        self._observations = concatenate(self.single_observation_space, self._obs,
-                                         self._observations)
-        return self._observations
+        """The batch's observations, the team env's of each sub-env in a row: the Dict's keys,
+        or each row flattened as ``gymnasium.spaces.flatten`` flattens the Dict."""
+        if self._flat:
+            return np.concatenate([value.reshape(self.num_envs, -1)
+                                   for value in self._obs.values()], axis=1)
+        return {key: value.copy() for key, value in self._obs.items()}
 
     def _true_pose(self, i: int) -> np.ndarray:
         if self.compiled and self._stepper_of[i] is None:
@@ -146,34 +157,64 @@ class TeamVectorEnv(VectorEnv):
     def step(self, actions):
         """One control period of every sub-env (a sub-env that ended the step before is reset
         instead: reward 0, neither terminated nor truncated, its reset info)."""
-        actions = np.asarray(actions, dtype=float)
+        commands = self._scale.command(np.asarray(actions, dtype=float))
+        resetting = np.flatnonzero(self._autoreset)
+        stepping = np.flatnonzero(~self._autoreset)
+        if self.compiled and any(self.episodes[i].world is None for i in stepping):
+            raise ResetNeeded("step() before reset(): call reset() to start an episode")
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        infos: dict = {}
-        stepping = [i for i in range(self.num_envs) if not self._autoreset[i]]
-        for i in range(self.num_envs):
-            if self._autoreset[i]:
-                infos = self._add_info(infos, self._reset_one(i, None), i)
-        commands = {i: self._scale.command(actions[i]) for i in stepping}
-        on_stepper = [i for i in stepping if not self.compiled or self._stepper_of[i]]
+        reset_infos = {i: self._reset_one(i, None) for i in resetting.tolist()}
         outcomes = {}
-        for i in on_stepper:
-            obs, outcomes[i] = self.episodes[i].step(commands[i])
-            self._obs[i] = self._view(obs)
+        for i in stepping.tolist():  # the sub-envs on the stepper, one by one
+            if not self.compiled or self._stepper_of[i] is not None:
+                obs, outcomes[i] = self.episodes[i].step(commands[i])
+                self._set_obs(i, obs)
+        scored, batch = np.zeros(0, dtype=np.int64), None
         if self.compiled:
-            outcomes.update(self._step_compiled({i: commands[i] for i in stepping
-                                                 if i not in outcomes}))
-        for i in stepping:
-            outcome = outcomes[i]
+            self._sense(resetting)
+            subs = np.array([i for i in stepping.tolist() if i not in outcomes], dtype=np.int64)
+            scored, batch, moved = self._step_compiled(subs, commands)
+            outcomes.update(moved)
+        for i, outcome in outcomes.items():
             rewards[i], terminated[i], truncated[i] = (outcome.reward, outcome.terminated,
                                                        outcome.truncated)
-            self._elapsed[i] += 1
-            if self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps:
-                truncated[i] = True  # TimeLimit's rule
-            infos = self._add_info(infos, outcome.info, i)
+        if batch is not None:
+            rewards[scored], terminated[scored], truncated[scored] = (
+                batch.reward, batch.terminated, batch.truncated)
+        self._elapsed[stepping] += 1
+        if self.max_episode_steps is not None:  # TimeLimit's rule
+            truncated[stepping] |= self._elapsed[stepping] >= self.max_episode_steps
+        infos: dict = {}
+        kinds = sorted((int(subs[0]), kind) for subs, kind in ((resetting, "reset"),
+                                                               (stepping, "step")) if len(subs))
+        for _, kind in kinds:  # the keys in the order SyncVectorEnv meets them
+            if kind == "reset":
+                for i, info in reset_infos.items():
+                    infos = self._add_info(infos, info, i)
+                continue
+            for i in sorted(outcomes):
+                infos = self._add_info(infos, outcomes[i].info, i)
+            if len(scored):
+                infos = self._add_rows(infos, scored, batch)
         self._autoreset = terminated | truncated
         return self._batched(), rewards, terminated, truncated, infos
+
+    def _add_rows(self, infos: dict, subs: np.ndarray, batch: rows.Outcomes) -> dict:
+        """``infos`` with the infos of sub-envs ``subs`` added from ``batch``'s columns:
+        the first through ``VectorEnv._add_info`` (its arrays and masks), the others into
+        them."""
+        infos = self._add_info(infos, batch.info_of(0), int(subs[0]))
+        for key, column in batch.info.items():
+            array = infos[key]
+            if array.dtype == object:
+                for i, value in zip(subs.tolist(), column, strict=True):
+                    array[i] = value
+            else:
+                array[subs] = column
+            infos[f"_{key}"][subs] = True
+        return infos
 
     # --- the compiled world side ------------------------------------------------------------
 
@@ -198,15 +239,17 @@ class TeamVectorEnv(VectorEnv):
         """Each sub-env's commands so far, as given (to run it again on the stepper)."""
         self._r_command = np.zeros((b, periods, n, 2))
         self._r_saturated = np.zeros((b, periods, n), dtype=bool)
+        self._clipped = np.zeros(b, dtype=np.int64)
+        """Each sub-env's values clipped into the space this episode (``Episode.clipped``)."""
         noise = draw_noise([world], np.array([periods]), self._n_sub)
         self._noise = {key: np.zeros((b, *value.shape[1:]), dtype=value.dtype)
                        for key, value in noise.items()}
         self._stepper_of: list[Episode | None] = [None] * b
         """A sub-env run again on the stepper (its episode's last step), else None."""
 
-    def _start(self, i: int, world) -> dict[str, np.ndarray]:
-        """Sub-env ``i`` on a fresh ``world``: its state, its drawn noise, the first
-        observation (``Stepper.reset``: the start poses at t = 0, sensed)."""
+    def _start(self, i: int, world) -> None:
+        """Sub-env ``i`` on a fresh ``world``: its state, its drawn noise, the first period's
+        measured flow (``Stepper.reset``: the start poses at t = 0; ``_sense`` senses them)."""
         sim = world.simulator
         self._stepper_of[i] = None
         poses = np.asarray(world.initial_poses, dtype=float)
@@ -217,6 +260,7 @@ class TeamVectorEnv(VectorEnv):
         box = world.flow.domain
         self._box[i] = (box.xmin, box.xmax, box.ymin, box.ymax)
         self._k[i] = 0
+        self._clipped[i] = 0
         self._status[i] = RUNNING if self.periods else DONE
         noise = draw_noise([world], np.array([max(self.periods, 1)]), self._n_sub)
         for key, value in noise.items():
@@ -225,73 +269,76 @@ class TeamVectorEnv(VectorEnv):
         if self._noise["measured_on"][i]:  # FlowProbe.measure, the first period
             flow = flow + self._noise["measured"][i, 0]
         self._flow[i] = flow
-        return self._sensed(i, 0)
 
-    def _sensed(self, i: int, k: int) -> dict[str, np.ndarray]:
-        """Sub-env ``i``'s observation of period ``k`` (``TruthLocalizer.observe`` with the
-        drawn noise, then ``Episode.observe``)."""
-        episode, noise = self.episodes[i], self._noise
-        pose = np.column_stack([self._xy[i], self._heading[i]])
-        if noise["seen_on"][i]:
-            pose[:, :2] += noise["seen"][i, k]
-        if noise["turned_on"][i]:
-            pose[:, 2] += noise["turned"][i, k]
-        n, t = episode.n, float(self._t[i])
-        reading = LocalizerReading(pose, np.full(n, t), np.ones(n, dtype=bool),
-                                   np.zeros(n, dtype=bool))
-        teams = len(episode.teams)
-        return episode.observe(Sensing(t, reading, self._flow[i].copy(), [None] * teams))
+    def _sense(self, subs: np.ndarray) -> None:
+        """The observations of sub-envs ``subs`` at their periods now, all at once
+        (``TruthLocalizer.observe`` with the drawn noise, then ``rows.observe`` as
+        ``Episode.observe``), into the batch's; their clipped values counted."""
+        if not len(subs):
+            return
+        episode, noise, k = self.episodes[0], self._noise, self._k[subs]
+        pose = np.concatenate([self._xy[subs], self._heading[subs, :, None]], axis=2)
+        if (seen := noise["seen_on"][subs]).any():
+            pose[seen, :, :2] += noise["seen"][subs[seen], k[seen]]
+        if (turned := noise["turned_on"][subs]).any():
+            pose[turned, :, 2] += noise["turned"][subs[turned], k[turned]]
+        t = self._t[subs]
+        stamp = np.repeat(t[:, None], episode.n, axis=1)
+        obs, clipped = rows.observe(episode.bounds, episode.space, episode.teams, t, pose,
+                                    self._flow[subs], stamp, [None] * len(episode.teams))
+        for key, value in obs.items():
+            self._obs[key][subs] = value
+        self._clipped[subs] += clipped
 
-    def _step_compiled(self, commands: dict[int, np.ndarray]) -> dict[int, Outcome]:
-        if any(self.episodes[i].world is None for i in commands):
-            raise ResetNeeded("step() before reset(): call reset() to start an episode")
-        held = {i: self.episodes[i].held(command) for i, command in commands.items()}
+    def _step_compiled(self, subs: np.ndarray, commands: np.ndarray
+                       ) -> tuple[np.ndarray, rows.Outcomes | None, dict[int, Outcome]]:
+        """One period of sub-envs ``subs`` on the compiled world side, ``commands`` (B, N, 2)
+        given: the sub-envs scored together and their ``Outcomes``, and the outcome of each
+        sub-env that left the compiled case, run again on the stepper."""
+        if not len(subs):
+            return subs, None, {}
         speed = np.zeros(self._heading.shape)
         course = np.zeros(self._heading.shape)
         saturated = np.zeros(self._heading.shape, dtype=bool)
-        for i, (v, theta, cut) in held.items():
-            speed[i], course[i], saturated[i] = v, theta, cut
-            self._commands[i, self._k[i]] = commands[i]
+        speed[subs], course[subs], saturated[subs] = rows.held(commands[subs],
+                                                               self.episodes[0].top_speed)
+        self._commands[subs, self._k[subs]] = commands[subs]
         through = np.empty_like(self._xy)  # KinematicSimulator._drift_and_noise
         np.multiply(speed, np.cos(course), out=through[..., 0])
         np.multiply(speed, np.sin(course), out=through[..., 1])
-        noise, status = self._noise, self._status
-        for k in sorted({int(self._k[i]) for i in commands}):  # after resets, several periods
-            group = np.zeros(self.num_envs, dtype=bool)
-            group[[i for i in commands if self._k[i] == k]] = True
-            status_k = np.where(group, status, DONE)
-            self._advance(k, status_k, self._periods, self._t, self._t0, self._period,
-                          self._xy, self._heading, self._flow, self._params, self._box, speed,
-                          course, through, saturated, self._h, self._n_sub, self._r_command,
-                          self._r_saturated, noise["felt"], noise["felt_on"],
-                          noise["measured"], noise["measured_on"])
-            status[group] = status_k[group]
-        outcomes = {}
-        for i in commands:
-            k = self._k[i] = self._k[i] + 1
-            episode = self.episodes[i]
-            if status[i] not in (RUNNING, DONE):  # left the domain or met no flow
-                outcomes[i] = self._on_the_stepper(i)
-                continue
-            done = status[i] == DONE
-            if not done:
-                self._obs[i] = self._view(self._sensed(i, k))
-            t = self._t0[i] + k * self._period[i]  # KinematicSimulator.t
-            outcome = episode.score(float(t), self._true_pose(i), [], done, "completed")
-            episode.ended = ("terminated" if outcome.terminated else
-                             "truncated" if outcome.truncated else None)
-            outcomes[i] = outcome
-        return outcomes
+        noise = self._noise
+        status = np.full(self.num_envs, DONE, dtype=np.int64)
+        status[subs] = self._status[subs]
+        self._advance(self._k, status, self._periods, self._t, self._t0, self._period,
+                      self._xy, self._heading, self._flow, self._params, self._box, speed,
+                      course, through, saturated, self._h, self._n_sub, self._r_command,
+                      self._r_saturated, noise["felt"], noise["felt_on"], noise["measured"],
+                      noise["measured_on"])
+        self._status[subs] = status[subs]
+        self._k[subs] += 1
+        inside = (status[subs] == RUNNING) | (status[subs] == DONE)
+        moved = {i: self._on_the_stepper(i) for i in subs[~inside].tolist()}  # left the domain
+        kept = subs[inside]  # or met no flow
+        if not len(kept):
+            return kept, None, moved
+        done = self._status[kept] == DONE
+        self._sense(kept[~done])
+        t = self._t0[kept] + self._k[kept] * self._period[kept]  # KinematicSimulator.t
+        true_pose = np.concatenate([self._xy[kept], self._heading[kept, :, None]], axis=2)
+        batch = self.episodes[int(kept[0])].score(t, true_pose, [[] for _ in kept], done,
+                                                  ["completed"] * len(kept),
+                                                  self._clipped[kept])
+        return kept, batch, moved
 
     def _on_the_stepper(self, i: int) -> Outcome:
         """Sub-env ``i``'s episode run again on the stepper, from its seed with its commands
         so far: the outcome of its last step (the run's own status and faults)."""
         episode = self.episodes[i]
-        self._obs[i] = self._view(episode.reset(self._seeds[i]))
+        self._set_obs(i, episode.reset(self._seeds[i]))
         self._stepper_of[i] = episode
         for k in range(int(self._k[i])):
             obs, outcome = episode.step(self._commands[i, k])
-            self._obs[i] = self._view(obs)
+            self._set_obs(i, obs)
         return outcome
 
     def close_extras(self, **kwargs) -> None:

@@ -17,7 +17,8 @@ number of runs:
    and ``sin``) differ from libm's, and numpy's elementwise functions give each run's robots the
    same bits in a batch as alone;
 3. ``advance`` (compiled): the commands recorded, the RK4 integration
-   (``testbed.sim.kinematic``), the domain check, and the next period sensed (``FlowProbe``).
+   (``testbed.sim.kinematic``), the domain check, and the next period sensed (``FlowProbe``),
+   each run at its own period (the vector env's sub-envs reset at different times).
 
 Every operation is the one the Python path does, in its order: CPython's ``hypot`` and numpy's
 pairwise sums compiled (``testbed.flows.exact_math``), numpy's ``hypot`` and BLAS products as
@@ -341,13 +342,14 @@ def kernels(kernel):
                 fstamp[b] = stamp
             r_est[b, k, 0, 0], r_est[b, k, 0, 1] = fval[b, 0], fval[b, 1]
 
-    def advance(k, status, periods, t, t0, period, xy, heading, flow, params, box, speed,
+    def advance(ks, status, periods, t, t0, period, xy, heading, flow, params, box, speed,
                 course, vel, saturated, h, n_sub, r_command, r_saturated, felt, felt_on,
                 measured, measured_on):
         n_runs, n = xy.shape[0], xy.shape[1]
         for b in range(n_runs):
             if status[b] != RUNNING:
                 continue
+            k = ks[b]  # the run's own period
             for i in range(n):
                 r_command[b, k, i, 0], r_command[b, k, i, 1] = speed[b, i], course[b, i]
                 r_saturated[b, k, i] = saturated[b, i]
@@ -514,9 +516,10 @@ def run_compiled(worlds: Sequence[World]) -> tuple[list[RunRecord | None], list[
         through = np.empty_like(vel)  # KinematicSimulator._drift_and_noise
         np.multiply(speed, np.cos(course), out=through[..., 0])
         np.multiply(speed, np.sin(course), out=through[..., 1])
-        advance(k, status, periods, t, t0, period, xy, heading, flow, params, box, speed,
-                course, through, saturated, h, n_sub, series["command"], series["saturated"],
-                noise["felt"], noise["felt_on"], noise["measured"], noise["measured_on"])
+        advance(np.full(n_runs, k), status, periods, t, t0, period, xy, heading, flow, params,
+                box, speed, course, through, saturated, h, n_sub, series["command"],
+                series["saturated"], noise["felt"], noise["felt_on"], noise["measured"],
+                noise["measured_on"])
     share = (time.perf_counter() - started) / n_runs
     records: list[RunRecord | None] = []
     reasons: list[str | None] = []
