@@ -113,3 +113,33 @@ def test_a_step_before_reset_is_reset_needed():
         vector.step(np.zeros((2, 3, 2)))
     with pytest.raises(ValueError, match="num_envs"):
         TeamVectorEnv(0, "star")
+
+
+def test_sub_envs_ending_and_resetting_at_different_periods_stay_the_team_envs():
+    """A straddle lost (the default ``end_on``), a domain exit and the time limit, each at
+    its own period: the sub-envs run at different periods, some reset while others step
+    (before and after them), and every return is SyncVectorEnv's, its infos' keys in the same
+    order."""
+    n = 5
+    vector = TeamVectorEnv(n, "star", NOISY, observations="flat", max_episode_steps=25)
+    reference = gym.vector.SyncVectorEnv(
+        [lambda: gym.wrappers.TimeLimit(TeamEnv("star", NOISY, observations="flat"), 25)
+         for _ in range(n)])
+    rng = np.random.default_rng(8)
+    top = vector.single_action_space.high[0, 0]
+    got, want = vector.reset(seed=[4, 5, 6, 7, 8]), reference.reset(seed=[4, 5, 6, 7, 8])
+    assert data_equivalence(got, want, exact=True)
+    periods, mixed, ends = set(), 0, 0
+    for step in range(90):
+        action = rng.uniform([0.0, -np.pi], [top, np.pi], (n, 3, 2))
+        action[3] = (top, 0.0)  # sub-env 3 drives east out of the domain
+        action[1] = ((top, np.pi / 2), (top, 0.0), (top, -np.pi / 2))  # L, R apart: lost
+        resetting = vector._autoreset.copy()
+        got, want = vector.step(action), reference.step(action)
+        assert data_equivalence(got, want, exact=True), f"step {step}"
+        assert list(got[4]) == list(want[4]), f"step {step}: the infos' keys in order"
+        assert vector.observation_space.contains(got[0])
+        periods.add(len(set(vector._k.tolist())))
+        mixed += bool(resetting.any() and not resetting.all())
+        ends += int((got[2] | got[3]).sum())
+    assert max(periods) >= 3 and mixed >= 5 and ends >= 10
