@@ -5,16 +5,19 @@ stepper; the difference is the env's observations, clipping and rewards (the tru
 and side each period). Medians of 3 after a warm-up.
 
 Then the vector env (``gym.make_vec``, ``testbed.envs.vector``): ``VECTOR`` sub-envs of `star`
-stepped ``VECTOR_STEPS`` periods with random actions on its compiled world side, against
-Gymnasium's ``SyncVectorEnv`` of as many team envs (the stepper), CPU time per sub-env period.
+stepped ``VECTOR_STEPS`` periods with random actions, the batch as arrays on its compiled world
+side, against Gymnasium's ``SyncVectorEnv`` of as many team envs (the stepper), CPU time per
+sub-env period (best of 3); and where a vector step's time goes, by cProfile (``profile``).
 
     .venv/bin/python benchmarks/envs_step.py
 """
 
 from __future__ import annotations
 
+import cProfile
 import importlib.util
 import os
+import pstats
 import statistics
 import time
 from pathlib import Path
@@ -22,6 +25,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from testbed.envs import rows
 from testbed.envs.team import TeamEnv
 from testbed.envs.vector import TeamVectorEnv
 from testbed.run.runner import control_periods, run_world
@@ -61,6 +65,35 @@ def _vector(env) -> float:
     return (time.process_time() - started) / (VECTOR_STEPS * env.num_envs)
 
 
+def profile(env: TeamVectorEnv, steps: int) -> dict[str, float]:
+    """The shares of ``steps`` random steps of the compiled ``env`` (after a reset) that its
+    parts take, by cProfile's cumulative times (its overhead on the Python parts included)."""
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for action in actions:
+        env.step(action)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    truth = env.episodes[0].world.truth
+
+    def spent(function) -> float:
+        code = function.__code__
+        key = (code.co_filename, code.co_firstlineno, code.co_name)
+        return stats[key][3] if key in stats else 0.0
+
+    total = spent(TeamVectorEnv.step)
+    parts = {"the compiled advance": spent(env._advance.py_func),
+             "observations (rows.observe)": spent(rows.observe),
+             "scores (rows.score)": spent(rows.score),
+             "  of which the truth's distances": spent(type(truth).distance),
+             "  of which the truth's sides": spent(type(truth).side),
+             "infos by columns": spent(TeamVectorEnv._add_rows)}
+    return {name: seconds / total for name, seconds in parts.items()}
+
+
 def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
     example = _example()
@@ -76,8 +109,12 @@ def main() -> None:
     _vector(vector)  # compile
     compiled, stepper = (min(_vector(e) for _ in range(3)) for e in (vector, sync))
     print(f"vector env, {VECTOR} star sub-envs, random actions, CPU per sub-env period: "
-          f"{compiled * 1e6:.0f} us compiled ({np.reciprocal(compiled):.3g} periods/s), "
+          f"{compiled * 1e6:.0f} us as arrays ({np.reciprocal(compiled):.3g} periods/s), "
           f"{stepper * 1e6:.0f} us as SyncVectorEnv of team envs ({stepper / compiled:.1f}x)")
+    shares = profile(vector, VECTOR_STEPS)
+    print("a vector step, by cProfile: " + ", ".join(f"{name.strip()} {share:.0%}"
+                                                     for name, share in shares.items()))
+    print(f"load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

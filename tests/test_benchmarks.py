@@ -69,3 +69,12 @@ def test_the_page_section_gives_each_benchmark_its_command_and_output():
     assert text.startswith(BEGIN) and text.endswith(END)
     assert "`.venv/bin/python benchmarks/startup.py`: 2 s, load average 0.5" in text
     assert "```\n42 ms\n```" in text
+
+
+def test_the_envs_benchmark_profiles_a_vector_step():
+    from benchmarks.envs_step import profile
+    from testbed.envs.vector import TeamVectorEnv
+
+    shares = profile(TeamVectorEnv(2, "star", ["duration=1"], end_on=()), 3)
+    assert 0 < shares["the compiled advance"] < 1 and 0 < shares["scores (rows.score)"] < 1
+    assert shares["  of which the truth's distances"] <= shares["scores (rows.score)"]

@@ -87,6 +87,9 @@ class TeamVectorEnv(VectorEnv):
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
         self.why_not = world_not_compiled_because(first.open(first.scenario.seed))
         self.compiled = self.why_not is None
+        self._alone = np.full(num_envs, not self.compiled)
+        """The sub-envs each on its own stepper: all of them outside the compiled case, else
+        those run again there (``_on_the_stepper``) until they reset."""
         if self.compiled:
             self._allocate(first)
         first.close_world()
@@ -148,7 +151,7 @@ class TeamVectorEnv(VectorEnv):
         return {key: value.copy() for key, value in self._obs.items()}
 
     def _true_pose(self, i: int) -> np.ndarray:
-        if self.compiled and self._stepper_of[i] is None:
+        if not self._alone[i]:
             return np.column_stack([self._xy[i], self._heading[i]])
         return self.episodes[i].true_pose()
 
@@ -166,16 +169,15 @@ class TeamVectorEnv(VectorEnv):
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
         reset_infos = {i: self._reset_one(i, None) for i in resetting.tolist()}
+        alone = self._alone[stepping]
         outcomes = {}
-        for i in stepping.tolist():  # the sub-envs on the stepper, one by one
-            if not self.compiled or self._stepper_of[i] is not None:
-                obs, outcomes[i] = self.episodes[i].step(commands[i])
-                self._set_obs(i, obs)
+        for i in stepping[alone].tolist():  # the sub-envs on the stepper, one by one
+            obs, outcomes[i] = self.episodes[i].step(commands[i])
+            self._set_obs(i, obs)
         scored, batch = np.zeros(0, dtype=np.int64), None
         if self.compiled:
             self._sense(resetting)
-            subs = np.array([i for i in stepping.tolist() if i not in outcomes], dtype=np.int64)
-            scored, batch, moved = self._step_compiled(subs, commands)
+            scored, batch, moved = self._step_compiled(stepping[~alone], commands)
             outcomes.update(moved)
         for i, outcome in outcomes.items():
             rewards[i], terminated[i], truncated[i] = (outcome.reward, outcome.terminated,
@@ -244,14 +246,12 @@ class TeamVectorEnv(VectorEnv):
         noise = draw_noise([world], np.array([periods]), self._n_sub)
         self._noise = {key: np.zeros((b, *value.shape[1:]), dtype=value.dtype)
                        for key, value in noise.items()}
-        self._stepper_of: list[Episode | None] = [None] * b
-        """A sub-env run again on the stepper (its episode's last step), else None."""
 
     def _start(self, i: int, world) -> None:
         """Sub-env ``i`` on a fresh ``world``: its state, its drawn noise, the first period's
         measured flow (``Stepper.reset``: the start poses at t = 0; ``_sense`` senses them)."""
         sim = world.simulator
-        self._stepper_of[i] = None
+        self._alone[i] = False
         poses = np.asarray(world.initial_poses, dtype=float)
         self._xy[i], self._heading[i] = poses[:, :2], poses[:, 2]
         self._t[i] = self._t0[i] = 0.0
@@ -335,7 +335,7 @@ class TeamVectorEnv(VectorEnv):
         so far: the outcome of its last step (the run's own status and faults)."""
         episode = self.episodes[i]
         self._set_obs(i, episode.reset(self._seeds[i]))
-        self._stepper_of[i] = episode
+        self._alone[i] = True
         for k in range(int(self._k[i])):
             obs, outcome = episode.step(self._commands[i, k])
             self._set_obs(i, obs)
