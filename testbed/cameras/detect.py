@@ -10,6 +10,7 @@ so the area in pixels is its inverse: near, square-on views count most).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -66,8 +67,9 @@ class Sightings:
 
     @classmethod
     def concat(cls, parts: list[Sightings]) -> Sightings:
-        if not parts:
-            return cls.empty()
+        parts = [p for p in parts if len(p.ids)]
+        if len(parts) < 2:
+            return parts[0] if parts else cls.empty()
         return cls(np.concatenate([p.ids for p in parts]),
                    np.concatenate([p.corners for p in parts]),
                    np.concatenate([p.camera for p in parts]))
@@ -80,7 +82,9 @@ class MarkerDetector:
     Each marker found in the whole frame is detected again in a window about it magnified
     ``ZOOM`` times, whose finer contour halves the heading bias of a 15 px marker (a
     pixel-grid effect that depends on the heading modulo 90 deg, up to 0.5 deg in the whole
-    frame, 0.2 deg magnified) and its scatter (benchmarks/localizer.py)."""
+    frame, 0.2 deg magnified) and its scatter (benchmarks/localizer.py). The few markers of a
+    frame are handled as Python numbers: numpy's overhead on arrays of a few corners was a
+    fifth of the search's CPU (docs/cameras.md "Footage")."""
 
     def __init__(self, n_robots: int):
         self.n_robots = n_robots
@@ -89,66 +93,78 @@ class MarkerDetector:
         plain.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
         self._plain = cv2.aruco.ArucoDetector(dictionary(), plain)
 
-    def _find(self, grey: np.ndarray, camera: int) -> Sightings:
+    def _markers(self, grey: np.ndarray) -> tuple[list[int], tuple[np.ndarray, ...]]:
+        """The ids ArUco reads in ``grey`` and their corners ((1, 4, 2) each)."""
         try:
             corners, ids, _ = self._detector.detectMarkers(grey)
         except cv2.error:
             # OpenCV 5.1's contour refinement asserts on a degenerate contour (seen once in
             # a magnified window); the unrefined corners are still a detection
             corners, ids, _ = self._plain.detectMarkers(grey)
-        if ids is None or not len(ids):
-            return Sightings.empty()
-        ids = ids.ravel().astype(int)
-        counts = np.bincount(ids, minlength=1)
-        keep = (ids < self.n_robots) & (counts[ids] == 1)
-        ids = ids[keep]
-        return Sightings(ids, np.array(corners, dtype=float).reshape(-1, 4, 2)[keep],
-                         np.full(len(ids), camera))
+        return ([] if ids is None else ids.ravel().tolist()), corners
 
-    def _zoomed(self, grey: np.ndarray, camera: int, marker_id: int, centre: np.ndarray,
-                half: int) -> Sightings:
-        """Marker ``marker_id`` found in the window of ``half`` px about ``centre`` (u, v),
-        magnified; empty if it is not found there exactly once."""
-        u, v = np.round(centre).astype(int)
+    def _find(self, grey: np.ndarray, camera: int) -> Sightings:
+        ids, corners = self._markers(grey)
+        keep = [j for j, i in enumerate(ids) if i < self.n_robots and ids.count(i) == 1]
+        if not keep:
+            return Sightings.empty()
+        return Sightings(np.array([ids[j] for j in keep]),
+                         np.array([corners[j] for j in keep], dtype=float).reshape(-1, 4, 2),
+                         np.full(len(keep), camera))
+
+    def _zoomed(self, grey: np.ndarray, marker_id: int, u: int, v: int, half: int
+                ) -> np.ndarray | None:
+        """The corners (4, 2) of marker ``marker_id`` found in the window of ``half`` px
+        about pixel (``u``, ``v``), magnified; None if it is not found there exactly once."""
         x0, y0 = max(u - half, 0), max(v - half, 0)
         window = grey[y0:max(v + half + 1, 0), x0:max(u + half + 1, 0)]
         if min(window.shape) < 8:
-            return Sightings.empty()
-        hit = self._find(cv2.resize(window, None, fx=ZOOM, fy=ZOOM,
-                                    interpolation=cv2.INTER_LINEAR), camera)
-        keep = hit.ids == marker_id
-        if keep.sum() != 1:
-            return Sightings.empty()
+            return None
+        ids, corners = self._markers(cv2.resize(window, None, fx=ZOOM, fy=ZOOM,
+                                                interpolation=cv2.INTER_LINEAR))
+        if ids.count(marker_id) != 1:
+            return None
         # pixel centres: a magnified pixel j sits at (j + 1/2) / ZOOM - 1/2 in the window
-        corners = (hit.corners[keep] + 0.5) / ZOOM - 0.5 + np.array([x0, y0])
-        return Sightings(hit.ids[keep], corners, hit.camera[keep])
+        fine = np.array(corners[ids.index(marker_id)], dtype=float).reshape(4, 2)
+        return (fine + 0.5) / ZOOM - 0.5 + np.array([x0, y0])
 
     def detect(self, image: np.ndarray, camera: int = 0) -> Sightings:
         grey = _grey(image)
         found = self._find(grey, camera)
-        for j, (marker_id, corners) in enumerate(zip(found.ids, found.corners, strict=True)):
-            centre = corners.mean(axis=0)
-            reach = np.linalg.norm(corners - centre, axis=1).max()
-            fine = self._zoomed(grey, camera, int(marker_id), centre,
-                                int(np.ceil(WINDOW * reach)) + 2)
-            if len(fine.ids):
-                found.corners[j] = fine.corners[0]
+        if not len(found.ids):
+            return found
+        centres = found.corners.mean(axis=1)
+        offsets = found.corners - centres[:, None]
+        reach = np.sqrt(offsets[..., 0] * offsets[..., 0] + offsets[..., 1] * offsets[..., 1])
+        for j, (marker_id, (u, v), far) in enumerate(zip(found.ids.tolist(), centres.tolist(),
+                                                         reach.max(axis=1).tolist(),
+                                                         strict=True)):
+            fine = self._zoomed(grey, marker_id, round(u), round(v),
+                                math.ceil(WINDOW * far) + 2)
+            if fine is not None:
+                found.corners[j] = fine
         return found
 
-    def detect_near(self, image: np.ndarray, index: int, camera: Camera, robots: np.ndarray,
+    def detect_near(self, image: np.ndarray, index: int, camera: Camera, robots: list[int],
                     prior: np.ndarray, marker: MarkerSpec) -> Sightings:
         """Markers of ``robots`` searched for, magnified, in windows of ``SEARCH_RADIUS``
         about their ``prior`` poses (N, 3): at 15 px a marker seen near 45 deg is missed
         ~1% of the time in the whole frame, and found in the magnified window."""
-        grey, found = _grey(image), []
+        grey, ids, corners = _grey(image), [], []
         for i in robots:
             centre = np.array([[*prior[i, :2], marker.height],
                                [prior[i, 0] + SEARCH_RADIUS, prior[i, 1], marker.height]])
             px, front = camera.project(centre)
             if front.all() and camera.inside(px[0]):
-                half = int(np.ceil(np.linalg.norm(px[1] - px[0])))
-                found.append(self._zoomed(grey, index, int(i), px[0], half))
-        return Sightings.concat(found)
+                u, v = px[0].tolist()
+                fine = self._zoomed(grey, i, round(u), round(v),
+                                    int(np.ceil(np.linalg.norm(px[1] - px[0]))))
+                if fine is not None:
+                    ids.append(i)
+                    corners.append(fine)
+        if not ids:
+            return Sightings.empty()
+        return Sightings(np.array(ids), np.array(corners), np.full(len(ids), index))
 
 
 def _grey(image: np.ndarray) -> np.ndarray:
@@ -189,7 +205,10 @@ def find_markers(detector: MarkerDetector, image: np.ndarray, index: int, camera
     it): the whole frame searched, then each ``wanted`` (N,) robot it missed searched again,
     magnified, about its ``prior`` pose (N, 3)."""
     found = detector.detect(image, index)
-    missed = np.setdiff1d(np.flatnonzero(wanted), found.ids)
+    seen = set(found.ids.tolist())
+    missed = [i for i in np.flatnonzero(wanted).tolist() if i not in seen]
+    if not missed:
+        return found
     return Sightings.concat([found, detector.detect_near(image, index, camera, missed, prior,
                                                          marker)])
 
