@@ -174,7 +174,9 @@ def _grey(image: np.ndarray) -> np.ndarray:
 def polygon_area(px: np.ndarray) -> np.ndarray:
     """Areas (...) of polygons (..., K, 2) by the shoelace formula."""
     x, y = px[..., 0], px[..., 1]
-    return 0.5 * np.abs(np.sum(x * np.roll(y, -1, -1) - np.roll(x, -1, -1) * y, axis=-1))
+    x_next = np.concatenate([x[..., 1:], x[..., :1]], -1)
+    y_next = np.concatenate([y[..., 1:], y[..., :1]], -1)
+    return 0.5 * np.abs(np.sum(x * y_next - x_next * y, axis=-1))
 
 
 def recover(camera: Camera, corners: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
@@ -217,9 +219,13 @@ def locate(seen: Sightings, cameras: tuple[Camera, ...], height: float, n_robots
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Robots seen (N,), their poses (N, 3) fused over the cameras and views (N,) from the
     ``seen`` markers at ``height`` in the images of ``cameras``."""
-    estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
-    for k in np.unique(seen.camera):
-        rows = seen.camera == k
-        estimates[rows], weights[rows] = recover(cameras[k], seen.corners[rows], height)
+    cameras_seen = sorted(set(seen.camera.tolist()))
+    if len(cameras_seen) == 1:
+        estimates, weights = recover(cameras[cameras_seen[0]], seen.corners, height)
+    else:
+        estimates, weights = np.zeros((len(seen.ids), 3)), np.zeros(len(seen.ids))
+        for k in cameras_seen:
+            rows = seen.camera == k
+            estimates[rows], weights[rows] = recover(cameras[k], seen.corners[rows], height)
     fused, views = fuse(n_robots, seen.ids, estimates, weights)
     return views > 0, fused, views

@@ -30,6 +30,8 @@ __all__ = ["Camera", "CameraError", "CameraNetwork", "Coverage", "mounting_angle
 UNDISTORT_ITERATIONS = 40
 UNDISTORT_TOLERANCE = 1e-13
 """The fixed-point iteration stops once no coordinate moves by more (normalized units)."""
+FEW_POINTS = 64
+"""Up to this many points are undistorted in Python floats, more as arrays."""
 
 
 class CameraError(InputError):
@@ -148,6 +150,8 @@ class Camera:
         """Inverse of ``distort`` on normalized coordinates (..., 2)."""
         if not self.distorted:
             return distorted
+        if distorted.size <= 2 * FEW_POINTS:
+            return self._undistort_few(distorted)
         x = distorted
         for _ in range(UNDISTORT_ITERATIONS):
             radial, shift = self._radial_tangential(x)
@@ -155,6 +159,29 @@ class Camera:
             if np.max(np.abs(x - last), initial=0.0) < UNDISTORT_TOLERANCE:
                 break
         return x
+
+    def _undistort_few(self, distorted: np.ndarray) -> np.ndarray:
+        """``undistort`` of a few points (a frame's marker corners) in Python floats: the same
+        operations in the same order as the arrays' (so the same bits,
+        tests/testbed/cameras/test_camera_model.py), at a fifth of numpy's CPU on arrays of
+        a dozen points (docs/cameras.md "Footage")."""
+        k1, k2, k3, p1, p2 = self.k1, self.k2, self.k3, self.p1, self.p2
+        given = distorted.reshape(-1, 2).tolist()
+        points = given
+        for _ in range(UNDISTORT_ITERATIONS):
+            moved, still = [], True
+            for (du, dv), (x, y) in zip(given, points, strict=True):
+                r2 = x * x + y * y
+                radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                u = (du - (2 * p1 * x * y + p2 * (r2 + 2 * x * x))) / radial
+                v = (dv - (p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)) / radial
+                still = still and abs(u - x) < UNDISTORT_TOLERANCE \
+                    and abs(v - y) < UNDISTORT_TOLERANCE
+                moved.append((u, v))
+            points = moved
+            if still:
+                break
+        return np.array(points).reshape(distorted.shape)
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (..., 2) of world points (..., 3) and a mask (...) of points in front."""
@@ -183,9 +210,18 @@ class Camera:
     def to_plane(self, pixels: np.ndarray, z: float) -> np.ndarray:
         """World (x, y) (..., 2) on the plane at height ``z`` seen at ``pixels`` (..., 2)."""
         n = self.normalized(pixels)
-        h = np.concatenate([n, np.ones(n.shape[:-1] + (1,))], -1) @ \
-            np.linalg.inv(self.plane_homography(z)).T
+        h = np.concatenate([n, np.ones(n.shape[:-1] + (1,))], -1) @ self._from_plane(z)
         return h[..., :2] / h[..., 2:3]
+
+    def _from_plane(self, z: float) -> np.ndarray:
+        """(3, 3) the transposed inverse of ``plane_homography(z)``, computed once a height
+        (each frame's markers are mapped through it)."""
+        known = self.__dict__.setdefault("_from_planes", {})
+        if z not in known:
+            inverse = np.linalg.inv(self.plane_homography(z))
+            inverse.setflags(write=False)
+            known[z] = inverse.T
+        return known[z]
 
     def inside(self, pixels: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Mask (...) of pixels (..., 2) at least ``margin`` px inside the image."""

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from testbed.cameras import Camera, CameraError
+from testbed.cameras import model
 from testbed.cameras.model import mounting_angles
 from tests.testbed.cameras.cameras_setup import setup_of
 
@@ -36,6 +37,19 @@ def test_projection_is_opencvs_and_the_plane_inverts_it():
     flat = world.copy()
     flat[:, 2] = 0.04
     np.testing.assert_allclose(cam.to_plane(cam.project(flat)[0], 0.04), flat[:, :2], atol=1e-9)
+
+
+def test_a_few_points_undistort_in_python_floats_to_the_bit_of_the_arrays(monkeypatch):
+    rng = np.random.default_rng(4)
+    cameras = [_camera(), _camera(k1=0.2, k2=-0.05, p1=-0.003, p2=0.002, k3=0.01)]
+    sets = [rng.uniform(-0.7, 0.7, shape) for shape in [(1, 2), (4, 2), (3, 4, 2), (16, 4, 2)]]
+    few = [[cam.undistort(points) for points in sets] for cam in cameras]
+    monkeypatch.setattr(model, "FEW_POINTS", 0)
+    arrays = [[cam.undistort(points) for points in sets] for cam in cameras]
+    for by_floats, by_arrays in zip(few, arrays, strict=True):
+        for a, b in zip(by_floats, by_arrays, strict=True):
+            assert a.shape == b.shape and np.array_equal(a, b)
+    assert not np.array_equal(few[0][1], sets[1])
 
 
 def test_mounting_angles_invert_the_rotation():
