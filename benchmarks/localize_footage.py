@@ -7,8 +7,11 @@ footage's seconds over the command's wall seconds (reading the footage to writin
 and over its CPU seconds (its own and ffmpeg's, what one free core would give), beside the
 goal, with the load average, and the largest difference from the poses the run measured.
 ``--ffv1`` also localizes the footage transcoded to FFV1 (the codec of earlier versions);
-``--repeats N`` localizes it N times (on a shared machine one figure moves with the load).
+``--repeats N`` localizes it N times (on a shared machine one figure moves with the load);
+``--stages`` also localizes it in this process with a timer about each stage and prints the CPU
+a mosaic of each (docs/cameras.md "Footage": where the time goes).
 Run: PYTHONPATH=. python benchmarks/localize_footage.py [--duration S] [--ffv1] [--repeats N]
+[--stages]
 """
 
 from __future__ import annotations
@@ -20,12 +23,15 @@ import shutil
 import subprocess
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import imageio_ffmpeg
 import numpy as np
 
+from testbed.cameras import detect, footage, replay
 from testbed.cameras.calibrate import calibrate_setup
+from testbed.cameras.calibration_file import read_calibration
 from testbed.cameras.layout import camera_setup
 from testbed.cli import main as testbed
 from testbed.run.rundir import execute
@@ -49,11 +55,70 @@ def localize(video: Path, calibration: Path, out: Path, measured: np.ndarray) ->
             f"difference from the run's measured positions {diff:.3g} m")
 
 
+STAGES = {"decoding": (footage, "_sheets"),
+          "whole-frame search, each marker again magnified": (detect.MarkerDetector, "detect"),
+          "search about missed markers": (detect.MarkerDetector, "detect_near"),
+          "recovery and fusion (locate)": (replay, "locate")}
+
+
+@contextmanager
+def _timed(spent: dict[str, float]):
+    """Each of ``STAGES`` wrapped in a timer of this thread's CPU (a generator's: each item)."""
+
+    def timer(name, function):
+        def timed(*args, **kwargs):
+            start = time.thread_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[name] += time.thread_time() - start
+        return timed
+
+    def timed_items(name, generator):
+        def items(*args):
+            it, step = generator(*args), timer(name, next)
+            while True:
+                try:
+                    yield step(it)
+                except StopIteration:
+                    return
+        return items
+
+    saved = {name: getattr(owner, attr) for name, (owner, attr) in STAGES.items()}
+    try:
+        for name, (owner, attr) in STAGES.items():
+            spent[name] = 0.0
+            wrap = timed_items if attr == "_sheets" else timer
+            setattr(owner, attr, wrap(name, saved[name]))
+        yield
+    finally:
+        for name, (owner, attr) in STAGES.items():
+            setattr(owner, attr, saved[name])
+
+
+def stages(video: Path, calibration: Path) -> str:
+    """The CPU a mosaic of each stage of localizing ``video`` in this process."""
+    shot = footage.read_footage(video)
+    have = {c.name: c for c in read_calibration(calibration)}
+    spent: dict[str, float] = {}
+    with _timed(spent):
+        start, own = time.process_time(), time.thread_time()
+        replay.localize_footage(shot, tuple(have[name] for name in shot.names))
+        total, own = time.process_time() - start, time.thread_time() - own
+    spent["the rest of the loop"] = own - sum(spent.values())
+    spent["other threads (FFmpeg's decoding, OpenCV's workers)"] = total - own
+    spent["all"] = total
+    n = len(shot.times)
+    return "; ".join(f"{name} {1e3 * s / n:.2f}" for name, s in spent.items()) + \
+        f" ms of CPU a mosaic (load {os.getloadavg()[0]:.1f})"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--ffv1", action="store_true", help="also localize it as FFV1")
     parser.add_argument("--repeats", type=int, default=1, help="localize it this many times")
+    parser.add_argument("--stages", action="store_true", help="also time each stage")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -70,6 +135,8 @@ def main() -> None:
         for k in range(args.repeats):
             print("localize:", localize(video, tmp / "calibration.json", tmp / f"poses-{k}",
                                         measured))
+        if args.stages:
+            print("stages:", stages(video, tmp / "calibration.json"))
         if args.ffv1:
             (tmp / "ffv1").mkdir()
             shutil.copy(tmp / "run" / "footage.json", tmp / "ffv1" / "footage.json")

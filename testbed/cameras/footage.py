@@ -137,12 +137,14 @@ GREY = "Y800"
 def _sheets(video: Path) -> Iterator[np.ndarray]:
     """The grey mosaics of ``video``: a video stored grey decoded here by OpenCV, its frames as
     they are (no pipe: localizing the 1200 mosaics of benchmarks/localize_footage.py took 6-7 s
-    of CPU against 7.6 s through a pipe from ffmpeg), any other converted to grey by ffmpeg
+    of CPU against 7.6 s through a pipe from ffmpeg) in one thread (less CPU than FFmpeg's frame
+    threads, docs/cameras.md "Footage"), any other converted to grey by ffmpeg
     (``imageio_ffmpeg``)."""
     level = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)  # "BGR conversion off"
     try:
-        capture = cv2.VideoCapture(str(video), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0])
+        capture = cv2.VideoCapture(str(video), cv2.CAP_FFMPEG,
+                                   [cv2.CAP_PROP_CONVERT_RGB, 0, cv2.CAP_PROP_N_THREADS, 1])
     finally:
         cv2.utils.logging.setLogLevel(level)
     code = int(capture.get(cv2.CAP_PROP_CODEC_PIXEL_FORMAT)) if capture.isOpened() else 0

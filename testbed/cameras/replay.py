@@ -1,12 +1,15 @@
 """The marker localizer on recorded footage (docs/cameras.md "Footage"): each frame searched as
 the run's camera localizer searches it (``find_markers``: the whole frame, then a missed marker
 about its last fix), the markers recovered through the calibrated cameras and fused
-(``locate``); a robot no frame shows keeps its last fix."""
+(``locate``); a robot no frame shows keeps its last fix. OpenCV works in one thread meanwhile:
+its workers cost more CPU than they saved on a frame's few small images (docs/cameras.md
+"Footage")."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from tqdm import tqdm
 
@@ -31,6 +34,16 @@ class LocalizedFootage:
 def localize_footage(footage: Footage, cameras: tuple[Camera, ...],
                      progress: bool = False) -> LocalizedFootage:
     """``footage`` localized through ``cameras`` (one per footage camera, in its order)."""
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        return _localized(footage, cameras, progress)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _localized(footage: Footage, cameras: tuple[Camera, ...], progress: bool
+               ) -> LocalizedFootage:
     n, marker = footage.robots, footage.marker
     detector = MarkerDetector(n)
     fix = np.full((n, 3), np.nan) if footage.start is None else footage.start.copy()
