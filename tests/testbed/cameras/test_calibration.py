@@ -142,9 +142,11 @@ def test_localize_on_a_runs_own_footage_reproduces_its_measured_poses(lab, tmp_p
     np.testing.assert_allclose(poses["t"], measured["t"], atol=1e-9)  # capture = control times
     np.testing.assert_array_equal(poses["fresh"], measured["localizer_fresh"])
     np.testing.assert_array_equal(poses["xy"], measured["measured_xy"])
+    threads = cv2.getNumThreads()
     code, err = cli(["localize", run, "--calibration", path, "--out", tmp_path / "dir",
                      "--quiet"], capsys)  # the run directory names its video
     assert code == 0, err
+    assert cv2.getNumThreads() == threads  # one thread while it localized, then as it was
     np.testing.assert_array_equal(np.load(tmp_path / "dir" / "poses.npz")["xy"], poses["xy"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["cpu_seconds"] > 0 and summary["wall_seconds"] > 0
