@@ -6,8 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from testbed.cameras import Camera, CameraError
-from testbed.cameras import model
+from testbed.cameras import Camera, CameraError, model
 from testbed.cameras.model import mounting_angles
 from tests.testbed.cameras.cameras_setup import setup_of
 
