@@ -96,8 +96,8 @@ def _timed(spent: dict[str, float]):
             setattr(owner, attr, saved[name])
 
 
-def stages(video: Path, calibration: Path) -> str:
-    """The CPU a mosaic of each stage of localizing ``video`` in this process."""
+def stages(video: Path, calibration: Path) -> dict[str, float]:
+    """The CPU (ms) a mosaic of each stage of localizing ``video`` in this process."""
     shot = footage.read_footage(video)
     have = {c.name: c for c in read_calibration(calibration)}
     spent: dict[str, float] = {}
@@ -108,9 +108,7 @@ def stages(video: Path, calibration: Path) -> str:
     spent["the rest of the loop"] = own - sum(spent.values())
     spent["other threads (FFmpeg's decoding, OpenCV's workers)"] = total - own
     spent["all"] = total
-    n = len(shot.times)
-    return "; ".join(f"{name} {1e3 * s / n:.2f}" for name, s in spent.items()) + \
-        f" ms of CPU a mosaic (load {os.getloadavg()[0]:.1f})"
+    return {name: 1e3 * seconds / len(shot.times) for name, seconds in spent.items()}
 
 
 def main() -> None:
@@ -136,7 +134,9 @@ def main() -> None:
             print("localize:", localize(video, tmp / "calibration.json", tmp / f"poses-{k}",
                                         measured))
         if args.stages:
-            print("stages:", stages(video, tmp / "calibration.json"))
+            spent = stages(video, tmp / "calibration.json")
+            print("stages:", "; ".join(f"{name} {ms:.2f}" for name, ms in spent.items()),
+                  f"ms of CPU a mosaic (load {os.getloadavg()[0]:.1f})")
         if args.ffv1:
             (tmp / "ffv1").mkdir()
             shutil.copy(tmp / "run" / "footage.json", tmp / "ffv1" / "footage.json")

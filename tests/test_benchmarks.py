@@ -6,6 +6,7 @@ renamed or changed interface."""
 from __future__ import annotations
 
 import importlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -69,3 +70,21 @@ def test_the_page_section_gives_each_benchmark_its_command_and_output():
     assert text.startswith(BEGIN) and text.endswith(END)
     assert "`.venv/bin/python benchmarks/startup.py`: 2 s, load average 0.5" in text
     assert "```\n42 ms\n```" in text
+
+
+def test_the_footage_benchmark_times_every_stage_and_puts_the_code_back(tmp_path):
+    from benchmarks.localize_footage import STAGES, stages
+    from testbed.cameras.calibrate import calibrate_setup
+    from testbed.cameras.layout import camera_setup
+    from testbed.run.rundir import execute
+    from testbed.settings.scenario import load_scenario
+
+    scn = load_scenario("arena-star-planar", ["duration=1.0"])
+    calibration, _ = calibrate_setup(camera_setup(scn.cameras), 10, seed=0)
+    (tmp_path / "calibration.json").write_text(json.dumps(calibration))
+    execute(scn, tmp_path / "run", figures=False, footage=True)
+    before = {name: getattr(owner, attr) for name, (owner, attr) in STAGES.items()}
+    spent = stages(tmp_path / "run" / "footage.mkv", tmp_path / "calibration.json")
+    assert set(before) <= set(spent) and spent["all"] > 0
+    assert all(ms >= 0 for name, ms in spent.items() if name in before)
+    assert {name: getattr(owner, attr) for name, (owner, attr) in STAGES.items()} == before
