@@ -6,6 +6,7 @@ renamed or changed interface."""
 from __future__ import annotations
 
 import importlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -78,3 +79,21 @@ def test_the_envs_benchmark_profiles_a_vector_step():
     shares = profile(TeamVectorEnv(2, "star", ["duration=1"], end_on=()), 3)
     assert 0 < shares["the compiled advance"] < 1 and 0 < shares["scores (rows.score)"] < 1
     assert shares["  of which the truth's distances"] <= shares["scores (rows.score)"]
+
+
+def test_the_footage_benchmark_times_every_stage_and_puts_the_code_back(tmp_path):
+    from benchmarks.localize_footage import STAGES, stages
+    from testbed.cameras.calibrate import calibrate_setup
+    from testbed.cameras.layout import camera_setup
+    from testbed.run.rundir import execute
+    from testbed.settings.scenario import load_scenario
+
+    scn = load_scenario("arena-star-planar", ["duration=1.0"])
+    calibration, _ = calibrate_setup(camera_setup(scn.cameras), 10, seed=0)
+    (tmp_path / "calibration.json").write_text(json.dumps(calibration))
+    execute(scn, tmp_path / "run", figures=False, footage=True)
+    before = {name: getattr(owner, attr) for name, (owner, attr) in STAGES.items()}
+    spent = stages(tmp_path / "run" / "footage.mkv", tmp_path / "calibration.json")
+    assert set(before) <= set(spent) and spent["all"] > 0
+    assert all(ms >= 0 for name, ms in spent.items() if name in before)
+    assert {name: getattr(owner, attr) for name, (owner, attr) in STAGES.items()} == before
