@@ -5,6 +5,7 @@ about its last fix), the markers recovered through the calibrated cameras and fu
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,7 @@ from testbed.cameras.detect import MarkerDetector, Sightings, find_markers, loca
 from testbed.cameras.footage import Footage
 from testbed.cameras.model import Camera
 
-__all__ = ["LocalizedFootage", "localize_footage"]
+__all__ = ["LocalizedFootage", "LocalizedFrame", "localize_footage", "localized_frames"]
 
 
 @dataclass(frozen=True)
@@ -28,25 +29,42 @@ class LocalizedFootage:
     views: np.ndarray
 
 
-def localize_footage(footage: Footage, cameras: tuple[Camera, ...],
-                     progress: bool = False) -> LocalizedFootage:
-    """``footage`` localized through ``cameras`` (one per footage camera, in its order)."""
+@dataclass(frozen=True)
+class LocalizedFrame:
+    """One frame's fixes: ``t`` (s), ``pose`` (N, 3) (NaN before a robot's first fix),
+    ``fresh`` (N,) seen in this frame, ``views`` (N,) cameras fused."""
+
+    t: float
+    pose: np.ndarray
+    fresh: np.ndarray
+    views: np.ndarray
+
+
+def localized_frames(footage: Footage, cameras: tuple[Camera, ...],
+                     progress: bool = False) -> Iterator[LocalizedFrame]:
+    """``footage`` localized through ``cameras`` (one per footage camera, in its order), one
+    frame at a time, as it is read (the pose publisher's pace: docs/hardware.md "The camera
+    network from footage")."""
     n, marker = footage.robots, footage.marker
     detector = MarkerDetector(n)
     fix = np.full((n, 3), np.nan) if footage.start is None else footage.start.copy()
     known = np.isfinite(fix[:, 0])
-    poses, fresh, views = [], [], []
     frames = tqdm(footage.frames(), total=len(footage.times), desc="localize", unit="frame",
                   disable=not progress, leave=False)
-    for _, images in frames:
+    for t, images in frames:
         prior = np.where(known[:, None], fix, 0.0)
         seen = Sightings.concat([find_markers(detector, image, k, cameras[k], known, prior,
                                               marker) for k, image in sorted(images.items())])
         found, fused, count = locate(seen, cameras, marker.height, n)
         fix[found] = fused[found]
         known |= found
-        poses.append(fix.copy())
-        fresh.append(found)
-        views.append(count)
-    return LocalizedFootage(footage.times.copy(), np.array(poses), np.array(fresh),
-                            np.array(views))
+        yield LocalizedFrame(float(t), fix.copy(), found, count)
+
+
+def localize_footage(footage: Footage, cameras: tuple[Camera, ...],
+                     progress: bool = False) -> LocalizedFootage:
+    """``footage`` localized through ``cameras`` (one per footage camera, in its order)."""
+    frames = list(localized_frames(footage, cameras, progress))
+    return LocalizedFootage(footage.times.copy(), np.array([f.pose for f in frames]),
+                            np.array([f.fresh for f in frames]),
+                            np.array([f.views for f in frames]))

@@ -13,9 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from testbed.commands import FORCE_HELP, out_path, print_study
+from testbed.commands.ros2 import DOMAIN_HELP
 from testbed.errors import UsageError, placed
 from testbed.run.recorder import atomic_directory, write_json
 from testbed.settings.scenario import load_scenario
+from testbed.transport.settings import CLOCKS
 
 DEFAULT_VIEWS = 30
 
@@ -60,8 +62,12 @@ def _localize(args) -> int:
     from testbed.cameras.calibration_file import read_calibration
     from testbed.cameras.footage import read_footage
     from testbed.cameras.model import CameraError
-    from testbed.cameras.replay import localize_footage
 
+    if not args.publish and (args.clock or args.domain is not None):
+        raise UsageError("--clock and --domain are options of --publish (the poses on the "
+                         "ROS 2 bus)")
+    if not args.publish and args.out is None:
+        raise UsageError("localize needs --out DIR, or --publish (or both)")
     start, cpu_start = time.perf_counter(), _cpu_seconds()
     footage = read_footage(args.frames)
     try:
@@ -79,33 +85,77 @@ def _localize(args) -> int:
         raise UsageError(f"--calibration {args.calibration}: calibrates cameras {calibrated}, "
                          f"but the footage has {filmed}")
     ordered = tuple(have[name] for name in footage.names)
+    if args.out is None:
+        _publish(args, footage, ordered, [])
+        return 0
     out = Path(args.out)
     with atomic_directory(out, force=args.force) as tmp:
-        result = localize_footage(footage, ordered, progress=not args.quiet)
-        np.savez_compressed(tmp / "poses.npz", t=result.t, xy=result.pose[..., :2],
-                            heading=result.pose[..., 2], fresh=result.fresh, views=result.views)
-        with open(tmp / "poses.csv", "w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(CSV_HEADER)
-            for k, t in enumerate(result.t):
-                for i in range(footage.robots):
-                    if np.isfinite(result.pose[k, i, 0]):
-                        writer.writerow([f"{t:.6f}", i, *(f"{v:.6f}" for v in result.pose[k, i]),
-                                         int(result.fresh[k, i]), int(result.views[k, i])])
-        span = float(result.t[-1] - result.t[0]) + (float(np.median(np.diff(result.t)))
-                                                    if len(result.t) > 1 else 0.0)
-        seconds, cpu_seconds = time.perf_counter() - start, _cpu_seconds() - cpu_start
-        summary = {"footage": str(args.frames), "calibration": str(args.calibration),
-                   "frames": len(result.t), "robots": footage.robots,
-                   "fresh_fraction": float(result.fresh.mean()), "footage_seconds": span,
-                   "wall_seconds": seconds, "realtime_factor": span / seconds,
-                   "cpu_seconds": cpu_seconds, "cpu_realtime_factor": span / cpu_seconds}
-        write_json(tmp / "summary.json", summary)
+        if args.publish:
+            frames: list = []
+            _publish(args, footage, ordered, frames)
+            result = _stacked(footage, frames)
+        else:
+            from testbed.cameras.replay import localize_footage
+
+            result = localize_footage(footage, ordered, progress=not args.quiet)
+        summary = _write_poses(tmp, args, footage, result, time.perf_counter() - start,
+                               _cpu_seconds() - cpu_start)
     print(f"poses {out / 'poses.csv'} and poses.npz: {len(result.t)} frames, "
           f"{footage.robots} robots, {100 * summary['fresh_fraction']:.1f}% seen, "
           f"{summary['realtime_factor']:.1f}x real time ({summary['cpu_realtime_factor']:.1f}x "
           "per CPU second)")
     return 0
+
+
+def _publish(args, footage, cameras, frames: list) -> None:
+    """The footage's fixes on the ROS 2 bus (docs/hardware.md "The camera network from
+    footage"), each frame appended to ``frames`` once published."""
+    from testbed.cameras.replay import localized_frames
+    from testbed.transport.camera_node import publish_frames
+    from testbed.transport.settings import Ros2Settings
+    from testbed.transport.transports import domain_id
+
+    domain, clock = domain_id(args.domain), args.clock or "realtime"
+    stats = publish_frames(localized_frames(footage, cameras, progress=not args.quiet),
+                           footage.robots, domain, clock, Ros2Settings.startup_timeout,
+                           frames.append)
+    late = np.array(stats.lateness)
+    print(f"published {stats.poses} poses of {stats.frames} frames on /robot_<i>/pose "
+          f"(domain {domain}, clock {clock}): {stats.frames / max(stats.wall_seconds, 1e-9):.1f} "
+          f"frames/s, {stats.cpu_seconds:.2f} s CPU"
+          + (f", late p99 {1e3 * np.percentile(late, 99):.2f} ms, max "
+             f"{1e3 * late.max():.2f} ms" if clock == "realtime" and late.size else ""))
+
+
+def _stacked(footage, frames: list):
+    from testbed.cameras.replay import LocalizedFootage
+
+    return LocalizedFootage(footage.times.copy(), np.array([f.pose for f in frames]),
+                            np.array([f.fresh for f in frames]),
+                            np.array([f.views for f in frames]))
+
+
+def _write_poses(tmp: Path, args, footage, result, seconds: float, cpu_seconds: float) -> dict:
+    """poses.npz, poses.csv and summary.json of ``result`` into ``tmp``; the summary."""
+    np.savez_compressed(tmp / "poses.npz", t=result.t, xy=result.pose[..., :2],
+                        heading=result.pose[..., 2], fresh=result.fresh, views=result.views)
+    with open(tmp / "poses.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_HEADER)
+        for k, t in enumerate(result.t):
+            for i in range(footage.robots):
+                if np.isfinite(result.pose[k, i, 0]):
+                    writer.writerow([f"{t:.6f}", i, *(f"{v:.6f}" for v in result.pose[k, i]),
+                                     int(result.fresh[k, i]), int(result.views[k, i])])
+    span = float(result.t[-1] - result.t[0]) + (float(np.median(np.diff(result.t)))
+                                                if len(result.t) > 1 else 0.0)
+    summary = {"footage": str(args.frames), "calibration": str(args.calibration),
+               "frames": len(result.t), "robots": footage.robots,
+               "fresh_fraction": float(result.fresh.mean()), "footage_seconds": span,
+               "wall_seconds": seconds, "realtime_factor": span / seconds,
+               "cpu_seconds": cpu_seconds, "cpu_realtime_factor": span / cpu_seconds}
+    write_json(tmp / "summary.json", summary)
+    return summary
 
 
 def _study(args) -> int:
@@ -144,9 +194,18 @@ def register(sub) -> None:
                    "folder of images with footage.json")
     p.add_argument("--calibration", required=True,
                    help="the cameras' calibration.json (testbed calibrate)")
-    p.add_argument("--out", type=out_path, required=True, help="output directory")
+    p.add_argument("--out", type=out_path,
+                   help="output directory (poses.csv, poses.npz, summary.json); needed unless "
+                        "--publish")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--publish", action="store_true",
+                   help="publish each frame's fixes as /robot_<i>/pose on the ROS 2 bus, the "
+                        "camera network's localizer (docs/hardware.md)")
+    p.add_argument("--clock", choices=CLOCKS,
+                   help="with --publish: realtime, the footage's pace (the default), or "
+                        "lockstep, each frame once every reader has acknowledged the last")
+    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
     p.set_defaults(func=_localize)
 
     p = sub.add_parser("calibration-study",

@@ -1,13 +1,18 @@
-"""``testbed node`` (one robot's onboard node on the bus) and ``testbed score`` (a recorded bag
-scored against its scenario's truth); docs/hardware.md."""
+"""``testbed node`` (one robot's onboard node on the bus), ``testbed base-station`` (the lab's
+base station on the bus) and ``testbed score`` (a recorded bag scored against its scenario's
+truth); docs/hardware.md."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
+
 from testbed.commands import FORCE_HELP, out_path
+from testbed.errors import UsageError
 from testbed.settings.scenario import load_scenario
-from testbed.transport.settings import IDLE_TIMEOUT
+from testbed.transport.settings import IDLE_TIMEOUT, Ros2Settings
 
 DOMAIN_HELP = "the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)"
 
@@ -18,6 +23,40 @@ def _node(args) -> int:
 
     scn = load_scenario(args.scenario, args.set or [], args.seed)
     return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout)
+
+
+def _epoch(text: str) -> float | None:
+    """``--epoch``: seconds on the localizer's clock, or ``first`` (None: the first pose's)."""
+    if text == "first":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise UsageError(f"--epoch {text!r}: a time in seconds, or 'first'")
+    return value
+
+
+def _base_station(args) -> int:
+    from testbed.transport.base_station import BaseStation  # cyclonedds only for this command
+    from testbed.transport.transports import domain_id
+
+    epoch = _epoch(args.epoch)
+    scn = load_scenario(args.scenario, args.set or [], args.seed)
+    domain = domain_id(args.domain)
+    stats = BaseStation(scn, domain, args.lost_after, epoch).run()
+    latency, jitter = np.array(stats.latency), np.array(stats.jitter)
+
+    def ms(values: np.ndarray, q: float) -> str:
+        return f"{1e3 * np.percentile(values, q):.2f}" if values.size else "-"
+
+    print(f"base station {scn.name} (domain {domain}): {stats.periods} periods, "
+          f"{stats.poses} poses; pose -> team input p50 {ms(latency, 50)} ms, p99 "
+          f"{ms(latency, 99)} ms, max {ms(latency, 100)} ms; jitter p99 {ms(jitter, 99)} ms; "
+          f"CPU {1e3 * stats.cpu_seconds / max(stats.periods, 1):.2f} ms a period; robots lost "
+          f"{stats.lost or 'none'}")
+    return 0
 
 
 def _score(args) -> int:
@@ -49,6 +88,22 @@ def register(sub) -> None:
                    help="stop when the world has been silent this long after its first period "
                         f"(default {IDLE_TIMEOUT:g})")
     p.set_defaults(func=_node)
+
+    p = sub.add_parser("base-station", help="the lab's base station on the ROS 2 bus: poses in, "
+                       "the virtual current and each team's input out")
+    p.add_argument("scenario", help="the scenario the robots run (shipped name or TOML file)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="the nodes' --set overrides, the same")
+    p.add_argument("--seed", type=int, help="the nodes' --seed, the same")
+    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+    p.add_argument("--lost-after", type=float, default=Ros2Settings.node_timeout,
+                   metavar="SECONDS", help="a robot without a pose this long is lost (default "
+                                           f"{Ros2Settings.node_timeout:g})")
+    p.add_argument("--epoch", default="0", metavar="SECONDS|first",
+                   help="the localizer's time stamp of the run's t = 0: 0 (the default: the "
+                        "stamps are the run's time, as footage's are) or 'first' (the first "
+                        "pose's)")
+    p.set_defaults(func=_base_station)
 
     p = sub.add_parser("score", help="score a recorded ROS 2 bag (run.mcap) against a "
                                      "scenario's truth")

@@ -34,7 +34,8 @@ from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 from testbed.sim.base import Simulator
 
-__all__ = ["World", "build_world", "initial_poses", "onboard_team", "scenario_truth"]
+__all__ = ["World", "build_world", "initial_poses", "onboard_team", "random_streams",
+           "scenario_truth", "team_count"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -150,14 +151,24 @@ def scenario_truth(scn: Scenario, flow: Flow) -> Truth:
                                                scn.strategy.team.d_min, inputs))
 
 
+def team_count(scn: Scenario) -> int:
+    """How many teams the scenario's start makes, each of ``strategy.robots`` robots."""
+    return STARTS.get(scn.start.kind).teams(scn.start, scn.strategy.team.robots)
+
+
+def random_streams(seed: int) -> dict[str, np.random.Generator]:
+    """One random stream per consumer of ``STREAMS``, split from ``seed`` (module docstring)."""
+    return dict(zip(STREAMS, (np.random.default_rng(s) for s in
+                              np.random.SeedSequence(seed).spawn(len(STREAMS))), strict=True))
+
+
 def _teams(scn: Scenario, rng: np.random.Generator
            ) -> tuple[list[TeamStrategy], list[RadioChannel | None]]:
     """Each team's onboard software, built once, and its radio channel. Behind an imperfect
     radio every robot runs its own copy on what it heard (``DecentralizedTeam``)."""
-    n_teams = STARTS.get(scn.start.kind).teams(scn.start, scn.strategy.team.robots)
-    teams = [onboard_team(scn) for _ in range(n_teams)]
+    teams = [onboard_team(scn) for _ in range(team_count(scn))]
     if scn.radio.perfect:
-        return _disabled(scn, teams), [None] * n_teams
+        return _disabled(scn, teams), [None] * len(teams)
     if getattr(scn.start, "disable", None):
         raise StartError("disabling a robot needs the perfect radio (the default [radio])",
                          key="start.disable")
@@ -225,9 +236,7 @@ def build_world(scn: Scenario) -> World:
 def _assembled(scn: Scenario) -> World:
     flow = build_flow(scn)
     _check_time_span(scn, flow)
-    streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in
-                                 np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
-                       strict=True))
+    streams = random_streams(scn.seed)
     strategies, radios = _teams(scn, streams["radio"])
     truth = scenario_truth(scn, flow)
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])

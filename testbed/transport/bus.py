@@ -47,18 +47,17 @@ from testbed.run.world import World
 from testbed.sim.base import Fault
 from testbed.transport.dds import HISTORY, participant, reader, writer
 from testbed.transport.messages import (
-    FRAME,
     Clock,
-    Header,
     PoseStamped,
     RobotCommand,
     TeamInput,
     Time,
-    Vector3,
     Vector3Stamped,
-    pose_of,
+    flow_message,
+    pose_message,
     robot_topic,
     ros_time,
+    team_input,
     team_topic,
     topic,
 )
@@ -297,9 +296,7 @@ class Bus:
                            for i in range(part.start, part.stop)]
             lost = self._lost(team, t)
             for (xy, uv, st), (writer_, name) in zip(views, writers, strict=True):
-                msg = TeamInput(Header(stamp, FRAME), k, t, list(range(len(st))), st.tolist(),
-                                xy[:, 0].tolist(), xy[:, 1].tolist(), uv[:, 0].tolist(),
-                                uv[:, 1].tolist(), lost)
+                msg = team_input(k, t, xy, uv, st, lost)
                 writer_.write(msg)
                 self._logged(t, name, "lcs_testbed_msgs/msg/TeamInput", msg)
         return published
@@ -316,14 +313,12 @@ class Bus:
         for node in self.nodes:
             i = node.robot
             if recording or node.pose.get_matched_subscriptions():
-                pose = PoseStamped(Header(ros_time(float(reading.stamp[i])), FRAME),
-                                   pose_of(reading.pose[i]))
+                pose = pose_message(float(reading.stamp[i]), reading.pose[i])
                 node.pose.write(pose)
                 self._logged(sensing.t, f"/robot_{i}/pose", "geometry_msgs/msg/PoseStamped",
                              pose)
             if recording or node.flow.get_matched_subscriptions():
-                flow = Vector3Stamped(Header(stamp, FRAME), Vector3(float(sensing.flow[i, 0]),
-                                                                    float(sensing.flow[i, 1])))
+                flow = flow_message(stamp, sensing.flow[i])
                 node.flow.write(flow)
                 self._logged(sensing.t, f"/robot_{i}/flow", "geometry_msgs/msg/Vector3Stamped",
                              flow)

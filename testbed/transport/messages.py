@@ -16,14 +16,16 @@ rounded to nanoseconds for ROS tools.
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
 
 from testbed.transport.cdr import fast_cdr
 
 __all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
-           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "input_topic", "pose_of",
-           "robot_topic", "ros_time", "team_topic", "topic"]
+           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "flow_message", "input_topic",
+           "pose_message", "pose_of", "robot_topic", "ros_time", "team_input", "team_topic",
+           "topic", "yaw_of"]
 
 FRAME = "arena"
 """The ``frame_id`` of every pose: the scenario's world frame (x right, y up, docs/design.md)."""
@@ -164,6 +166,35 @@ def pose_of(pose) -> Pose:
     yaw = float(pose[2])
     return Pose(Point(float(pose[0]), float(pose[1]), 0.0),
                 Quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
+
+
+def yaw_of(pose: Pose) -> float:
+    """The heading theta of a ``Pose`` in the plane (its rotation about +z), as ``pose_of``
+    wrote it."""
+    q = pose.orientation
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+def pose_message(stamp: float, pose) -> PoseStamped:
+    """The ``PoseStamped`` of an (x, y, theta) fix taken at ``stamp`` seconds, frame ``arena``
+    (docs/hardware.md "Topics and types")."""
+    return PoseStamped(Header(ros_time(stamp), FRAME), pose_of(pose))
+
+
+def flow_message(stamp: Time, uv) -> Vector3Stamped:
+    """The ``Vector3Stamped`` of a flow sample (u, v)."""
+    return Vector3Stamped(Header(stamp, FRAME), Vector3(float(uv[0]), float(uv[1])))
+
+
+def team_input(period: int, t: float, xy, uv, stamp, lost: list[int]) -> TeamInput:
+    """The ``TeamInput`` of period ``period`` (time ``t``): the team's samples, one row per
+    robot in team order, positions ``xy`` (n, 2), flow ``uv`` (n, 2) and the time each was
+    taken (n,), and the team's robots lost so far, in that order; what the world and the base
+    station publish alike (docs/hardware.md "Topics and types")."""
+    xy, uv, stamp = np.asarray(xy), np.asarray(uv), np.asarray(stamp)
+    return TeamInput(Header(ros_time(t), FRAME), period, t, list(range(len(stamp))),
+                     stamp.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist(), uv[:, 0].tolist(),
+                     uv[:, 1].tolist(), list(lost))
 
 
 def input_topic(perfect_radio: bool, robot: int, team: int) -> str:

@@ -21,9 +21,8 @@ from cyclonedds.util import duration
 from robots.team import TeamCommand, TeamObservation
 from robots.team.onboard import OnboardRobot
 from testbed.errors import UsageError
-from testbed.run.world import onboard_team
+from testbed.run.world import onboard_team, team_count
 from testbed.settings.scenario import Scenario
-from testbed.settings.starts import STARTS
 from testbed.transport.dds import HISTORY, participant, reader, writer
 from testbed.transport.messages import (
     FRAME,
@@ -44,7 +43,7 @@ def onboard_robot(scn: Scenario, robot: int) -> OnboardRobot:
     """Robot ``robot`` (over all teams) of ``scn`` with a fresh copy of its team's strategy;
     UsageError for a robot the scenario does not have."""
     n = scn.strategy.team.robots
-    total = n * STARTS.get(scn.start.kind).teams(scn.start, n)
+    total = n * team_count(scn)
     if not 0 <= robot < total:
         raise UsageError(f"robot {robot} is not one of the scenario's {total} robots "
                          f"(0 ... {total - 1})", key="ROBOT_ID")
