@@ -1,6 +1,6 @@
 """``testbed node`` (one robot's onboard node on the bus), ``testbed base-station`` (the lab's
-base station on the bus) and ``testbed score`` (a recorded bag scored against its scenario's
-truth); docs/hardware.md."""
+base station on the bus), ``testbed driver`` (a robot's wheels on the bus) and ``testbed score``
+(a recorded bag scored against its scenario's truth); docs/hardware.md."""
 
 from __future__ import annotations
 
@@ -59,6 +59,17 @@ def _base_station(args) -> int:
     return 0
 
 
+def _driver(args) -> int:
+    from testbed.sim.settings import ArenaSettings
+    from testbed.transport.driver import drive_robot  # cyclonedds only for this command
+    from testbed.transport.transports import domain_id
+
+    scn = load_scenario(args.scenario, args.set or [], args.seed)
+    rate = args.rate if args.rate is not None else getattr(
+        scn.backend_settings, "drive_rate", ArenaSettings.drive_rate)
+    return drive_robot(scn, args.robot, domain_id(args.domain), rate, args.idle_timeout)
+
+
 def _score(args) -> int:
     from testbed.transport.bag import score_bag
 
@@ -104,6 +115,23 @@ def register(sub) -> None:
                         "stamps are the run's time, as footage's are) or 'first' (the first "
                         "pose's)")
     p.set_defaults(func=_base_station)
+
+    p = sub.add_parser("driver", help="one robot's driver on the ROS 2 bus: its command and "
+                       "virtual current in, wheel speeds out")
+    p.add_argument("robot", type=int, metavar="ROBOT_ID",
+                   help="the robot, counted over all teams from 0")
+    p.add_argument("scenario", help="the scenario the robots run (shipped name or TOML file)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="the nodes' --set overrides, the same")
+    p.add_argument("--seed", type=int, help="the nodes' --seed, the same")
+    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+    p.add_argument("--rate", type=float, metavar="HZ",
+                   help="wheel speeds a second (default: the scenario's arena drive_rate, else "
+                        "60)")
+    p.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT, metavar="SECONDS",
+                   help="stop the wheels and exit when no command has come this long after "
+                        f"the first (default {IDLE_TIMEOUT:g})")
+    p.set_defaults(func=_driver)
 
     p = sub.add_parser("score", help="score a recorded ROS 2 bag (run.mcap) against a "
                                      "scenario's truth")

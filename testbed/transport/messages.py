@@ -22,10 +22,10 @@ from cyclonedds.idl.types import float64, int8, int32, sequence, uint16, uint32
 
 from testbed.transport.cdr import fast_cdr
 
-__all__ = ["Clock", "Header", "Point", "Pose", "PoseStamped", "Quaternion", "RobotCommand",
-           "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "flow_message", "input_topic",
-           "pose_message", "pose_of", "robot_topic", "ros_time", "team_input", "team_topic",
-           "topic", "yaw_of"]
+__all__ = ["Clock", "Header", "JointState", "Point", "Pose", "PoseStamped", "Quaternion",
+           "RobotCommand", "TeamInput", "Time", "Vector3", "Vector3Stamped", "FRAME", "WHEELS",
+           "flow_message", "input_topic", "pose_message", "pose_of", "robot_topic", "ros_time",
+           "team_input", "team_topic", "topic", "wheel_message", "yaw_of"]
 
 FRAME = "arena"
 """The ``frame_id`` of every pose: the scenario's world frame (x right, y up, docs/design.md)."""
@@ -148,6 +148,30 @@ class RobotCommand(IdlStruct, typename="lcs_testbed_msgs::msg::dds_::RobotComman
     team_mode: sequence[int8] = field(default_factory=list)
     team_saturated: sequence[bool] = field(default_factory=list)
     estimate: Point = field(default_factory=Point)
+
+
+@dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    """ROS's joint state; the driver's wheel speeds: ``name`` the wheels (``WHEELS``),
+    ``velocity`` their speeds in rad/s, positive forward (docs/hardware.md "The robot's
+    driver"); no positions or efforts. Its sequence of strings goes through cyclonedds's own
+    encoding (``fast_cdr`` has none), at the drive's rate on one robot."""
+
+    header: Header = field(default_factory=Header)
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
+
+
+WHEELS = ["left_wheel", "right_wheel"]
+"""The joints of a robot's wheel speeds (``JointState.name``)."""
+
+
+def wheel_message(t: float, wheels) -> JointState:
+    """The ``JointState`` of one robot's wheel speeds (omega_L, omega_R) rad/s at ``t``."""
+    return JointState(Header(ros_time(t), FRAME), list(WHEELS), [],
+                      [float(wheels[0]), float(wheels[1])], [])
 
 
 def robot_topic(robot: int, leaf: str) -> str:

@@ -298,3 +298,51 @@ def test_bad_lab_node_inputs_are_one_line_and_exit_2(footage, tmp_path, capsys):
     assert code == 2
     one_line(err, "--epoch", "first")
     assert not (tmp_path / "x").exists()
+
+
+def test_the_driver_turns_command_and_current_into_the_onboard_drives_wheel_speeds(processes):
+    """The test is the base station and robot 1's node: given a fix, a current and a command,
+    the driver's first wheel speeds are the onboard drive's (``DiffDrive``) for w = V h + u at
+    that fix, bit for bit; it drives at its rate while the command holds; once commands stop
+    for ``--idle-timeout`` it stops the wheels and exits 0."""
+    from robots.drive.diff_drive import DiffDrive, ground_velocity
+    from robots.drive.msrv1 import MSRV1
+    from testbed.transport.messages import (
+        WHEELS,
+        JointState,
+        RobotCommand,
+        flow_message,
+        ros_time,
+    )
+
+    domain, rate = _domain(3), 50.0
+    dp = participant(domain)
+    pose_out = writer(dp, robot_topic(1, "pose"), PoseStamped)
+    flow_out = writer(dp, robot_topic(1, "flow"), Vector3Stamped)
+    command_out = writer(dp, robot_topic(1, "command"), RobotCommand)
+    wheels_in = reader(dp, robot_topic(1, "wheel_speeds"), JointState)
+    driver = processes.start("driver", "driver", 1, "arena-star", "--domain", domain, "--rate",
+                             rate, "--idle-timeout", 0.5)
+    _until(lambda: all(w.get_matched_subscriptions() for w in (pose_out, flow_out, command_out))
+           and wheels_in.get_matched_publications(), 120, "the driver came up")
+    fix, uv = [4.0, 2.5, 0.3], (0.02, -0.01)
+    pose_out.write(pose_message(1.2, fix))
+    flow_out.write(flow_message(ros_time(1.2), uv))
+    time.sleep(0.3)
+    assert not _taken(wheels_in)  # no command yet: no wheel speeds
+    command_out.write(RobotCommand(pose_message(1.25, fix).header, 12, 1, 0.2, 1.0))
+    time.sleep(0.5)
+    command_out.write(RobotCommand(pose_message(1.35, fix).header, 13, 1, 0.2, 1.0))
+    assert driver.wait(30) == 0, processes.log("driver")
+    got = _taken(wheels_in)
+    assert len(got) >= 10 and {tuple(m.name) for m in got} == {tuple(WHEELS)}
+    drive = DiffDrive(MSRV1())
+    drive.reset(np.array([fix]))
+    drive.set_ground_velocity(1.25, ground_velocity(np.array([0.2]), np.array([1.0]),
+                                                    np.array([uv])))
+    first = drive.update(1.0 / rate)[0]
+    assert got[0].velocity == [first[0], first[1]] and got[0].header.stamp == ros_time(1.25)
+    assert all(m.velocity != [0.0, 0.0] for m in got[:-1]) and got[-1].velocity == [0.0, 0.0]
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got]
+    assert stamps[1] > stamps[0] == 1.25  # the drive's time goes on between commands
+    assert "wheels stopped" in processes.log("driver")
