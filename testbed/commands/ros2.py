@@ -47,13 +47,15 @@ def _base_station(args) -> int:
     domain = domain_id(args.domain)
     stats = BaseStation(scn, domain, args.lost_after, epoch).run()
     latency, jitter = np.array(stats.latency), np.array(stats.jitter)
+    flow = np.array(stats.flow_latency)
 
     def ms(values: np.ndarray, q: float) -> str:
         return f"{1e3 * np.percentile(values, q):.2f}" if values.size else "-"
 
     print(f"base station {scn.name} (domain {domain}): {stats.periods} periods, "
-          f"{stats.poses} poses; pose -> team input p50 {ms(latency, 50)} ms, p99 "
-          f"{ms(latency, 99)} ms, max {ms(latency, 100)} ms; jitter p99 {ms(jitter, 99)} ms; "
+          f"{stats.poses} poses; pose -> flow p50 {ms(flow, 50)} ms, p99 {ms(flow, 99)} ms; "
+          f"pose -> team input p50 {ms(latency, 50)} ms, p99 {ms(latency, 99)} ms, max "
+          f"{ms(latency, 100)} ms; jitter p99 {ms(jitter, 99)} ms; "
           f"CPU {1e3 * stats.cpu_seconds / max(stats.periods, 1):.2f} ms a period; robots lost "
           f"{stats.lost or 'none'}")
     return 0

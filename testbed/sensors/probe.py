@@ -48,6 +48,13 @@ class FlowProbe:
         # a handful of robots per call: the compiled kernel beats numpy's per-call overhead
         self._compiled = self.flow.compiled()
 
+    def prepare(self) -> None:
+        """Compile (or load) the flow's kernel now, not at the first measurement: a node on the
+        wall clock (the base station, docs/hardware.md "The base station") must not stall a
+        second on its first pose. Draws no noise."""
+        if self._compiled is not None:
+            kernel_sampler(self._compiled.kernel)(self._compiled.params, 0.0, np.zeros((1, 2)))
+
     def measure(self, t: float, xy: np.ndarray) -> np.ndarray:
         """(N, 2) measured velocities at the true positions ``xy`` (N, 2)."""
         if self._compiled is not None:

@@ -54,13 +54,15 @@ ACK_TIMEOUT = 2.0
 class StationStats:
     """What a run of the station did: ``periods`` published, ``poses`` received, ``latency``
     (s) from each pose written (the publisher's wall clock, DDS's source time stamp) to the
-    first team input that carries it written, ``jitter`` (s) of each period against its wall
-    clock schedule, ``cpu_seconds`` of the process from period 0 on, and the robots ``lost``
-    (over all teams, in the order they were lost)."""
+    first team input that carries it written, ``flow_latency`` (s) from each pose written to
+    its flow sample written (the bus and the station's own work), ``jitter`` (s) of each
+    period against its wall clock schedule, ``cpu_seconds`` of the process from period 0 on,
+    and the robots ``lost`` (over all teams, in the order they were lost)."""
 
     periods: int = 0
     poses: int = 0
     latency: list[float] = field(default_factory=list)
+    flow_latency: list[float] = field(default_factory=list)
     jitter: list[float] = field(default_factory=list)
     cpu_seconds: float = 0.0
     lost: list[int] = field(default_factory=list)
@@ -82,6 +84,7 @@ class BaseStation:
         n = self.size * team_count(scn)
         self.probe = FlowProbe(build_flow(scn), scn.noise.measurement, scn.control_period,
                                random_streams(scn.seed)["measurement"])
+        self.probe.prepare()
         self._dp = participant(domain)
         self._poses = [reader(self._dp, robot_topic(i, "pose"), PoseStamped) for i in range(n)]
         self._flows = [writer(self._dp, robot_topic(i, "flow"), Vector3Stamped)
@@ -115,9 +118,11 @@ class BaseStation:
                 xy = np.array([[msg.pose.position.x, msg.pose.position.y]])
                 uv = self.probe.measure(t, xy)[0]
                 self._flows[i].write(flow_message(msg.header.stamp, uv))
+                written = 1e-9 * msg.sample_info.source_timestamp
+                self.stats.flow_latency.append(time.time() - written)
                 self.xy[i], self.uv[i], self.stamp[i] = xy[0], uv, t
                 self._heard[i] = time.monotonic()
-                self._written[i] = 1e-9 * msg.sample_info.source_timestamp
+                self._written[i] = written
                 self.stats.poses += 1
 
     def run(self) -> StationStats:

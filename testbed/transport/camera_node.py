@@ -53,7 +53,7 @@ def publish_frames(frames: Iterator[LocalizedFrame], robots: int, domain: int, c
     """Publish each of ``frames`` (``robots`` robots) on domain ``domain`` at ``clock``'s pace
     (module docstring), handing each to ``seen`` once published; UsageError when some robot's
     pose topic has no reader within ``startup_timeout`` wall seconds."""
-    dp = participant(domain)
+    dp = participant(domain, fast_acks=clock == "lockstep")
     writers = [writer(dp, robot_topic(i, "pose"), PoseStamped) for i in range(robots)]
     _wait_for_readers(writers, startup_timeout, domain)
     stats = PublishStats()

@@ -18,7 +18,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-__all__ = ["LOOPBACK", "HISTORY", "participant", "reader", "writer"]
+__all__ = ["FAST_ACKS", "LOOPBACK", "HISTORY", "participant", "reader", "writer"]
 
 LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/>'
             '</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery>'
@@ -27,6 +27,14 @@ LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface
             '</Domain></CycloneDDS>')
 """The configuration the testbed uses when ``CYCLONEDDS_URI`` is unset (module docstring)."""
 
+FAST_ACKS = ('<CycloneDDS><Domain Id="any"><Internal><HeartbeatInterval min="1ms" '
+             'minsched="1ms" max="100ms">2ms</HeartbeatInterval></Internal></Domain>'
+             '</CycloneDDS>')
+"""Added to the configuration of a process whose writers wait for their readers'
+acknowledgements (``localize --publish --clock lockstep``): heartbeats every 2 ms while data is
+unacknowledged, where Cyclone's default 100 ms made one wait take 200 ms on loopback (3 ms
+with this; docs/hardware.md "The camera network from footage")."""
+
 HISTORY = 64
 """Samples kept per topic and reader: more than one control period's worth of any topic."""
 
@@ -34,9 +42,13 @@ _QOS = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.V
            Policy.History.KeepLast(HISTORY))
 
 
-def participant(domain: int) -> DomainParticipant:
-    """A participant in DDS domain ``domain`` (ROS_DOMAIN_ID), on loopback unless configured."""
+def participant(domain: int, fast_acks: bool = False) -> DomainParticipant:
+    """A participant in DDS domain ``domain`` (ROS_DOMAIN_ID), on loopback unless configured;
+    ``fast_acks`` adds ``FAST_ACKS`` to the configuration, whichever it is (the process's first
+    participant sets it for the process)."""
     os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK)
+    if fast_acks and FAST_ACKS not in os.environ["CYCLONEDDS_URI"]:
+        os.environ["CYCLONEDDS_URI"] += "," + FAST_ACKS
     return DomainParticipant(domain)
 
 
