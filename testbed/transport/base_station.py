@@ -53,11 +53,11 @@ ACK_TIMEOUT = 2.0
 @dataclass
 class StationStats:
     """What a run of the station did: ``periods`` published, ``poses`` received, ``latency``
-    (s) from each pose written (the publisher's wall clock, DDS's source time stamp) to the
-    first team input that carries it written, ``flow_latency`` (s) from each pose written to
-    its flow sample written (the bus and the station's own work), ``jitter`` (s) of each
-    period against its wall clock schedule, ``cpu_seconds`` of the process from period 0 on,
-    and the robots ``lost`` (over all teams, in the order they were lost)."""
+    (s) from each pose written (the publisher's wall clock, DDS's source time stamp) after
+    period 0 to the first team input that carries it written, ``flow_latency`` (s) from each
+    pose written to its flow sample written (the bus and the station's own work), ``jitter``
+    (s) of each period against its wall clock schedule, ``cpu_seconds`` of the process from
+    period 0 on, and the robots ``lost`` (over all teams, in the order they were lost)."""
 
     periods: int = 0
     poses: int = 0
@@ -144,6 +144,7 @@ class BaseStation:
             self._waitset.wait(duration(seconds=POLL))
             self._take()
         schedule, t0 = time.monotonic(), float(np.max(self.stamp))
+        self._written.clear()  # the latency of a pose that waited for the nodes is not the bus's
         cpu = time.process_time()
         k = 0
         while t0 + k * period < self.scn.duration - period / 2:
