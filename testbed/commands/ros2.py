@@ -130,9 +130,11 @@ def register(sub) -> None:
     p.add_argument("--rate", type=float, metavar="HZ",
                    help="wheel speeds a second (default: the scenario's arena drive_rate, else "
                         "60)")
-    p.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT, metavar="SECONDS",
+    p.add_argument("--idle-timeout", type=float, default=Ros2Settings.node_timeout,
+                   metavar="SECONDS",
                    help="stop the wheels and exit when no command has come this long after "
-                        f"the first (default {IDLE_TIMEOUT:g})")
+                        f"the first (default {Ros2Settings.node_timeout:g}, the world's "
+                        "node_timeout)")
     p.set_defaults(func=_driver)
 
     p = sub.add_parser("score", help="score a recorded ROS 2 bag (run.mcap) against a "

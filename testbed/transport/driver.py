@@ -40,6 +40,8 @@ from testbed.transport.node import onboard_robot
 
 __all__ = ["drive_robot"]
 
+WAIT = 1.0
+"""Wall seconds of a wait for the first command, fix and current (any of them ends it)."""
 ACK_TIMEOUT = 2.0
 """Wall seconds the last wheel speeds have to reach their readers before the driver exits."""
 
@@ -73,9 +75,10 @@ def drive_robot(scn: Scenario, robot: int, domain: int, rate: float, idle_timeou
     """The wall time (monotonic) the newest command arrived."""
     dt = 1.0 / rate
     due = time.monotonic()
+    ticks, cpu = 0, 0.0
     while True:
         if command is None or fix is None or current is None:
-            waitset.wait(duration(seconds=dt))
+            waitset.wait(duration(seconds=WAIT))
         else:
             due += dt
             time.sleep(max(due - time.monotonic(), 0.0))
@@ -93,14 +96,18 @@ def drive_robot(scn: Scenario, robot: int, domain: int, rate: float, idle_timeou
             fix = pose
         if command is None or fix is None or current is None:
             due = now
+            cpu = time.process_time()
             continue
         t = _seconds(command.header.stamp) + (now - heard)
         if now - heard > idle_timeout:
             wheels.write(wheel_message(t, (0.0, 0.0)))
             wheels.wait_for_acks(duration(seconds=ACK_TIMEOUT))
             print(f"testbed driver: robot {robot}: no command for {idle_timeout:g} s; wheels "
-                  "stopped", file=sys.stderr, flush=True)
+                  f"stopped ({ticks} wheel speeds at {rate:g} Hz, "
+                  f"{1e3 * (time.process_time() - cpu) / max(ticks, 1):.2f} ms CPU each)",
+                  file=sys.stderr, flush=True)
             return 0
         drive.set_ground_velocity(t, ground_velocity(np.array([command.speed]),
                                                      np.array([command.heading]), current))
         wheels.write(wheel_message(t, drive.update(dt)[0]))
+        ticks += 1

@@ -297,6 +297,12 @@ def test_bad_lab_node_inputs_are_one_line_and_exit_2(footage, tmp_path, capsys):
     code, err = cli(["base-station", "star", "--epoch", "yesterday"], capsys)
     assert code == 2
     one_line(err, "--epoch", "first")
+    code, err = cli(["driver", "7", "star"], capsys)
+    assert code == 2
+    one_line(err, "robot 7", "0 ... 2")
+    code, err = cli(["driver", "0", "star", "--rate", "0"], capsys)
+    assert code == 2
+    one_line(err, "--rate", "> 0 Hz")
     assert not (tmp_path / "x").exists()
 
 
@@ -331,10 +337,15 @@ def test_the_driver_turns_command_and_current_into_the_onboard_drives_wheel_spee
     time.sleep(0.3)
     assert not _taken(wheels_in)  # no command yet: no wheel speeds
     command_out.write(RobotCommand(pose_message(1.25, fix).header, 12, 1, 0.2, 1.0))
-    time.sleep(0.5)
-    command_out.write(RobotCommand(pose_message(1.35, fix).header, 13, 1, 0.2, 1.0))
+    got, start, again = [], time.monotonic(), True
+    while driver.poll() is None and time.monotonic() - start < 30:  # more than 64 messages
+        time.sleep(0.1)
+        got += _taken(wheels_in)
+        if again and time.monotonic() - start > 0.5:
+            command_out.write(RobotCommand(pose_message(1.35, fix).header, 13, 1, 0.2, 1.0))
+            again = False
     assert driver.wait(30) == 0, processes.log("driver")
-    got = _taken(wheels_in)
+    got += _taken(wheels_in)
     assert len(got) >= 10 and {tuple(m.name) for m in got} == {tuple(WHEELS)}
     drive = DiffDrive(MSRV1())
     drive.reset(np.array([fix]))
@@ -345,4 +356,4 @@ def test_the_driver_turns_command_and_current_into_the_onboard_drives_wheel_spee
     assert all(m.velocity != [0.0, 0.0] for m in got[:-1]) and got[-1].velocity == [0.0, 0.0]
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got]
     assert stamps[1] > stamps[0] == 1.25  # the drive's time goes on between commands
-    assert "wheels stopped" in processes.log("driver")
+    assert "wheels stopped" in processes.log("driver") and "ms CPU each" in processes.log("driver")
