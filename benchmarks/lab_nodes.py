@@ -5,8 +5,9 @@ Records ``--duration`` seconds (10 by default) of ``arena-star-planar`` with ``-
 calibrates its cameras (12 rendered views each), then, in one DDS domain, starts three
 ``testbed node``s, the driver of robot 0 and the base station, each its own process, and replays
 the footage through ``testbed localize --publish`` in real time; prints what the publisher and
-the base station print when they end, the driver's CPU seconds, and the load average before and
-after. ``--lockstep`` also replays it once with ``--clock lockstep`` to the base station alone.
+the base station print when they end, the driver's CPU seconds (its whole life) and what it
+prints when it ends (its CPU time a wheel command), and the load average before and after.
+``--lockstep`` also replays it once with ``--clock lockstep`` to the base station alone.
 Run: PYTHONPATH=. python benchmarks/lab_nodes.py [--duration S] [--lockstep]
 """
 
@@ -81,7 +82,7 @@ def replay(tmp: Path, footage: Path, calibration: Path, duration: float) -> list
         lines = [(tmp / "camera.log").read_text().strip(), (tmp / "station.log").read_text()
                  .strip(), f"driver of robot 0: {driver_cpu}"]
         driver.wait(60)
-        return lines
+        return [*lines, (tmp / "driver.log").read_text().strip()]
     finally:
         _stop(started)
 
