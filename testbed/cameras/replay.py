@@ -5,7 +5,7 @@ about its last fix), the markers recovered through the calibrated cameras and fu
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +27,13 @@ class LocalizedFootage:
     pose: np.ndarray
     fresh: np.ndarray
     views: np.ndarray
+
+    @classmethod
+    def of(cls, frames: Iterable[LocalizedFrame]) -> LocalizedFootage:
+        """The frames of ``localized_frames``, stacked."""
+        frames = list(frames)
+        return cls(np.array([f.t for f in frames]), np.array([f.pose for f in frames]),
+                   np.array([f.fresh for f in frames]), np.array([f.views for f in frames]))
 
 
 @dataclass(frozen=True)
@@ -64,7 +71,4 @@ def localized_frames(footage: Footage, cameras: tuple[Camera, ...],
 def localize_footage(footage: Footage, cameras: tuple[Camera, ...],
                      progress: bool = False) -> LocalizedFootage:
     """``footage`` localized through ``cameras`` (one per footage camera, in its order)."""
-    frames = list(localized_frames(footage, cameras, progress))
-    return LocalizedFootage(footage.times.copy(), np.array([f.pose for f in frames]),
-                            np.array([f.fresh for f in frames]),
-                            np.array([f.views for f in frames]))
+    return LocalizedFootage.of(localized_frames(footage, cameras, progress))

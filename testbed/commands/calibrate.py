@@ -62,12 +62,14 @@ def _localize(args) -> int:
     from testbed.cameras.calibration_file import read_calibration
     from testbed.cameras.footage import read_footage
     from testbed.cameras.model import CameraError
+    from testbed.transport.transports import domain_id
 
     if not args.publish and (args.clock or args.domain is not None):
         raise UsageError("--clock and --domain are options of --publish (the poses on the "
                          "ROS 2 bus)")
     if not args.publish and args.out is None:
         raise UsageError("localize needs --out DIR, or --publish (or both)")
+    domain = domain_id(args.domain) if args.publish else None
     start, cpu_start = time.perf_counter(), _cpu_seconds()
     footage = read_footage(args.frames)
     try:
@@ -86,14 +88,16 @@ def _localize(args) -> int:
                          f"but the footage has {filmed}")
     ordered = tuple(have[name] for name in footage.names)
     if args.out is None:
-        _publish(args, footage, ordered, [])
+        _publish(args, domain, footage, ordered, [])
         return 0
     out = Path(args.out)
     with atomic_directory(out, force=args.force) as tmp:
         if args.publish:
+            from testbed.cameras.replay import LocalizedFootage
+
             frames: list = []
-            _publish(args, footage, ordered, frames)
-            result = _stacked(footage, frames)
+            _publish(args, domain, footage, ordered, frames)
+            result = LocalizedFootage.of(frames)
         else:
             from testbed.cameras.replay import localize_footage
 
@@ -107,15 +111,14 @@ def _localize(args) -> int:
     return 0
 
 
-def _publish(args, footage, cameras, frames: list) -> None:
+def _publish(args, domain: int, footage, cameras, frames: list) -> None:
     """The footage's fixes on the ROS 2 bus (docs/hardware.md "The camera network from
     footage"), each frame appended to ``frames`` once published."""
     from testbed.cameras.replay import localized_frames
     from testbed.transport.camera_node import publish_frames
     from testbed.transport.settings import Ros2Settings
-    from testbed.transport.transports import domain_id
 
-    domain, clock = domain_id(args.domain), args.clock or "realtime"
+    clock = args.clock or "realtime"
     stats = publish_frames(localized_frames(footage, cameras, progress=not args.quiet),
                            footage.robots, domain, clock, Ros2Settings.startup_timeout,
                            frames.append)
@@ -125,14 +128,6 @@ def _publish(args, footage, cameras, frames: list) -> None:
           f"frames/s, {stats.cpu_seconds:.2f} s CPU"
           + (f", late p99 {1e3 * np.percentile(late, 99):.2f} ms, max "
              f"{1e3 * late.max():.2f} ms" if clock == "realtime" and late.size else ""))
-
-
-def _stacked(footage, frames: list):
-    from testbed.cameras.replay import LocalizedFootage
-
-    return LocalizedFootage(footage.times.copy(), np.array([f.pose for f in frames]),
-                            np.array([f.fresh for f in frames]),
-                            np.array([f.views for f in frames]))
 
 
 def _write_poses(tmp: Path, args, footage, result, seconds: float, cpu_seconds: float) -> dict:

@@ -270,7 +270,8 @@ def test_a_robot_without_poses_is_announced_lost_and_its_last_sample_kept(proces
         for row in range(ROBOTS):
             uv = flow.measure(m.stamp[row], np.array([[m.x[row], m.y[row]]]))[0]
             assert (m.u[row], m.v[row]) == (uv[0], uv[1])
-    assert team[-1].stamp[0] > 0.5 and team[-1].stamp[1] == team[-1].stamp[0]  # still seen
+    # the robots still seen are fresh (a period may fall between the two poses of one step)
+    assert team[-1].stamp[0] > 0.5 and abs(team[-1].stamp[1] - team[-1].stamp[0]) <= 0.05 + 1e-9
     log = processes.log("station")
     assert "robot 2 lost" in log and "robots lost [2]" in log
 
