@@ -3,8 +3,9 @@
 The lab-side half of the world's radio: it subscribes to every robot's ``/robot_<i>/pose`` (the
 camera network's fixes), evaluates the scenario's virtual current at each fix as it arrives (the
 paper's lab: the current is computed at the robot's localized pose and injected), publishes it as
-``/robot_<i>/flow`` and keeps each robot's newest sample; each control period of the wall clock
-it sends each team its samples on ``/team_<k>/team_input``, the ``TeamInput`` the world sends
+``/robot_<i>/flow`` and keeps the robot's samples; each control period of the wall clock
+it sends each team, on ``/team_<k>/team_input``, each robot's newest sample taken by the
+period's time (one stamped later waits for its period), the ``TeamInput`` the world sends
 (``testbed.transport.messages.team_input``), with the robots lost so far: a robot is lost once
 it has had no pose for ``lost_after`` wall seconds, and stays lost.
 
@@ -48,6 +49,9 @@ POLL = 0.05
 """Wall seconds between looks for the nodes' readers before period 0."""
 ACK_TIMEOUT = 2.0
 """Wall seconds the last message has to reach its readers before the station exits."""
+TIME_SLACK = 1e-9
+"""Seconds by which a sample's time may pass its period's and still be in it (nanosecond
+stamps)."""
 
 
 @dataclass
@@ -95,11 +99,17 @@ class BaseStation:
             self._waitset.attach(ReadCondition(r, SampleState.Any))
         self.xy, self.uv = np.full((n, 2), np.nan), np.full((n, 2), np.nan)
         self.stamp = np.full(n, np.nan)
-        """Each robot's newest sample: position, flow there, its time (the run's)."""
+        """Each robot's sample in the team's input: position, flow there, its time (the
+        run's), the newest taken by the period's time."""
+        self._pending: list[list[tuple]] = [[] for _ in range(n)]
+        """Each robot's samples (time, position, flow, the pose's write time) received but not
+        yet in a team input, oldest first: a sample waits for a period at or after its time."""
+        self._newest = np.full(n, np.nan)
+        """The time of each robot's newest pose received."""
         self._heard = np.full(n, np.nan)
         """The wall time (monotonic) each robot's newest pose arrived."""
         self._written: dict[int, float] = {}
-        """Robots whose newest sample no team input has carried yet: its pose's write time."""
+        """Robots whose sample no team input has carried yet: its pose's write time."""
         self._lost: list[list[int]] = [[] for _ in self._inputs]
         self.stats = StationStats()
 
@@ -113,17 +123,25 @@ class BaseStation:
                 if self.epoch is None:
                     self.epoch = stamp
                 t = stamp - self.epoch
-                if t <= self.stamp[i]:  # late or repeated: the newest stamp wins (docs/radio.md)
+                if t <= self._newest[i]:  # late or repeated: the newest stamp wins (docs/radio.md)
                     continue
                 xy = np.array([[msg.pose.position.x, msg.pose.position.y]])
                 uv = self.probe.measure(t, xy)[0]
                 self._flows[i].write(flow_message(msg.header.stamp, uv))
                 written = 1e-9 * msg.sample_info.source_timestamp
                 self.stats.flow_latency.append(time.time() - written)
-                self.xy[i], self.uv[i], self.stamp[i] = xy[0], uv, t
-                self._heard[i] = time.monotonic()
-                self._written[i] = written
+                self._pending[i].append((t, xy[0], uv, written))
+                self._newest[i], self._heard[i] = t, time.monotonic()
                 self.stats.poses += 1
+
+    def _carry(self, t: float) -> None:
+        """Each robot's newest sample taken by ``t`` becomes its sample; later ones wait (two
+        clocks: a pose may arrive stamped after the period the station's clock has reached)."""
+        for i, pending in enumerate(self._pending):
+            due = [sample for sample in pending if sample[0] <= t + TIME_SLACK]
+            if due:
+                self.stamp[i], self.xy[i], self.uv[i], self._written[i] = due[-1]
+                self._pending[i] = pending[len(due):]
 
     def run(self) -> StationStats:
         """Serve until the scenario's duration has passed (module docstring); the stop message
@@ -139,11 +157,12 @@ class BaseStation:
 
     def _serve(self) -> None:
         period = self.scn.control_period
-        while np.isnan(self.stamp).any() or any(
+        while np.isnan(self._newest).any() or any(
                 len(w.get_matched_subscriptions()) < self.size for w in self._inputs):
             self._waitset.wait(duration(seconds=POLL))
             self._take()
-        schedule, t0 = time.monotonic(), float(np.max(self.stamp))
+        schedule, t0 = time.monotonic(), float(np.max(self._newest))
+        self._carry(t0)
         self._written.clear()  # the latency of a pose that waited for the nodes is not the bus's
         cpu = time.process_time()
         k = 0
@@ -160,6 +179,7 @@ class BaseStation:
         self.stats.cpu_seconds = time.process_time() - cpu
 
     def _publish(self, k: int, t: float) -> None:
+        self._carry(t)
         now = time.monotonic()
         for team, w in enumerate(self._inputs):
             part = slice(team * self.size, (team + 1) * self.size)
