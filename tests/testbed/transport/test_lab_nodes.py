@@ -242,14 +242,14 @@ def test_in_lockstep_the_publisher_goes_as_fast_as_its_readers_and_writes_what_l
 
 def test_a_robot_without_poses_is_announced_lost_and_its_last_sample_kept(processes):
     """The test is the camera network: robot 2's poses stop after the first, so once it has had
-    none for ``--lost-after`` (0.3 s) every team input lists it lost, and keeps its last
+    none for ``--lost-after`` (1 s) every team input lists it lost, and keeps its last
     sample; robots 0 and 1 stay fresh."""
     domain = _domain(2)
     dp = participant(domain)
     out = [writer(dp, robot_topic(i, "pose"), PoseStamped) for i in range(ROBOTS)]
     listeners = [reader(dp, team_topic(0), TeamInput) for _ in range(ROBOTS)]
-    station = processes.start("station", "base-station", "star", "--set", "duration=2",
-                              "--domain", domain, "--lost-after", 0.3, "--epoch", "first")
+    station = processes.start("station", "base-station", "star", "--set", "duration=3",
+                              "--domain", domain, "--lost-after", 1.0, "--epoch", "first")
     _until(lambda: all(w.get_matched_subscriptions() for w in out), 120, "the station came up")
     start, t0 = time.monotonic(), 1000.0  # a localizer whose clock is not the run's: --epoch
     k = 0
@@ -260,8 +260,8 @@ def test_a_robot_without_poses_is_announced_lost_and_its_last_sample_kept(proces
         time.sleep(0.05)
     assert station.wait(10) == 0, processes.log("station")
     team = [m for m in _taken(listeners[0]) if not m.stop]
-    assert len(team) >= 10
-    flow = _probe("star", ["duration=2"])
+    assert len(team) >= 20
+    flow = _probe("star", ["duration=3"])
     lost = [m.lost for m in team]
     assert [2] in lost and lost == sorted(lost, key=len)  # once lost, lost
     assert lost[0] == []  # period 0 goes out once every robot has a pose
