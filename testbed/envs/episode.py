@@ -20,7 +20,7 @@ from testbed.envs.rows import Outcome
 from testbed.envs.spaces import observation_bounds
 from testbed.errors import placed
 from testbed.run.runner import Sensing, Stepper
-from testbed.run.world import World, build_world
+from testbed.run.world import SeedFreeWorld, World, build_world, seed_free_world
 from testbed.settings.scenario import Scenario, build_flow, load_scenario, override_list
 from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
@@ -49,7 +49,9 @@ class Episode:
     takes them (one string ``"duration=5"``, or a list or tuple of them; anything else is a
     TypeError), validated once here; a ``Scenario`` is already resolved and takes none.
     ``reset(seed)`` builds a fresh world with the scenario's seed replaced (the same seed gives
-    the same observations bit for bit); ``step`` clips the commands to the robots' limits.
+    the same observations bit for bit), on the scenario's ``seed_free`` world, built at the
+    first reset and kept (``testbed.run.world.SeedFreeWorld``: a reset builds only what the seed
+    changes); ``step`` clips the commands to the robots' limits.
     ``bounds`` (``testbed.envs.spaces``) bound every observation, ``space`` is the team's Dict
     space, and ``clipped`` counts the observed values clipped into it this episode.
     """
@@ -75,6 +77,9 @@ class Episode:
                              "cameras); the kinematic backend renders 'topdown'")
         self.end_on, self.render_view = frozenset(end_on), render_view
         self.world: World | None = None
+        self.seed_free: SeedFreeWorld | None = None
+        """What every reset's world shares (``testbed.run.world.seed_free_world``), built at
+        the first; the vector env's sub-envs share one."""
         self.triples: np.ndarray | None = None
         """(K, 3) the rows (left, tracker, right) of every triple (``World.triples``)."""
         self.stepper: Stepper | None = None
@@ -104,7 +109,10 @@ class Episode:
         """A fresh world of the scenario at ``seed``, its episode not started (``reset``
         starts it on the stepper; the vector env steps the world's side itself)."""
         self.close_world()
-        self.world = build_world(replace(self.scenario, seed=int(seed)))
+        scn = replace(self.scenario, seed=int(seed))
+        if self.seed_free is None:
+            self.seed_free = seed_free_world(scn)
+        self.world = build_world(scn, self.seed_free)
         self.triples = self.world.triples
         self.ended = None
         self.clipped = 0

@@ -86,6 +86,8 @@ class TeamVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
         self.why_not = world_not_compiled_because(first.open(first.scenario.seed))
+        for episode in self.episodes[1:]:  # one truth and flow for all (Episode.seed_free)
+            episode.seed_free = first.seed_free
         self.compiled = self.why_not is None
         self._alone = np.full(num_envs, not self.compiled)
         """The sub-envs each on its own stepper: all of them outside the compiled case, else

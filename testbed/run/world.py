@@ -7,11 +7,15 @@ and changing one noise does not reshuffle another (docs/design.md "Seeds").
 The world owns what it builds: it is a context manager that closes the simulator and the
 localizer (with any renderer it holds) when the block ends, on success and on error
 (docs/design.md "A run has one owner").
+
+Only those streams read the seed: the flow, its truth, the start moves and the start poses are
+the same at every seed (``SeedFreeWorld``), built once and shared, read only, by the worlds of
+one scenario at many seeds (an env's resets, a batch of seeds; docs/design.md "Seeds").
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,7 +38,8 @@ from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 from testbed.sim.base import Simulator
 
-__all__ = ["World", "build_world", "initial_poses", "onboard_team", "scenario_truth"]
+__all__ = ["SeedFreeWorld", "World", "build_world", "initial_poses", "onboard_team",
+           "scenario_truth", "seed_free_world"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -215,29 +220,65 @@ def _check_time_span(scn: Scenario, flow: Flow) -> None:
                         f"(key 'duration'): {err}", where=scn.origin("duration")) from None
 
 
-def build_world(scn: Scenario) -> World:
-    """The world of ``scn``, to be used as a context manager (module docstring). A component's
-    bad input is placed where its key came from (docs/design.md "Errors")."""
+@dataclass(frozen=True)
+class SeedFreeWorld:
+    """What a world of ``scenario`` is at every seed (module docstring): its ``flow``, its
+    ``truth``, each start point's move onto it and the (N x teams, 3) start poses (read only).
+    Built by ``seed_free_world``; ``build_world`` takes it for any scenario that differs from
+    ``scenario`` in its seed alone (``fits``)."""
+
+    scenario: Scenario
+    flow: Flow
+    truth: Truth
+    start_moves: tuple[StartMove, ...]
+    initial_poses: np.ndarray
+
+    def fits(self, scn: Scenario) -> bool:
+        """Whether ``scn`` is this one's scenario but for its seed."""
+        return scn is self.scenario or replace(scn, seed=self.scenario.seed) == self.scenario
+
+
+def seed_free_world(scn: Scenario) -> SeedFreeWorld:
+    """The ``SeedFreeWorld`` of ``scn``; bad input placed as ``build_world`` places it."""
     with placed(scn.origin):
-        return _assembled(scn)
+        return _seed_free(scn)
 
 
-def _assembled(scn: Scenario) -> World:
+def _seed_free(scn: Scenario) -> SeedFreeWorld:
     flow = build_flow(scn)
     _check_time_span(scn, flow)
+    truth = scenario_truth(scn, flow)
+    moves = start_moves(scn, truth, flow.domain)
+    poses = initial_poses(scn, truth, flow, scn.strategy.team.robots)
+    poses.flags.writeable = False  # shared by the worlds of every seed
+    return SeedFreeWorld(scn, flow, truth, moves, poses)
+
+
+def build_world(scn: Scenario, seed_free: SeedFreeWorld | None = None) -> World:
+    """The world of ``scn``, to be used as a context manager (module docstring). A component's
+    bad input is placed where its key came from (docs/design.md "Errors"). ``seed_free``: the
+    ``SeedFreeWorld`` of ``scn`` at any seed, built before and shared (the same world, bit for
+    bit, without building it again); one of another scenario is a ValueError."""
+    if seed_free is not None and not seed_free.fits(scn):
+        raise ValueError(f"the seed-free world of scenario {seed_free.scenario.name!r} does "
+                         f"not fit scenario {scn.name!r}: they differ in more than the seed")
+    with placed(scn.origin):
+        return _assembled(scn, seed_free or _seed_free(scn))
+
+
+def _assembled(scn: Scenario, seed_free: SeedFreeWorld) -> World:
     streams = dict(zip(STREAMS, (np.random.default_rng(s) for s in
                                  np.random.SeedSequence(scn.seed).spawn(len(STREAMS))),
                        strict=True))
     strategies, radios = _teams(scn, streams["radio"])
-    truth = scenario_truth(scn, flow)
+    flow = seed_free.flow
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
-    moves = start_moves(scn, truth, flow.domain)
-    poses = initial_poses(scn, truth, flow, strategies[0].size)
+    poses = seed_free.initial_poses
     localizer = _localizer(scn, len(poses), streams["localizer"])
     try:
         simulator = _simulator(scn, flow, len(poses), streams["environmental"])
     except BaseException:
         localizer.close()
         raise
-    return World(scn, flow, truth, simulator, localizer, probe, strategies, radios, poses,
-                 moves)
+    return World(scn, flow, seed_free.truth, simulator, localizer, probe, strategies, radios,
+                 poses, seed_free.start_moves)

@@ -7,7 +7,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from testbed.settings.scenario import shipped_scenarios
+from testbed.run.runner import run_world
+from testbed.run.world import build_world, seed_free_world
+from testbed.settings.scenario import load_scenario, shipped_scenarios
 from testbed.studies.sweep_spec import load_spec, shipped_sweeps
 
 
@@ -70,3 +72,42 @@ def test_every_block_of_every_shipped_sweep_builds_its_world(make_world, block):
     point = BLOCKS[block]
     world = make_world(point.scenario, *point.overrides, seed=point.seed)
     _check_start(world, _robots(point.scenario, point.overrides))
+
+
+# --- the seed-free world (testbed.run.world.SeedFreeWorld, docs/design.md "Seeds") -----------
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_no_shipped_scenarios_flow_truth_or_start_depends_on_its_seed(name):
+    """The builders of flows, truths and starts are given no seed: the seed-free world of
+    every shipped scenario is the same at two seeds."""
+    at = [seed_free_world(load_scenario(name, seed=seed)) for seed in (0, 5)]
+    assert at[0].initial_poses.tobytes() == at[1].initial_poses.tobytes()
+    assert at[0].start_moves == at[1].start_moves
+    assert [line.tobytes() for line in at[0].truth.polylines(0.0)] == \
+        [line.tobytes() for line in at[1].truth.polylines(0.0)]
+    xy = at[0].initial_poses[None, :, :2]
+    assert at[0].flow.velocity(0.0, xy[0]).tobytes() == at[1].flow.velocity(0.0, xy[0]).tobytes()
+
+
+def test_a_run_on_a_shared_seed_free_world_is_the_fresh_run_bit_for_bit():
+    noisy = ["duration=3", "noise.environmental=0.01", "noise.measurement=0.02",
+             "localizer.position_sigma=0.01", "radio.drop=0.3"]
+    shared = seed_free_world(load_scenario("star", noisy, seed=0))
+    for seed in (1, 4):
+        scn = load_scenario("star", noisy, seed=seed)
+        with build_world(scn) as world:
+            want = run_world(world)
+        with build_world(scn, shared) as world:
+            assert world.truth is shared.truth and world.flow is shared.flow
+            got = run_world(world)
+        assert got.status == want.status and got.faults == want.faults
+        assert got.series.keys() == want.series.keys()
+        for key in want.series:
+            assert got.series[key].tobytes() == want.series[key].tobytes(), key
+
+
+def test_a_seed_free_world_of_another_scenario_is_refused():
+    shared = seed_free_world(load_scenario("star", ["duration=1"]))
+    assert shared.fits(load_scenario("star", ["duration=1"], seed=9))
+    with pytest.raises(ValueError, match="differ in more than the seed"):
+        build_world(load_scenario("star", ["duration=2"]), shared)
