@@ -9,6 +9,11 @@ stepped ``VECTOR_STEPS`` periods with random actions, the batch as arrays on its
 side, against Gymnasium's ``SyncVectorEnv`` of as many team envs (the stepper), CPU time per
 sub-env period (best of 3); and where a vector step's time goes, by cProfile (``profile``).
 
+Then a reset's CPU per sub-env (``RESETS`` resets at new seeds, best of 3): the team env's, on
+its seed-free world (``testbed.run.world.SeedFreeWorld``), against a world built whole at each
+seed as resets did before (``build_world`` alone), and the vector env's; and what an episode of
+``EPISODE`` periods costs a sub-env of the vector env, its steps plus its reset.
+
     .venv/bin/python benchmarks/envs_step.py
 """
 
@@ -29,10 +34,11 @@ from testbed.envs import rows
 from testbed.envs.team import TeamEnv
 from testbed.envs.vector import TeamVectorEnv
 from testbed.run.runner import control_periods, run_world
-from testbed.run.world import build_world
+from testbed.run.world import build_world, seed_free_world
 from testbed.settings.scenario import load_scenario
 
 VECTOR, VECTOR_STEPS = 32, 100
+RESETS, EPISODE = 20, 200
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_through_env.py"
 
 
@@ -63,6 +69,45 @@ def _vector(env) -> float:
     for action in actions:
         env.step(action)
     return (time.process_time() - started) / (VECTOR_STEPS * env.num_envs)
+
+
+def _resets(reset, count: int = RESETS) -> float:
+    """CPU seconds per call of ``reset(seed)`` over ``count`` new seeds."""
+    started = time.process_time()
+    for seed in range(1, count + 1):
+        reset(seed)
+    return (time.process_time() - started) / count
+
+
+def _whole_world(seed: int) -> None:
+    """A reset as it was before the seed-free world: the scenario's world built whole."""
+    with build_world(load_scenario("star", seed=seed)):
+        pass
+
+
+def _on_seed_free(shared):
+    """A world built on ``shared`` (``build_world``'s part of a reset)."""
+    def build(seed: int) -> None:
+        with build_world(load_scenario("star", seed=seed), shared):
+            pass
+    return build
+
+
+def resets(vector: TeamVectorEnv, count: int = RESETS) -> dict[str, float]:
+    """CPU seconds per sub-env of a reset over ``count`` seeds (best of 3): the team env's, a
+    world built whole (as before), a world on the shared seed-free one (``load_scenario``
+    included in both) and the ``vector`` env's."""
+    team = TeamEnv("star", end_on=())
+    team.reset(seed=0)
+    shared = seed_free_world(load_scenario("star"))
+    timed = {"team env": lambda seed: team.reset(seed=seed),
+             "world built whole": _whole_world,
+             "world on the seed-free one": _on_seed_free(shared),
+             "vector env": lambda seed: vector.reset(seed=seed * VECTOR)}
+    best = {name: min(_resets(reset, count) for _ in range(3)) for name, reset in timed.items()}
+    best["vector env"] /= vector.num_envs
+    team.close()
+    return best
 
 
 def profile(env: TeamVectorEnv, steps: int) -> dict[str, float]:
@@ -111,6 +156,17 @@ def main() -> None:
     print(f"vector env, {VECTOR} star sub-envs, random actions, CPU per sub-env period: "
           f"{compiled * 1e6:.0f} us as arrays ({np.reciprocal(compiled):.3g} periods/s), "
           f"{stepper * 1e6:.0f} us as SyncVectorEnv of team envs ({stepper / compiled:.1f}x)")
+    reset = resets(vector)
+    print("a reset's CPU per sub-env: " + ", ".join(f"{name} {seconds * 1e3:.2f} ms"
+                                                   for name, seconds in reset.items())
+          + f"; the whole world was {reset['world built whole'] / reset['team env']:.1f}x "
+          f"the team env's reset now")
+    episode = EPISODE * compiled + reset["vector env"]
+    print(f"an episode of {EPISODE} periods per sub-env of the vector env: "
+          f"{episode * 1e3:.2f} ms CPU, its reset {reset['vector env'] / episode:.0%} of it "
+          f"(a whole world each reset: "
+          f"{(EPISODE * compiled + reset['world built whole']) * 1e3:.2f} ms, "
+          f"{reset['world built whole'] / (EPISODE * compiled + reset['world built whole']):.0%})")
     shares = profile(vector, VECTOR_STEPS)
     print("a vector step, by cProfile: " + ", ".join(f"{name.strip()} {share:.0%}"
                                                      for name, share in shares.items()))

@@ -81,6 +81,18 @@ def test_the_envs_benchmark_profiles_a_vector_step():
     assert shares["  of which the truth's distances"] <= shares["scores (rows.score)"]
 
 
+def test_the_envs_benchmark_times_the_resets_of_both_envs_and_of_worlds():
+    from benchmarks.envs_step import resets
+    from testbed.envs.vector import TeamVectorEnv
+
+    env = TeamVectorEnv(2, "star", ["duration=1"], end_on=())
+    seconds = resets(env, 2)
+    env.close()
+    assert list(seconds) == ["team env", "world built whole", "world on the seed-free one",
+                             "vector env"]
+    assert all(s > 0 for s in seconds.values())
+
+
 def test_the_footage_benchmark_times_every_stage_and_puts_the_code_back(tmp_path):
     from benchmarks.localize_footage import STAGES, stages
     from testbed.cameras.calibrate import calibrate_setup

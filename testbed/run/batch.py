@@ -43,7 +43,7 @@ from testbed.run.pool import forked_map
 from testbed.run.recorder import atomic_directory
 from testbed.run.rundir import provenance, summarize, write_run
 from testbed.run.runner import RunRecord, Stepper, decide_all, run_world
-from testbed.run.world import World, build_world
+from testbed.run.world import SeedFreeWorlds, World, build_world
 from testbed.settings.scenario import Scenario
 from testbed.sim.backends import BACKENDS
 from testbed.sim.kinematic import advance_together, batch_key
@@ -128,13 +128,17 @@ def batched_runs(scenarios: Sequence[Scenario], progress: bool = False
     that batches (the kinematic one) are built together to run in lockstep (``run_batch``), an
     arena world (a physics client each) is built and run alone. Yields each chunk's indices
     into ``scenarios``, its worlds and their records; the chunk's worlds stay open until the
-    consumer asks for the next one."""
+    consumer asks for the next one. The runs of one scenario at many seeds share its seed-free
+    world (``testbed.run.world.SeedFreeWorlds``)."""
     together = [i for i, scn in enumerate(scenarios) if BACKENDS.get(scn.backend).batches]
     chunks = [together] * bool(together) + [[i] for i in range(len(scenarios))
                                             if i not in together]
+    seed_free = SeedFreeWorlds()  # a scenario's seeds share its flow, truth and start
     for chunk in chunks:
         with ExitStack() as worlds_open:
-            worlds = [worlds_open.enter_context(build_world(scenarios[i])) for i in chunk]
+            worlds = [worlds_open.enter_context(build_world(scenarios[i],
+                                                            seed_free.of(scenarios[i])))
+                      for i in chunk]
             yield chunk, worlds, run_batch(worlds, progress=progress)
 
 

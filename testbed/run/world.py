@@ -15,6 +15,7 @@ one scenario at many seeds (an env's resets, a batch of seeds; docs/design.md "S
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -38,8 +39,8 @@ from testbed.settings.starts import STARTS
 from testbed.sim.backends import BACKENDS
 from testbed.sim.base import Simulator
 
-__all__ = ["SeedFreeWorld", "World", "build_world", "initial_poses", "onboard_team",
-           "scenario_truth", "seed_free_world"]
+__all__ = ["SeedFreeWorld", "SeedFreeWorlds", "World", "build_world", "initial_poses",
+           "onboard_team", "scenario_truth", "seed_free_world"]
 
 STREAMS = ("environmental", "measurement", "localizer", "radio")
 
@@ -242,6 +243,22 @@ def seed_free_world(scn: Scenario) -> SeedFreeWorld:
     """The ``SeedFreeWorld`` of ``scn``; bad input placed as ``build_world`` places it."""
     with placed(scn.origin):
         return _seed_free(scn)
+
+
+class SeedFreeWorlds:
+    """The seed-free worlds of many scenarios (a batch of seeds, sweep points): ``of(scn)``
+    gives the one built for ``scn`` but its seed, built on first need; the ``keep`` last
+    built are kept (a batch runs a scenario's seeds one after another)."""
+
+    def __init__(self, keep: int = 8) -> None:
+        self._built: deque[SeedFreeWorld] = deque(maxlen=keep)
+
+    def of(self, scn: Scenario) -> SeedFreeWorld:
+        for built in self._built:
+            if built.fits(scn):
+                return built
+        self._built.append(seed_free_world(scn))
+        return self._built[-1]
 
 
 def _seed_free(scn: Scenario) -> SeedFreeWorld:

@@ -10,7 +10,7 @@ import pytest
 
 from testbed.cli import main
 from testbed.figures.quantities import read_rows
-from testbed.run.batch import execute_batch, run_batch
+from testbed.run.batch import batched_runs, execute_batch, run_batch
 from testbed.run.rundir import execute
 from testbed.run.runner import run_world
 from testbed.run.world import build_world
@@ -52,6 +52,17 @@ def test_a_batch_of_seeds_writes_each_seed_run_alone_bit_for_bit(tmp_path):
     with np.load(tmp_path / "batch" / "seed0" / "run.npz") as a, \
             np.load(tmp_path / "batch" / "seed1" / "run.npz") as b:
         assert not np.array_equal(a["true_xy"], b["true_xy"])
+
+
+def test_a_batchs_seeds_of_one_scenario_share_its_seed_free_world_and_no_other():
+    scns = [load_scenario("star", ["duration=1"], seed) for seed in (0, 1, 2)]
+    scns += [load_scenario("star", ["duration=2"], 0), load_scenario("saddle", ["duration=1"])]
+    (chunk, worlds, records), = batched_runs(scns)
+    truths = [world.truth for world in worlds]
+    assert truths[0] is truths[1] is truths[2]
+    assert len({id(truth) for truth in truths[2:]}) == 3  # another duration, another flow
+    assert worlds[0].simulator is not worlds[1].simulator
+    assert all(r.status == "completed" for r in records)
 
 
 def test_runs_of_other_lengths_and_flows_leave_or_join_their_own_batch():
