@@ -25,6 +25,7 @@ import os
 import pstats
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -79,30 +80,25 @@ def _resets(reset, count: int = RESETS) -> float:
     return (time.process_time() - started) / count
 
 
-def _whole_world(seed: int) -> None:
-    """A reset as it was before the seed-free world: the scenario's world built whole."""
-    with build_world(load_scenario("star", seed=seed)):
-        pass
-
-
-def _on_seed_free(shared):
-    """A world built on ``shared`` (``build_world``'s part of a reset)."""
+def _world(scn, shared=None):
+    """``build_world`` of ``scn`` at a seed, on ``shared`` or built whole (as resets did before
+    the seed-free world)."""
     def build(seed: int) -> None:
-        with build_world(load_scenario("star", seed=seed), shared):
+        with build_world(replace(scn, seed=seed), shared):
             pass
     return build
 
 
 def resets(vector: TeamVectorEnv, count: int = RESETS) -> dict[str, float]:
     """CPU seconds per sub-env of a reset over ``count`` seeds (best of 3): the team env's, a
-    world built whole (as before), a world on the shared seed-free one (``load_scenario``
-    included in both) and the ``vector`` env's."""
+    world built whole (as before), a world on the shared seed-free one and the ``vector``
+    env's."""
     team = TeamEnv("star", end_on=())
     team.reset(seed=0)
-    shared = seed_free_world(load_scenario("star"))
+    scn = load_scenario("star")
     timed = {"team env": lambda seed: team.reset(seed=seed),
-             "world built whole": _whole_world,
-             "world on the seed-free one": _on_seed_free(shared),
+             "world built whole": _world(scn),
+             "world on the seed-free one": _world(scn, seed_free_world(scn)),
              "vector env": lambda seed: vector.reset(seed=seed * VECTOR)}
     best = {name: min(_resets(reset, count) for _ in range(3)) for name, reset in timed.items()}
     best["vector env"] /= vector.num_envs
