@@ -16,8 +16,11 @@ __all__ = ["FlowProbe", "kernel_sampler"]
 @functools.cache
 def kernel_sampler(kernel):
     """``sample(p, t, xy)``: the kernel at each of N points (N, 2), compiled once per process
-    for ``kernel``; bit for bit ``Flow.velocity`` of the analytic flows, at a fraction of its
-    per-call cost on a handful of points; cached on disk (``cached_jit``)."""
+    for ``kernel``; ``Flow.velocity`` of the analytic flows at a fraction of its per-call cost
+    on a handful of points, bit for bit but where numpy's AVX-512 routines round a
+    transcendental function otherwise than the compiled scalar one (the star flow: 159 of 2000
+    random points differ by at most 3.2e-16 m/s; none without them); cached on disk
+    (``cached_jit``)."""
 
     def sample(p, t, xy):
         out = np.empty_like(xy)
