@@ -410,8 +410,9 @@ class Bus:
                 elif heard and world.radios[team] is None:  # a teammate's copy computed it too
                     speed[i], heading[i] = heard[0].team_speed[row], heard[0].team_heading[row]
                     mode[i], saturated[i] = heard[0].team_mode[row], heard[0].team_saturated[row]
-            source = got.get(part.start + world.strategies[team].estimator) or \
-                (heard[0] if heard else None)
+            estimator = part.start + world.strategies[team].estimator
+            source = got.get(estimator) or (heard[0] if heard else None) or \
+                (self.nodes[estimator].held if self.settings.clock == "realtime" else None)
             if source is not None:
                 estimate[team] = source.estimate.x, source.estimate.y
             dead = [part.start + row for row in self._lost(team, t)]

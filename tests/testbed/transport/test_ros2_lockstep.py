@@ -233,3 +233,19 @@ def test_a_world_whose_nodes_never_come_says_which_and_how_to_start_them():
                                              r"node ROBOT_ID SCENARIO"):
             with Bus(world, Ros2Settings(domain=_domain(), startup_timeout=0.5)):
                 pass
+
+
+def test_a_period_whose_every_deadline_passes_keeps_the_teams_last_estimate(tmp_path):
+    """Real time: every node frozen from period 5 to period 8, so no command of those periods
+    arrives in time; each robot holds its last command and the team its last estimate, and
+    the run is scored (a NaN estimate there stopped ``summarize``)."""
+
+    def freeze(bus, k):
+        for node in bus.nodes if k in (5, 8) else ():
+            os.kill(node.process.pid, signal.SIGSTOP if k == 5 else signal.SIGCONT)
+
+    record, _, summary, _ = _over_bus("star", ["duration=2"], freeze, bag=tmp_path / "run.mcap",
+                                      clock="realtime")
+    assert summary["transport"]["deadline_misses"] >= 6
+    assert np.isfinite(record.series["estimate_xy"]).all()
+    assert summary["metrics"]["c_error_mean"] is not None
