@@ -10,14 +10,17 @@ from testbed.settings.scenario import load_scenario
 from testbed.transport.settings import IDLE_TIMEOUT
 
 DOMAIN_HELP = "the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)"
+PRIORITY_HELP = ("run at this real-time priority (SCHED_FIFO) if the OS permits it (root or "
+                 "CAP_SYS_NICE), else normal scheduling, said in the log (docs/hardware.md)")
 
 
 def _node(args) -> int:
     from testbed.transport.node import serve  # cyclonedds only for this command
-    from testbed.transport.transports import domain_id
+    from testbed.transport.transports import domain_id, priority_of
 
     scn = load_scenario(args.scenario, args.set or [], args.seed)
-    return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout)
+    return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout,
+                 priority_of(args.priority))
 
 
 def _score(args) -> int:
@@ -48,6 +51,7 @@ def register(sub) -> None:
     p.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT, metavar="SECONDS",
                    help="stop when the world has been silent this long after its first period "
                         f"(default {IDLE_TIMEOUT:g})")
+    p.add_argument("--priority", metavar="1-99", help=PRIORITY_HELP)
     p.set_defaults(func=_node)
 
     p = sub.add_parser("score", help="score a recorded ROS 2 bag (run.mcap) against a "

@@ -81,7 +81,7 @@ def _run_seeds(args) -> int:
     return 0
 
 
-TRANSPORT_OPTIONS = ("clock", "domain", "nodes", "mcap")
+TRANSPORT_OPTIONS = ("clock", "domain", "nodes", "mcap", "priority")
 """The ``testbed run`` options that only some transports take (``TransportSpec.options``)."""
 
 
@@ -200,6 +200,10 @@ def register(sub) -> None:
                         "started by hand with `testbed node` (external)")
     p.add_argument("--mcap", action="store_true",
                    help="also write run.mcap, the run as a ROS 2 bag (docs/hardware.md)")
+    p.add_argument("--priority", metavar="1-99",
+                   help="ros2: the world and the nodes it starts at this real-time priority "
+                        "(SCHED_FIFO) if the OS permits it, else normal scheduling, said in "
+                        "summary.json (docs/hardware.md)")
     add_format_option(p)
     p.set_defaults(func=_run)
 

@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +63,7 @@ from testbed.transport.messages import (
     team_topic,
     topic,
 )
+from testbed.transport.scheduling import collect_due, raised_priority, settle, unsettle
 from testbed.transport.settings import Ros2Settings
 
 __all__ = ["Bus"]
@@ -127,6 +129,23 @@ class Bus:
         self._pending_losses: list[int] = []
         """The robots found lost in the period under way."""
         self._tmp: tempfile.TemporaryDirectory | None = None
+        self._scheduling = ExitStack()
+        self.scheduling = self._scheduling.enter_context(raised_priority(settings.priority))
+        """What ``settings.priority`` got (``testbed.transport.scheduling``), taken before DDS
+        starts its threads, which inherit it."""
+        try:
+            self._open(world)
+        except BaseException:
+            self._scheduling.close()
+            raise
+        self._schedule = math.nan
+        self._t = math.nan
+        self.log: list[tuple[float, str, str, object]] | None = [] if settings.record else None
+        """With ``record``: every message of the run, (time, ROS topic, ROS type, message)."""
+
+    def _open(self, world: World) -> None:
+        """The world's participant, its writers and readers, and its wait set of commands."""
+        settings = self.settings
         self._dp = participant(settings.domain)
         self._clock = writer(self._dp, topic("clock"), Clock)
         self._waitset = WaitSet(self._dp)
@@ -149,10 +168,6 @@ class Bus:
                 node.arrived = ReadCondition(node.commands, SampleState.Any)
                 self._waitset.attach(node.arrived)
                 self.nodes.append(node)
-        self._schedule = math.nan
-        self._t = math.nan
-        self.log: list[tuple[float, str, str, object]] | None = [] if settings.record else None
-        """With ``record``: every message of the run, (time, ROS topic, ROS type, message)."""
 
     # -- the nodes' lives -------------------------------------------------------------------
 
@@ -161,6 +176,7 @@ class Bus:
             if self.settings.launch is not None:
                 self._launch()
             self._wait_for_nodes()
+            settle()
         except BaseException:
             self.close()
             raise
@@ -172,12 +188,14 @@ class Bus:
     def _launch(self) -> None:
         self._tmp = tempfile.TemporaryDirectory(prefix="lcs-nodes-")
         env = {**os.environ, "ROS_DOMAIN_ID": str(self.settings.domain)}
+        priority = () if self.settings.priority is None else \
+            ("--priority", str(self.settings.priority))
         for node in self.nodes:
             node.log = Path(self._tmp.name) / f"robot_{node.robot}.log"
             with open(node.log, "wb") as log:
                 node.process = subprocess.Popen(
                     [sys.executable, "-m", "testbed", "node", str(node.robot),
-                     *self.settings.launch, "--domain", str(self.settings.domain)],
+                     *self.settings.launch, "--domain", str(self.settings.domain), *priority],
                     stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
                     start_new_session=True, preexec_fn=_die_with_parent)
 
@@ -235,6 +253,8 @@ class Bus:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+        unsettle()
+        self._scheduling.close()
 
     # -- one period -------------------------------------------------------------------------
 
@@ -272,6 +292,7 @@ class Bus:
         """Publish the period (``/clock``, every robot's pose, flow and team input); the wall
         time it went out."""
         t, k, reading = sensing.t, self.k, sensing.reading
+        collect_due()  # in real time before the sleep to the period: no one waits for it yet
         if self.settings.clock == "realtime" and k > 0:
             due = self._schedule + k * self.world.scenario.control_period
             pause = due - time.monotonic()
@@ -440,4 +461,5 @@ class Bus:
             "latency_max": pct(seen, 100), "jitter_p99": pct(jitter, 99),
             "jitter_max": pct(jitter, 100), "deadline_misses": self.stats.deadline_misses,
             "nodes_lost": [n.robot for n in self.nodes if not n.alive],
+            "scheduling": self.scheduling,
         }

@@ -35,6 +35,7 @@ from testbed.transport.messages import (
     robot_topic,
     ros_time,
 )
+from testbed.transport.scheduling import collect_due, raised_priority, settle, unsettle
 from testbed.transport.settings import IDLE_TIMEOUT
 
 __all__ = ["onboard_robot", "observation", "command_message", "serve"]
@@ -68,11 +69,24 @@ def command_message(msg: TeamInput, robot: int, row: int, cmd: TeamCommand,
         Point(float(estimate[0]), float(estimate[1]), 0.0))
 
 
-def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIMEOUT) -> int:
+def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIMEOUT,
+          priority: int | None = None) -> int:
     """Run robot ``robot``'s node until the world's last period: 0 then, 1 (with a line on
     stderr) when the world has been silent for ``idle_timeout`` seconds after its first period.
-    Before the first period it waits for the world as long as it takes."""
+    Before the first period it waits for the world as long as it takes. ``priority``: its
+    ``SCHED_FIFO`` priority, if permitted (``testbed.transport.scheduling``; a line on stderr
+    says which it got)."""
     onboard = onboard_robot(scn, robot)
+    with raised_priority(priority) as scheduling:  # before DDS starts its threads: they inherit
+        if priority is not None:
+            print(f"testbed node: robot {robot}: {scheduling}", file=sys.stderr, flush=True)
+        return _serve(onboard, scn, robot, domain, idle_timeout)
+
+
+def _serve(onboard: OnboardRobot, scn: Scenario, robot: int, domain: int,
+           idle_timeout: float) -> int:
+    """``serve``'s loop: each period's command written first, the garbage collector's turn
+    after it (docs/hardware.md "The latency's tail")."""
     dp = participant(domain)
     inputs = reader(dp, input_topic(scn.radio.perfect, robot, robot // onboard.team.size),
                     TeamInput)
@@ -80,15 +94,21 @@ def serve(scn: Scenario, robot: int, domain: int, idle_timeout: float = IDLE_TIM
     waitset = WaitSet(dp)
     waitset.attach(ReadCondition(inputs, SampleState.Any))
     started = False
-    while True:
-        wait = duration(seconds=idle_timeout) if started else duration(infinite=True)
-        if waitset.wait(wait) == 0:
-            print(f"testbed node: robot {robot}: no period from the world for "
-                  f"{idle_timeout:g} s; stopping", file=sys.stderr, flush=True)
-            return 1
-        for msg in inputs.take(N=HISTORY):
-            if msg.stop:
-                return 0
-            started = True
-            cmd = onboard.step(observation(msg), list(msg.lost))
-            commands.write(command_message(msg, robot, onboard.row, cmd, onboard.team.estimate))
+    settle()
+    try:
+        while True:
+            wait = duration(seconds=idle_timeout) if started else duration(infinite=True)
+            if waitset.wait(wait) == 0:
+                print(f"testbed node: robot {robot}: no period from the world for "
+                      f"{idle_timeout:g} s; stopping", file=sys.stderr, flush=True)
+                return 1
+            for msg in inputs.take(N=HISTORY):
+                if msg.stop:
+                    return 0
+                started = True
+                cmd = onboard.step(observation(msg), list(msg.lost))
+                commands.write(command_message(msg, robot, onboard.row, cmd,
+                                               onboard.team.estimate))
+            collect_due()
+    finally:
+        unsettle()

@@ -28,7 +28,9 @@ class Ros2Settings:
     the world waits for every node it expects; launch: the arguments after ``testbed node
     ROBOT_ID`` with which the world starts each node itself (the scenario, its --set and
     --seed), or None when the nodes are started by hand; record: keep every message of the run
-    for its bag (``testbed.transport.bag``)."""
+    for its bag (``testbed.transport.bag``); priority: the ``SCHED_FIFO`` priority (1-99) of
+    the world's run loop and of the nodes it starts, if the OS permits it, else None (normal
+    scheduling; ``testbed.transport.scheduling``)."""
 
     domain: int = 0
     clock: Clock = "lockstep"
@@ -36,3 +38,4 @@ class Ros2Settings:
     startup_timeout: float = 60.0
     launch: tuple[str, ...] | None = None
     record: bool = False
+    priority: int | None = None

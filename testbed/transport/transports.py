@@ -19,7 +19,7 @@ from testbed.run.runner import Decision, Sensing, decide
 from testbed.run.world import World
 from testbed.transport.settings import InProcessSettings, Ros2Settings
 
-__all__ = ["TRANSPORTS", "InProcess", "Link", "TransportSpec", "domain_id"]
+__all__ = ["TRANSPORTS", "InProcess", "Link", "TransportSpec", "domain_id", "priority_of"]
 
 
 @dataclass(frozen=True)
@@ -50,11 +50,27 @@ def domain_id(text: str | None) -> int:
     return value
 
 
+def priority_of(text: str | None) -> int | None:
+    """A SCHED_FIFO priority, 1 ... 99, from ``text`` (None: none asked for); UsageError for
+    anything else."""
+    if text is None:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 99:
+        raise UsageError(f"the priority must be an integer 1 ... 99, got {text!r}",
+                         key="--priority")
+    return value
+
+
 def _ros2_settings(launch: tuple[str, ...], *, domain: str | None = None,
                    clock: str | None = None, nodes: str | None = None,
-                   mcap: bool = False) -> Ros2Settings:
+                   mcap: bool = False, priority: str | None = None) -> Ros2Settings:
     return Ros2Settings(domain=domain_id(domain), clock=clock or "lockstep",
-                        launch=None if nodes == "external" else launch, record=mcap)
+                        launch=None if nodes == "external" else launch, record=mcap,
+                        priority=priority_of(priority))
 
 
 class Link(Protocol):
@@ -96,4 +112,4 @@ TRANSPORTS.register(TransportSpec("inprocess", InProcessSettings, InProcess,
                                   configure=lambda launch: InProcessSettings(), seeds=True,
                                   video=True))
 TRANSPORTS.register(TransportSpec("ros2", Ros2Settings, _ros2, configure=_ros2_settings,
-                                  options=("clock", "domain", "nodes", "mcap")))
+                                  options=("clock", "domain", "nodes", "mcap", "priority")))

@@ -46,6 +46,13 @@ def test_ros2_options_need_the_ros2_transport(tmp_path, capsys):
     code, err = cli(["run", "star", "--mcap", "--out", tmp_path / "r"], capsys)
     assert code == 2
     one_line(err, "--mcap", "--transport ros2")
+    code, err = cli(["run", "star", "--priority", "10", "--out", tmp_path / "r"], capsys)
+    assert code == 2
+    one_line(err, "--priority", "--transport ros2")
+    code, err = cli(["run", "star", "--transport", "ros2", "--priority", "0", "--out",
+                     tmp_path / "r"], capsys)
+    assert code == 2
+    one_line(err, "1 ... 99")
     code, err = cli(["run", "star", "--transport", "ros2", "--seeds", "0:2", "--out",
                      tmp_path / "r"], capsys)
     assert code == 2
