@@ -20,7 +20,7 @@ in the world, the node processes' own, through psutil): on a loaded machine the 
 measures the others' jobs too, the CPU time only this run's.
 
     .venv/bin/python benchmarks/ros2_transport.py [--lockstep-seconds 120] [--arena-seconds 20]
-        [--realtime-seconds 120] [--cases star,arena,chain,realtime,cold]
+        [--realtime-seconds 120] [--priority 1-99] [--cases star,arena,chain,realtime,cold]
 """
 
 from __future__ import annotations
@@ -76,12 +76,14 @@ def _nodes_cpu(bus: Bus) -> float:
     return sum(sum(psutil.Process(n.process.pid).cpu_times()[:2]) for n in bus.nodes)
 
 
-def over_bus(name: str, overrides: list[str], clock: str = "lockstep"
-             ) -> tuple[Timing, dict, dict]:
-    """(timing, summary, series) of the run loop over the bus, the nodes started first."""
+def over_bus(name: str, overrides: list[str], clock: str = "lockstep",
+             priority: int | None = None) -> tuple[Timing, dict, dict]:
+    """(timing, summary, series) of the run loop over the bus, the nodes started first;
+    ``priority`` as ``testbed run --priority``."""
     launch = (name, *(f"--set={o}" for o in overrides))
+    settings = Ros2Settings(domain=DOMAIN, clock=clock, launch=launch, priority=priority)
     with build_world(load_scenario(name, overrides)) as world:
-        with Bus(world, Ros2Settings(domain=DOMAIN, clock=clock, launch=launch)) as bus:
+        with Bus(world, settings) as bus:
             cpu, nodes = time.process_time(), _nodes_cpu(bus)
             record = run_world(world, False, bus.decide)
             n = _periods(world)
@@ -143,17 +145,17 @@ def chain_of_nine(seconds: float) -> bool:
     return same
 
 
-def realtime_star(seconds: float) -> dict:
+def realtime_star(seconds: float, priority: int | None = None) -> dict:
     before = os.getloadavg()[0]
-    timing, summary, series = over_bus("star", [f"duration={seconds:g}"], clock="realtime")
+    timing, summary, series = over_bus("star", [f"duration={seconds:g}"], "realtime", priority)
     tr = summary["transport"]
     latency = series["command_latency"]
     print(f"realtime star, 10 Hz, {seconds:g} s ({timing.wall:.1f} s wall): command latency p50 "
           f"{1e3 * tr['latency_p50']:.2f} ms, p99 {1e3 * tr['latency_p99']:.2f} ms, max "
           f"{1e3 * tr['latency_max']:.2f} ms over {np.isfinite(latency).sum()} commands; jitter "
           f"p99 {1e3 * tr['jitter_p99']:.2f} ms, max {1e3 * tr['jitter_max']:.2f} ms; "
-          f"{tr['deadline_misses']} deadline(s) missed; {timing.cpu()}; goal p99 < 5 ms, none "
-          f"missed  [{load(before)}]")
+          f"{tr['deadline_misses']} deadline(s) missed; {timing.cpu()}; {tr['scheduling']}; goal "
+          f"p99 < 5 ms, none missed  [{load(before)}]")
     return tr
 
 
@@ -196,6 +198,9 @@ def main() -> None:
     parser.add_argument("--lockstep-seconds", type=float, default=120.0)
     parser.add_argument("--arena-seconds", type=float, default=20.0)
     parser.add_argument("--realtime-seconds", type=float, default=120.0)
+    parser.add_argument("--priority", type=int, metavar="1-99",
+                        help="realtime: the world and its nodes at this SCHED_FIFO priority, "
+                             "if permitted (testbed run --priority)")
     parser.add_argument("--cases", default=",".join(CASES),
                         help=f"the cases to run, comma-separated, of {', '.join(CASES)}")
     args = parser.parse_args()
@@ -208,7 +213,10 @@ def main() -> None:
                "chain": min(args.lockstep_seconds, 30.0), "realtime": args.realtime_seconds,
                "cold": 30.0}
     for case in cases:
-        CASES[case](seconds[case])
+        if case == "realtime":
+            realtime_star(seconds[case], args.priority)
+        else:
+            CASES[case](seconds[case])
     print(f"total {time.perf_counter() - started:.0f} s")
 
 
