@@ -15,14 +15,17 @@ from testbed.settings.scenario import load_scenario
 from testbed.transport.settings import IDLE_TIMEOUT, Ros2Settings
 
 DOMAIN_HELP = "the DDS domain, ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)"
+PRIORITY_HELP = ("run at this real-time priority (SCHED_FIFO) if the OS permits it (root or "
+                 "CAP_SYS_NICE), else normal scheduling, said in the log (docs/hardware.md)")
 
 
 def _node(args) -> int:
     from testbed.transport.node import serve  # cyclonedds only for this command
-    from testbed.transport.transports import domain_id
+    from testbed.transport.transports import domain_id, priority_of
 
     scn = load_scenario(args.scenario, args.set or [], args.seed)
-    return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout)
+    return serve(scn, args.robot, domain_id(args.domain), args.idle_timeout,
+                 priority_of(args.priority))
 
 
 def _epoch(text: str) -> float | None:
@@ -100,6 +103,7 @@ def register(sub) -> None:
     p.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT, metavar="SECONDS",
                    help="stop when the world has been silent this long after its first period "
                         f"(default {IDLE_TIMEOUT:g})")
+    p.add_argument("--priority", metavar="1-99", help=PRIORITY_HELP)
     p.set_defaults(func=_node)
 
     p = sub.add_parser("base-station", help="the lab's base station on the ROS 2 bus: poses in, "
