@@ -55,9 +55,11 @@ def across(position: np.ndarray, flow: np.ndarray) -> np.ndarray:
 
 def level_point(position: np.ndarray, psi: np.ndarray, level: float) -> np.ndarray | None:
     """(2,) the point of the polyline left-C-right where psi, linear on each leg, equals
-    ``level``: on the leg whose crossing is nearest C, or the end of the polyline whose value
-    is nearest ``level`` when it lies outside the values there; None where psi does not change
-    along the polyline (a stagnation point)."""
+    ``level``: on the leg whose crossing is nearest C; where ``level`` lies outside the values
+    psi takes there, the point whose psi is nearest it, C included (C itself where both legs read
+    psi on one side and ``level`` lies on the other: a round-off away from C's value is no pull,
+    docs/trackers.md "Why every tracker loses the held-out chain star0"); None where psi does
+    not change along the polyline (a stagnation point)."""
     best: tuple[float, np.ndarray] | None = None
     for end in (0, 2):
         rise, need = psi[end] - psi[1], level - psi[1]
@@ -70,5 +72,5 @@ def level_point(position: np.ndarray, psi: np.ndarray, level: float) -> np.ndarr
         return best[1]
     if psi[0] == psi[1] == psi[2]:
         return None
-    nearest = 0 if abs(psi[0] - level) <= abs(psi[2] - level) else 2
+    nearest = min((1, 0, 2), key=lambda place: abs(psi[place] - level))
     return position[nearest].copy()

@@ -52,6 +52,17 @@ def test_level_point_is_linear_on_each_leg_and_clamps_to_the_nearer_end():
     assert level_point(position, np.zeros(3), 0.1) is None
 
 
+def test_level_point_is_c_itself_where_both_legs_read_one_side_and_the_level_the_other():
+    """star0's wrong-sign leg (docs/trackers.md "Why every tracker loses the held-out chain
+    star0"): both legs above C's psi, the level a round-off below it; C's value is the nearest,
+    so the point is C, not the end nearest in value 0.6 m off."""
+    position = np.array([[-0.3, 0.1], [0.0, 0.0], [0.6, 0.0]])
+    psi = np.array([0.042, 0.0, 1.4e-4])
+    point = level_point(position, psi, -3.2e-12)
+    assert np.array_equal(point, position[C])
+    np.testing.assert_allclose(level_point(position, psi, 0.05), position[L])
+
+
 def test_loop_closer_fires_once_per_lap_near_its_start():
     closer = LoopCloser(reach=0.5)
     angles = np.linspace(0.0, 4.2 * np.pi, 841)
