@@ -17,7 +17,7 @@ from gymnasium import spaces
 from testbed.envs.spaces import ObservationBounds
 from testbed.groundtruth.truth import Truth
 
-__all__ = ["Outcome", "Outcomes", "held", "observe", "score"]
+__all__ = ["Outcome", "Outcomes", "check_finite", "held", "observe", "score"]
 
 
 @dataclass(frozen=True)
@@ -61,13 +61,18 @@ class Outcomes:
                        bool(self.truncated[row]), self.info_of(row))
 
 
+def check_finite(command: np.ndarray) -> None:
+    """A ValueError naming the first row of ``command`` (R, N, 2) that is not finite."""
+    if not np.isfinite(command).all():
+        bad = command[~np.isfinite(command).reshape(len(command), -1).all(axis=1)][0]
+        raise ValueError(f"the action must be finite (V, theta) per robot, got {bad}")
+
+
 def held(command: np.ndarray, top_speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(speed, heading, saturated) (R, N) each held for ``command`` (R, N, 2) of (V, theta):
     V clipped to [0, top_speed] (``saturated`` where it was cut), theta to [-pi, pi]; NaN or
     inf is a ValueError."""
-    if not np.isfinite(command).all():
-        bad = command[~np.isfinite(command).reshape(len(command), -1).all(axis=1)][0]
-        raise ValueError(f"the action must be finite (V, theta) per robot, got {bad}")
+    check_finite(command)
     return (np.clip(command[..., 0], 0.0, top_speed), np.clip(command[..., 1], -np.pi, np.pi),
             command[..., 0] > top_speed)
 

@@ -167,6 +167,7 @@ class TeamVectorEnv(VectorEnv):
         stepping = np.flatnonzero(~self._autoreset)
         if self.compiled and any(self.episodes[i].world is None for i in stepping):
             raise ResetNeeded("step() before reset(): call reset() to start an episode")
+        rows.check_finite(commands[stepping])  # before any sub-env moves: none half-stepped
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)

@@ -143,3 +143,30 @@ def test_sub_envs_ending_and_resetting_at_different_periods_stay_the_team_envs()
         mixed += bool(resetting.any() and not resetting.all())
         ends += int((got[2] | got[3]).sum())
     assert max(periods) >= 3 and mixed >= 5 and ends >= 10
+
+
+def test_an_action_that_is_not_finite_is_refused_before_any_sub_env_moves():
+    """A NaN in one stepping sub-env's action, in a step where others reset: a ValueError,
+    and the batch as if the step had not been asked for (none reset, none stepped)."""
+    n = 5
+    vector = TeamVectorEnv(n, "star", NOISY, max_episode_steps=25)
+    reference = gym.vector.SyncVectorEnv(
+        [lambda: gym.wrappers.TimeLimit(TeamEnv("star", NOISY), 25) for _ in range(n)])
+    rng = np.random.default_rng(8)
+    top = vector.single_action_space.high[0, 0]
+    assert data_equivalence(vector.reset(seed=list(range(n))), reference.reset(
+        seed=list(range(n))), exact=True)
+    refused = 0
+    for step in range(40):
+        action = rng.uniform([0.0, -np.pi], [top, np.pi], (n, 3, 2))
+        action[1] = ((top, np.pi / 2), (top, 0.0), (top, -np.pi / 2))  # L, R apart: lost
+        resetting = vector._autoreset.copy()
+        if resetting.any() and not resetting.all():
+            bad = action.copy()
+            bad[np.flatnonzero(~resetting)[-1], 0, 0] = np.nan
+            with pytest.raises(ValueError, match="finite"):
+                vector.step(bad)
+            refused += 1
+        got, want = vector.step(action), reference.step(action)
+        assert data_equivalence(got, want, exact=True), f"step {step}"
+    assert refused >= 1
