@@ -61,6 +61,8 @@ def drive_robot(scn: Scenario, robot: int, domain: int, rate: float, idle_timeou
     onboard_robot(scn, robot)  # a robot the scenario has, or a UsageError
     if not (np.isfinite(rate) and rate > 0):
         raise UsageError(f"--rate {rate:g}: must be a finite rate > 0 Hz")
+    if not (np.isfinite(idle_timeout) and idle_timeout > 0):
+        raise UsageError(f"--idle-timeout {idle_timeout:g}: must be a finite time > 0 s")
     dp = participant(domain)
     commands = reader(dp, robot_topic(robot, "command"), RobotCommand)
     flows = reader(dp, robot_topic(robot, "flow"), Vector3Stamped)
@@ -94,12 +96,8 @@ def drive_robot(scn: Scenario, robot: int, domain: int, rate: float, idle_timeou
             else:
                 drive.localize(pose)
             fix = pose
-        if command is None or fix is None or current is None:
-            due = now
-            cpu = time.process_time()
-            continue
-        t = _seconds(command.header.stamp) + (now - heard)
-        if now - heard > idle_timeout:
+        if command is not None and now - heard > idle_timeout:  # also before a fix or a flow
+            t = _seconds(command.header.stamp) + (now - heard)
             wheels.write(wheel_message(t, (0.0, 0.0)))
             wheels.wait_for_acks(duration(seconds=ACK_TIMEOUT))
             print(f"testbed driver: robot {robot}: no command for {idle_timeout:g} s; wheels "
@@ -107,6 +105,11 @@ def drive_robot(scn: Scenario, robot: int, domain: int, rate: float, idle_timeou
                   f"{1e3 * (time.process_time() - cpu) / max(ticks, 1):.2f} ms CPU each)",
                   file=sys.stderr, flush=True)
             return 0
+        if command is None or fix is None or current is None:
+            due = now
+            cpu = time.process_time()
+            continue
+        t = _seconds(command.header.stamp) + (now - heard)
         drive.set_ground_velocity(t, ground_velocity(np.array([command.speed]),
                                                      np.array([command.heading]), current))
         wheels.write(wheel_message(t, drive.update(dt)[0]))

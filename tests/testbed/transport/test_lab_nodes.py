@@ -304,6 +304,10 @@ def test_bad_lab_node_inputs_are_one_line_and_exit_2(footage, tmp_path, capsys):
     code, err = cli(["driver", "0", "star", "--rate", "0"], capsys)
     assert code == 2
     one_line(err, "--rate", "> 0 Hz")
+    for timeout in ("nan", "0"):
+        code, err = cli(["driver", "0", "star", "--idle-timeout", timeout], capsys)
+        assert code == 2
+        one_line(err, "--idle-timeout", "> 0 s")
     assert not (tmp_path / "x").exists()
 
 
