@@ -16,8 +16,9 @@ __all__ = ["markdown_html"]
 _CODE = re.compile(r"`([^`]+)`")
 _BOLD = re.compile(r"\*\*(.+?)\*\*")
 _NUMBER = re.compile(r"^\*{0,2}-?\d[\d.e+-]*%?( ± [\d.e+-]+%?| / -?\d[\d.e+-]*%?)?"
-                     r"( \(\d+ of \d+\))?\*{0,2}( !)?$")
-"""A cell that is a number (with its interval, its count, or a pair: mean / p95): right-aligned."""
+                     r"( \(\d+ of \d+\))?\*{0,2}( !)?( \^)?$")
+"""A cell that is a number (with its interval, its count, or a pair: mean / p95; compare's marks
+``!`` and ``^``): right-aligned."""
 
 
 def _inline(text: str) -> str:

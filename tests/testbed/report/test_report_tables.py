@@ -95,6 +95,10 @@ def test_the_testbeds_markdown_is_an_html_table_not_raw_text():
     assert cells.td[:5] == ["saddle", "literal", "lost 5, holds 5", "76.1% ± 5.6%",
                             "22.84 ± 1.7 (5 of 10)"]
     assert cells.classes[3:5] == ["num", "num"], "numbers with their intervals right-aligned"
+    marked = _Cells()
+    marked.feed(markdown_html("| a | b | c |\n|---|---|---|\n| x | 100.0% / 0.17 ^ | "
+                              "49.6% / 0.62 ! ^ |\n"))
+    assert marked.classes[1:] == ["num", "num"], "compare's cells with their marks too"
     assert cells.classes[:3] == [None, None, None]
     assert "<td><strong>holds</strong></td>" in html
     assert "<ul><li>a list item</li></ul>" in html
