@@ -96,24 +96,26 @@ def _localize(args) -> int:
             from testbed.cameras.replay import LocalizedFootage
 
             frames: list = []
-            _publish(args, domain, footage, ordered, frames)
+            published = _publish(args, domain, footage, ordered, frames)
             result = LocalizedFootage.of(frames)
         else:
             from testbed.cameras.replay import localize_footage
 
+            published = None
             result = localize_footage(footage, ordered, progress=not args.quiet)
         summary = _write_poses(tmp, args, footage, result, time.perf_counter() - start,
-                               _cpu_seconds() - cpu_start)
+                               _cpu_seconds() - cpu_start, published)
+    paced = f", published at the {published} clock's pace" if published else ""
     print(f"poses {out / 'poses.csv'} and poses.npz: {len(result.t)} frames, "
           f"{footage.robots} robots, {100 * summary['fresh_fraction']:.1f}% seen, "
           f"{summary['realtime_factor']:.1f}x real time ({summary['cpu_realtime_factor']:.1f}x "
-          "per CPU second)")
+          f"per CPU second{paced})")
     return 0
 
 
-def _publish(args, domain: int, footage, cameras, frames: list) -> None:
+def _publish(args, domain: int, footage, cameras, frames: list) -> str:
     """The footage's fixes on the ROS 2 bus (docs/hardware.md "The camera network from
-    footage"), each frame appended to ``frames`` once published."""
+    footage"), each frame appended to ``frames`` once published; the clock it kept."""
     from testbed.cameras.replay import localized_frames
     from testbed.transport.camera_node import publish_frames
     from testbed.transport.settings import Ros2Settings
@@ -128,10 +130,14 @@ def _publish(args, domain: int, footage, cameras, frames: list) -> None:
           f"frames/s, {stats.cpu_seconds:.2f} s CPU"
           + (f", late p99 {1e3 * np.percentile(late, 99):.2f} ms, max "
              f"{1e3 * late.max():.2f} ms" if clock == "realtime" and late.size else ""))
+    return clock
 
 
-def _write_poses(tmp: Path, args, footage, result, seconds: float, cpu_seconds: float) -> dict:
-    """poses.npz, poses.csv and summary.json of ``result`` into ``tmp``; the summary."""
+def _write_poses(tmp: Path, args, footage, result, seconds: float, cpu_seconds: float,
+                 published: str | None) -> dict:
+    """poses.npz, poses.csv and summary.json of ``result`` into ``tmp``; the summary. Its speed
+    is the command's, reading to writing: with ``published`` (the clock of ``--publish``) it
+    includes the wait for readers and, in real time, the footage's own pace."""
     np.savez_compressed(tmp / "poses.npz", t=result.t, xy=result.pose[..., :2],
                         heading=result.pose[..., 2], fresh=result.fresh, views=result.views)
     with open(tmp / "poses.csv", "w", newline="") as fh:
@@ -148,7 +154,8 @@ def _write_poses(tmp: Path, args, footage, result, seconds: float, cpu_seconds: 
                "frames": len(result.t), "robots": footage.robots,
                "fresh_fraction": float(result.fresh.mean()), "footage_seconds": span,
                "wall_seconds": seconds, "realtime_factor": span / seconds,
-               "cpu_seconds": cpu_seconds, "cpu_realtime_factor": span / cpu_seconds}
+               "cpu_seconds": cpu_seconds, "cpu_realtime_factor": span / cpu_seconds,
+               "published": published}
     write_json(tmp / "summary.json", summary)
     return summary
 

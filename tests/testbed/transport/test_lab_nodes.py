@@ -238,6 +238,8 @@ def test_in_lockstep_the_publisher_goes_as_fast_as_its_readers_and_writes_what_l
         for key, value in found.items():
             assert np.array_equal(data[key], value, equal_nan=True), key
     assert "clock lockstep" in processes.log("camera")
+    summary = json.loads((tmp_path / "published" / "summary.json").read_text())
+    assert summary["published"] == "lockstep", "its speed includes the wait for readers"
 
 
 def test_a_robot_without_poses_is_announced_lost_and_its_last_sample_kept(processes):
