@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -63,19 +61,17 @@ def _frames(args) -> int:
 def _video(args) -> int:
     from testbed.groundtruth.truth import TruthRecord
     from testbed.report import refresh_run_page
-    from testbed.run.rundir import write_run_video
-    from testbed.settings.scenario import parse_scenario
+    from testbed.run.rundir import read_run_roles, read_run_scenario, write_run_video
 
     run = Path(args.run)
     needed = ("run.npz", "scenario.toml", "summary.json", "truth.npz")
     if not all((run / name).is_file() for name in needed):
         raise UsageError(f"{run}: not a run directory (needs {', '.join(needed)})")
-    data = tomllib.loads((run / "scenario.toml").read_text())
-    scn = parse_scenario(data, str(run / "scenario.toml"))
+    scn = read_run_scenario(run)
     with np.load(run / "run.npz") as npz:
         series = {key: npz[key] for key in npz.files}
     out = Path(args.out) if args.out else run / "video.mp4"
-    roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+    roles = read_run_roles(run)
     with atomic_file(out) as tmp:
         try:
             write_run_video(tmp, scn, series, roles, TruthRecord.load(run / "truth.npz"),

@@ -68,7 +68,12 @@ def _run_report(run: Path, up: str | None, figures: bool) -> None:
     map if ``figures`` and it has none."""
     if figures and not (run / MAP).exists():
         draw_run_map(run)
-    _write(run / REPORT, run_page(run, up=up))
+    try:
+        page = run_page(run, up=up)
+    except (KeyError, TypeError) as err:  # a summary.json edited or cut short by hand
+        raise UsageError(f"{run / 'summary.json'}: not a run summary the testbed wrote "
+                         f"(missing or wrong {err})") from None
+    _write(run / REPORT, page)
 
 
 def refresh_run_page(run: Path) -> Path | None:

@@ -51,7 +51,8 @@ from testbed.settings.scenario import (
 )
 
 __all__ = ["MAP", "default_out", "draw_run_map", "execute", "netcdf_attributes", "provenance",
-           "read_run_scenario", "simulate", "summarize", "write_run", "write_run_video"]
+           "read_run_roles", "read_run_scenario", "simulate", "summarize", "write_run",
+           "write_run_video"]
 
 log = logging.getLogger(__name__)
 
@@ -231,9 +232,25 @@ def _draw_map(path: Path, scn: Scenario, series: dict, truth, roles: Sequence[st
 
 
 def read_run_scenario(run: Path) -> Scenario:
-    """The resolved scenario of the run directory ``run`` (its ``scenario.toml``)."""
+    """The resolved scenario of the run directory ``run`` (its ``scenario.toml``); one that is
+    not TOML is a UsageError."""
     path = Path(run) / "scenario.toml"
-    return parse_scenario(tomllib.loads(path.read_text()), str(path))
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise UsageError(f"{path}: not a scenario file the testbed wrote ({err})") from None
+    return parse_scenario(data, str(path))
+
+
+def read_run_roles(run: Path) -> list[str]:
+    """Each robot's role in the run directory ``run`` (its ``summary.json``'s ``team.roles``);
+    a summary without them is a UsageError."""
+    path = Path(run) / "summary.json"
+    try:
+        return list(json.loads(path.read_text())["team"]["roles"])
+    except (ValueError, KeyError, TypeError) as err:
+        raise UsageError(f"{path}: not a run summary the testbed wrote (no team.roles: "
+                         f"{err})") from None
 
 
 def draw_run_map(run: Path) -> Path:
@@ -244,7 +261,7 @@ def draw_run_map(run: Path) -> Path:
     scn = read_run_scenario(run)
     with np.load(run / "run.npz") as npz:
         series = {key: npz[key] for key in ("t", "true_xy", "estimate_xy")}
-    roles = json.loads((run / "summary.json").read_text())["team"]["roles"]
+    roles = read_run_roles(run)
     with atomic_file(run / MAP) as tmp:
         _draw_map(tmp, scn, series, TruthRecord.load(run / "truth.npz"), roles, build_flow(scn))
     return run / MAP

@@ -2,6 +2,7 @@
 written one after another, each run's map on demand (docs/design.md "The run directory"), and a
 fault in a worker that leaves nothing half-written."""
 
+import json
 import os
 
 import numpy as np
@@ -77,6 +78,25 @@ def test_a_seeds_batch_has_its_maps_on_demand_and_the_marker_lists_them(tmp_path
     listed = sorted(str(p.relative_to(out)) for p in out.rglob("*")
                     if p.name != ".lcs-testbed")
     assert sorted(files) == listed
+
+
+def test_report_figures_on_a_run_directory_edited_by_hand_is_one_line_and_exit_2(tmp_path,
+                                                                                capsys):
+    out = tmp_path / "set"
+    assert main(["run", "star", "--seeds", "0:2", "--set", "duration=1", "--out", str(out),
+                 "--quiet", "--no-report"]) == 0
+    capsys.readouterr()
+    (out / "seed1" / "scenario.toml").write_text("bad = [\n")
+    assert main(["report", str(out), "--figures", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "seed1/scenario.toml: not a scenario file" in err
+    (out / "seed1" / "scenario.toml").unlink()
+    summary = json.loads((out / "seed0" / "summary.json").read_text())
+    del summary["team"]["roles"]
+    (out / "seed0" / "summary.json").write_text(json.dumps(summary))
+    assert main(["report", str(out / "seed0"), "--figures", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "seed0/summary.json: not a run summary" in err and "roles" in err
 
 
 def test_run_seeds_figures_draws_each_seeds_map_inside_the_batch(tmp_path):
