@@ -27,7 +27,7 @@ from robots.trackers import RECOMMENDED, resolve
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file
 from testbed.run.world import build_world
-from testbed.scoring.verdict import outcome
+from testbed.scoring.verdict import WENT_ON, outcome
 from testbed.settings.scenario import load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
 from testbed.studies.case_generator import Case, Suite
@@ -92,14 +92,15 @@ def search_result(run: Path, team: TeamSettings) -> dict:
     with np.load(run / "run.npz") as series:
         t, ok, flow = series["t"], series["straddle_ok"], series["measured_uv"]
         c_error = series["c_error"]
-    last = t >= t[-1] - 1.0
-    faster = float(np.hypot(*flow[last].transpose(2, 0, 1)).max() / team.top_speed)
+    last = t >= t[-1] - 1.0 if len(t) else np.zeros(0, dtype=bool)
+    faster = (float(np.hypot(*flow[last].transpose(2, 0, 1)).max() / team.top_speed)
+              if last.any() else float("nan"))
     at = None if found is None else int(np.searchsorted(t, found - 1e-9))
     reached = at is not None and bool(ok[at].all())
     why = None
     if not reached:
         why = "false straddle" if found is not None else \
-            "time ran out" if summary["status"] in ("completed", "reached_edge") else \
+            "time ran out" if summary["status"] in WENT_ON else \
             "left the domain"
     return {"reached": reached, "found_at": found,
             "after": outcome(summary["verdict"]["held"], summary["status"]) if found is not None

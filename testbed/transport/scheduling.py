@@ -6,7 +6,9 @@ permitted, a real-time scheduling priority.
 collector's reach (``gc.freeze``: the set-up's many objects are never walked again) and the
 automatic collection off. ``collect_due`` is the automatic collection done by hand, at a moment
 no one waits for (a node after writing its command, the world before it sleeps to its next
-period): the same thresholds, so memory stays bounded as before. ``unsettle`` gives the process
+period): on the collector's own thresholds, so memory stays bounded as before (a little more
+often for the oldest generation, which CPython also holds back until its pending objects are a
+quarter of the long-lived ones). ``unsettle`` gives the process
 its automatic collection back.
 
 ``raised_priority(priority)``: ``SCHED_FIFO`` at ``priority`` (1-99) for a context, which needs
@@ -34,8 +36,9 @@ def settle() -> None:
 
 
 def collect_due() -> None:
-    """The collection the automatic collector would have run by now, if any: the youngest
-    generation once its count passes its threshold, an older one as its own count does."""
+    """About the collection the automatic collector would have run by now, if any: the youngest
+    generation once its count reaches its threshold, an older one as its own count would (the
+    oldest without CPython's long-lived gate: as often or more, never less)."""
     counts, thresholds = gc.get_count(), gc.get_threshold()
     if counts[0] < thresholds[0]:
         return
@@ -63,7 +66,11 @@ def raised_priority(priority: int | None) -> Iterator[str]:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError as err:  # no privilege (root, CAP_SYS_NICE or RLIMIT_RTPRIO)
-        yield f"normal scheduling (SCHED_FIFO {priority} not permitted: {err.strerror})"
+        refused = err.strerror
+    else:
+        refused = None
+    if refused is not None:  # yielded outside the handler: the context's errors are its own
+        yield f"normal scheduling (SCHED_FIFO {priority} not permitted: {refused})"
         return
     try:
         yield f"SCHED_FIFO {priority}"
