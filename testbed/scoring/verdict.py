@@ -9,7 +9,7 @@ import numpy as np
 from testbed.flows.base import Box
 from testbed.groundtruth.truth import Truth
 
-__all__ = ["EDGE_REACH", "WENT_ON", "exit_status", "outcome", "verdict"]
+__all__ = ["EDGE_REACH", "FOLLOWED_OUT", "WENT_ON", "exit_status", "outcome", "verdict"]
 
 
 EDGE_REACH = 3.0
@@ -17,7 +17,13 @@ EDGE_REACH = 3.0
 within d_min of the domain's boundary, every straddle holding at the last sample, has reached
 the manifold's end (``reached_edge``) rather than ``diverged``."""
 
-WENT_ON = ("completed", "reached_edge")
+FOLLOWED_OUT = "reached_edge"
+"""The status of a run that followed its structure out of the domain: at its last sample every
+straddle held across the truth and the robots that left did so within ``EDGE_REACH`` d_min of an
+end of the truth on the domain's edge (``exit_status``, against the truth); a run that left
+elsewhere, or no longer straddling, is ``diverged``."""
+
+WENT_ON = ("completed", FOLLOWED_OUT)
 """The statuses of a run that went on to its end, or followed its manifold to the domain's edge:
 the runs that can hold the structure."""
 
@@ -49,7 +55,7 @@ def exit_status(truth: Truth, domain: Box, triples: np.ndarray, d_min: float, t:
     if not held or not len(ends):
         return "diverged"
     gap = np.hypot(*(outside[:, None] - ends[None]).transpose(2, 0, 1)).min(axis=1)
-    return "reached_edge" if (gap <= EDGE_REACH * d_min).all() else "diverged"
+    return FOLLOWED_OUT if (gap <= EDGE_REACH * d_min).all() else "diverged"
 
 
 def verdict(summary: dict) -> dict:

@@ -45,7 +45,7 @@ from testbed.figures.studies import compare_grid
 from testbed.figures.style import Units, figure_paths, plt
 from testbed.flows.saddle import ARENA
 from testbed.run.recorder import atomic_file, follow_umask
-from testbed.scoring.verdict import WENT_ON
+from testbed.scoring.verdict import FOLLOWED_OUT, WENT_ON
 from testbed.settings.scenario import build_flow, load_scenario, toml_literal
 from testbed.sim.backends import BACKENDS
 from testbed.studies.case_generator import SPLITS, Case, Suite, load_suite
@@ -255,13 +255,6 @@ def step_cost(run: Path, repeats: int = 3) -> float:
     with atomic_file(kept) as tmp:
         tmp.write_text(json.dumps({"us_per_step": cost, "steps": len(t), "repeats": repeats}))
     return cost
-
-
-FOLLOWED_OUT = "reached_edge"
-"""The status of a run that followed its structure out of the domain: at its last sample every
-straddle held across the truth and the robots that left did so within ``EDGE_REACH`` d_min of an
-end of the truth on the domain's edge (``testbed.scoring.verdict.exit_status``, against the
-truth); a run that left elsewhere, or no longer straddling, is ``diverged``."""
 
 
 def _followed_out(row: Mapping[str, str]) -> bool:
