@@ -74,6 +74,7 @@ def localized_frames(footage: Footage, cameras: tuple[Camera, ...],
             known |= found
             yield LocalizedFrame(float(t), fix.copy(), found, count)
     finally:  # also when a reader stops early (the pose publisher interrupted)
+        frames.close()
         cv2.setNumThreads(threads)
 
 

@@ -84,8 +84,8 @@ class BaseStation:
         if not (math.isfinite(lost_after) and lost_after > 0):
             raise UsageError(f"--lost-after {lost_after:g}: must be a finite time > 0 s")
         self.scn, self.lost_after, self.epoch = scn, lost_after, epoch
-        self.size = scn.strategy.team.robots
-        n = self.size * team_count(scn)
+        self.size, teams = scn.strategy.team.robots, team_count(scn)
+        n = self.size * teams
         self.probe = FlowProbe(build_flow(scn), scn.noise.measurement, scn.control_period,
                                random_streams(scn.seed)["measurement"])
         self.probe.prepare()
@@ -93,7 +93,7 @@ class BaseStation:
         self._poses = [reader(self._dp, robot_topic(i, "pose"), PoseStamped) for i in range(n)]
         self._flows = [writer(self._dp, robot_topic(i, "flow"), Vector3Stamped)
                        for i in range(n)]
-        self._inputs = [writer(self._dp, team_topic(k), TeamInput) for k in range(n // self.size)]
+        self._inputs = [writer(self._dp, team_topic(k), TeamInput) for k in range(teams)]
         self._waitset = WaitSet(self._dp)
         for r in self._poses:
             self._waitset.attach(ReadCondition(r, SampleState.Any))
