@@ -7,7 +7,7 @@ written after the batch on a process pool over the cores: docs/design.md "The ru
 with ``--no-report`` (the run directories and ``results.csv``), and with ``--figures`` (each
 seed's map as well). Beside each: the command's CPU time (its processes and their workers),
 and the same after its start-up (``testbed --help``: the interpreter, the imports, the parser).
-The goal (docs/performance.md "The benchmarks") is the command within 2x of the engine's
+The goal (docs/performance.md "The benchmarks' history") is the command within 2x of the engine's
 throughput, that is at half its rate or more. The engine's figure is ``run_batch`` alone
 (``benchmarks/batch_engine.py`` gives it for 1 to 128 runs), on worlds built beforehand.
 

@@ -178,7 +178,7 @@ def main() -> None:
               f"{cells} {m['series_mb']:>8.2f}MB {m['rss_mb']:>6.0f}MB  "
               f"{'; '.join(m['engines'])}")
     print(f"anchor: one run alone {ANCHOR:.2g} robot control steps/s on a quiet machine "
-          '(docs/performance.md "The benchmarks")')
+          "(docs/performance.md \"The benchmarks' history\")")
     alone, shared = shared_truth()
     print(f"held-out case gyre0 (PIM truth), 4 seeds, seconds per run built, run and scored: "
           f"{alone:.2f} alone with its own truth, {shared:.2f} on the engine sharing it "

@@ -1,17 +1,17 @@
 """Seconds per FTLE field of the standard double gyre, its error on every node, numbacs beside.
 
-Case (docs/performance.md "The benchmarks"): A = 0.1, eps = 0.25, omega = pi / 5, grid 201 x 101 on
-[0, 2] x [0, 1], t0 = 0, T = 16, forward. The reference is one full-field flow map by scipy
+Case (docs/performance.md "The benchmarks' history"): A = 0.1, eps = 0.25, omega = pi / 5, grid 201
+x 101 on [0, 2] x [0, 1], t0 = 0, T = 16, forward. The reference is one full-field flow map by scipy
 DOP853 at rtol = atol = 1e-12 (all nodes as one system), turned into FTLE by the same grid
-differences (``ftle_from_flow_map``), so the errors printed are integration errors only. Errors
-are over the interior (every node but the outermost ring, where numbacs leaves 0): the max and the
-99th percentile. numbacs (the ``bench`` extra, ``pip install -e '.[bench]'``) runs in this process
-at its default settings when it is importable. Goal: testbed time <= 0.5 x numbacs' time at an
-interior max error <= numbacs'. Times are after warm-up, the fastest and the median of RUNS (the
-machine is shared: the median next to other jobs can be several times the quiet figure; the load
-is printed). The larger grids (801 x 401, 2001 x 1001) each run in a fresh process that warms up on
-the small grid; its peak resident memory is then reset (Linux ``/proc/self/clear_refs``), so the
-peak printed is the field's, not the compiler's (numba's arrays are not seen by tracemalloc).
+differences (``ftle_from_flow_map``), so the errors printed are integration errors only. Errors are
+over the interior (every node but the outermost ring, where numbacs leaves 0): the max and the 99th
+percentile. numbacs (the ``bench`` extra, ``pip install -e '.[bench]'``) runs in this process at its
+default settings when it is importable. Goal: testbed time <= 0.5 x numbacs' time at an interior max
+error <= numbacs'. Times are after warm-up, the fastest and the median of RUNS (the machine is
+shared: the median next to other jobs can be several times the quiet figure; the load is printed).
+The larger grids (801 x 401, 2001 x 1001) each run in a fresh process that warms up on the small
+grid; its peak resident memory is then reset (Linux ``/proc/self/clear_refs``), so the peak printed
+is the field's, not the compiler's (numba's arrays are not seen by tracemalloc).
 """
 
 from __future__ import annotations

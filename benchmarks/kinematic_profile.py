@@ -1,7 +1,7 @@
 """Where one 120 s `star` run's loop spends its time: cProfile of ``run_world`` after a warm-up
 run, the functions with the most own time, and each part's share (the team engine, the paper
 strategy, the testbed's Stepper, sensors and kinematic step) of the profiled loop.
-docs/performance.md "The benchmarks".
+docs/performance.md "The benchmarks' history".
 
     .venv/bin/python benchmarks/kinematic_profile.py
 """

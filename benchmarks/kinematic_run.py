@@ -3,8 +3,8 @@
 Prints the warm-up (numba compile) time apart, the median wall time of one
 120 s run, the real-time factor, and the time of a batch of 100 seeds run one
 after another, then the same 100 seeds on the batch engine (``testbed.run.batch``, bit for bit
-the same runs). Goal (docs/performance.md "The benchmarks"): 1000x real time for one run, numerics
-unchanged.
+the same runs). Goal (docs/performance.md "The benchmarks' history"): 1000x real time for one
+run, numerics unchanged.
 
     .venv/bin/python benchmarks/kinematic_run.py
 """

@@ -19,15 +19,15 @@ Figures per configuration:
   About omega dt / 2 when turning at omega: PyBullet's explicit integrator
   drifts a turning body outward by (v dt)^2 / (2 R) per physics step.
 
-Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics,
-recorder) on ``arena-star``, each figure beside its goal (docs/performance.md "The benchmarks") and
-the anchor measured in the same run: bare ``stepSimulation`` of the same world with the robots
-driving (wheels held at 8 and 9 rad/s), the most a loop of driving robots can reach, and the same
-with the robots standing at their start, motors holding still. The goals are
-shares of that driving anchor, so that a loaded machine slows goal and figure alike: 0.85 with
-the truth localizer for 3, 9 and 30 robots, 0.75 with the analytic camera localizer; planar
-frames 25x real time with 3 robots. Each share is given by the wall clock and by this process's
-CPU time. The load average is printed first: the machine is shared.
+Last, the whole loop of ``testbed.run.runner`` (localizer, strategy, drive, physics, recorder) on
+``arena-star``, each figure beside its goal (docs/performance.md "The benchmarks' history") and the
+anchor measured in the same run: bare ``stepSimulation`` of the same world with the robots driving
+(wheels held at 8 and 9 rad/s), the most a loop of driving robots can reach, and the same with the
+robots standing at their start, motors holding still. The goals are shares of that driving anchor,
+so that a loaded machine slows goal and figure alike: 0.85 with the truth localizer for 3, 9 and 30
+robots, 0.75 with the analytic camera localizer; planar frames 25x real time with 3 robots. Each
+share is given by the wall clock and by this process's CPU time. The load average is printed first:
+the machine is shared.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ numba's on-disk cache (a fresh NUMBA_CACHE_DIR each):
 - warm (everything cached: every run after the first),
 
 and ``testbed --help`` (the interpreter, the imports and the command line, no run) as the floor.
-docs/performance.md "The benchmarks".
+docs/performance.md "The benchmarks' history".
 
     .venv/bin/python benchmarks/startup.py
 """

@@ -274,7 +274,8 @@ def validate_point(point: SweepPoint):
 
 ROBOT_STEP_SECONDS = {"kinematic": 6e-5, "pybullet": 1.2e-3}
 """About what one robot's control period costs on each backend (docs/performance.md
-"The benchmarks": a 120 s `star` run of 3 robots in 0.22 s, `arena-star` at 28x real time)."""
+"The benchmarks' history": a 120 s `star` run of 3 robots in 0.22 s, `arena-star` at 28x real
+time)."""
 TRACED_TRUTH_SECONDS = 5.0
 """About what a traced truth (``pim``, ``ftle-ridge``) costs to build: 3-12 s for the gyre."""
 
