@@ -49,6 +49,9 @@ def write_report(directory: Path, progress: bool = False, workers: int = 1,
         _run_report(directory, None, figures)
         return directory / REPORT
     if is_study(directory):
+        if figures:
+            raise UsageError(f"{directory}: --figures draws run directories' maps; a study's "
+                             "page has its figure already")
         _write(directory / REPORT, study_page(directory))
         return directory / REPORT
     runs = run_directories(directory)

@@ -252,6 +252,9 @@ def test_the_calibration_study_shows_what_each_part_of_the_calibration_is_worth(
             1e3 * float(r["position_error_mean"]), abs=0.005), case
     assert page.images == ["study.png"]
     assert "calibration-study" in page.provenance
+    code, err = cli(["report", tmp_path / "study", "--figures"], capsys)
+    assert code == 2
+    one_line(err, "--figures", "study")
     code, err = cli(["calibration-study", "--views", "eight"], capsys)
     assert code == 2
     one_line(err, "--views", "comma-separated")
