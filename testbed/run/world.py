@@ -26,7 +26,7 @@ from robots.team.search import SearchingTeam
 from robots.trackers import make_team
 from testbed.cameras.localizer_modes import LOCALIZERS
 from testbed.errors import StartError, placed
-from testbed.flows.base import Flow, FlowError
+from testbed.flows.base import Box, Flow, FlowError
 from testbed.groundtruth.truth import Truth, TruthContext
 from testbed.groundtruth.truths import build_truth
 from testbed.run.robot_loss import Disabled
@@ -167,11 +167,11 @@ def random_streams(seed: int) -> dict[str, np.random.Generator]:
                               np.random.SeedSequence(seed).spawn(len(STREAMS))), strict=True))
 
 
-def _teams(scn: Scenario, rng: np.random.Generator
+def _teams(scn: Scenario, rng: np.random.Generator, domain: Box
            ) -> tuple[list[TeamStrategy], list[RadioChannel | None]]:
     """Each team's onboard software, built once, and its radio channel. Behind an imperfect
     radio every robot runs its own copy on what it heard (``DecentralizedTeam``)."""
-    teams = [onboard_team(scn) for _ in range(team_count(scn))]
+    teams = [onboard_team(scn, domain) for _ in range(team_count(scn))]
     if scn.radio.perfect:
         return _disabled(scn, teams), [None] * len(teams)
     if getattr(scn.start, "disable", None):
@@ -180,22 +180,24 @@ def _teams(scn: Scenario, rng: np.random.Generator
     return teams, [RadioChannel(scn.radio, t.size, rng) for t in teams]
 
 
-def onboard_team(scn: Scenario) -> TeamStrategy:
+def onboard_team(scn: Scenario, domain: Box | None = None) -> TeamStrategy:
     """One team's onboard software as ``scn`` says it, fresh: its strategy, and behind an
-    imperfect radio one copy of it per robot (``DecentralizedTeam``)."""
+    imperfect radio one copy of it per robot (``DecentralizedTeam``). A searching team knows
+    its tank's walls: ``domain``, the flow's (built from ``scn`` when not given)."""
     strategy = scn.strategy
+    searches = STARTS.get(scn.start.kind).searches
+    if searches and strategy.team.robots != 3:
+        raise StartError(f"a search start needs strategy.robots = 3 (got "
+                         f"{strategy.team.robots})", key="start.kind")
+    box = (domain or build_flow(scn).domain) if searches else None
 
     def chain() -> TeamStrategy:
         return make_team(strategy.name, strategy.team, strategy.tracker)
 
     def team() -> TeamStrategy:
-        if not STARTS.get(scn.start.kind).searches:
+        if box is None:
             return chain()
-        if strategy.team.robots != 3:
-            raise StartError(f"a search start needs strategy.robots = 3 (got "
-                             f"{strategy.team.robots})", key="start.kind")
         give_up = scn.start.give_up if scn.start.give_up is not None else scn.duration
-        box = build_flow(scn).domain  # the tank's walls, which the team knows
         return SearchingTeam(chain, give_up, (box.xmin, box.xmax, box.ymin, box.ymax))
 
     if scn.radio.perfect:
@@ -295,7 +297,7 @@ def build_world(scn: Scenario, seed_free: SeedFreeWorld | None = None) -> World:
 
 def _assembled(scn: Scenario, seed_free: SeedFreeWorld) -> World:
     streams = random_streams(scn.seed)
-    strategies, radios = _teams(scn, streams["radio"])
+    strategies, radios = _teams(scn, streams["radio"], seed_free.flow.domain)
     flow = seed_free.flow
     probe = FlowProbe(flow, scn.noise.measurement, scn.control_period, streams["measurement"])
     poses = seed_free.initial_poses
