@@ -91,15 +91,21 @@ def _score(args) -> int:
     return 0
 
 
+def _add_scenario_options(p, who: str, whose: str) -> None:
+    """The scenario as ``who`` runs it (the world, the robots): its name, ``--set`` and
+    ``--seed`` (``whose``, the same), and the DDS ``--domain``."""
+    p.add_argument("scenario", help=f"the scenario {who} (shipped name or TOML file)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help=f"{whose} --set overrides, the same")
+    p.add_argument("--seed", type=int, help=f"{whose} --seed, the same")
+    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+
+
 def register(sub) -> None:
     p = sub.add_parser("node", help="run one robot's onboard node on the ROS 2 bus")
     p.add_argument("robot", type=int, metavar="ROBOT_ID",
                    help="the robot, counted over all teams from 0")
-    p.add_argument("scenario", help="the scenario the world runs (shipped name or TOML file)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="the world's --set overrides, the same")
-    p.add_argument("--seed", type=int, help="the world's --seed, the same")
-    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+    _add_scenario_options(p, "the world runs", "the world's")
     p.add_argument("--idle-timeout", type=float, default=IDLE_TIMEOUT, metavar="SECONDS",
                    help="stop when the world has been silent this long after its first period "
                         f"(default {IDLE_TIMEOUT:g})")
@@ -108,11 +114,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("base-station", help="the lab's base station on the ROS 2 bus: poses in, "
                        "the virtual current and each team's input out")
-    p.add_argument("scenario", help="the scenario the robots run (shipped name or TOML file)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="the nodes' --set overrides, the same")
-    p.add_argument("--seed", type=int, help="the nodes' --seed, the same")
-    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+    _add_scenario_options(p, "the robots run", "the nodes'")
     p.add_argument("--lost-after", type=float, default=Ros2Settings.node_timeout,
                    metavar="SECONDS", help="a robot without a pose this long is lost (default "
                                            f"{Ros2Settings.node_timeout:g})")
@@ -126,11 +128,7 @@ def register(sub) -> None:
                        "virtual current in, wheel speeds out")
     p.add_argument("robot", type=int, metavar="ROBOT_ID",
                    help="the robot, counted over all teams from 0")
-    p.add_argument("scenario", help="the scenario the robots run (shipped name or TOML file)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="the nodes' --set overrides, the same")
-    p.add_argument("--seed", type=int, help="the nodes' --seed, the same")
-    p.add_argument("--domain", metavar="ID", help=DOMAIN_HELP)
+    _add_scenario_options(p, "the robots run", "the nodes'")
     p.add_argument("--rate", type=float, metavar="HZ",
                    help="wheel speeds a second (default: the scenario's arena drive_rate, else "
                         "60)")
